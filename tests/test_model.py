@@ -1,0 +1,189 @@
+"""CableRobot against analytic pendulums and finite differences (issue 2)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from conftest import ROOT, cable, random_configs, robot_from
+
+from mbcdr_pin.config import drum_rate
+from mbcdr_pin.resources import example_robot_data_path
+
+G = 9.81
+
+
+# --------------------------------------------------------------------------------------
+# Single pendulum: M = m l_c^2 + I,  N = m g l_c sin(theta)
+# --------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def pendulum():
+    return robot_from(ROOT / "urdf" / "pendulum.urdf", ["joint"],
+                      [cable("c", [1.0, 0.0, 0.5], "link", [0.0, 0.0, -0.8])])
+
+
+@pytest.mark.parametrize("theta,dtheta", [(0.0, 0.0), (0.3, 1.0), (-1.1, -2.0), (2.5, 0.7)])
+def test_single_pendulum_dynamics(pendulum, theta, dtheta):
+    m, lc, inertia = 1.0, 0.5, 0.02
+    M = pendulum.mass_matrix(np.array([theta]))
+    N = pendulum.nonlinear_effects(np.array([theta]), np.array([dtheta]))
+    assert M[0, 0] == pytest.approx(m * lc**2 + inertia, abs=1e-12)
+    assert N[0] == pytest.approx(m * G * lc * math.sin(theta), abs=1e-12)
+    U = pendulum.inverse_dynamics(np.array([theta]), np.array([dtheta]), np.array([0.7]))
+    assert U[0] == pytest.approx((m * lc**2 + inertia) * 0.7 + m * G * lc * math.sin(theta),
+                                 abs=1e-12)
+
+
+@pytest.mark.parametrize("theta", [-1.2, -0.4, 0.0, 0.35, 1.3])
+def test_pendulum_one_cable_analytic(pendulum, theta):
+    # B(theta) = d (sin, 0, -cos);  rho^2 = (ax - d s)^2 + (az + d c)^2
+    # J_c = -d rho/d theta = d (ax cos + az sin) / rho
+    ax, az, d = 1.0, 0.5, 0.8
+    s, c = math.sin(theta), math.cos(theta)
+    rho = math.hypot(ax - d * s, az + d * c)
+    jc = d * (ax * c + az * s) / rho
+    th = np.array([theta])
+    assert pendulum.cable_lengths(th)[0] == pytest.approx(rho, abs=1e-12)
+    assert pendulum.cable_jacobian(th)[0, 0] == pytest.approx(jc, abs=1e-12)
+    B = pendulum.attachment_points(th)[0]
+    np.testing.assert_allclose(B, [d * s, 0.0, -d * c], atol=1e-12)
+
+
+# --------------------------------------------------------------------------------------
+# Double pendulum (example-robot-data, upright links about x): closed form, to 1e-9
+# --------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def double_pendulum():
+    urdf = example_robot_data_path(
+        "double_pendulum_description/urdf/double_pendulum_simple.urdf")
+    return robot_from(urdf, ["joint1", "joint2"],
+                      [cable("a", [0.0, 0.3, 0.3], "link2", [0.0, 0.0, 0.2]),
+                       cable("b", [0.0, -0.3, 0.3], "link2", [0.0, 0.0, 0.2])])
+
+
+def _double_pendulum_closed_form(q, dq):
+    m1, m2, l1, lc1, lc2 = 0.2, 0.3, 0.1, 0.05, 0.1
+    i1, i2 = 0.000177083, 0.001015625  # Ixx about each CoM
+    c2, s2 = math.cos(q[1]), math.sin(q[1])
+    M = np.array([
+        [i1 + i2 + m1 * lc1**2 + m2 * (l1**2 + lc2**2 + 2 * l1 * lc2 * c2),
+         i2 + m2 * (lc2**2 + l1 * lc2 * c2)],
+        [i2 + m2 * (lc2**2 + l1 * lc2 * c2), i2 + m2 * lc2**2]])
+    h = -m2 * l1 * lc2 * s2
+    coriolis = np.array([h * (2 * dq[0] * dq[1] + dq[1] ** 2), -h * dq[0] ** 2])
+    # upright links, z up: V = m1 g lc1 cos q1 + m2 g (l1 cos q1 + lc2 cos q12)
+    g1 = -(m1 * lc1 + m2 * l1) * G * math.sin(q[0]) - m2 * lc2 * G * math.sin(q[0] + q[1])
+    g2 = -m2 * lc2 * G * math.sin(q[0] + q[1])
+    return M, coriolis + np.array([g1, g2])
+
+
+def test_double_pendulum_closed_form(double_pendulum, rng):
+    for _ in range(20):
+        q = rng.uniform(-math.pi, math.pi, 2)
+        dq = rng.uniform(-3.0, 3.0, 2)
+        M_ref, N_ref = _double_pendulum_closed_form(q, dq)
+        np.testing.assert_allclose(double_pendulum.mass_matrix(q), M_ref, atol=1e-9)
+        np.testing.assert_allclose(double_pendulum.nonlinear_effects(q, dq), N_ref, atol=1e-9)
+        st = double_pendulum.update(q, dq)  # the one-pass path gives the same M and N
+        np.testing.assert_allclose(st.M, M_ref, atol=1e-9)
+        np.testing.assert_allclose(st.N, N_ref, atol=1e-9)
+
+
+# --------------------------------------------------------------------------------------
+# Lower limb: finite differences, power balance, one-pass consistency
+# --------------------------------------------------------------------------------------
+def test_cable_jacobian_finite_differences(leg, rng):
+    h = 1e-6
+    for theta in random_configs(leg, rng, 50):
+        J = leg.cable_jacobian(theta)
+        J_fd = np.zeros_like(J)
+        for k in range(leg.n_dof):
+            e = np.zeros(leg.n_dof)
+            e[k] = h
+            J_fd[:, k] = -(leg.cable_lengths(theta + e) - leg.cable_lengths(theta - e)) / (2 * h)
+        err = np.linalg.norm(J - J_fd) / np.linalg.norm(J_fd)
+        assert err < 1e-6
+
+
+def test_jacobian_derivative_finite_differences(leg, rng):
+    h = 1e-6
+    for theta in random_configs(leg, rng, 20):
+        dtheta = rng.uniform(-3.0, 3.0, leg.n_dof)
+        dJ_fd = (leg.cable_jacobian(theta + h * dtheta) - leg.cable_jacobian(theta - h * dtheta)) \
+            / (2 * h)
+        expected = dJ_fd @ dtheta
+        got = leg.jacobian_derivative_times_velocity(theta, dtheta)
+        np.testing.assert_allclose(got, expected, rtol=1e-5, atol=1e-7)
+        # and the second derivative of rho along a straight joint path
+        rho = [leg.cable_lengths(theta + s * h * 100 * dtheta) for s in (-1, 0, 1)]
+        ddrho_fd = (rho[0] - 2 * rho[1] + rho[2]) / (h * 100) ** 2
+        np.testing.assert_allclose(-got, ddrho_fd, rtol=1e-3, atol=1e-5)
+
+
+def test_power_balance(leg, rng):
+    # U^T dtheta = -T^T drho, with drho from finite differences of the lengths
+    h = 1e-6
+    for theta in random_configs(leg, rng, 20):
+        dtheta = rng.uniform(-2.0, 2.0, leg.n_dof)
+        T = rng.uniform(10.0, 300.0, leg.n_cables)
+        U = leg.structure_matrix(theta) @ T
+        drho = (leg.cable_lengths(theta + h * dtheta) - leg.cable_lengths(theta - h * dtheta)) \
+            / (2 * h)
+        assert U @ dtheta == pytest.approx(-(T @ drho), rel=1e-6, abs=1e-8)
+
+
+def test_one_pass_matches_plain_api(leg, rng):
+    for theta in random_configs(leg, rng, 10):
+        dtheta = rng.uniform(-2.0, 2.0, leg.n_dof)
+        st = leg.update(theta, dtheta)
+        rho, J, M, N = st.rho.copy(), st.J_c.copy(), st.M.copy(), st.N.copy()
+        np.testing.assert_allclose(rho, leg.cable_lengths(theta), atol=1e-14)
+        np.testing.assert_allclose(J, leg.cable_jacobian(theta), atol=1e-14)
+        np.testing.assert_allclose(M, leg.mass_matrix(theta), atol=1e-12)
+        np.testing.assert_allclose(M, M.T, atol=0.0)
+        assert np.all(np.linalg.eigvalsh(M) > 0.0)
+        np.testing.assert_allclose(N, leg.nonlinear_effects(theta, dtheta), atol=1e-12)
+        ddtheta = rng.uniform(-5.0, 5.0, leg.n_dof)
+        np.testing.assert_allclose(leg.inverse_dynamics(theta, dtheta, ddtheta),
+                                   M @ ddtheta + N, atol=1e-10)
+
+
+def test_cable_directions_and_anchors(leg, rng):
+    for theta in random_configs(leg, rng, 5):
+        B = leg.attachment_points(theta)
+        u = leg.cable_directions(theta)
+        rho = leg.cable_lengths(theta)
+        np.testing.assert_allclose(B + rho[:, None] * u, leg.anchors, atol=1e-12)
+
+
+# --------------------------------------------------------------------------------------
+# Winch model: eqs. (3), (4) corrected, (7)-(9)
+# --------------------------------------------------------------------------------------
+def test_drum_rate_matches_sampled_helix():
+    # PAPER_NOTES item 1: r = kappa sqrt(e^2 + (p / 2 pi)^2), not sqrt(e^2 + p^2 / 2 pi).
+    e, p, kappa = 0.025, 0.003, 0.5
+    phi = np.linspace(0.0, 10 * 2 * math.pi, 200_001)
+    helix = np.stack([e * np.cos(phi), e * np.sin(phi), p * phi / (2 * math.pi)], axis=1)
+    length_per_rad = np.sum(np.linalg.norm(np.diff(helix, axis=0), axis=1)) / phi[-1]
+    assert drum_rate(e, p, kappa) == pytest.approx(kappa * length_per_rad, rel=1e-8)
+    paper = kappa * math.sqrt(e**2 + p**2 / (2 * math.pi))  # eq. (4) as printed
+    assert abs(paper - kappa * length_per_rad) > 1e-4 * kappa * length_per_rad
+
+
+def test_winch_round_trip(leg, rng):
+    w = leg.winch
+    np.testing.assert_allclose(leg.cable_lengths(leg.home), w.rho0, atol=1e-14)
+    np.testing.assert_allclose(w.angles(w.rho0), 0.0, atol=1e-14)
+    q = rng.uniform(-5, 5, leg.n_cables)
+    np.testing.assert_allclose(w.angles(w.paid_out(q)), q, atol=1e-12)
+    drho = rng.uniform(-1, 1, leg.n_cables)
+    np.testing.assert_allclose(w.rates(drho) * w.r, drho, atol=1e-15)
+    np.testing.assert_allclose(w.accelerations(drho) * w.r, drho, atol=1e-15)
+    assert np.all(leg.t_max * w.r <= w.torque_max)
+
+
+def test_summary_mentions_every_joint_and_cable(leg):
+    text = leg.summary()
+    for name in leg.joint_names + leg.cable_names:
+        assert name in text
