@@ -30,11 +30,9 @@ class ConfigError(MbcdrError, ValueError):
         self.key = key
         self.value = value
         self.reason = reason
-        where = self.file or "<python>"
-        if key:
-            where += f": {key}"
+        where = ": ".join(p for p in (self.file, key) if p)
         shown = "" if value is None else f" (got {value!r})"
-        super().__init__(f"{where}: {reason}{shown}")
+        super().__init__(f"{where}: {reason}{shown}" if where else f"{reason}{shown}")
 
 
 class ModelError(MbcdrError):

@@ -380,7 +380,7 @@ class CableRobot:
         for i in range(1, self.model.njoints):
             bodies = [f.name for f in self.model.frames
                       if f.type == pin.FrameType.BODY and f.parentJoint == i]
-            out[bodies[0] if bodies else self.model.names[i]] = float(
+            out[bodies[-1] if bodies else self.model.names[i]] = float(
                 self.model.inertias[i].mass)
         return out
 
@@ -388,16 +388,16 @@ class CableRobot:
         """A human-readable description: joints, limits, masses, cables, home lengths."""
         lines = [f"robot: {self.urdf_path}", f"joints (n = {self.n_dof}):"]
         for i, nm in enumerate(self.joint_names):
-            lines.append(f"  {nm:<12s} limits [{np.degrees(self.lower[i]):7.1f}, "
+            lines.append(f"  {nm:<16s} limits [{np.degrees(self.lower[i]):7.1f}, "
                          f"{np.degrees(self.upper[i]):7.1f}] deg")
         lines.append("links moved by the joints (mass, with rigidly attached links):")
         for nm, mass in self.link_masses().items():
-            lines.append(f"  {nm:<12s} {mass:7.3f} kg")
+            lines.append(f"  {nm:<16s} {mass:7.3f} kg")
         rho = self.cable_lengths(self.home)
         lines.append(f"cables (m = {self.n_cables}):")
         for j, cab in enumerate(self.config.cables):
             lines.append(
-                f"  {cab.name:<14s} on {cab.attachment.link:<8s} rho(home) = {rho[j]:.4f} m"
+                f"  {cab.name:<14s} on {cab.attachment.link:<14s} rho(home) = {rho[j]:.4f} m"
                 f"  r = {self.winch.r[j] * 1e3:.3f} mm/rad"
                 f"  T in [{cab.t_min:g}, {cab.t_max:g}] N  k = {cab.stiffness:g} N/m")
         return "\n".join(lines)

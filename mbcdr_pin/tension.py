@@ -39,13 +39,15 @@ from scipy.optimize import linprog, lsq_linear
 from mbcdr_pin.exceptions import ConfigError, ModelError
 
 __all__ = [
-    "OBJECTIVES",
     "METHODS",
+    "OBJECTIVES",
     "TensionResult",
     "TensionSolver",
     "closest_admissible",
     "force_closure",
     "nullspace_interval",
+    "tension_margin_lp",
+    "tension_margins",
 ]
 
 #: Objectives of the tension distribution: ``min_norm`` minimises :math:`T^T T`,
@@ -78,7 +80,8 @@ class TensionResult:
         solve_time_s: wall time of the call [s].
         iterations: ProxSuite iterations (0 for the closed form).
         solver: which path produced ``T``: ``"proxsuite"``, ``"closed_form"``, or
-            ``"fallback"`` (the QP answer failed verification and an exact method decided).
+            ``"fallback"`` (an exact method decided, because the QP answer failed
+            verification or W is rank-deficient).
     """
 
     T: np.ndarray
@@ -144,6 +147,12 @@ def _interval(T0, nu, t_min, t_max, slack: float) -> tuple[float, float]:
         if h_j < hi:
             hi = h_j
     return lo, hi
+
+
+def _residual(rows: list, u: list, T: list) -> float:
+    r""":math:`\|W T - U\|` [N·m] from plain lists (W as rows)."""
+    return math.hypot(*[sum(map(operator.mul, row, T)) - ui
+                        for row, ui in zip(rows, u, strict=True)])
 
 
 def _gcross4(c0, c1, c2, c3) -> tuple[float, float, float, float]:
@@ -402,6 +411,20 @@ class TensionSolver:
     previous result (``WARM_START_WITH_PREVIOUS_RESULT``). The answer is checked; when the
     check fails the next QP starts cold and an exact method decides (see module docs).
 
+    Notes (ProxSuite 0.8.0, measured on 3 × 4 instances):
+
+    - ``WARM_START_WITH_PREVIOUS_RESULT`` takes about 2 iterations (≈ 12 µs) between
+      neighbouring instances of a path; ``WARM_START`` with ``solve(x, y, None)`` takes
+      about 8 (≈ 36 µs), because the box multipliers cannot be passed: a z of size
+      n_in + m is refused, and a z of size 0 crashes the interpreter.
+    - ``max_iter`` bounds the *outer* iterations; each runs up to ``max_iter_in`` inner
+      ones (``info.iter`` counts those). With the defaults, about 1500 × 10000.
+    - Infeasibility is often not reported (``MAX_ITER_REACHED``, box violated), and it is
+      falsely reported (``PRIMAL_INFEASIBLE``) on some feasible instances with a nearly
+      singular W. After an infeasible solve the warm start is garbage.
+    - Without the duality-gap test a bound may be left almost active (2e-6 N off).
+    - ``results.x`` is a view into the solver's memory.
+
     Args:
         n: number of joints (rows of W).
         m: number of cables (columns of W), m ≥ n.
@@ -475,6 +498,7 @@ class TensionSolver:
         self._lo_list = lo.tolist()
         self._hi_list = hi.tolist()
         self._c_list = self._c.tolist()
+        self._mid_list = self.t_ref.tolist()
         self._c_is_zero = objective == "min_norm"
 
         # The QP, built once. H and g never change: only A = W and b = U are updated.
@@ -487,15 +511,17 @@ class TensionSolver:
         st.max_iter = int(max_iter)
         st.max_iter_in = int(max_iter_in)
         st.verbose = False
+        # Without a duality-gap test ProxSuite may stop with a bound almost, but not quite,
+        # active (measured: T_j = t_min + 2e-6 N against quadprog, pri/dua residuals 1e-10).
+        st.check_duality_gap = True
+        st.eps_duality_gap_abs = float(eps_abs)
+        st.eps_duality_gap_rel = 0.0
         st.initial_guess = _WARM
         # init() happens at the first solve, with a real W: ProxSuite's preconditioner is
         # computed from the matrix given to init() and kept afterwards, and one computed
         # from a placeholder makes warm starts fail (measured: 27 % of random instances).
         self._initialized = False
         self._cold = True
-        self._T = np.empty(m)          # work buffers of the hot path
-        self._r = np.empty(n)
-        self._d = np.empty(m)
 
     def reset(self) -> None:
         """Drop the warm start: the next solve initialises the QP afresh."""
@@ -537,26 +563,32 @@ class TensionSolver:
             qp.settings.initial_guess = _WARM
             self._cold = False
         results = qp.results
-        iterations = int(results.info.iter)
-        # Never trust the status alone: check the box and W T = U ourselves.
-        x = results.x                                   # a view into ProxSuite's memory
-        d, r, T = self._d, self._r, self._T
-        np.subtract(self.t_min, x, out=d)
-        box_violation = float(d.max())
-        np.subtract(x, self.t_max, out=d)
-        box_violation = max(box_violation, float(d.max()))
-        np.dot(W, x, out=r)
-        np.subtract(r, U, out=r)
+        info = results.info
+        # Never trust the status alone: check the box and W T = U ourselves, in plain
+        # Python floats (at m = 4 that is several times faster than numpy calls).
+        T = results.x.tolist()
+        lo_b, hi_b, mid = self._lo_list, self._hi_list, self._mid_list
+        violation = -math.inf            # largest distance out of the box [N]
+        for j in range(self.m):
+            t = T[j]
+            if t < mid[j]:
+                gap = lo_b[j] - t
+                if gap > 0.0:
+                    T[j] = lo_b[j]
+            else:
+                gap = t - hi_b[j]
+                if gap > 0.0:
+                    T[j] = hi_b[j]
+            if gap > violation:
+                violation = gap
+        u = U.tolist()
+        residual = _residual(W.tolist(), u, T)                   # eq. (20): W T = U
         tol = self.feasibility_tol
-        primal_ok = (box_violation <= tol
-                     and float(np.dot(r, r)) <= (tol * (1.0 + math.sqrt(float(np.dot(U, U))))) ** 2)
-        if primal_ok and results.info.status == _SOLVED:
-            np.clip(x, self.t_min, self.t_max, out=T)
-            np.dot(W, T, out=r)
-            np.subtract(r, U, out=r)                    # eq. (20), corrected: W T = U
-            return TensionResult(T.copy(), "optimal", math.sqrt(float(np.dot(r, r))),
-                                 _margin(T.tolist(), self._lo_list, self._hi_list), 0.0,
-                                 iterations, "proxsuite")
+        primal_ok = violation <= tol and residual <= tol * (1.0 + math.hypot(*u))
+        if primal_ok and info.status == _SOLVED:
+            return TensionResult(np.array(T), "optimal", residual, max(-violation, 0.0),
+                                 0.0, info.iter, "proxsuite")
+        iterations = info.iter
         if not primal_ok:
             self._cold = True          # the QP state is garbage: do not warm start from it
         res = self._closed_form(W, U) if self.m == self.n + 1 else self._exact(W, U)
@@ -590,39 +622,18 @@ class TensionSolver:
         parabola in λ, so clipping its vertex into the interval is exact. Plain Python
         floats: at m = 4 that is several times faster than numpy calls.
         """
-        rows = W.tolist()
-        u = U.tolist()
         if self._fast_3x4:
-            cols = list(zip(*rows, strict=True))
-            nu = _gcross4(*cols)
-            k = 0
-            big = abs(nu[0])
-            for j in (1, 2, 3):
-                if abs(nu[j]) > big:
-                    k, big = j, abs(nu[j])
-            wmax = max(map(abs, rows[0] + rows[1] + rows[2]))
-            if big <= _RANK_TOL * wmax * wmax * wmax:
-                return self._exact(W, U)               # rank-deficient W
-            # Particular solution with T0_k = 0: the null vector nu' of W with column k
-            # replaced by U satisfies W' nu' = 0, so T0 = e_k - nu' / nu_k solves W T0 = U.
-            cols[k] = u
-            inv = -1.0 / nu[k]
-            T0 = [v * inv for v in _gcross4(*cols)]
-            T0[k] = 0.0
-        else:
-            line = _line_svd(W, U)
-            if line is None:
-                return self._exact(W, U)               # rank-deficient W
-            T0 = line[0].tolist()
-            nu = line[1].tolist()
+            return self._closed_form_3x4(W, U)
+        line = _line_svd(W, U)
+        if line is None:
+            return self._exact(W, U)                   # rank-deficient W: not a line
+        T0 = line[0].tolist()
+        nu = line[1].tolist()
         lo_b, hi_b = self._lo_list, self._hi_list
         tol = self.feasibility_tol
         lam_lo, lam_hi = _interval(T0, nu, lo_b, hi_b, tol)
         if lam_lo > lam_hi + tol / max(map(abs, nu)):
-            res = self._result(closest_admissible(W, U, self.t_min, self.t_max), W, U,
-                               "infeasible")
-            res.solver = "closed_form"
-            return res
+            return self._infeasible(W, U)
         # Vertex of the parabola: λ* = ν·(c − T0) / ν·ν.
         nn = 0.0
         nc = 0.0
@@ -638,9 +649,150 @@ class TensionSolver:
             lam = lam_hi
         T = [min(max(t0 + lam * v, a), b)
              for t0, v, a, b in zip(T0, nu, lo_b, hi_b, strict=True)]
-        res2 = 0.0
-        for row, ui in zip(rows, u, strict=True):          # W T − U, for the returned T
-            ri = sum(map(operator.mul, row, T)) - ui
-            res2 += ri * ri
-        return TensionResult(np.array(T), "optimal", math.sqrt(res2),
-                             _margin(T, lo_b, hi_b), 0.0, 0, "closed_form")
+        return TensionResult(np.array(T), "optimal", _residual(W.tolist(), U.tolist(), T),
+                             _margin(T, lo_b, hi_b), 0.0, 0, "closed_form")   # W T − U
+
+    def _infeasible(self, W: np.ndarray, U: np.ndarray) -> TensionResult:
+        """Result of an instance that the closed form proved infeasible."""
+        res = self._result(closest_admissible(W, U, self.t_min, self.t_max), W, U,
+                           "infeasible")
+        res.solver = "closed_form"
+        return res
+
+    def _closed_form_3x4(self, W: np.ndarray, U: np.ndarray) -> TensionResult:
+        """:meth:`_closed_form` unrolled for n = 3, m = 4 (the paper's leg), in Python floats."""
+        (a0, a1, a2, a3), (b0, b1, b2, b3), (d0, d1, d2, d3) = W.tolist()
+        u0, u1, u2 = U.tolist()
+        # Null vector by cofactors, nu_k = (-1)^k det(W without column k), from the
+        # cross products x = c2 × c3 and y = c0 × c1 of the columns c_j of W.
+        x0 = b2 * d3 - d2 * b3
+        x1 = d2 * a3 - a2 * d3
+        x2 = a2 * b3 - b2 * a3
+        y0 = b0 * d1 - d0 * b1
+        y1 = d0 * a1 - a0 * d1
+        y2 = a0 * b1 - b0 * a1
+        n0 = a1 * x0 + b1 * x1 + d1 * x2
+        n1 = -(a0 * x0 + b0 * x1 + d0 * x2)
+        n2 = a3 * y0 + b3 * y1 + d3 * y2
+        n3 = -(a2 * y0 + b2 * y1 + d2 * y2)
+        nn = n0 * n0 + n1 * n1 + n2 * n2 + n3 * n3
+        w2 = (a0 * a0 + a1 * a1 + a2 * a2 + a3 * a3 + b0 * b0 + b1 * b1 + b2 * b2 + b3 * b3
+              + d0 * d0 + d1 * d1 + d2 * d2 + d3 * d3)
+        if nn <= _RANK_TOL * _RANK_TOL * w2 * w2 * w2:
+            return self._exact(W, U)                    # rank-deficient W: not a line
+        # Particular solution with T0_k = 0, k = argmax |nu_k|: the null vector nu' of W
+        # with column k replaced by U satisfies W' nu' = 0, so T0 = e_k - nu'/nu_k.
+        k = 0
+        big = n0 * n0
+        if n1 * n1 > big:
+            k, big = 1, n1 * n1
+        if n2 * n2 > big:
+            k, big = 2, n2 * n2
+        if n3 * n3 > big:
+            k = 3
+        cols = [(a0, b0, d0), (a1, b1, d1), (a2, b2, d2), (a3, b3, d3)]
+        cols[k] = (u0, u1, u2)
+        p0, p1, p2, p3 = _gcross4(*cols)
+        inv = -1.0 / (n0, n1, n2, n3)[k]
+        t0 = 0.0 if k == 0 else p0 * inv
+        t1 = 0.0 if k == 1 else p1 * inv
+        t2 = 0.0 if k == 2 else p2 * inv
+        t3 = 0.0 if k == 3 else p3 * inv
+        l0, l1, l2, l3 = self._lo_list
+        h0, h1, h2, h3 = self._hi_list
+        lam_lo, lam_hi = _interval((t0, t1, t2, t3), (n0, n1, n2, n3), self._lo_list,
+                                   self._hi_list, self.feasibility_tol)
+        if lam_lo > lam_hi + self.feasibility_tol * math.sqrt(4.0 / nn):
+            return self._infeasible(W, U)
+        # Vertex of the parabola ½‖T0 + λν − c‖²: λ* = ν·(c − T0) / ν·ν.
+        if self._c_is_zero:
+            lam = -(n0 * t0 + n1 * t1 + n2 * t2 + n3 * t3) / nn
+        else:
+            c0, c1, c2, c3 = self._c_list
+            lam = (n0 * (c0 - t0) + n1 * (c1 - t1) + n2 * (c2 - t2) + n3 * (c3 - t3)) / nn
+        if lam_lo > lam_hi:
+            lam = 0.5 * (lam_lo + lam_hi)     # an empty interval, but within the tolerance
+        elif lam < lam_lo:
+            lam = lam_lo
+        elif lam > lam_hi:
+            lam = lam_hi
+        t0 += lam * n0
+        t1 += lam * n1
+        t2 += lam * n2
+        t3 += lam * n3
+        t0 = l0 if t0 < l0 else (h0 if t0 > h0 else t0)
+        t1 = l1 if t1 < l1 else (h1 if t1 > h1 else t1)
+        t2 = l2 if t2 < l2 else (h2 if t2 > h2 else t2)
+        t3 = l3 if t3 < l3 else (h3 if t3 > h3 else t3)
+        # eq. (20), corrected: the residual W T − U of the returned T
+        r0 = a0 * t0 + a1 * t1 + a2 * t2 + a3 * t3 - u0
+        r1 = b0 * t0 + b1 * t1 + b2 * t2 + b3 * t3 - u1
+        r2 = d0 * t0 + d1 * t1 + d2 * t2 + d3 * t3 - u2
+        return TensionResult(np.array((t0, t1, t2, t3)), "optimal",
+                             math.sqrt(r0 * r0 + r1 * r1 + r2 * r2),
+                             min(t0 - l0, h0 - t0, t1 - l1, h1 - t1, t2 - l2, h2 - t2,
+                                 t3 - l3, h3 - t3),
+                             0.0, 0, "closed_form")
+
+
+# --------------------------------------------------------------------------------------
+# Tension margin (a property of the layout, not of the objective)
+# --------------------------------------------------------------------------------------
+def tension_margins(W: np.ndarray, U: np.ndarray, t_min: np.ndarray,
+                    t_max: np.ndarray) -> np.ndarray:
+    r"""The tension margin of each sample (K,) [N], exactly; negative if infeasible.
+
+    Args:
+        W: structure matrices (K, n, m), m − n = 1 for the closed form (else an LP per
+            sample, :func:`tension_margin_lp`).
+        U: joint torques (K, n) [N m].
+        t_min, t_max: bounds (m,) [N].
+    """
+    W = np.asarray(W, float)
+    U = np.asarray(U, float)
+    K, n, m = W.shape
+    if m - n != 1:
+        return np.array([tension_margin_lp(W[k], U[k], t_min, t_max) for k in range(K)])
+    # Null vector by cofactors: nu_j = (-1)^j det(W without column j).
+    cols = [np.delete(np.arange(m), j) for j in range(m)]
+    nu = np.stack([(-1) ** j * np.linalg.det(W[:, :, c]) for j, c in enumerate(cols)], axis=1)
+    scale = np.linalg.norm(nu, axis=1)
+    ok = scale > 1e-12 * np.maximum(1.0, np.abs(W).max(axis=(1, 2)) ** n)
+    nu = nu / np.where(ok, scale, 1.0)[:, None]
+    # Minimum-norm particular solution T_p = W^T (W W^T)^-1 U.
+    WWt = W @ W.transpose(0, 2, 1) + (~ok)[:, None, None] * np.eye(n)
+    Tp = np.einsum("knm,kn->km", W, np.linalg.solve(WWt, U[..., None])[..., 0])
+    # Lines delta <= a + b lambda: (T_p + lam nu - t_min) and (t_max - T_p - lam nu).
+    a = np.concatenate([Tp - t_min, t_max - Tp], axis=1)  # (K, 2m)
+    b = np.concatenate([nu, -nu], axis=1)
+    bi, bl = b[:, :, None], b[:, None, :]
+    den = bi - bl
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lam = np.where(np.abs(den) > 1e-15, (a[:, None, :] - a[:, :, None]) / den, 0.0)
+    lam = lam.reshape(K, -1)  # candidate maximisers: crossings of two lines
+    vals = np.min(a[:, None, :] + b[:, None, :] * lam[:, :, None], axis=2)
+    margin = np.max(vals, axis=1)
+    if not np.all(ok):  # rank-deficient W: at most one solution, T_p, if consistent
+        resid = np.linalg.norm(np.einsum("knm,km->kn", W, Tp) - U, axis=1)
+        single = np.min(np.concatenate([Tp - t_min, t_max - Tp], axis=1), axis=1)
+        margin = np.where(ok, margin, np.where(resid < 1e-9 * (1 + np.linalg.norm(U, axis=1)),
+                                               single, -np.inf))
+    return margin
+
+
+def tension_margin_lp(W: np.ndarray, U: np.ndarray, t_min: np.ndarray,
+                      t_max: np.ndarray) -> float:
+    """The tension margin of one sample by a linear program (any m >= n) [N]."""
+    n, m = W.shape
+    # variables (T, delta): maximise delta s.t. W T = U, t_min + delta <= T <= t_max - delta
+    c = np.zeros(m + 1)
+    c[-1] = -1.0
+    A_ub = np.block([[-np.eye(m), np.ones((m, 1))], [np.eye(m), np.ones((m, 1))]])
+    b_ub = np.concatenate([-np.asarray(t_min, float), np.asarray(t_max, float)])
+    A_eq = np.hstack([W, np.zeros((n, 1))])
+    res = linprog(c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=U,
+                  bounds=[(None, None)] * (m + 1), method="highs",
+                  options={"time_limit": 1.0})
+    if res.status == 0:
+        return float(res.x[-1])
+    return -np.inf
