@@ -14,8 +14,9 @@ Usage::
 
     python benchmarks/bench_tension.py [--n-samples 1000] [--repeat 5]
 
-The instances come from :func:`instances`, a smooth seeded path of realistic 3 × 4
-structure matrices; it is meant to be replaced by the leg's gait instances later.
+The instances are the default leg's along one default gait cycle at 1 kHz
+(:func:`leg_instances`); ``--synthetic`` uses a smooth seeded random path instead
+(:func:`instances`). Infeasible instances are made from them by pushing U out of reach.
 """
 
 from __future__ import annotations
@@ -55,6 +56,23 @@ def instances(n_samples: int = 1000, seed: int = 0) -> list[tuple[np.ndarray, np
         t_star = 37.5 + 31.0 * np.sin(phase + shift) ** 3          # [N], touches ~6.5–68.5
         out.append((np.ascontiguousarray(W), W @ t_star))
     return out
+
+
+def leg_instances(dt: float = 1e-3) -> tuple[list[tuple[np.ndarray, np.ndarray]], float, float]:
+    """(W, U) of the default leg along one default gait cycle at 1 kHz, and its bounds.
+
+    U is the inverse dynamics of the reference (eq. 12), W = J_c^T (eq. 16): the
+    instances the controller's feedforward solves.
+    """
+    from mbcdr_pin import CableRobot
+    from mbcdr_pin.resources import default_cables
+    from mbcdr_pin.trajectory import build_reference, default_trajectory
+
+    robot = CableRobot.from_files(None, default_cables())
+    traj = default_trajectory(robot)
+    ref = build_reference(robot, traj, np.arange(0.0, traj.period, dt))
+    insts = [(np.ascontiguousarray(ref.W[k]), ref.U[k].copy()) for k in range(len(ref))]
+    return insts, float(robot.t_min.min()), float(robot.t_max.max())
 
 
 def infeasible_instances(feasible: list[tuple[np.ndarray, np.ndarray]]
@@ -141,11 +159,19 @@ def bench_quadprog(insts, repeat: int) -> list[int] | None:
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n-samples", type=int, default=1000,
-                        help="instances along the path (default 1000)")
+                        help="instances along the synthetic path (default 1000)")
     parser.add_argument("--repeat", type=int, default=5, help="passes over the path")
+    parser.add_argument("--synthetic", action="store_true",
+                        help="a synthetic random path instead of the default leg's gait")
     args = parser.parse_args(argv)
 
-    insts = instances(args.n_samples)
+    global T_MIN, T_MAX
+    if args.synthetic:
+        insts = instances(args.n_samples)
+        source = "synthetic path"
+    else:
+        insts, T_MIN, T_MAX = leg_instances()
+        source = "default leg, default gait cycle at 1 kHz"
     bad = infeasible_instances(insts)
 
     prox = TensionSolver(N_JOINTS, N_CABLES, T_MIN, T_MAX, method="proxsuite")
@@ -179,7 +205,8 @@ def main(argv: list[str] | None = None) -> dict:
 
     prox_us = _median_us(t_prox)
     out = {
-        "n_samples": args.n_samples,
+        "instances": source,
+        "n_samples": len(insts),
         "repeat": args.repeat,
         "proxsuite_warm_us": round(prox_us, 2),
         "proxsuite_warm_p99_us": round(float(np.percentile(t_prox, 99)) / 1e3, 2),

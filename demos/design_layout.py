@@ -6,6 +6,12 @@ cycle, prints the layout and its figures, and with ``--write`` rewrites ``cables
 written layout with the exact tensionability check (``mbcdr check``).
 
     python demos/design_layout.py [--samples 1500] [--seed 0] [--write]
+
+The human model's layout (``urdf/human_left_leg.yaml``) was made with::
+
+    python demos/design_layout.py --cables urdf/human_left_leg.yaml --patients '' \
+        --thigh left_upperleg --shank left_lowerleg \
+        --toe left_foot:0.20,-0.05,0 --heel left_foot:-0.06,-0.05,0 --write
 """
 
 from __future__ import annotations
@@ -21,7 +27,7 @@ import yaml
 from mbcdr_pin import CableRobot
 from mbcdr_pin.check import check_reference
 from mbcdr_pin.config import load_yaml
-from mbcdr_pin.layout import design_layout
+from mbcdr_pin.layout import LayoutBounds, Site, default_sites, design_layout
 from mbcdr_pin.patient import make_patient_urdf
 from mbcdr_pin.resources import default_cables
 from mbcdr_pin.trajectory import build_reference, default_trajectory
@@ -29,14 +35,17 @@ from mbcdr_pin.trajectory import build_reference, default_trajectory
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def layout_yaml(template: dict, result, stats: str) -> str:
-    """cables.yaml text: the template's robot, joints, winch, bounds and cable keys."""
+def layout_yaml(template: dict, comments: list[str], result, stats: str) -> str:
+    """cables.yaml text: the template's comment header, robot, joints, winch, bounds and
+    cable keys, the new anchors and attachments, and the search's figures."""
     first = template["cables"][0]
     cables = []
     for site, anchor, attach in zip(result.sites, result.anchors, result.attachments):
+        attach = {k: ([round(float(x), 4) for x in v] if isinstance(v, list) else
+                      round(v, 4) if isinstance(v, float) else v) for k, v in attach.items()}
         cables.append({
             "name": site.name,
-            "anchor": {"relative_to": "hip",
+            "anchor": {"relative_to": template["joints"][0],
                        "point": [round(float(v), 4) for v in anchor]},
             "attachment": attach,
             "winch": first["winch"], "bounds": first["bounds"], "cable": first["cable"],
@@ -46,12 +55,7 @@ def layout_yaml(template: dict, result, stats: str) -> str:
     for key in ("controller", "simulation"):
         if key in template:
             body[key] = template[key]
-    head = ("# Default cable layout for urdf/lower_limb.urdf, found by demos/design_layout.py\n"
-            "# (the largest worst-case tension margin over the default gait cycle).\n"
-            "# Anchors are relative to the hip joint centre (world axes: x forward, z up),\n"
-            "# attachments are fractions along the thigh and shank (front or back surface)\n"
-            "# and the heel and toe frames of the foot, so the layout scales with the patient.\n"
-            + "".join(f"# {line}\n" for line in stats.splitlines()))
+    head = "".join(comments) + "".join(f"# {line}\n" for line in stats.splitlines())
     return head + yaml.dump(body, Dumper=_Dumper, sort_keys=False, default_flow_style=None,
                             width=100)
 
@@ -70,12 +74,22 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--points", type=int, default=100, help="gait samples per cycle")
     ap.add_argument("--write", action="store_true", help="rewrite cables.yaml")
+    ap.add_argument("--zmin", type=float, default=None,
+                    help="lowest anchor height relative to the hip [m] (default: the floor; "
+                    "-0.78 keeps anchors above the floor for patients down to 1.50 m)")
+    ap.add_argument("--cables", default=None, help="the layout to redesign (default: the "
+                    "shipped cables.yaml); its robot, joints, winch, bounds and cable keys stay")
+    ap.add_argument("--thigh", default="thigh", help="thigh link (default: thigh)")
+    ap.add_argument("--shank", default="shank", help="shank link (default: shank)")
+    ap.add_argument("--toe", default="toe:0,0,0", help="toe site LINK:x,y,z (default toe:0,0,0)")
+    ap.add_argument("--heel", default="heel:0,0,0",
+                    help="heel site LINK:x,y,z (default heel:0,0,0)")
     ap.add_argument("--patients", default="1.50:45:female,1.50:110:male,1.95:45:female,"
                     "1.95:110:male", help="other patients the layout must serve, as "
                     "height:mass:sex,... ('' for the default patient only)")
     args = ap.parse_args()
 
-    path = default_cables()
+    path = Path(args.cables) if args.cables else default_cables()
     robot = CableRobot.from_files(None, path)
     traj = default_trajectory(robot)
     t = np.linspace(0.0, traj.period, args.points, endpoint=False)
@@ -90,10 +104,20 @@ def main() -> None:
         ptraj = default_trajectory(pr)
         patients.append((pr, build_reference(pr, ptraj, t)))
     t0 = time.perf_counter()
-    res = design_layout(robot, ref, patients=patients, samples=args.samples,
-                        refine=args.refine, seed=args.seed, progress=True)
+    def site(name: str, text: str) -> Site:
+        link, xyz = text.split(":")
+        return Site(name, link, "point", point=tuple(float(v) for v in xyz.split(",")))
+
+    patterns = default_sites(args.thigh, args.shank, site("toe", args.toe),
+                             site("heel", args.heel))
+    bounds = LayoutBounds() if args.zmin is None else LayoutBounds(
+        z=(args.zmin, LayoutBounds().z[1]))
+    res = design_layout(robot, ref, patients=patients, patterns=patterns, bounds=bounds,
+                        samples=args.samples, refine=args.refine, seed=args.seed,
+                        progress=True)
     wall = time.perf_counter() - t0
     stats = (f"search: seed {args.seed}, {args.samples} candidates x pattern, "
+             f"anchors at least {bounds.z[0]:+.2f} m from the hip height, "
              f"{res.evaluations} evaluations, {wall:.0f} s; patients: default 1.75:75:male"
              f"{',' if args.patients else ''}{args.patients};\n"
              f"worst-case margin {res.worst_margin:.2f} N, mean margin {res.mean_margin:.2f} N "
@@ -104,13 +128,20 @@ def main() -> None:
         print(f"  {s.name:<12s} anchor (hip +) {np.round(a, 3)}  attachment {att}")
     if args.write:
         template = load_yaml(path)
-        path.write_text(layout_yaml(template, res, stats))
+        comments = []
+        for line in path.read_text().splitlines(keepends=True):
+            if not line.startswith("#"):
+                break
+            if not line.startswith(("# search:", "# worst-case margin")):
+                comments.append(line)
+        path.write_text(layout_yaml(template, comments, res, stats))
         print(f"wrote {path}")
         robot = CableRobot.from_files(None, path)
         traj = default_trajectory(robot)
         fine = build_reference(robot, traj, np.arange(0.0, traj.period, 0.01))
         print(check_reference(robot, fine).table())
-        for pr, _ in patients:
+        for old, _ in patients:
+            pr = CableRobot.from_files(old.urdf_path, path)  # the new layout
             pt = default_trajectory(pr)
             rep = check_reference(pr, build_reference(pr, pt, np.arange(0.0, pt.period, 0.01)))
             print(f"{pr.urdf_path.name}: worst margin {rep.margin.min():.2f} N, "

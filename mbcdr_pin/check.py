@@ -16,12 +16,17 @@ For each sample of a reference, with :math:`U = M\ddot\theta_d + N` (eq. 12) and
   Limbs are capsules built from the URDF's collision geometry (a cylinder is a capsule
   of the same radius and length; a box or a mesh becomes the capsule along its longest
   axis whose radius is its smallest half extent). The cable's own attachment point does
-  not count: on its own link, a cable interferes only if it is still inside that link's
-  capsule one capsule radius away from its attachment (a cable that leaves the limb's
-  surface outward never is; one that runs through its own limb is).
+  not count: on its own link, only the part of the cable farther than one capsule radius
+  from its attachment is tested (a cable that leaves the limb's surface outward never
+  meets its limb again, the capsule being convex; one that runs through its own limb
+  does).
+
+The report also lists the anchors below the floor (:func:`floor_height`: 5 cm below the
+limb's lowest point at home, z = 0 for generated patients), which matters when one layout
+with anchors relative to the hip serves a shorter patient.
 
 A sample passes when it is feasible and free of interference; :attr:`CheckReport.ok`
-is true when every sample passes.
+is true when every sample passes and no anchor is below the floor.
 """
 
 from __future__ import annotations
@@ -34,6 +39,7 @@ import numpy as np
 import pinocchio as pin
 
 from .model import CableRobot
+from .resources import package_dirs
 from .tension import TensionSolver, force_closure, tension_margins
 from .trajectory import Reference
 
@@ -85,12 +91,19 @@ def _capsule_of(obj: pin.GeometryObject) -> Capsule | None:
 
 
 def limb_capsules(robot: CableRobot) -> list[Capsule]:
-    """Capsules of the robot's moving links from the URDF's collision geometry."""
+    """Capsules of the robot's links from the URDF's collision geometry (its visual
+    geometry when it has none, as example-robot-data's human)."""
     full = robot.full_model
-    try:
-        geom = pin.buildGeomFromUrdf(full, str(robot.urdf_path), pin.GeometryType.COLLISION,
-                                     package_dirs=_package_dirs(robot))
-    except Exception:  # no collision geometry that coal can read: no interference check
+    geom = None
+    for kind in (pin.GeometryType.COLLISION, pin.GeometryType.VISUAL):
+        try:
+            geom = pin.buildGeomFromUrdf(full, str(robot.urdf_path), kind,
+                                         package_dirs=package_dirs())
+        except Exception:  # geometry that coal cannot read: try the next kind
+            geom = None
+        if geom is not None and len(geom.geometryObjects):
+            break
+    if geom is None or not len(geom.geometryObjects):
         return []
     if robot.locked_ids:
         _, geom = pin.buildReducedModel(full, geom, robot.locked_ids, robot.q_ref_full)
@@ -100,15 +113,6 @@ def limb_capsules(robot: CableRobot) -> list[Capsule]:
         if cap is not None and cap.radius > 0.0:
             caps.append(cap)
     return caps
-
-
-def _package_dirs(robot: CableRobot) -> list[str]:
-    from .resources import example_robot_data_dir
-
-    try:
-        return [str(example_robot_data_dir().parent.parent)]
-    except Exception:
-        return []
 
 
 def segment_distances(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray,
@@ -135,6 +139,37 @@ def segment_distances(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray,
 
 
 
+#: The floor lies this far below the limb's lowest point at the home posture [m] (the
+#: patient generator puts the heel 5 cm above z = 0 with the leg straight).
+FLOOR_CLEARANCE = 0.05
+
+
+def up_direction(robot: CableRobot) -> np.ndarray:
+    """The unit vector against gravity."""
+    g = np.asarray(robot.model.gravity.linear, float)
+    return -g / np.linalg.norm(g)
+
+
+def floor_height(robot: CableRobot, capsules: list[Capsule]) -> float:
+    """Height of the floor along :func:`up_direction` [m]: :data:`FLOOR_CLEARANCE` below
+    the lowest limb surface at the home posture (z = 0 for generated patients)."""
+    up = up_direction(robot)
+    pin.framesForwardKinematics(robot.model, robot.data, robot.home)
+    oMi = robot.data.oMi
+    if not capsules:
+        return float(robot.data.oMf[robot.model.nframes - 1].translation @ up) - 1.0
+    low = min(min(oMi[c.joint].act(c.p0) @ up, oMi[c.joint].act(c.p1) @ up) - c.radius
+              for c in capsules)
+    return float(low - FLOOR_CLEARANCE)
+
+
+def anchors_below_floor(robot: CableRobot, capsules: list[Capsule]) -> tuple[str, ...]:
+    """The cables whose winch exit point A_j is below the floor."""
+    floor = floor_height(robot, capsules)
+    up = up_direction(robot)
+    return tuple(nm for nm, a in zip(robot.cable_names, robot.anchors) if a @ up < floor)
+
+
 def interference(robot: CableRobot, theta: np.ndarray,
                  capsules: list[Capsule]) -> list[tuple[str, str]]:
     """The (cable, capsule) pairs that interfere at ``theta``."""
@@ -148,12 +183,9 @@ def interference(robot: CableRobot, theta: np.ndarray,
         u = (A - B[j]) / np.linalg.norm(A - B[j])
         own = int(robot._cable_joint[j])
         for cap, w0, w1 in world:
-            if cap.joint == own:
-                probe = B[j] + cap.radius * u
-                d = float(segment_distances(probe, probe, w0, w1))
-                if d < cap.radius - INTERFERENCE_TOL:
-                    hits.append((name, cap.name))
-            elif float(segment_distances(B[j], A, w0, w1)) < cap.radius - INTERFERENCE_TOL:
+            # on its own link, the cable starts one capsule radius away from B_j
+            start = B[j] + cap.radius * u if cap.joint == own else B[j]
+            if float(segment_distances(start, A, w0, w1)) < cap.radius - INTERFERENCE_TOL:
                 hits.append((name, cap.name))
     return hits
 
@@ -171,6 +203,7 @@ class CheckReport:
     tensions: np.ndarray  # (K, m) [N]
     residual: np.ndarray  # least violation of W T = U when infeasible [N m]
     cable_names: tuple[str, ...]
+    below_floor: tuple[str, ...] = ()  # cables whose anchor is below the floor
 
     @property
     def passes(self) -> np.ndarray:
@@ -178,7 +211,7 @@ class CheckReport:
 
     @property
     def ok(self) -> bool:
-        return bool(np.all(self.passes))
+        return bool(np.all(self.passes)) and not self.below_floor
 
     @property
     def worst(self) -> int:
@@ -193,6 +226,7 @@ class CheckReport:
             "feasible_samples": int(np.sum(self.feasible)),
             "force_closure_samples": int(np.sum(self.force_closure)),
             "interference_samples": int(n_int),
+            "anchors_below_floor": list(self.below_floor),
             "ok": self.ok,
             "worst_margin_n": float(np.min(self.margin)),
             "max_condition": float(np.max(self.condition)),
@@ -224,6 +258,8 @@ class CheckReport:
             f"feasible           {s['feasible_samples']}/{s['samples']}",
             f"force closure      {s['force_closure_samples']}/{s['samples']}",
             f"interference       {s['interference_samples']} samples",
+            "anchors            " + ("above the floor" if not self.below_floor else
+                                     "BELOW THE FLOOR: " + ", ".join(self.below_floor)),
             f"worst margin       {s['worst_margin_n']:.2f} N"
             + ("" if s["worst_margin_n"] >= 0 else " (negative: infeasible)"),
             f"max cond(W)        {s['max_condition']:.1f}",
@@ -265,4 +301,5 @@ def check_reference(robot: CableRobot, reference: Reference, *,
         hits.append(tuple(interference(robot, reference.theta[k], capsules)))
     return CheckReport(t=reference.t.copy(), feasible=feasible, margin=margin,
                        force_closure=closure, condition=cond, interference=tuple(hits),
-                       tensions=tensions, residual=residual, cable_names=robot.cable_names)
+                       tensions=tensions, residual=residual, cable_names=robot.cable_names,
+                       below_floor=anchors_below_floor(robot, capsules))

@@ -101,10 +101,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from .simulate import write_outputs
 
     out = Path(args.out)
-    kind = args.controller
-    other = "pd" if kind == "smc" else "smc"
 
-    def run(controller: str):
+    def run(controller: str | None):
         gains = _gains(args) if controller == "smc" else None
         try:
             return run_scenario(args.scenario, cables=args.cables, urdf=args.urdf,
@@ -117,7 +115,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
                     from exc
             raise
 
-    runs = run(kind)
+    runs = run(args.controller)
+    kind = str(runs[0].result.meta.get("controller", {}).get("name", args.controller))
+    other = "pd" if kind == "smc" else "smc"
     compare = run(other) if args.compare else None
     columns = []
     for i, r in enumerate(runs):
@@ -212,8 +212,9 @@ def build_parser() -> argparse.ArgumentParser:
                      "(default: nominal)")
     run.add_argument("--duration", type=float, help="simulated time [s] (default: the "
                      "scenario's)")
-    run.add_argument("--controller", default="smc", choices=("smc", "pd"),
-                     help="sliding-mode (default) or the PD baseline")
+    run.add_argument("--controller", default=None, choices=("smc", "pd"),
+                     help="sliding-mode or the PD baseline (default: the cables file's "
+                     "controller.type, else smc)")
     run.add_argument("--compare", action="store_true",
                      help="also run the other controller and plot both")
     run.add_argument("--switching", choices=("sat", "sign"),

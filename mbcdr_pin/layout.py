@@ -28,7 +28,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.optimize import minimize
 
-from .check import Capsule, limb_capsules, segment_distances
+from .check import Capsule, floor_height, limb_capsules, segment_distances, up_direction
 from .model import CableRobot
 from .tension import tension_margins
 from .trajectory import Reference
@@ -38,8 +38,9 @@ from .trajectory import Reference
 class Site:
     """A place where a cable can attach: a link and how the point is chosen.
 
-    ``kind`` is ``"along"`` (a fraction along the segment, on its front (+x) or back
-    (-x) surface) or ``"frame"`` (the origin of a frame such as ``heel`` or ``toe``).
+    ``kind`` is ``"along"`` (a fraction along the segment, on its front (+x of the link
+    frame) or back (-x) surface) or ``"point"`` (a fixed point in the link frame, such as
+    the origin of the ``heel`` or ``toe`` frame).
     """
 
     name: str
@@ -47,6 +48,7 @@ class Site:
     kind: str
     side: float = 0.0  # +1 front, -1 back (kind "along")
     along_range: tuple[float, float] = (0.2, 0.85)
+    point: tuple[float, float, float] = (0.0, 0.0, 0.0)  # kind "point"
 
 
 @dataclass
@@ -146,6 +148,16 @@ class LayoutSearch:
         self.bounds = bounds
         self.kin = _kinematics(robot, reference, sorted({s.link for s in sites}))
         self.hip = robot.frame_position(hip_frame, robot.home)
+        # The sagittal plane's directions: up against gravity, forward where hip flexion
+        # moves the foot; anchors are (forward, up) offsets from the hip.
+        self.up = up_direction(robot)
+        bent = robot.home.copy()
+        bent[0] += 0.1
+        last = robot.joint_names[-1]
+        fwd = robot.frame_position(last, bent) - robot.frame_position(last, robot.home)
+        fwd -= (fwd @ self.up) * self.up
+        self.forward = fwd / np.linalg.norm(fwd)
+        self.floor = floor_height(robot, self.kin.capsules)
         self.m = len(self.sites)
         self.t_min, self.t_max = robot.t_min[:self.m], robot.t_max[:self.m]
         self.evaluations = 0
@@ -156,17 +168,17 @@ class LayoutSearch:
 
     # points ---------------------------------------------------------------------------
     def attachment_local(self, site: Site, along: float) -> np.ndarray:
-        if site.kind == "frame":
-            return np.zeros(3)
+        if site.kind == "point":
+            return np.asarray(site.point, float)
         r = self.standoff[site.link]
         return along * self.kin.distal[site.link] + np.array([site.side * r, 0.0, 0.0])
 
     def attachment_spec(self, site: Site, along: float) -> dict:
-        if site.kind == "frame":
-            return {"link": site.link, "point": [0.0, 0.0, 0.0]}
+        if site.kind == "point":
+            return {"link": site.link, "point": [float(v) for v in site.point]}
         r = self.standoff[site.link]
-        return {"link": site.link, "along": round(float(along), 4),
-                "offset": [round(float(site.side * r), 4), 0.0, 0.0]}
+        return {"link": site.link, "along": float(along),
+                "offset": [float(site.side * r), 0.0, 0.0]}
 
     # evaluation -----------------------------------------------------------------------
     def evaluate(self, anchors_rel: np.ndarray, along: np.ndarray) -> tuple[float, float, int]:
@@ -187,11 +199,8 @@ class LayoutSearch:
             W[:, :, j] = np.einsum("ka,kan->kn", L, self.kin.J[site.link])
             own = self.kin.joint[site.link]
             for c, (w0, w1) in zip(caps, self.kin.cap_world):
-                if c.joint == own:
-                    probe = B + c.radius * u
-                    d = segment_distances(probe, probe, w0, w1)
-                else:
-                    d = segment_distances(B, np.broadcast_to(A, B.shape), w0, w1)
+                start = B + c.radius * u if c.joint == own else B  # as in check.interference
+                d = segment_distances(start, np.broadcast_to(A, B.shape), w0, w1)
                 hits += int(np.sum(d < c.radius - 1e-3))
         margins = tension_margins(W, self.ref.U, self.t_min, self.t_max)
         return float(np.min(margins)), float(np.mean(margins)), hits
@@ -201,9 +210,9 @@ class LayoutSearch:
         bd = self.bounds
         v = 0.0
         for a in anchors_rel:
-            x, z = a[0], a[2]
+            x, z = a @ self.forward, a @ self.up
             v += max(0.0, bd.x[0] - x) + max(0.0, x - bd.x[1])
-            zmin = max(bd.z[0], -self.hip[2] + bd.floor_clearance)
+            zmin = max(bd.z[0], self.floor - self.hip @ self.up + bd.floor_clearance)
             v += max(0.0, zmin - z) + max(0.0, z - bd.z[1])
             if z > -0.1:  # beside the trunk and pelvis
                 v += max(0.0, bd.trunk_half_depth - abs(x))
@@ -262,36 +271,54 @@ class MultiSearch:
         return self.searches[0].attachment_spec(site, along)
 
     @property
-    def hip(self) -> np.ndarray:
-        return self.searches[0].hip
+    def forward(self) -> np.ndarray:
+        return self.searches[0].forward
+
+    @property
+    def up(self) -> np.ndarray:
+        return self.searches[0].up
 
 
-def default_sites() -> list[tuple[Site, ...]]:
+def default_sites(thigh: str = "thigh", shank: str = "shank",
+                  toe: Site = Site("toe", "toe", "point"),
+                  heel: Site = Site("heel", "heel", "point")) -> list[tuple[Site, ...]]:
     """Site patterns tried by :func:`design_layout` for a thigh-shank-foot leg.
 
     Two cables on the foot (toe and heel) give the ankle both signs, and two on the
     thigh or shank (front and back) give the knee and the hip both signs.
+
+    Args:
+        thigh, shank: the link names of the two long segments.
+        toe, heel: the foot's two sites (default: the ``toe`` and ``heel`` frames of
+            the patient generator's URDF).
     """
     patterns = []
     for (l0, l1), (s0, s1) in itertools.product(
-            [("thigh", "shank"), ("shank", "shank"), ("thigh", "thigh")],
+            [(thigh, shank), (shank, shank), (thigh, thigh)],
             [(1.0, -1.0), (-1.0, 1.0), (1.0, 1.0), (-1.0, -1.0)]):
         if l0 == l1 and s0 == s1:
             continue
-        name0 = f"{l0}_{'front' if s0 > 0 else 'back'}"
-        name1 = f"{l1}_{'front' if s1 > 0 else 'back'}"
+        name0 = f"{_short(l0)}_{'front' if s0 > 0 else 'back'}"
+        name1 = f"{_short(l1)}_{'front' if s1 > 0 else 'back'}"
         if name0 == name1:
             continue
         patterns.append((Site(name0, l0, "along", s0), Site(name1, l1, "along", s1),
-                         Site("toe", "toe", "frame"), Site("heel", "heel", "frame")))
+                         toe, heel))
     return patterns
+
+
+def _short(link: str) -> str:
+    for word in ("thigh", "shank", "upperleg", "lowerleg"):
+        if word in link:
+            return {"upperleg": "thigh", "lowerleg": "shank"}.get(word, word)
+    return link
 
 
 def design_layout(robot: CableRobot, reference: Reference, *,
                   patients: Sequence[tuple[CableRobot, Reference]] = (),
                   patterns: Sequence[Sequence[Site]] | None = None,
                   bounds: LayoutBounds = LayoutBounds(), samples: int = 1500,
-                  refine: int = 3, seed: int = 0, hip_frame: str = "hip",
+                  refine: int = 3, seed: int = 0, hip_frame: str | None = None,
                   progress: bool = False) -> LayoutResult:
     """Search the layout with the largest worst-case tension margin over the reference.
 
@@ -308,6 +335,7 @@ def design_layout(robot: CableRobot, reference: Reference, *,
         seed: the random seed (the search is deterministic for a given seed).
     """
     rng = np.random.default_rng(seed)
+    hip_frame = robot.joint_names[0] if hip_frame is None else hip_frame
     patterns = list(patterns) if patterns is not None else default_sites()
     best: list[tuple[float, int, np.ndarray]] = []
     searches = []
@@ -349,23 +377,22 @@ def design_layout(robot: CableRobot, reference: Reference, *,
 def _random_candidate(rng: np.random.Generator, search: MultiSearch, m: int) -> np.ndarray:
     """Anchors drawn uniformly in the allowed region (rejection sampling, per anchor)."""
     bd = search.bounds
-    zlo = max([bd.z[0]] + [-s.hip[2] + bd.floor_clearance for s in search.searches])
+    zlo = max([bd.z[0]] + [s.floor - s.hip @ s.up + bd.floor_clearance
+                           for s in search.searches])
     ax, az = np.zeros(m), np.zeros(m)
     for j in range(m):
         for _ in range(200):
-            a = np.array([rng.uniform(*bd.x), 0.0, rng.uniform(zlo, bd.z[1])])
-            if search.anchor_violation(a[None, :]) == 0.0:
+            x, z = rng.uniform(*bd.x), rng.uniform(zlo, bd.z[1])
+            if search.anchor_violation((x * search.forward + z * search.up)[None, :]) == 0.0:
                 break
-        ax[j], az[j] = a[0], a[2]
+        ax[j], az[j] = x, z
     al = np.array([rng.uniform(*s.along_range) for s in search.sites])
     return np.concatenate([ax, az, al])
 
 
 def _unpack(x: np.ndarray, search: MultiSearch) -> tuple[np.ndarray, np.ndarray]:
     m = search.m
-    anchors = np.zeros((m, 3))
-    anchors[:, 0] = x[:m]
-    anchors[:, 2] = x[m:2 * m]
+    anchors = np.outer(x[:m], search.forward) + np.outer(x[m:2 * m], search.up)
     along = np.array([np.clip(a, *s.along_range) if s.kind == "along" else np.nan
                       for a, s in zip(x[2 * m:], search.sites)])
     return anchors, along

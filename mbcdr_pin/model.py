@@ -193,6 +193,9 @@ class CableRobot:
                                 B=self._x[:-1].reshape(m, 3), M=self.data.M,
                                 N=self.data.nle)
         self._iu = np.triu_indices(n, 1)
+        # data.J (6 x n, updated in place); eigenpy hands a 1-D view when n = 1
+        J = self.data.J
+        self._J = J if J.ndim == 2 else J.reshape(6, 1)
 
         rho0 = self.cable_lengths(home)
         self.winch = WinchModel.from_cables(config.cables, rho0)
@@ -269,7 +272,7 @@ class CableRobot:
         np.divide(self._mask, rho[:, None], out=self._scale)
         # eqs. (13)-(17): (J_c)_jk = u_j . v_k + (B_j x u_j) . w_k for the joints k that
         # support cable j's link, with u_j = (A_j - B_j) / rho_j
-        np.matmul(L, data.J, out=st.J_c)
+        np.matmul(L, self._J, out=st.J_c)
         np.multiply(st.J_c, self._scale, out=st.J_c)
         return st
 

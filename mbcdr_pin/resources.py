@@ -75,3 +75,15 @@ def resolve_robot_path(spec: str, base: Path) -> Path:
         return example_robot_data_path(spec[len(ERD_PREFIX):])
     path = Path(spec)
     return path if path.is_absolute() else (base / path)
+
+
+def package_dirs() -> list[str]:
+    """Directories against which ``package://`` mesh paths are resolved.
+
+    example-robot-data's URDFs name meshes ``package://example-robot-data/robots/...``;
+    the directory that holds ``example-robot-data`` resolves them.
+    """
+    try:
+        return [str(example_robot_data_dir().parent.parent)]
+    except ConfigError:
+        return []

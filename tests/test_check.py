@@ -115,7 +115,7 @@ def test_layout_search_structure_matrix_equals_the_robot(leg, gait):
     _, ref = gait
     sub = build_reference(leg, gait[0], ref.t[::25])
     sites = [Site("a", "thigh", "along", 1.0), Site("b", "shank", "along", -1.0),
-             Site("t", "toe", "frame"), Site("h", "heel", "frame")]
+             Site("t", "toe", "point"), Site("h", "heel", "point")]
     search = LayoutSearch(leg, sub, sites)
     anchors = leg.anchors - search.hip
     along = np.array([0.5, 0.5, np.nan, np.nan])

@@ -136,12 +136,13 @@ def test_yaml_syntax_error(tmp_path):
         load_config(p)
 
 
-def test_yaml_12_floats(tmp_path, raw):
-    # PyYAML alone reads 5.0e4 as a string; our loader reads it as a number.
-    text = default_cables().read_text()
-    assert "e4" in text or "e-4" in text
-    cfg = load_config(default_cables())
-    assert isinstance(cfg.cables[0].stiffness, float)
+def test_yaml_12_floats(tmp_path):
+    # PyYAML alone reads 5.0e4 and 1.0e-3 as strings (YAML 1.1); our loader reads numbers.
+    p = tmp_path / "floats.yaml"
+    p.write_text("a: 5.0e4\nb: 1.0e-3\nc: 5e4\nd: -2.5E+2\ne: version\n")
+    assert yaml.safe_load(p.read_text())["a"] == "5.0e4"
+    data = load_yaml(p)
+    assert data == {"a": 5.0e4, "b": 1.0e-3, "c": 5e4, "d": -250.0, "e": "version"}
 
 
 def test_along_attachment_equals_absolute_point(tmp_path, raw):

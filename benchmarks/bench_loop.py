@@ -1,0 +1,89 @@
+"""The closed loop's hot paths on the default leg: controller tick, plant step, real time.
+
+Prints one JSON object:
+
+* ``controller_tick_us_median``: one SMC tick (reference lookup, tension solve, law),
+  median over repeated calls along the default gait [us]; target <= 25.
+* ``controller_tick_us_median_in_loop``: the same, timed inside the nominal run.
+* ``plant_step_us`` (one velocity-Verlet step, one derivative) and
+  ``plant_derivative_us`` [us].
+* ``realtime_factor_nominal``: simulated seconds per wall second of the ``nominal``
+  scenario's loop (7.5 s of gait, controller at 1 kHz, plant at 0.5 ms, encoders and
+  recording included); target >= 10. ``nominal_wall_s_total`` adds the set-up (the
+  reference and the tension plan).
+
+Machines are shared and noisy: compare ratios from one run.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _timing import median_us  # noqa: E402
+
+from mbcdr_pin import CableRobot  # noqa: E402
+from mbcdr_pin.control import SlidingModeController  # noqa: E402
+from mbcdr_pin.plant import Plant  # noqa: E402
+from mbcdr_pin.resources import default_cables  # noqa: E402
+from mbcdr_pin.scenarios import run_scenario  # noqa: E402
+from mbcdr_pin.sensors import DEFAULT_CUTOFF_HZ  # noqa: E402
+from mbcdr_pin.trajectory import build_reference, default_trajectory  # noqa: E402
+
+DT = 1e-3
+
+
+def main() -> None:
+    robot = CableRobot.from_files(None, default_cables())
+    traj = default_trajectory(robot)
+    K = int(round(traj.period / DT))
+    ref = build_reference(robot, traj, np.arange(K) * DT)
+    ctrl = SlidingModeController(robot, ref)
+    ctrl.match_rate_filter(DT, DEFAULT_CUTOFF_HZ)
+    ctrl.reset()
+    q = np.ascontiguousarray(ref.q + 1e-3)
+    dq = np.ascontiguousarray(ref.dq)
+    k_now = [0]
+
+    def tick() -> None:
+        k = k_now[0] = (k_now[0] + 1) % K
+        ctrl.tick(k, k * DT, q[k], dq[k])
+
+    tick_us = median_us(tick, number=2000)
+
+    plant = Plant(robot)
+    q0, dq0, T0 = ctrl.desired(0)
+    plant.reset(plant.pack(ref.theta[0], ref.dtheta[0], q0, dq0), tau=-plant.r * T0)
+    step_us = median_us(plant.step, number=200, repeat=5)
+    P, V, A = plant.z[:plant._np], plant.z[plant._np:], plant._acc
+    deriv_us = median_us(lambda: plant._accel(P, V, 0.0, A), number=1000)
+
+    t0 = time.perf_counter()
+    (run,) = run_scenario("nominal", robot=robot)
+    total = time.perf_counter() - t0
+    result = {
+        "robot": "default leg (3 DOF, 4 cables), default gait 2.5 s",
+        "controller_tick_us_median": tick_us,
+        "controller_tick_us_median_in_loop": run.summary["controller_tick_us_median"],
+        "target_controller_tick_us": 25.0,
+        "plant_step_us": step_us,
+        "plant_derivative_us": deriv_us,
+        "plant": f"{run.result.meta['integrator']}, dt_plant {run.result.meta['dt_plant']} s, "
+                 f"dt_control {run.result.meta['dt_control']} s",
+        "realtime_factor_nominal": run.summary["realtime_factor"],
+        "target_realtime_factor": 10.0,
+        "nominal_simulated_s": run.result.duration,
+        "nominal_wall_s_loop": run.result.meta["wall_time_s"],
+        "nominal_wall_s_total": total,
+    }
+    print(json.dumps({k: (round(v, 3) if isinstance(v, float) else v)
+                      for k, v in result.items()}, indent=1))
+
+
+if __name__ == "__main__":
+    main()

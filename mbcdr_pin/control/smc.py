@@ -1,0 +1,300 @@
+r"""Sliding-mode control in winch-angle space (section 3.2), with the paper's sign errors
+corrected.
+
+Plant (eq. 18 first line, eq. 10 with the sign decision of :mod:`mbcdr_pin.plant`):
+:math:`I_m\ddot q = \tau - f(\dot q) + R T` (the tension unwinds the drum). With
+
+.. math::
+    e = q - q_d, \qquad \dot e = \dot q - \dot q_d, \qquad s = \dot e + \lambda e
+    \qquad \text{(eqs. 21, 23; } q_d, \lambda \in \mathbb{R}^m\text{, PAPER_NOTES item 4)}
+
+eq. (22) reads :math:`\ddot e = I_m^{-1}(\tau - f + RT) - \ddot q_d`. Setting
+:math:`\dot s = \ddot e + \lambda\dot e = 0` (eq. 24) gives the equivalent control
+(eq. 25 corrected, PAPER_NOTES item 5; the tension term has our eq. (10) sign)
+
+.. math:: \tau_{eq} = I_m(\ddot q_d - \lambda\dot e) + f(\dot q) - R T_d
+
+and the reaching law enters with the sign that makes :math:`\dot s = -K\,\mathrm{sw}(s) -
+\beta s` (eqs. 26, 28 and 33 corrected, PAPER_NOTES item 6):
+
+.. math:: \tau = I_m(\ddot q_d - \lambda\dot e - K\,\mathrm{sw}(s) - \beta s) + f(\dot q)
+          - R T_d.
+
+Then :math:`\dot s = -K\,\mathrm{sw}(s) - \beta s + I_m^{-1} R (T - T_d)`, and with
+:math:`V = \tfrac12 s^T s` (eq. 29), :math:`\dot V = -K\|s\|_1 - \beta\|s\|^2` (eq. 31)
+up to the tension mismatch :math:`R(T - T_d)/I_m`, which K and β must dominate.
+
+``switching="sign"`` is eq. (27), :math:`\mathrm{sign}(0) = 0`. ``switching="sat"``
+(default) is the boundary layer :math:`\mathrm{sat}(s/\varphi)` (PAPER_NOTES item 8): in
+a loop sampled every :math:`\Delta t`, one tick of :math:`-K\,\mathrm{sign}(s)` moves s
+by about :math:`K\Delta t`, so a layer thinner than that chatters between its edges. The
+default :math:`\varphi = 1.5 K \Delta t`.
+
+``law="paper"`` keeps the printed signs of eqs. (25) and (28),
+:math:`\tau = I_m(\ddot q_d + \lambda\dot e + K\,\mathrm{sw}(s) + \beta s) + f - R T_d`,
+for the regression test only: it gives :math:`\dot s = 2\lambda\dot e + K\,\mathrm{sw}(s)
++ \beta s`, which drives s away from zero (``tests/test_control.py``). (The sign of the
+tension term is the subject of the eq. (10) decision, tested by the plant's energy test.)
+
+Default gains (:func:`default_smc_gains`, every winch alike), chosen by measurement
+(sweeps of the ``convergence``, ``nominal``, ``mass-mismatch``, ``disturbance`` and
+``noise`` scenarios on tensionable layouts of the default leg):
+
+* :math:`\lambda` = 40 1/s: on the surface e decays with a 25 ms time constant. A
+  faster surface does not converge sooner: the winch error cannot fall below 1e-3 rad
+  (25 µm of cable) before the leg itself is on its reference, because the cable
+  stretch couples them, and the leg (2.6 kg m² about the hip) moves only as fast as
+  the cable tensions allow. With λ = 60 the ``convergence`` case took 0.30 s, with
+  λ = 100-150 the winches outran the leg, cables went slack in the transient and it
+  took 0.43-0.56 s; λ = 40 takes 0.22 s, λ = 30 is slower again on ``nominal``.
+* K = 4000 rad/s² (:math:`I_m K` = 2 N m, 80 N of cable tension through the drum):
+  the switching term must dominate the tension mismatch :math:`R(T - T_d)/I_m`
+  (50 rad/s² per newton at the default winch). With K = 500 a mismatch of 85 N
+  dragged the winches off (measured divergence).
+* :math:`\varphi` = 6 rad/s (= 1.5 K Δt at 1 kHz): in a loop sampled every Δt one tick
+  of :math:`-K\,\mathrm{sign}(s)` moves s by about K Δt, so a layer thinner than that
+  chatters between its edges. Inside the layer :math:`\dot s = -(K/\varphi + \beta)s`:
+  a 677 1/s pole, 0.68 per tick, inside the sampled loop's stability limit (2 per tick)
+  with room for the rate filter's lag.
+* β = 10 1/s (the paper asks β > 0; a larger β speeds the reaching little and adds
+  chattering).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import ConfigError
+from ..model import CableRobot
+from ..plant import COULOMB_VELOCITY
+from ..tension import TensionSolver
+from .base import Controller
+
+__all__ = ["default_smc_gains", "SMCGains", "SlidingModeController"]
+
+SWITCHING = ("sat", "sign")
+LAWS = ("corrected", "paper")
+
+
+def _gain_vector(value: Any, m: int | None, key: str, file, *, positive: bool) -> np.ndarray:
+    """A scalar (broadcast) or a list of m numbers, all finite and > 0 (or >= 0)."""
+    if isinstance(value, bool):
+        raise ConfigError("expected a number or a list of numbers", file=file, key=key,
+                          value=value)
+    scalar = isinstance(value, (int, float, np.integer, np.floating))
+    if scalar:
+        arr = np.array([float(value)])
+    elif isinstance(value, (Sequence, np.ndarray)) and not isinstance(value, str):
+        items = list(value)
+        if m is not None and len(items) != m:
+            raise ConfigError(f"expected {m} numbers (one per winch) or one number, got "
+                              f"{len(items)}", file=file, key=key, value=list(items))
+        if not items:
+            raise ConfigError("expected at least one number", file=file, key=key, value=[])
+        for i, v in enumerate(items):
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+                raise ConfigError("expected a number", file=file, key=f"{key}[{i}]", value=v)
+        arr = np.array(items, dtype=float)
+    else:
+        raise ConfigError("expected a number or a list of numbers", file=file, key=key,
+                          value=value)
+    for i, v in enumerate(arr):
+        if not math.isfinite(v) or (v <= 0.0 if positive else v < 0.0):
+            raise ConfigError("must be > 0" if positive else "must be >= 0", file=file,
+                              key=key if scalar else f"{key}[{i}]", value=float(v))
+    if scalar and m is not None:
+        arr = np.full(m, arr[0])
+    return arr
+
+
+@dataclass(frozen=True)
+class SMCGains:
+    r"""Sliding-mode gains, one value per winch (size m).
+
+    Attributes:
+        lam: :math:`\lambda` [1/s], slope of the sliding surface (> 0).
+        K: switching gain [rad/s²] (> 0).
+        beta: linear reaching gain :math:`\beta` [1/s] (>= 0).
+        phi: boundary-layer width :math:`\varphi` [rad/s] (> 0; unused by ``sign``).
+    """
+
+    lam: np.ndarray
+    K: np.ndarray
+    beta: np.ndarray
+    phi: np.ndarray
+
+    #: YAML keys of the ``controller:`` section and the attribute each one sets.
+    KEYS = {"lambda": "lam", "K": "K", "beta": "beta", "phi": "phi"}
+
+    @classmethod
+    def uniform(cls, m: int, *, lam: float = 40.0, K: float = 4000.0, beta: float = 10.0,
+                phi: float = 6.0) -> SMCGains:
+        """The same gains on every winch."""
+        return cls(np.full(m, float(lam)), np.full(m, float(K)), np.full(m, float(beta)),
+                   np.full(m, float(phi)))
+
+    @classmethod
+    def from_mapping(cls, raw: Mapping[str, Any] | None, *, m: int | None = None,
+                     file: str | Path | None = None, key: str = "controller",
+                     defaults: SMCGains | None = None,
+                     ignore: Sequence[str] = ()) -> SMCGains:
+        """Validate gains from a mapping such as the YAML ``controller:`` section.
+
+        Keys ``lambda``, ``K``, ``beta``, ``phi``: a number (same on every winch) or a
+        list of m numbers. Missing keys keep ``defaults`` (default
+        :func:`default_smc_gains` for m winches).
+
+        Args:
+            raw: the mapping (``None``: the defaults).
+            m: the number of winches; lists of another length are an error.
+            file: the YAML file, for error messages.
+            key: the key path of the mapping (errors name ``controller.lambda``...).
+            defaults: gains for the missing keys.
+            ignore: other keys allowed in the mapping (read by someone else).
+
+        Raises:
+            ConfigError: naming e.g. ``controller.lambda`` for a wrong length, a
+                negative or zero value, or an unknown key.
+        """
+        if raw is None:
+            raw = {}
+        if not isinstance(raw, Mapping):
+            raise ConfigError("expected a mapping", file=file, key=key, value=raw)
+        allowed = set(cls.KEYS) | set(ignore)
+        for k in raw:
+            if k not in allowed:
+                raise ConfigError(f"unknown key '{k}' (allowed: {', '.join(sorted(allowed))})",
+                                  file=file, key=f"{key}.{k}")
+        vals: dict[str, np.ndarray] = {}
+        for yk, attr in cls.KEYS.items():
+            if yk in raw:
+                vals[attr] = _gain_vector(raw[yk], m, f"{key}.{yk}", file,
+                                          positive=(yk != "beta"))
+        sizes = {v.size for v in vals.values() if v.size > 1}
+        if m is None:
+            if len(sizes) > 1:
+                raise ConfigError("gain lists of different lengths", file=file, key=key,
+                                  value={k: len(v) for k, v in vals.items()})
+            m = sizes.pop() if sizes else 1
+        base = defaults if defaults is not None else default_smc_gains(m)
+        if base.lam.size != m:
+            raise ConfigError(f"the default gains have {base.lam.size} entries, not {m}",
+                              key=key)
+        out = {}
+        for attr in ("lam", "K", "beta", "phi"):
+            v = vals.get(attr, getattr(base, attr))
+            out[attr] = np.broadcast_to(v, (m,)).astype(float).copy()
+        return cls(**out)
+
+    def check(self, m: int, key: str = "controller") -> None:
+        """Raise ConfigError unless every gain has m entries."""
+        for yk, attr in self.KEYS.items():
+            v = np.asarray(getattr(self, attr))
+            if v.shape != (m,):
+                raise ConfigError(f"expected {m} values (one per winch), got shape {v.shape}",
+                                  key=f"{key}.{yk}", value=v.tolist())
+
+    def as_dict(self) -> dict[str, list[float]]:
+        """JSON-ready gains, with the YAML key names."""
+        return {yk: np.asarray(getattr(self, attr)).tolist() for yk, attr in self.KEYS.items()}
+
+
+def default_smc_gains(m: int, dt_control: float = 1e-3) -> SMCGains:
+    r"""The default gains for m winches (module docs): λ = 40 1/s, K = 4000 rad/s²,
+    β = 10 1/s, :math:`\varphi = 1.5 K \Delta t` (6 rad/s at 1 kHz)."""
+    K = 4000.0
+    return SMCGains.uniform(m, lam=40.0, K=K, beta=10.0, phi=1.5 * K * dt_control)
+
+
+class SlidingModeController(Controller):
+    """Sliding-mode control of the winch angles (eqs. 21-33, corrected).
+
+    Args:
+        robot: the controller's (nominal) model.
+        reference: the reference sampled at the ticks (:class:`~mbcdr_pin.trajectory.
+            Reference`).
+        gains: :class:`SMCGains` (default :func:`default_smc_gains`).
+        switching: ``"sat"`` (boundary layer, default) or ``"sign"`` (eq. 27).
+        law: ``"corrected"`` (default) or ``"paper"`` (printed signs, for the regression
+            test only).
+        stretch_compensation: q_d from :math:`\\rho_d - T_d/k` (see
+            :mod:`mbcdr_pin.control.base`).
+        tension_solver: the tension solver (default: ``auto``, min norm).
+        coulomb_velocity: v_s of the friction model [rad/s].
+    """
+
+    name = "smc"
+
+    def __init__(self, robot: CableRobot, reference: Any, gains: SMCGains | None = None, *,
+                 switching: str = "sat", law: str = "corrected",
+                 stretch_compensation: bool = True,
+                 tension_solver: TensionSolver | None = None,
+                 coulomb_velocity: float = COULOMB_VELOCITY) -> None:
+        if switching not in SWITCHING:
+            raise ConfigError(f"must be one of {SWITCHING}", key="controller.switching",
+                              value=switching)
+        if law not in LAWS:
+            raise ConfigError(f"must be one of {LAWS}", key="controller.law", value=law)
+        super().__init__(robot, reference, stretch_compensation=stretch_compensation,
+                         tension_solver=tension_solver, coulomb_velocity=coulomb_velocity)
+        m = self.m
+        gains = gains if gains is not None else default_smc_gains(m)
+        gains.check(m)
+        self.gains = gains
+        self.switching = switching
+        self.law = law
+        lam = np.asarray(gains.lam, float)
+        self._lam = lam.copy()
+        self._inv_phi = 1.0 / np.asarray(gains.phi, float)
+        # tau = A @ [ddq_d, de, sw, s, tanh(dq/v_s), dq, T_d]: one product per tick.
+        I = self.inertia
+        sgn = 1.0 if law == "corrected" else -1.0
+        A = np.zeros((m, 7 * m))
+        A[:, 0:m] = np.diag(I)                                  # I ddq_d
+        A[:, m:2 * m] = -sgn * np.diag(I * lam)                 # -/+ I lambda de
+        A[:, 2 * m:3 * m] = -sgn * np.diag(I * gains.K)         # -/+ I K sw(s)
+        A[:, 3 * m:4 * m] = -sgn * np.diag(I * gains.beta)      # -/+ I beta s
+        A[:, 4 * m:5 * m] = np.diag(self.coulomb)               # + F_s tanh(dq / v_s)
+        A[:, 5 * m:6 * m] = np.diag(self.viscous)               # + F_v dq       (eq. 11)
+        A[:, 6 * m:] = -np.diag(self.r)                         # - R T_d
+        self._A = A
+        self._v = np.zeros(7 * m)
+        v = self._v
+        self._v_ddq, self._v_de, self._v_sw = v[:m], v[m:2 * m], v[2 * m:3 * m]
+        self._v_s, self._v_tanh, self._v_dq = v[3 * m:4 * m], v[4 * m:5 * m], v[5 * m:6 * m]
+        self._v_T = v[6 * m:]
+        self.s = self._v_s                    # the recorded s is the law's s
+        self.T_d = self._v_T
+        self.ddq_d = self._v_ddq
+
+    def tick(self, k: int, t: float, q_meas: np.ndarray, dq_est: np.ndarray) -> np.ndarray:
+        """tau = I_m (ddq_d - lambda de - K sw(s) - beta s) + f(dq) - R T_d (eq. 28 corr.)."""
+        self._feedforward(k)                                # T_d, q_d, dq_d, ddq_d
+        e, de, s, sw = self.e, self._v_de, self._v_s, self._v_sw
+        np.subtract(q_meas, self.q_d, out=e)                # eq. (21)
+        np.subtract(dq_est, self.dq_d_est, out=de)
+        np.multiply(e, self._lam, out=s)
+        np.add(s, de, out=s)                                # eq. (23)
+        if self.switching == "sat":
+            np.multiply(s, self._inv_phi, out=sw)
+            np.minimum(sw, 1.0, out=sw)                     # PAPER_NOTES item 8: sat(s/phi)
+            np.maximum(sw, -1.0, out=sw)
+        else:
+            np.sign(s, out=sw)                              # eq. (27), sign(0) = 0
+        th = self._v_tanh                                   # eq. (11), smoothed sign
+        np.multiply(dq_est, self._inv_vs, out=th)
+        np.tanh(th, out=th)
+        np.copyto(self._v_dq, dq_est)
+        return np.matmul(self._A, self._v, out=self.tau)    # eqs. (25), (26), (28), (32)
+
+    def describe(self) -> dict[str, Any]:
+        d = super().describe()
+        d.update({"switching": self.switching, "law": self.law,
+                  "gains": self.gains.as_dict()})
+        return d

@@ -1,0 +1,353 @@
+"""The paper's figures from a :class:`~mbcdr_pin.result.Result`, as PNG files.
+
+:func:`write_figures` writes, with SI units, legends and the joint and cable names of
+``result.meta``:
+
+============================  ===========================================================
+``fig3_foot_path.png``        task-space ankle trajectory (x-z), desired against actual
+``fig4_tensions.png``         cable tensions, planned (T_d) and actual (T), with t_min, t_max
+``fig5_torques.png``          motor torques
+``fig6_winch_tracking.png``   winch angles, desired against actual, one panel per winch
+``fig7_winch_errors.png``     winch-angle errors e = q_meas - q_d
+``joint_tracking.png``        joint angles against their references (not in the paper)
+``joint_errors.png``          joint-angle errors theta - theta_d (not in the paper)
+``controller_comparison.png`` with ``compare``: error norms and torques of two controllers
+============================  ===========================================================
+
+Only the plotted lines are downsampled (:func:`downsample_minmax`, at most
+:data:`MAX_POINTS` points per line, keeping every bucket's minimum and maximum so that
+spikes stay visible); the saved data is untouched. Figures are drawn with Matplotlib's
+object API on the Agg canvas: no pyplot state, no display needed.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+
+from ..exceptions import ResultError
+from ..result import Result
+
+#: Most points drawn per line.
+MAX_POINTS = 2000
+DPI = 120
+FIGURE_NAMES = ("fig3_foot_path", "fig4_tensions", "fig5_torques", "fig6_winch_tracking",
+                "fig7_winch_errors", "joint_tracking", "joint_errors")
+COMPARISON_NAME = "controller_comparison"
+_PLANNED = {"linestyle": "--", "linewidth": 1.2}
+_ACTUAL = {"linestyle": "-", "linewidth": 1.0}
+
+
+def downsample_minmax(x: np.ndarray, y: np.ndarray,
+                      max_points: int = MAX_POINTS) -> tuple[np.ndarray, np.ndarray]:
+    """At most ``max_points`` points of the line (x, y) that keep its extremes.
+
+    The samples are cut into ``(max_points - 2) // 2`` consecutive buckets; each bucket
+    keeps its minimum and its maximum (in their original order), and the first and last
+    samples are kept. A spike of a single sample therefore survives. Lines that are short
+    enough are returned unchanged.
+
+    Args:
+        x: abscissae (N,), e.g. time [s].
+        y: ordinates (N,).
+        max_points: the most points returned (at least 4).
+    """
+    x = np.asarray(x)
+    y = np.asarray(y)
+    if x.shape != y.shape or x.ndim != 1:
+        raise ValueError(f"x and y must be 1-D of the same length, got {x.shape}, {y.shape}")
+    n = y.size
+    if n <= max_points:
+        return x, y
+    n_buckets = max(1, (max(max_points, 4) - 2) // 2)
+    size = -(-n // n_buckets)  # ceil
+    padded = np.empty(n_buckets * size, dtype=float)
+    padded[:n] = y
+    padded[n:] = y[-1]
+    blocks = padded.reshape(n_buckets, size)
+    offsets = np.arange(n_buckets) * size
+    i_min = np.argmin(blocks, axis=1) + offsets
+    i_max = np.argmax(blocks, axis=1) + offsets
+    keep = np.unique(np.concatenate([[0, n - 1], np.minimum(i_min, n - 1),
+                                     np.minimum(i_max, n - 1)]))
+    return x[keep], y[keep]
+
+
+def _line(ax: Axes, x: np.ndarray, y: np.ndarray, **kwargs: object) -> None:
+    xs, ys = downsample_minmax(x, y)
+    ax.plot(xs, ys, **kwargs)
+
+
+def _names(meta: dict, key: str, count: int, prefix: str) -> list[str]:
+    names = list(meta.get(key) or [])
+    return names if len(names) == count else [f"{prefix}{i + 1}" for i in range(count)]
+
+
+def _per_cable(value: object, m: int) -> np.ndarray | None:
+    if value is None:
+        return None
+    try:
+        return np.broadcast_to(np.asarray(value, dtype=float), (m,))
+    except ValueError:
+        return None
+
+
+def _grid(n: int) -> tuple[int, int]:
+    cols = 1 if n == 1 else 2
+    return -(-n // cols), cols
+
+
+def _panels(n: int, title: str, *, height: float = 2.6) -> tuple[Figure, list[Axes]]:
+    rows, cols = _grid(n)
+    fig = Figure(figsize=(10.0, 1.2 + height * rows), layout="constrained")
+    axes = fig.subplots(rows, cols, sharex=True, squeeze=False).ravel().tolist()
+    for ax in axes[n:]:
+        ax.set_visible(False)
+    fig.suptitle(title)
+    return fig, axes[:n]
+
+
+def _finish_time_axes(axes: Sequence[Axes], ylabel: str) -> None:
+    rows = max(1, len(axes))
+    for i, ax in enumerate(axes):
+        ax.grid(True, alpha=0.3)
+        ax.set_ylabel(ylabel)
+        if i >= rows - 2 or rows <= 2:
+            ax.set_xlabel("time t [s]")
+
+
+def _label(meta: dict, fallback: str) -> str:
+    ctrl = meta.get("controller")
+    if isinstance(ctrl, dict):  # the simulator stores the controller's description
+        ctrl = ctrl.get("name")
+    return str(ctrl or fallback)
+
+
+# --------------------------------------------------------------------------------------
+# The figures. Each takes the Result and returns a Figure (or raises KeyError for a
+# missing array).
+# --------------------------------------------------------------------------------------
+def fig_foot_path(result: Result) -> Figure:
+    """Fig. 3: the ankle's path in the sagittal plane, desired against actual."""
+    a = result.arrays
+    fig = Figure(figsize=(7.0, 5.5), layout="constrained")
+    ax = fig.subplots()
+    for key, label, color, style in (("foot", "actual", "C3", _ACTUAL),
+                                     ("foot_d", "desired", "C0", _PLANNED)):
+        p = a[key]
+        _line(ax, p[:, 0], p[:, 2], label=label, color=color, **style)
+    ax.plot(*a["foot"][0, [0, 2]], "o", color="k", markersize=4, label="start")
+    ax.set_xlabel("x (forward) [m]")
+    ax.set_ylabel("z (up) [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    ax.set_title("Foot (ankle centre) trajectory in the sagittal plane")
+    return fig
+
+
+def fig_tensions(result: Result) -> Figure:
+    """Fig. 4: tensions per cable, planned (T_d) and actual (T), with the bounds."""
+    a, meta = result.arrays, result.meta
+    t, T = a["t"], a["T"]
+    m = T.shape[1]
+    names = _names(meta, "cable_names", m, "cable ")
+    t_min = _per_cable(meta.get("t_min"), m)
+    t_max = _per_cable(meta.get("t_max"), m)
+    infeasible = np.asarray(a["status"]) != 0 if "status" in a else None
+    fig, axes = _panels(m, "Cable tensions: planned (tension QP) and actual (plant)")
+    for j, ax in enumerate(axes):
+        if "T_d" in a:
+            _line(ax, t, a["T_d"][:, j], label="planned $T_d$", color="C0", **_PLANNED)
+        _line(ax, t, T[:, j], label="actual $T$", color="C3", **_ACTUAL)
+        if t_min is not None:
+            ax.axhline(t_min[j], color="0.3", linestyle=":", linewidth=1.0,
+                       label=f"$t_{{min}}$ = {t_min[j]:g} N")
+        if t_max is not None:
+            ax.axhline(t_max[j], color="0.3", linestyle="-.", linewidth=1.0,
+                       label=f"$t_{{max}}$ = {t_max[j]:g} N")
+        if infeasible is not None and infeasible.any():
+            ax.fill_between(t, 0, 1, where=infeasible, transform=ax.get_xaxis_transform(),
+                            color="C1", alpha=0.15, linewidth=0, label="QP infeasible")
+        ax.set_title(names[j])
+    _finish_time_axes(axes, "tension [N]")
+    axes[0].legend(loc="best", fontsize="small")
+    return fig
+
+
+def fig_torques(result: Result) -> Figure:
+    """Fig. 5: motor torques (after saturation)."""
+    a, meta = result.arrays, result.meta
+    tau = a["tau"]
+    names = _names(meta, "cable_names", tau.shape[1], "winch ")
+    fig = Figure(figsize=(10.0, 4.5), layout="constrained")
+    ax = fig.subplots()
+    for j in range(tau.shape[1]):
+        _line(ax, a["t"], tau[:, j], label=names[j], **_ACTUAL)
+    limit = meta.get("torque_max")
+    if limit is not None:
+        for v in np.unique(np.atleast_1d(np.asarray(limit, dtype=float))):
+            ax.axhline(v, color="0.3", linestyle=":", linewidth=1.0)
+            ax.axhline(-v, color="0.3", linestyle=":", linewidth=1.0)
+    ax.set_xlabel("time t [s]")
+    ax.set_ylabel(r"motor torque $\tau$ [N m]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(ncols=min(4, tau.shape[1]), fontsize="small")
+    ax.set_title("Winch motor torques")
+    return fig
+
+
+def fig_winch_tracking(result: Result) -> Figure:
+    """Fig. 6: winch angles, desired (q_d) against actual (q), one panel per winch."""
+    a, meta = result.arrays, result.meta
+    q, q_d = a["q"], a["q_d"]
+    m = q.shape[1]
+    names = _names(meta, "cable_names", m, "winch ")
+    fig, axes = _panels(m, "Winch-angle tracking")
+    for j, ax in enumerate(axes):
+        _line(ax, a["t"], q_d[:, j], label="desired $q_d$", color="C0", **_PLANNED)
+        _line(ax, a["t"], q[:, j], label="actual $q$", color="C3", **_ACTUAL)
+        ax.set_title(names[j])
+    _finish_time_axes(axes, "winch angle [rad]")
+    axes[0].legend(fontsize="small")
+    return fig
+
+
+def _winch_errors(a: dict[str, np.ndarray]) -> np.ndarray:
+    if "e" in a:
+        return a["e"]
+    return a["q_meas" if "q_meas" in a else "q"] - a["q_d"]
+
+
+def fig_winch_errors(result: Result) -> Figure:
+    """Fig. 7: winch-angle errors e = q_meas - q_d."""
+    a, meta = result.arrays, result.meta
+    e = _winch_errors(a)
+    names = _names(meta, "cable_names", e.shape[1], "winch ")
+    fig = Figure(figsize=(10.0, 4.5), layout="constrained")
+    ax = fig.subplots()
+    for j in range(e.shape[1]):
+        _line(ax, a["t"], e[:, j], label=names[j], **_ACTUAL)
+    ax.axhline(0.0, color="0.3", linewidth=0.8)
+    ax.set_xlabel("time t [s]")
+    ax.set_ylabel(r"winch-angle error $e = q - q_d$ [rad]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(ncols=min(4, e.shape[1]), fontsize="small")
+    ax.set_title("Winch-angle errors")
+    return fig
+
+
+def fig_joint_tracking(result: Result) -> Figure:
+    """Joint angles against their references, one panel per joint."""
+    a, meta = result.arrays, result.meta
+    th, th_d = a["theta"], a["theta_d"]
+    n = th.shape[1]
+    names = _names(meta, "joint_names", n, "joint ")
+    fig, axes = _panels(n, "Joint tracking")
+    for i, ax in enumerate(axes):
+        _line(ax, a["t"], th_d[:, i], label=r"desired $\theta_d$", color="C0", **_PLANNED)
+        _line(ax, a["t"], th[:, i], label=r"actual $\theta$", color="C3", **_ACTUAL)
+        ax.set_title(names[i])
+    _finish_time_axes(axes, "joint angle [rad]")
+    axes[0].legend(fontsize="small")
+    return fig
+
+
+def fig_joint_errors(result: Result) -> Figure:
+    """Joint-angle errors theta - theta_d."""
+    a, meta = result.arrays, result.meta
+    err = a["theta"] - a["theta_d"]
+    names = _names(meta, "joint_names", err.shape[1], "joint ")
+    fig = Figure(figsize=(10.0, 4.5), layout="constrained")
+    ax = fig.subplots()
+    for i in range(err.shape[1]):
+        _line(ax, a["t"], err[:, i], label=names[i], **_ACTUAL)
+    ax.axhline(0.0, color="0.3", linewidth=0.8)
+    ax.set_xlabel("time t [s]")
+    ax.set_ylabel(r"joint error $\theta - \theta_d$ [rad]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(ncols=min(4, err.shape[1]), fontsize="small")
+    ax.set_title("Joint-angle errors")
+    return fig
+
+
+def fig_controller_comparison(result: Result, compare: Result) -> Figure:
+    r"""Two controllers on one task: :math:`\|\theta - \theta_d\|` and :math:`\|\tau\|`."""
+    fig = Figure(figsize=(10.0, 7.0), layout="constrained")
+    ax_err, ax_tau = fig.subplots(2, 1, sharex=True)
+    labels = [_label(result.meta, "controller A"), _label(compare.meta, "controller B")]
+    if labels[0] == labels[1]:
+        labels = [f"{labels[0]} (1)", f"{labels[1]} (2)"]
+    for res, label, color in ((result, labels[0], "C3"), (compare, labels[1], "C0")):
+        a = res.arrays
+        t = a["t"]
+        err = np.linalg.norm(a["theta"] - a["theta_d"], axis=1)
+        rms = float(np.sqrt(np.mean(err**2)))
+        _line(ax_err, t, err, color=color, label=f"{label} (RMS {rms:.3g} rad)", **_ACTUAL)
+        tau = np.linalg.norm(a["tau"], axis=1)
+        _line(ax_tau, t, tau, color=color, label=f"{label} (peak {tau.max():.3g} N m)",
+              **_ACTUAL)
+    ax_err.set_ylabel(r"$\|\theta - \theta_d\|$ [rad]")
+    ax_err.set_title("Joint tracking error norm")
+    ax_tau.set_ylabel(r"$\|\tau\|$ [N m]")
+    ax_tau.set_xlabel("time t [s]")
+    ax_tau.set_title("Motor torque norm")
+    for ax in (ax_err, ax_tau):
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize="small")
+    fig.suptitle("Controller comparison")
+    return fig
+
+
+_FIGURES: dict[str, Callable[[Result], Figure]] = {
+    "fig3_foot_path": fig_foot_path,
+    "fig4_tensions": fig_tensions,
+    "fig5_torques": fig_torques,
+    "fig6_winch_tracking": fig_winch_tracking,
+    "fig7_winch_errors": fig_winch_errors,
+    "joint_tracking": fig_joint_tracking,
+    "joint_errors": fig_joint_errors,
+}
+
+
+def write_figures(result: Result | str | Path, out_dir: str | Path, *,
+                  compare: Result | str | Path | None = None) -> list[Path]:
+    """Write the figures of ``result`` as PNG files in ``out_dir`` (created).
+
+    Args:
+        result: a Result, or the path of a saved one.
+        out_dir: the folder, for example ``out/figures``.
+        compare: another controller's Result on the same task (e.g. the PD baseline);
+            adds ``controller_comparison.png``.
+
+    Returns:
+        The files written, in the order of :data:`FIGURE_NAMES` (then the comparison).
+        A figure whose arrays the Result lacks is skipped with a warning.
+    """
+    result = result if isinstance(result, Result) else Result.load(result)
+    if compare is not None and not isinstance(compare, Result):
+        compare = Result.load(compare)
+    if "t" not in result.arrays:
+        raise ResultError("the figures need the time array 't'")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    jobs: list[tuple[str, Callable[[], Figure]]] = [
+        (name, (lambda f=f: f(result))) for name, f in _FIGURES.items()]
+    if compare is not None:
+        jobs.append((COMPARISON_NAME, lambda: fig_controller_comparison(result, compare)))
+    written = []
+    for name, make in jobs:
+        try:
+            fig = make()
+        except KeyError as exc:
+            warnings.warn(f"{name}.png skipped: the result has no array {exc}", stacklevel=2)
+            continue
+        path = out / f"{name}.png"
+        fig.savefig(path, dpi=DPI)
+        written.append(path)
+    return written
