@@ -3,20 +3,20 @@
 # Anchors are relative to the hip joint centre (world axes: x forward, z up),
 # attachments are fractions along the thigh and shank (front or back surface)
 # and the heel and toe frames of the foot, so the layout scales with the patient.
-# search: seed 0, 1500 candidates x pattern, 18732 evaluations, 84 s; patients: default 1.75:75:male;
-# worst-case margin 48.75 N, mean margin 65.11 N over 100 samples of the gait cycle; interference: 0
+# search: seed 0, 1500 candidates x pattern, anchors at least -0.78 m from the hip height, 18411 evaluations, 90 s; patients: default 1.75:75:male;
+# worst-case margin 48.82 N, mean margin 65.71 N over 100 samples of the gait cycle, worst patient; interference: 0
 robot: urdf/lower_limb.urdf
 gravity: [0.0, 0.0, -9.81]
 joints: [hip, knee, ankle]
 cables:
-- name: shank_back
+- name: thigh_back
   anchor:
     relative_to: hip
-    point: [-0.6837, 0.0, -0.9289]
+    point: [-1.2, -0.0, 0.1496]
   attachment:
-    link: shank
-    along: 0.2
-    offset: [-0.0566, 0.0, 0.0]
+    link: thigh
+    along: 0.8484
+    offset: [-0.0971, 0.0, 0.0]
   winch: {drum_radius: 0.025, pitch: 0.0025, ratio: 1.0, inertia: 0.0005, coulomb: 0.02, viscous: 0.001,
     torque_max: 10.0}
   bounds: {t_min: 10.0, t_max: 300.0}
@@ -24,10 +24,10 @@ cables:
 - name: shank_front
   anchor:
     relative_to: hip
-    point: [1.2, 0.0, -0.0902]
+    point: [1.1961, 0.0, -0.7134]
   attachment:
     link: shank
-    along: 0.6371
+    along: 0.6506
     offset: [0.0566, 0.0, 0.0]
   winch: {drum_radius: 0.025, pitch: 0.0025, ratio: 1.0, inertia: 0.0005, coulomb: 0.02, viscous: 0.001,
     torque_max: 10.0}
@@ -36,7 +36,7 @@ cables:
 - name: toe
   anchor:
     relative_to: hip
-    point: [0.6021, 0.0, -0.5343]
+    point: [0.5431, 0.0, -0.5089]
   attachment:
     link: toe
     point: [0.0, 0.0, 0.0]
@@ -47,7 +47,7 @@ cables:
 - name: heel
   anchor:
     relative_to: hip
-    point: [-0.318, 0.0, -0.3142]
+    point: [-0.3015, 0.0, -0.4624]
   attachment:
     link: heel
     point: [0.0, 0.0, 0.0]

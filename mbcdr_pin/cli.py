@@ -103,7 +103,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     out = Path(args.out)
 
     def run(controller: str | None):
-        gains = _gains(args) if controller == "smc" else None
+        gains = _gains(args) if controller != "pd" else None
         try:
             return run_scenario(args.scenario, cables=args.cables, urdf=args.urdf,
                                 trajectory=args.trajectory, duration=args.duration,

@@ -138,6 +138,24 @@ class RobotConfig:
 # --------------------------------------------------------------------------------------
 # Validation helpers
 # --------------------------------------------------------------------------------------
+def check_mapping(raw: Any, allowed: Sequence[str], *, file: Path | str | None = None,
+                  key: str = "") -> Mapping[str, Any]:
+    """``raw`` as a mapping whose keys are all in ``allowed`` (``None`` is empty).
+
+    Raises:
+        ConfigError: not a mapping, or an unknown key (a typo is never ignored), naming
+            the file and the key path.
+    """
+    raw = {} if raw is None else raw
+    if not isinstance(raw, Mapping):
+        raise ConfigError("expected a mapping", file=file, key=key, value=raw)
+    for k in raw:
+        if k not in allowed:
+            raise ConfigError(f"unknown key '{k}' (allowed: {', '.join(sorted(allowed))})",
+                              file=file, key=f"{key}.{k}" if key else str(k))
+    return raw
+
+
 class _Reader:
     """Validates raw YAML values, raising ConfigError that names file and key."""
 
@@ -154,12 +172,7 @@ class _Reader:
         for k in required:
             if k not in value:
                 raise self.fail(f"missing key '{k}'", f"{key}.{k}" if key else k)
-        allowed = set(required) | set(optional)
-        for k in value:
-            if k not in allowed:
-                raise self.fail(f"unknown key '{k}' (allowed: {', '.join(sorted(allowed))})",
-                                f"{key}.{k}" if key else str(k))
-        return value
+        return check_mapping(value, (*required, *optional), file=self.file, key=key)
 
     def number(self, value: Any, key: str, *, positive: bool = False,
                nonnegative: bool = False) -> float:

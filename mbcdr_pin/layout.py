@@ -223,14 +223,6 @@ class LayoutSearch:
                 v += max(0.0, c.radius + bd.limb_clearance - d)
         return v
 
-    def score(self, anchors_rel: np.ndarray, along: np.ndarray) -> float:
-        """To maximise: worst margin, a little of the mean, minus penalties."""
-        worst, mean, hits = self.evaluate(anchors_rel, along)
-        pen = 200.0 * self.anchor_violation(anchors_rel) + 5.0 * hits
-        if not np.isfinite(worst):
-            worst = -1e3
-        return worst + 0.05 * mean - pen
-
 
 class MultiSearch:
     """One layout evaluated on several patients: the worst over all of them counts."""
@@ -261,6 +253,7 @@ class MultiSearch:
         return sum(s.anchor_violation(anchors_rel) for s in self.searches)
 
     def score(self, anchors_rel: np.ndarray, along: np.ndarray) -> float:
+        """To maximise: the worst margin, a little of the mean, minus penalties."""
         worst, mean, hits = self.evaluate(anchors_rel, along)
         pen = 200.0 * self.anchor_violation(anchors_rel) + 5.0 * hits
         if not np.isfinite(worst):

@@ -155,7 +155,8 @@ def write_csv(rows: Sequence[dict[str, Any]], path: str | Path) -> Path:
         w = csv.DictWriter(fh, fieldnames=COLUMNS)
         w.writeheader()
         for r in rows:
-            w.writerow({k: ("" if isinstance(v, float) and math.isnan(v) else v)
+            w.writerow({k: ("" if isinstance(v, float) and math.isnan(v) else
+                            float(f"{v:.6g}") if isinstance(v, float) else v)
                         for k, v in r.items()})
     return path
 

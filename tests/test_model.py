@@ -35,6 +35,20 @@ def test_single_pendulum_dynamics(pendulum, theta, dtheta):
                                  abs=1e-12)
 
 
+def test_pendulum_two_cables_one_dof():
+    # n = 1 with m = 2: the one-pass Jacobian must still be (m, n)
+    p2 = robot_from(ROOT / "urdf" / "pendulum.urdf", ["joint"],
+                    [cable("a", [1.0, 0.0, 0.5], "link", [0.0, 0.0, -0.8]),
+                     cable("b", [-1.0, 0.0, 0.5], "link", [0.0, 0.0, -0.8])])
+    d = 0.8
+    for theta in (0.0, 0.5):
+        s, c = math.sin(theta), math.cos(theta)
+        expected = [d * (ax * c + 0.5 * s) / math.hypot(ax - d * s, 0.5 + d * c)
+                    for ax in (1.0, -1.0)]
+        np.testing.assert_allclose(p2.cable_jacobian(np.array([theta]))[:, 0], expected,
+                                   atol=1e-12)
+
+
 @pytest.mark.parametrize("theta", [-1.2, -0.4, 0.0, 0.35, 1.3])
 def test_pendulum_one_cable_analytic(pendulum, theta):
     # B(theta) = d (sin, 0, -cos);  rho^2 = (ax - d s)^2 + (az + d c)^2
@@ -131,6 +145,31 @@ def test_power_balance(leg, rng):
         drho = (leg.cable_lengths(theta + h * dtheta) - leg.cable_lengths(theta - h * dtheta)) \
             / (2 * h)
         assert U @ dtheta == pytest.approx(-(T @ drho), rel=1e-6, abs=1e-8)
+
+
+def test_structure_matrix_is_the_transposed_jacobian(leg, rng):
+    """PAPER_NOTES item 3 (eq. 20 reads J_c T = U): U = J_c^T T = W T, checked against
+    Pinocchio's RNEA with the cable forces T_j u_j applied at B_j as external forces."""
+    import pinocchio as pin
+
+    model, data = leg.model, leg.data
+    zero = np.zeros(leg.n_dof)
+    for theta in random_configs(leg, rng, 10):
+        T = rng.uniform(10.0, 300.0, leg.n_cables)
+        B = leg.attachment_points(theta)
+        u = leg.cable_directions(theta)
+        pin.forwardKinematics(model, data, theta)
+        fext = [pin.Force.Zero() for _ in range(model.njoints)]
+        for j in range(leg.n_cables):
+            i = int(leg._cable_joint[j])
+            R, p = data.oMi[i].rotation, data.oMi[i].translation
+            f = R.T @ (T[j] * u[j])
+            fext[i] += pin.Force(f, np.cross(R.T @ (B[j] - p), f))
+        g = pin.rnea(model, data, theta, zero, zero)
+        U = g - pin.rnea(model, data, theta, zero, zero, fext)
+        W = leg.structure_matrix(theta)
+        assert W.shape == (leg.n_dof, leg.n_cables)
+        np.testing.assert_allclose(W @ T, U, rtol=1e-10, atol=1e-9)
 
 
 def test_one_pass_matches_plain_api(leg, rng):

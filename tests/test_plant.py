@@ -201,6 +201,29 @@ def test_leg_dynamics_is_eq18(pend):
     np.testing.assert_allclose(dx[4:], (p.r * T) / p.inertia, rtol=1e-10)
 
 
+def test_winch_is_second_order_eq18(pend):
+    """PAPER_NOTES item 2: eq. (18) reads I_m q' where eq. (10) has I_m q''. The winch is a
+    double integrator: with slack cables and no friction, a constant torque gives
+    q(t) = q0 + tau t^2 / (2 I_m) (a first-order I_m q' = tau would give q0 + tau t / I_m).
+    """
+    p = Plant(pend, damping=0.0, coulomb=0.0, viscous=0.0)
+    th = np.array([0.0])
+    q0 = (pend.cable_lengths(th) - p.rho0) / p.r + 1.0  # 25 mm paid out: both cables slack
+    x0 = p.pack(th, [0.0], q0, [0.0, 0.0])
+    dx = p.derivative(x0, tau=np.array([0.01, -0.02]))
+    np.testing.assert_allclose(dx[2:4], 0.0, atol=0)  # q' is the state's rate, not tau/I
+    np.testing.assert_allclose(dx[4:], np.array([0.01, -0.02]) / p.inertia, rtol=1e-12)
+    p.reset(x0)
+    tau = np.array([-0.002, -0.003])  # reels in by less than the 25 mm slack in 0.1 s
+    p.set_torque(tau)
+    steps = 200
+    for _ in range(steps):
+        p.step()
+    t = steps * p.dt
+    np.testing.assert_allclose(p.q, q0 + 0.5 * tau / p.inertia * t**2, rtol=1e-9)
+    assert np.all(p.tensions(p.x) == 0.0)
+
+
 def test_smoothed_coulomb_friction(pend):
     fs, fv = 0.02, 0.001
     p = Plant(pend, coulomb=fs, viscous=fv, damping=0.0)

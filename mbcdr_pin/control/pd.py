@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from ..config import check_mapping
 from ..exceptions import ConfigError
 from ..model import CableRobot
 from ..plant import COULOMB_VELOCITY
@@ -63,14 +64,7 @@ class PDGains:
         Raises:
             ConfigError: naming e.g. ``controller.kp``.
         """
-        raw = {} if raw is None else raw
-        if not isinstance(raw, Mapping):
-            raise ConfigError("expected a mapping", file=file, key=key, value=raw)
-        allowed = set(cls.KEYS) | set(ignore)
-        for k in raw:
-            if k not in allowed:
-                raise ConfigError(f"unknown key '{k}' (allowed: {', '.join(sorted(allowed))})",
-                                  file=file, key=f"{key}.{k}")
+        raw = check_mapping(raw, (*cls.KEYS, *ignore), file=file, key=key)
         base = defaults if defaults is not None else default_pd_gains(np.full(m, 5e-4))
         kp = _gain_vector(raw["kp"], m, f"{key}.kp", file, positive=True) if "kp" in raw \
             else base.kp

@@ -70,6 +70,7 @@ from typing import Any
 
 import numpy as np
 
+from ..config import check_mapping
 from ..exceptions import ConfigError
 from ..model import CableRobot
 from ..plant import COULOMB_VELOCITY
@@ -162,15 +163,7 @@ class SMCGains:
             ConfigError: naming e.g. ``controller.lambda`` for a wrong length, a
                 negative or zero value, or an unknown key.
         """
-        if raw is None:
-            raw = {}
-        if not isinstance(raw, Mapping):
-            raise ConfigError("expected a mapping", file=file, key=key, value=raw)
-        allowed = set(cls.KEYS) | set(ignore)
-        for k in raw:
-            if k not in allowed:
-                raise ConfigError(f"unknown key '{k}' (allowed: {', '.join(sorted(allowed))})",
-                                  file=file, key=f"{key}.{k}")
+        raw = check_mapping(raw, (*cls.KEYS, *ignore), file=file, key=key)
         vals: dict[str, np.ndarray] = {}
         for yk, attr in cls.KEYS.items():
             if yk in raw:
