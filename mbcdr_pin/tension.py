@@ -663,7 +663,8 @@ class TensionSolver:
         """:meth:`_closed_form` unrolled for n = 3, m = 4 (the paper's leg), in Python floats."""
         (a0, a1, a2, a3), (b0, b1, b2, b3), (d0, d1, d2, d3) = W.tolist()
         u0, u1, u2 = U.tolist()
-        # Null vector by cofactors, nu_k = (-1)^k det(W without column k), from the
+        # _gcross4, inlined (a call costs about 0.3 us of the 5 us budget). Null vector
+        # by cofactors, nu_k = (-1)^k det(W without column k), from the
         # cross products x = c2 × c3 and y = c0 × c1 of the columns c_j of W.
         x0 = b2 * d3 - d2 * b3
         x1 = d2 * a3 - a2 * d3

@@ -54,7 +54,7 @@ def after_convergence(run):
 # convergence: the paper's claim (about 0.075 s) and the state after it
 # --------------------------------------------------------------------------------------
 @pytest.mark.xfail(strict=True, reason=(
-    "not met yet: the SMC converges in about 0.22 s, not <= 0.1 s. 1e-3 rad of winch error "
+    "not met yet: the SMC converges in about 0.25 s, not <= 0.1 s. 1e-3 rad of winch error "
     "is 25 um of cable or 1.25 N of tension error, so the leg itself must be on its "
     "reference; the tension box [10, 300] N allows at most about 50-68 rad/s^2 of hip "
     "acceleration (M_hip = 2.6 kg m^2), a bang-bang lower bound of about 0.07 s, which "
@@ -67,7 +67,7 @@ def test_convergence_time_matches_the_paper(convergence, capsys):
 
 
 def test_convergence_time_does_not_regress(convergence):
-    # what the corrected SMC achieves now (0.225 s measured); guards against regressions
+    # what the corrected SMC achieves now (0.255 s measured); guards against regressions
     conv = convergence.summary["convergence_time_s"]
     assert conv is not None and conv <= 0.3
 
