@@ -320,6 +320,7 @@ def parse_config(raw: Any, file: Path | None = None, *, robot: str | Path | None
         robot_path = resolve_robot_path(rd.string(m["robot"], "robot"), base)
     if not robot_path.is_file():
         raise rd.fail("URDF file not found", "robot", str(robot_path))
+    robot_path = robot_path.resolve()  # results and the viewer find it from anywhere
 
     joints_raw = m["joints"]
     if not isinstance(joints_raw, Sequence) or isinstance(joints_raw, str) or not joints_raw:
@@ -366,4 +367,5 @@ def load_config(path: str | Path, *, robot: str | Path | None = None) -> RobotCo
     file = Path(path)
     if not file.is_file():
         raise ConfigError("file not found", file=file)
+    file = file.resolve()
     return parse_config(load_yaml(file), file, robot=robot)

@@ -57,3 +57,18 @@ def test_unknown_joint_in_joints_is_one_line(tmp_path):
         CableRobot.from_files(None, bad)
     msg = str(info.value)
     assert "joints[1]" in msg and "left_knee_Q" in msg and "\n" not in msg
+
+
+def test_human_layout_is_tensionable_and_closes_the_loop(human):
+    from mbcdr_pin.check import check_reference
+    from mbcdr_pin.scenarios import run_scenario
+    from mbcdr_pin.trajectory import build_reference, default_trajectory
+
+    traj = default_trajectory(human)  # foot frame: the last driven joint, left_ankle_Z
+    report = check_reference(human, build_reference(human, traj,
+                                                    np.arange(0.0, traj.period, 0.02)))
+    assert report.ok, report.table()
+    assert report.margin.min() >= 5.0
+    (run,) = run_scenario("nominal", robot=human, trajectory=traj, duration=0.5)
+    assert run.summary["slack_events"] == 0
+    assert run.summary["rms_error_theta_rad"] < 1e-3
