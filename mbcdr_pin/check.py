@@ -181,7 +181,7 @@ def interference(robot: CableRobot, theta: np.ndarray,
     for j, name in enumerate(robot.cable_names):
         A = robot.anchors[j]
         u = (A - B[j]) / np.linalg.norm(A - B[j])
-        own = int(robot._cable_joint[j])
+        own = int(robot.cable_joints[j])
         for cap, w0, w1 in world:
             # on its own link, the cable starts one capsule radius away from B_j
             start = B[j] + cap.radius * u if cap.joint == own else B[j]

@@ -78,7 +78,7 @@ def _kinematics(robot: CableRobot, reference: Reference, links: Sequence[str]) -
         fr = model.frames[fid]
         joint[ln] = int(fr.parentJoint)
         try:
-            distal[ln] = CableRobot._distal_point(model, fr)
+            distal[ln] = CableRobot.distal_point(model, fr)
         except Exception:
             distal[ln] = np.zeros(3)
         own = [c.radius for c in caps if c.joint == fr.parentJoint]

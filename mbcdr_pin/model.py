@@ -72,6 +72,7 @@ class CableRobot:
         winch: the winch model (r, rho0, inertia, friction, torque limit).
         anchors: A_j (m, 3) [m].
         home: the posture at which q = 0 [rad].
+        cable_joints: (m,) index of the Pinocchio joint that carries each cable's link.
     """
 
     def __init__(self, config: RobotConfig) -> None:
@@ -124,7 +125,7 @@ class CableRobot:
 
         # Attachment points become operational frames of the reduced model.
         frame_ids = []
-        self._cable_joint = np.zeros(self.n_cables, dtype=int)
+        self.cable_joints = np.zeros(self.n_cables, dtype=int)
         for j, cab in enumerate(config.cables):
             key = f"cables[{j}].attachment"
             link = cab.attachment.link
@@ -135,14 +136,14 @@ class CableRobot:
             if cab.attachment.point is not None:
                 b_link = np.asarray(cab.attachment.point, float)
             else:
-                b_link = cab.attachment.along * self._distal_point(model, fr) \
+                b_link = cab.attachment.along * self.distal_point(model, fr) \
                     + cab.attachment.offset
             placement = fr.placement * pin.SE3(np.eye(3), b_link)
             fid = model.addFrame(pin.Frame(f"cable:{cab.name}", fr.parentJoint,
                                            model.getFrameId(link), placement,
                                            pin.FrameType.OP_FRAME))
             frame_ids.append(fid)
-            self._cable_joint[j] = fr.parentJoint
+            self.cable_joints[j] = fr.parentJoint
         self._cable_frames = tuple(frame_ids)
         self.data = model.createData()
 
@@ -162,7 +163,7 @@ class CableRobot:
 
         # Ancestor mask: cable j acts on joint k iff k supports the cable's link.
         self._mask = np.zeros((self.n_cables, self.n_dof))
-        for j, jid in enumerate(self._cable_joint):
+        for j, jid in enumerate(self.cable_joints):
             for k in model.supports[int(jid)]:
                 if k > 0:
                     self._mask[j, model.joints[k].idx_v] = 1.0
@@ -224,7 +225,7 @@ class CableRobot:
         return cls(config)
 
     @staticmethod
-    def _distal_point(model: pin.Model, fr: pin.Frame) -> np.ndarray:
+    def distal_point(model: pin.Model, fr: pin.Frame) -> np.ndarray:
         """The segment's distal end in the link frame: its child joint's origin, or for a
         terminal link the farthest fixed child frame (the toe for the foot)."""
         jid = fr.parentJoint

@@ -161,7 +161,7 @@ def test_structure_matrix_is_the_transposed_jacobian(leg, rng):
         pin.forwardKinematics(model, data, theta)
         fext = [pin.Force.Zero() for _ in range(model.njoints)]
         for j in range(leg.n_cables):
-            i = int(leg._cable_joint[j])
+            i = int(leg.cable_joints[j])
             R, p = data.oMi[i].rotation, data.oMi[i].translation
             f = R.T @ (T[j] * u[j])
             fext[i] += pin.Force(f, np.cross(R.T @ (B[j] - p), f))
