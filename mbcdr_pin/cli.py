@@ -254,14 +254,20 @@ def build_parser() -> argparse.ArgumentParser:
     view.set_defaults(func=_cmd_view)
 
     sw = sub.add_parser("sweep", help="closed loop over a grid of patients, writes "
-                        "out/sweep.csv")
+                        "out/sweep.csv", description="For each patient of the grid: a "
+                        "patient URDF, the tensionability check along the default gait, and "
+                        "the convergence scenario for one gait cycle, in parallel; one CSV "
+                        "row each (feasible, worst margin, peak tension, convergence time, "
+                        "RMS joint error, slack events, the problem if any).")
     sw.add_argument("--cables", help="cable layout YAML (default: the shipped cables.yaml)")
     sw.add_argument("--heights", type=_floats, default=None,
                     help="heights [m] (default: 1.50,1.65,1.80,1.95)")
     sw.add_argument("--masses", type=_floats, default=None,
-                    help="masses [kg] (default: 45,60,75,90,110)")
-    sw.add_argument("--sexes", default="female,male", help="default: female,male")
-    sw.add_argument("--duration", type=float, help="simulated time per patient [s]")
+                    help="masses [kg] (default: 45,67,88,110)")
+    sw.add_argument("--sexes", default="female,male", help="female, male or both "
+                    "(default: female,male)")
+    sw.add_argument("--duration", type=float, help="simulated time per patient [s] "
+                    "(default: one gait cycle of the convergence scenario)")
     sw.add_argument("--jobs", type=int, help="parallel workers (default: the CPU count)")
     sw.add_argument("--out", default="out", help="output directory (default: out)")
     sw.add_argument("--quiet", action="store_true", help="no progress bar")
