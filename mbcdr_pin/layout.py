@@ -285,7 +285,7 @@ def default_sites(thigh: str = "thigh", shank: str = "shank",
         toe, heel: the foot's two sites (default: the ``toe`` and ``heel`` frames of
             the patient generator's URDF).
     """
-    patterns = []
+    patterns: list[tuple[Site, ...]] = []
     for (l0, l1), (s0, s1) in itertools.product(
             [(thigh, shank), (shank, shank), (thigh, thigh)],
             [(1.0, -1.0), (-1.0, 1.0), (1.0, 1.0), (-1.0, -1.0)]):

@@ -127,12 +127,13 @@ def sweep(patients: Iterable[Patient], *, cables: str | None = None,
     if jobs is not None and jobs < 1:
         raise ConfigError("must be >= 1", key="--jobs", value=jobs)
     own = executor is None
-    if own:
+    if executor is None:
         workers = jobs or os.cpu_count() or 1
         executor = SerialExecutor() if workers == 1 else ProcessPoolExecutor(workers)
+    pool: Executor = executor
     rows: list[dict[str, Any] | None] = [None] * len(patients)
     try:
-        futures = {executor.submit(run_patient, p, cables, duration): i
+        futures = {pool.submit(run_patient, p, cables, duration): i
                    for i, p in enumerate(patients)}
         done: Iterable[Future] = as_completed(futures)
         if progress:
@@ -143,7 +144,7 @@ def sweep(patients: Iterable[Patient], *, cables: str | None = None,
             rows[futures[fut]] = fut.result()
     finally:
         if own:
-            executor.shutdown(wait=True, cancel_futures=True)
+            pool.shutdown(wait=True, cancel_futures=True)
     return [r for r in rows if r is not None]
 
 
