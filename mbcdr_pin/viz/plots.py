@@ -202,20 +202,25 @@ def fig_torques(result: Result) -> Figure:
     return fig
 
 
+def _tracking(t: np.ndarray, actual: np.ndarray, desired: np.ndarray, names: list[str],
+              title: str, ylabel: str, symbol: str) -> Figure:
+    """One panel per column: ``desired`` (dashed) against ``actual``."""
+    fig, axes = _panels(actual.shape[1], title)
+    for i, ax in enumerate(axes):
+        _line(ax, t, desired[:, i], label=f"desired ${symbol}_d$", color="C0", **_PLANNED)
+        _line(ax, t, actual[:, i], label=f"actual ${symbol}$", color="C3", **_ACTUAL)
+        ax.set_title(names[i])
+    _finish_time_axes(axes, ylabel)
+    axes[0].legend(fontsize="small")
+    return fig
+
+
 def fig_winch_tracking(result: Result) -> Figure:
     """Fig. 6: winch angles, desired (q_d) against actual (q), one panel per winch."""
     a, meta = result.arrays, result.meta
-    q, q_d = a["q"], a["q_d"]
-    m = q.shape[1]
-    names = _names(meta, "cable_names", m, "winch ")
-    fig, axes = _panels(m, "Winch-angle tracking")
-    for j, ax in enumerate(axes):
-        _line(ax, a["t"], q_d[:, j], label="desired $q_d$", color="C0", **_PLANNED)
-        _line(ax, a["t"], q[:, j], label="actual $q$", color="C3", **_ACTUAL)
-        ax.set_title(names[j])
-    _finish_time_axes(axes, "winch angle [rad]")
-    axes[0].legend(fontsize="small")
-    return fig
+    names = _names(meta, "cable_names", a["q"].shape[1], "winch ")
+    return _tracking(a["t"], a["q"], a["q_d"], names, "Winch-angle tracking",
+                     "winch angle [rad]", "q")
 
 
 def _winch_errors(a: dict[str, np.ndarray]) -> np.ndarray:
@@ -245,17 +250,9 @@ def fig_winch_errors(result: Result) -> Figure:
 def fig_joint_tracking(result: Result) -> Figure:
     """Joint angles against their references, one panel per joint."""
     a, meta = result.arrays, result.meta
-    th, th_d = a["theta"], a["theta_d"]
-    n = th.shape[1]
-    names = _names(meta, "joint_names", n, "joint ")
-    fig, axes = _panels(n, "Joint tracking")
-    for i, ax in enumerate(axes):
-        _line(ax, a["t"], th_d[:, i], label=r"desired $\theta_d$", color="C0", **_PLANNED)
-        _line(ax, a["t"], th[:, i], label=r"actual $\theta$", color="C3", **_ACTUAL)
-        ax.set_title(names[i])
-    _finish_time_axes(axes, "joint angle [rad]")
-    axes[0].legend(fontsize="small")
-    return fig
+    names = _names(meta, "joint_names", a["theta"].shape[1], "joint ")
+    return _tracking(a["t"], a["theta"], a["theta_d"], names, "Joint tracking",
+                     "joint angle [rad]", r"\theta")
 
 
 def fig_joint_errors(result: Result) -> Figure:
