@@ -39,6 +39,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from .config import check_mapping
 from .control import (
     PDController,
     PDGains,
@@ -139,14 +140,7 @@ def controller_settings(raw: Any, m: int, *, file: str | Path | None = None,
     Raises:
         ConfigError: naming ``controller.<key>``.
     """
-    if raw is None:
-        return {}
-    if not isinstance(raw, Mapping):
-        raise ConfigError("expected a mapping", file=file, key=key, value=raw)
-    for k in raw:
-        if k not in _CONTROLLER_KEYS:
-            raise ConfigError(f"unknown key '{k}' (allowed: {', '.join(_CONTROLLER_KEYS)})",
-                              file=file, key=f"{key}.{k}")
+    raw = check_mapping(raw, _CONTROLLER_KEYS, file=file, key=key)
     out: dict[str, Any] = {}
     choices = {"type": ("smc", "pd"), "switching": SWITCHING, "law": LAWS,
                "objective": ("min_norm", "mid_range")}
@@ -184,15 +178,9 @@ def simulation_settings(raw: Any, *, file: str | Path | None = None,
     Raises:
         ConfigError: naming ``simulation.<key>``.
     """
-    if raw is None:
-        return {}
-    if not isinstance(raw, Mapping):
-        raise ConfigError("expected a mapping", file=file, key=key, value=raw)
+    raw = check_mapping(raw, _SIMULATION_KEYS, file=file, key=key)
     out: dict[str, Any] = {}
     for k, v in raw.items():
-        if k not in _SIMULATION_KEYS:
-            raise ConfigError(f"unknown key '{k}' (allowed: {', '.join(_SIMULATION_KEYS)})",
-                              file=file, key=f"{key}.{k}")
         if k in ("duration", "dt_control", "dt_plant"):
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not \
                     math.isfinite(v) or v <= 0:
@@ -205,16 +193,7 @@ def simulation_settings(raw: Any, *, file: str | Path | None = None,
                                   key=f"{key}.{k}", value=v)
             out[k] = v
         else:
-            if not isinstance(v, Mapping):
-                raise ConfigError("expected a mapping", file=file, key=f"{key}.encoder",
-                                  value=v)
-            enc = {}
-            for ek, ev in v.items():
-                if ek not in _ENCODER_KEYS:
-                    raise ConfigError(f"unknown key '{ek}' (allowed: "
-                                      f"{', '.join(_ENCODER_KEYS)})", file=file,
-                                      key=f"{key}.encoder.{ek}")
-                enc[ek] = ev
+            enc = dict(check_mapping(v, _ENCODER_KEYS, file=file, key=f"{key}.encoder"))
             try:
                 Encoder(1, **enc)
             except ConfigError as exc:

@@ -229,22 +229,29 @@ def _winch_errors(a: dict[str, np.ndarray]) -> np.ndarray:
     return a["q_meas" if "q_meas" in a else "q"] - a["q_d"]
 
 
+def _errors(t: np.ndarray, err: np.ndarray, names: list[str], ylabel: str,
+            title: str) -> Figure:
+    """All columns of ``err`` on one axis, with the zero line."""
+    fig = Figure(figsize=(10.0, 4.5), layout="constrained")
+    ax = fig.subplots()
+    for i in range(err.shape[1]):
+        _line(ax, t, err[:, i], label=names[i], **_ACTUAL)
+    ax.axhline(0.0, color="0.3", linewidth=0.8)
+    ax.set_xlabel("time t [s]")
+    ax.set_ylabel(ylabel)
+    ax.grid(True, alpha=0.3)
+    ax.legend(ncols=min(4, err.shape[1]), fontsize="small")
+    ax.set_title(title)
+    return fig
+
+
 def fig_winch_errors(result: Result) -> Figure:
     """Fig. 7: winch-angle errors e = q_meas - q_d."""
     a, meta = result.arrays, result.meta
     e = _winch_errors(a)
     names = _names(meta, "cable_names", e.shape[1], "winch ")
-    fig = Figure(figsize=(10.0, 4.5), layout="constrained")
-    ax = fig.subplots()
-    for j in range(e.shape[1]):
-        _line(ax, a["t"], e[:, j], label=names[j], **_ACTUAL)
-    ax.axhline(0.0, color="0.3", linewidth=0.8)
-    ax.set_xlabel("time t [s]")
-    ax.set_ylabel(r"winch-angle error $e = q - q_d$ [rad]")
-    ax.grid(True, alpha=0.3)
-    ax.legend(ncols=min(4, e.shape[1]), fontsize="small")
-    ax.set_title("Winch-angle errors")
-    return fig
+    return _errors(a["t"], e, names, r"winch-angle error $e = q - q_d$ [rad]",
+                   "Winch-angle errors")
 
 
 def fig_joint_tracking(result: Result) -> Figure:
@@ -260,17 +267,8 @@ def fig_joint_errors(result: Result) -> Figure:
     a, meta = result.arrays, result.meta
     err = a["theta"] - a["theta_d"]
     names = _names(meta, "joint_names", err.shape[1], "joint ")
-    fig = Figure(figsize=(10.0, 4.5), layout="constrained")
-    ax = fig.subplots()
-    for i in range(err.shape[1]):
-        _line(ax, a["t"], err[:, i], label=names[i], **_ACTUAL)
-    ax.axhline(0.0, color="0.3", linewidth=0.8)
-    ax.set_xlabel("time t [s]")
-    ax.set_ylabel(r"joint error $\theta - \theta_d$ [rad]")
-    ax.grid(True, alpha=0.3)
-    ax.legend(ncols=min(4, err.shape[1]), fontsize="small")
-    ax.set_title("Joint-angle errors")
-    return fig
+    return _errors(a["t"], err, names, r"joint error $\theta - \theta_d$ [rad]",
+                   "Joint-angle errors")
 
 
 def fig_controller_comparison(result: Result, compare: Result) -> Figure:
