@@ -8,6 +8,11 @@
 robot: urdf/lower_limb.urdf
 gravity: [0.0, 0.0, -9.81]
 joints: [hip, knee, ankle]
+# the leg presets: the normative gait, the floor, the foot's path, the hip/knee/ankle roles
+task: {type: gait, period: 2.5}
+floor: auto
+end_effector: {frame: ankle}
+roles: {hip: hip, knee: knee, ankle: ankle}
 cables:
 - name: thigh_back
   anchor:

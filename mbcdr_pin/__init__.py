@@ -1,78 +1,88 @@
 """mbcdr-pin: multi-body cable-driven robots from URDF, with Pinocchio and ProxSuite.
 
-The viewer (:mod:`mbcdr_pin.viz`, meshcat and matplotlib) is not imported here.
+The public names below are imported on first use (PEP 562), so that ``import mbcdr_pin``
+and ``mbcdr --help`` stay light: Pinocchio, SciPy, ProxSuite, Matplotlib and meshcat load
+only when a name that needs them is used. The viewer (:mod:`mbcdr_pin.viz`) is not
+exported here.
+
+The package, one way from bottom to top::
+
+    config/    the cable file and its sections, validated (no physics)
+    model/     CableRobot (rho, J_c, M, N), winch, URDF checks, patients
+    plan/      joint trajectories, tasks (excursion, gait, files), the reference
+    tension/   closed forms, the ProxSuite workspace, margins
+    analysis/  tensionability, geometry, stability, layout
+    control/   one base class, SMC, PD, default gains
+    sim/       plant (its own model data), sensors, loop, scenarios, Result
+    report/    metrics, output files          studies/  sweeps
+    viz/       plots, meshcat scene, static HTML, live viewer
 """
 
-from .check import CheckReport, check_reference
-from .config import RobotConfig, load_config
-from .control import Controller, PDController, PDGains, SlidingModeController, SMCGains
-from .exceptions import (
-    ConfigError,
-    InfeasibleError,
-    MbcdrError,
-    ModelError,
-    ResultError,
-    TrajectoryError,
-)
-from .layout import design_layout
-from .model import CableRobot, CableState
-from .patient import make_patient_urdf
-from .plant import Plant
-from .result import Result
-from .scenarios import SCENARIOS, run_scenario
-from .sensors import Encoder
-from .simulate import simulate, summarize, write_outputs
-from .sweep import patient_grid, sweep
-from .tension import TensionResult, TensionSolver
-from .trajectory import (
-    GaitSpec,
-    JointTrajectory,
-    Reference,
-    build_reference,
-    default_trajectory,
-    load_trajectory,
-)
-from .winch import WinchModel
+from __future__ import annotations
 
-__version__ = "0.1.0"
+from importlib import import_module
+from typing import Any
 
-__all__ = [
-    "SCENARIOS",
-    "CableRobot",
-    "CableState",
-    "CheckReport",
-    "ConfigError",
-    "Controller",
-    "Encoder",
-    "GaitSpec",
-    "InfeasibleError",
-    "JointTrajectory",
-    "MbcdrError",
-    "ModelError",
-    "PDController",
-    "PDGains",
-    "Plant",
-    "Reference",
-    "Result",
-    "ResultError",
-    "RobotConfig",
-    "SMCGains",
-    "SlidingModeController",
-    "TensionResult",
-    "TensionSolver",
-    "TrajectoryError",
-    "WinchModel",
-    "build_reference",
-    "check_reference",
-    "default_trajectory",
-    "design_layout",
-    "load_config",
-    "load_trajectory",
-    "make_patient_urdf",
-    "patient_grid",
-    "run_scenario",
-    "simulate",
-    "summarize",
-    "sweep",
-    "write_outputs",
-]
+__version__ = "0.2.0"
+
+#: public name -> module that defines it
+_EXPORTS: dict[str, str] = {
+    "CableRobot": "model.robot",
+    "CableState": "model.robot",
+    "CheckReport": "analysis.tensionability",
+    "ConfigError": "exceptions",
+    "Controller": "control.base",
+    "Encoder": "sim.sensors",
+    "GaitSpec": "plan.gait",
+    "InfeasibleError": "exceptions",
+    "JointTrajectory": "plan.joint_trajectory",
+    "MbcdrError": "exceptions",
+    "ModelError": "exceptions",
+    "PDController": "control.pd",
+    "PDGains": "control.gains",
+    "Plant": "sim.plant",
+    "Reference": "plan.reference",
+    "RefusedError": "exceptions",
+    "Result": "sim.result",
+    "ResultError": "exceptions",
+    "RobotConfig": "config.schema",
+    "RunOptions": "sim.options",
+    "SCENARIOS": "sim.scenarios",
+    "SMCGains": "control.gains",
+    "SlidingModeController": "control.smc",
+    "TensionResult": "tension.solver",
+    "TensionSolver": "tension.solver",
+    "TrajectoryError": "exceptions",
+    "WinchModel": "model.winch",
+    "build_reference": "plan.reference",
+    "check_reference": "analysis.tensionability",
+    "design_layout": "analysis.layout",
+    "excursion_trajectory": "plan.excursion",
+    "gait_trajectory": "plan.gait",
+    "load_config": "config.schema",
+    "load_trajectory": "plan.trajectory_io",
+    "make_patient_urdf": "model.patient",
+    "model_gains": "control.gains",
+    "patient_grid": "studies.sweep",
+    "run_scenario": "sim.scenarios",
+    "simulate": "sim.loop",
+    "summarize": "report.metrics",
+    "sweep": "studies.sweep",
+    "task_trajectory": "plan.task",
+    "write_outputs": "report.outputs",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(import_module(f".{module}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -6,8 +6,27 @@ that the command line can print one clear line and exit with status 2.
 
 from __future__ import annotations
 
+import reprlib
 from pathlib import Path
 from typing import Any
+
+#: Most characters of a value quoted in a message.
+MAX_SHOWN = 80
+
+_REPR = reprlib.Repr()
+_REPR.maxlevel, _REPR.maxlist, _REPR.maxtuple, _REPR.maxdict = 3, 8, 8, 6
+_REPR.maxstring, _REPR.maxother = MAX_SHOWN, MAX_SHOWN
+
+
+def shown(value: Any, limit: int = MAX_SHOWN) -> str:
+    """``repr(value)``, cut to ``limit`` characters (an alias bomb must not fill stderr)."""
+    try:
+        text = _REPR.repr(value)  # bounded: never walks a huge nested value whole
+    except Exception:  # noqa: BLE001 - a value whose repr fails is still named
+        text = f"<{type(value).__name__}>"
+    if len(text) > limit:
+        text = text[: limit - 3] + "..."
+    return " ".join(text.split())
 
 
 class MbcdrError(Exception):
@@ -31,8 +50,8 @@ class ConfigError(MbcdrError, ValueError):
         self.value = value
         self.reason = reason
         where = ": ".join(p for p in (self.file, key) if p)
-        shown = "" if value is None else f" (got {value!r})"
-        super().__init__(f"{where}: {reason}{shown}" if where else f"{reason}{shown}")
+        got = "" if value is None else f" (got {shown(value)})"
+        super().__init__(f"{where}: {reason}{got}" if where else f"{reason}{got}")
 
 
 class ModelError(MbcdrError):
@@ -76,6 +95,14 @@ class InfeasibleError(MbcdrError):
         self.time = time
         self.data = data
         super().__init__(reason if time is None else f"t = {time:.4f} s: {reason}")
+
+
+class RefusedError(MbcdrError):
+    """A request refused before any work: the run would be wrong, or would not fit.
+
+    Raised by the pre-run checks (an infeasible reference without ``--force``, an unstable
+    plant step, a run too large for the machine). The command line exits with status 2.
+    """
 
 
 class ResultError(MbcdrError):

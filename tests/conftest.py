@@ -9,7 +9,7 @@ import pytest
 
 from mbcdr_pin import CableRobot
 from mbcdr_pin.config import parse_config
-from mbcdr_pin.resources import default_cables
+from mbcdr_pin.config.resources import default_cables
 
 ROOT = Path(__file__).resolve().parents[1]
 FIXTURES = Path(__file__).resolve().parent / "fixtures"
@@ -25,6 +25,11 @@ def cable(name: str, anchor, link: str, point, **over) -> dict:
          "cable": {"stiffness": 5.0e4, "damping": 0.0}}
     c.update(over)
     return c
+
+
+#: A second cable for one-joint test robots (m >= n + 1 is required): anchored above the
+#: pivot, attached near it, clear of the pendulum's rod.
+SPARE = cable("spare", [0.0, 0.0, 1.0], "link", [0.0, 0.0, -0.1])
 
 
 def robot_from(urdf: Path, joints, cables, **top) -> CableRobot:

@@ -84,7 +84,7 @@ def _cable_mask(img: np.ndarray) -> np.ndarray:
 def test_playback_plays_in_headless_chromium(driver, leg, tmp_path):
     from selenium.webdriver.support.ui import WebDriverWait
 
-    from mbcdr_pin.viz.playback import write_playback_html
+    from mbcdr_pin.viz.static_html import write_playback_html
 
     html = write_playback_html(fabricate_result(leg, duration=2.5), tmp_path / "playback.html",
                                robot=leg)

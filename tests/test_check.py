@@ -8,23 +8,20 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import FIXTURES, ROOT, cable, robot_from
+from conftest import FIXTURES, ROOT, SPARE, cable, robot_from
 
-from mbcdr_pin.check import (
-    Capsule,
-    check_reference,
-    interference,
-    limb_capsules,
-    segment_distances,
-)
-from mbcdr_pin.layout import LayoutSearch, Site
+from mbcdr_pin.analysis.geometry import Capsule, interference, limb_capsules
+from mbcdr_pin.analysis.layout import LayoutSearch, Site
+from mbcdr_pin.analysis.layout import _segment_distances as segment_distances
+from mbcdr_pin.analysis.tensionability import check_reference
+from mbcdr_pin.plan.gait import gait_trajectory
+from mbcdr_pin.plan.reference import build_reference
 from mbcdr_pin.tension import TensionSolver, tension_margin_lp, tension_margins
-from mbcdr_pin.trajectory import build_reference, default_trajectory
 
 
 @pytest.fixture(scope="module")
 def gait(leg):
-    traj = default_trajectory(leg)
+    traj = gait_trajectory(leg)
     return traj, build_reference(leg, traj, np.arange(0.0, traj.period, 0.01))
 
 
@@ -60,7 +57,7 @@ def test_tension_margin_matches_lp_and_decides_feasibility(rng):
 
 
 def test_tensions_are_continuous_along_the_gait(leg):
-    traj = default_trajectory(leg)
+    traj = gait_trajectory(leg)
     ref = build_reference(leg, traj, np.arange(0.0, traj.period, 1e-3))
     solver = TensionSolver(leg.n_dof, leg.n_cables, leg.t_min, leg.t_max)
     T = np.array([solver.solve(ref.W[k], ref.U[k]).T for k in range(len(ref))])
@@ -95,19 +92,19 @@ def test_interference_is_detected():
     # far side of the link passes through it, one from the near side does not
     urdf = ROOT / "urdf" / "pendulum.urdf"
     through = robot_from(urdf, ["joint"], [cable("c", [-1.0, 0.0, -0.5], "link",
-                                                 [0.3, 0.0, -0.9])])
+                                                 [0.3, 0.0, -0.9]), SPARE])
     clear = robot_from(urdf, ["joint"], [cable("c", [1.0, 0.0, -0.5], "link",
-                                               [0.3, 0.0, -0.9])])
+                                               [0.3, 0.0, -0.9]), SPARE])
     cap = Capsule("rod", 1, np.array([0.0, 0.0, -0.2]), np.array([0.0, 0.0, -0.8]), 0.05)
     assert interference(through, np.zeros(1), [cap]) == [("c", "rod")]
     assert interference(clear, np.zeros(1), [cap]) == []
     # a cable attached on the rod's surface and leaving outward: its own link does not count
     own = robot_from(urdf, ["joint"], [cable("c", [1.0, 0.0, -0.5], "link",
-                                             [0.05, 0.0, -0.5])])
+                                             [0.05, 0.0, -0.5]), SPARE])
     assert interference(own, np.zeros(1), [cap]) == []
     # the same attachment with the cable running back through the rod does count
     back = robot_from(urdf, ["joint"], [cable("c", [-1.0, 0.0, -0.5], "link",
-                                              [0.05, 0.0, -0.5])])
+                                              [0.05, 0.0, -0.5]), SPARE])
     assert interference(back, np.zeros(1), [cap]) == [("c", "rod")]
 
 
@@ -117,7 +114,7 @@ def test_layout_search_structure_matrix_equals_the_robot(leg, gait):
     sites = [Site("a", "thigh", "along", 1.0), Site("b", "shank", "along", -1.0),
              Site("t", "toe", "point"), Site("h", "heel", "point")]
     search = LayoutSearch(leg, sub, sites)
-    anchors = leg.anchors - search.hip
+    anchors = leg.anchors - search.origin
     along = np.array([0.5, 0.5, np.nan, np.nan])
     worst, _, _ = search.evaluate(anchors, along)
     # the same layout through CableRobot and the exact margin

@@ -30,10 +30,15 @@ def test_run_writes_every_output(tmp_path, capsys):
     assert "fig4_tensions.png" in figures and "joint_errors.png" in figures
     summary = json.loads((out / "summary.json").read_text())
     assert summary["slack_events"] == 0
-    assert all(isinstance(v, (int, float)) or v is None for v in summary.values())
+    assert summary["checks_failed"] == []
+    assert all(isinstance(v, (int, float, str, list)) or v is None for v in summary.values())
     assert "real-time factor" in stdout
     header = (out / "result.csv").read_text().splitlines()[0]
-    assert "theta[hip]" in header and "T[heel]" in header
+    assert "theta_hip[rad]" in header and "T_heel[N]" in header
+    manifest = json.loads((out / "manifest.json").read_text())
+    listed = {f["path"] for f in manifest["files"]}
+    on_disk = {str(p.relative_to(out)) for p in out.rglob("*") if p.is_file()}
+    assert listed == on_disk - {"manifest.json"}
 
 
 def test_run_compare_writes_both_controllers(tmp_path, capsys):
@@ -43,7 +48,8 @@ def test_run_compare_writes_both_controllers(tmp_path, capsys):
     assert code == 0, err
     assert (out / "pd" / "summary.json").is_file()
     assert (out / "figures" / "controller_comparison.png").is_file()
-    assert "smc" in stdout.splitlines()[-14] and "pd" in stdout.splitlines()[-14]
+    head = next(line for line in stdout.splitlines() if line.strip().startswith("smc"))
+    assert head.split() == ["smc", "pd"]
 
 
 @pytest.mark.parametrize("args,key", [
@@ -94,8 +100,12 @@ def test_sweep_of_three_patients(tmp_path, capsys):
     code, stdout, err = run_cli(capsys, "sweep", "--heights", "1.6,1.75,1.9", "--masses",
                                 "70", "--sexes", "male", "--duration", "0.3", "--jobs", "1",
                                 "--quiet", "--out", str(tmp_path))
-    assert code == 0, err
     rows = list(csv.DictReader((tmp_path / "sweep.csv").open()))
+    # exit 1 exactly when some patient fails a check, with one line naming the first
+    failing = [r for r in rows if r["passed"] != "True"]
+    assert code == (1 if failing else 0), err
+    if failing:
+        assert err.count("\n") == 1 and "patients fail a check" in err
     assert len(rows) == 3
     assert {r["height_m"] for r in rows} == {"1.6", "1.75", "1.9"}
     for r in rows:

@@ -15,7 +15,7 @@ from conftest import ROOT
 
 from mbcdr_pin import CableRobot, ConfigError
 from mbcdr_pin.config import load_config, load_yaml
-from mbcdr_pin.resources import default_cables, default_urdf, example_robot_data_path
+from mbcdr_pin.config.resources import default_cables, default_urdf, example_robot_data_path
 
 
 @pytest.fixture(scope="module")
@@ -63,7 +63,8 @@ def test_default_config_loads(raw):
 CASES = [
     ("unknown link", lambda d: d["cables"][1]["attachment"].__setitem__("link", "femur"),
      "cables[1].attachment.link", "femur"),
-    ("unknown joint", lambda d: d.__setitem__("joints", ["hip", "knee", "ankel"]),
+    ("unknown joint", lambda d: (d.__setitem__("joints", ["hip", "knee", "ankel"]),
+                                 d["roles"].__setitem__("ankle", "ankel")),
      "joints[2]", "ankel"),
     ("vector length", lambda d: d["cables"][0].__setitem__("anchor", [0.1, 0.2]),
      "cables[0].anchor", "[0.1, 0.2]"),
@@ -185,7 +186,7 @@ def test_shipped_data_found_from_an_installed_wheel(tmp_path):
     wheel = next(wheel_dir.glob("*.whl"))
     subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target",
                     str(target), str(wheel)], check=True)
-    code = ("import mbcdr_pin.resources as r; p = r.default_cables(); u = r.default_urdf(); "
+    code = ("import mbcdr_pin.config.resources as r; p = r.default_cables(); u = r.default_urdf(); "
             "print(p); print(u); assert 'site' in str(p) and u.is_file()")
     out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, check=True,
                          capture_output=True, text=True, env={"PYTHONPATH": str(target)})

@@ -18,10 +18,13 @@ from mbcdr_pin.control import (
     default_pd_gains,
     default_smc_gains,
 )
+from mbcdr_pin.config.sections import parse_controller
+from mbcdr_pin.config.validators import Reader
 from mbcdr_pin.exceptions import ConfigError
-from mbcdr_pin.plant import COULOMB_VELOCITY, Plant
-from mbcdr_pin.sensors import Encoder
-from mbcdr_pin.simulate import simulate
+from mbcdr_pin.model.winch import COULOMB_VELOCITY
+from mbcdr_pin.sim.loop import simulate
+from mbcdr_pin.sim.plant import Plant
+from mbcdr_pin.sim.sensors import Encoder
 
 DT = 1e-3
 
@@ -58,7 +61,7 @@ def reference(robot, duration, amp=0.2, period=2.0):
     wm = robot.winch
     return SimpleNamespace(t=t, theta=theta, dtheta=dtheta, ddtheta=ddtheta, rho=rho,
                            drho=drho, ddrho=ddrho, q=wm.angles(rho), dq=wm.rates(drho),
-                           ddq=wm.accelerations(ddrho), U=U, W=W, foot=np.zeros((K, 3)))
+                           ddq=wm.accelerations(ddrho), U=U, W=W)
 
 
 @pytest.fixture(scope="module")
@@ -230,7 +233,7 @@ def test_feedforward_tensions_and_stretch_compensation(stiff):
 def test_matched_rate_filter_is_the_encoders_filter(stiff):
     # The controller filters its q_d with the encoders' filter, computed ahead along the
     # planned q_d: it must equal the filter run tick by tick.
-    from mbcdr_pin.sensors import RateFilter
+    from mbcdr_pin.sim.sensors import RateFilter
 
     robot, ref = stiff
     ctrl = SlidingModeController(robot, ref)
@@ -266,7 +269,9 @@ def test_stretch_compensation_tracks_the_joint(stiff, capsys):
 # Gains: validation names the key
 # --------------------------------------------------------------------------------------
 def test_gains_from_mapping():
-    g = SMCGains.from_mapping({"lambda": 40, "K": [1000, 2000, 3000, 4000]}, m=4)
+    cfg = parse_controller(Reader("cables.yaml"), {"lambda": 40, "K": [1000, 2000, 3000, 4000]},
+                           4)
+    g = default_smc_gains(4).with_values(cfg.gains)
     np.testing.assert_array_equal(g.lam, [40.0] * 4)
     np.testing.assert_array_equal(g.K, [1000, 2000, 3000, 4000])
     np.testing.assert_array_equal(g.phi, default_smc_gains(4).phi)
@@ -280,10 +285,12 @@ def test_gains_from_mapping():
     ({"phi": 0.0}, "controller.phi"),
     ({"beta": "fast"}, "controller.beta"),
     ({"gamma": 1.0}, "controller.gamma"),
+    ({"lambda": 1e9}, "controller.lambda"),
+    ({"kp": float("nan")}, "controller.kp"),
 ])
 def test_bad_gains_name_the_key(raw, key):
     with pytest.raises(ConfigError) as ei:
-        SMCGains.from_mapping(raw, m=4, file="cables.yaml")
+        parse_controller(Reader("cables.yaml"), raw, 4)
     assert ei.value.key == key
     assert "cables.yaml" in str(ei.value)
 

@@ -60,15 +60,21 @@ def test_unknown_joint_in_joints_is_one_line(tmp_path):
 
 
 def test_human_layout_is_tensionable_and_closes_the_loop(human):
-    from mbcdr_pin.check import check_reference
-    from mbcdr_pin.scenarios import run_scenario
-    from mbcdr_pin.trajectory import build_reference, default_trajectory
+    from mbcdr_pin.analysis.tensionability import check_reference
+    from mbcdr_pin.plan.reference import build_reference
+    from mbcdr_pin.plan.task import task_trajectory
+    from mbcdr_pin.report.metrics import summarize
+    from mbcdr_pin.sim.options import merge_options
+    from mbcdr_pin.sim.scenarios import run_scenario
 
-    traj = default_trajectory(human)  # foot frame: the last driven joint, left_ankle_Z
+    task = task_trajectory(human)  # the cable file's task: the gait (roles set)
+    assert task.kind == "gait"
+    traj = task.trajectory
     report = check_reference(human, build_reference(human, traj,
                                                     np.arange(0.0, traj.period, 0.02)))
     assert report.ok, report.table()
     assert report.margin.min() >= 5.0
-    (run,) = run_scenario("nominal", robot=human, trajectory=traj, duration=0.5)
-    assert run.summary["slack_events"] == 0
-    assert run.summary["rms_error_theta_rad"] < 1e-3
+    (run,) = run_scenario(human, merge_options(human, "nominal", {"duration": 0.5}), task=task)
+    summary = summarize(run.result)
+    assert summary["slack_events"] == 0
+    assert summary["rms_error_theta_rad"] < 1e-3

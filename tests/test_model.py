@@ -6,10 +6,10 @@ import math
 
 import numpy as np
 import pytest
-from conftest import ROOT, cable, random_configs, robot_from
+from conftest import ROOT, SPARE, cable, random_configs, robot_from
 
 from mbcdr_pin.config import drum_rate
-from mbcdr_pin.resources import example_robot_data_path
+from mbcdr_pin.config.resources import example_robot_data_path
 
 G = 9.81
 
@@ -20,7 +20,7 @@ G = 9.81
 @pytest.fixture(scope="module")
 def pendulum():
     return robot_from(ROOT / "urdf" / "pendulum.urdf", ["joint"],
-                      [cable("c", [1.0, 0.0, 0.5], "link", [0.0, 0.0, -0.8])])
+                      [cable("c", [1.0, 0.0, 0.5], "link", [0.0, 0.0, -0.8]), SPARE])
 
 
 @pytest.mark.parametrize("theta,dtheta", [(0.0, 0.0), (0.3, 1.0), (-1.1, -2.0), (2.5, 0.7)])
@@ -73,7 +73,8 @@ def double_pendulum():
         "double_pendulum_description/urdf/double_pendulum_simple.urdf")
     return robot_from(urdf, ["joint1", "joint2"],
                       [cable("a", [0.0, 0.3, 0.3], "link2", [0.0, 0.0, 0.2]),
-                       cable("b", [0.0, -0.3, 0.3], "link2", [0.0, 0.0, 0.2])])
+                       cable("b", [0.0, -0.3, 0.3], "link2", [0.0, 0.0, 0.2]),
+                       cable("c", [0.0, 0.0, 0.6], "link1", [0.0, 0.0, 0.05])])
 
 
 def _double_pendulum_closed_form(q, dq):

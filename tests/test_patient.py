@@ -11,9 +11,9 @@ import pinocchio as pin
 import pytest
 import yourdfpy
 
-from mbcdr_pin.anthropometry import DE_LEVA_1996, REFERENCE_SUBJECTS, leg_parameters
+from mbcdr_pin.model.anthropometry import DE_LEVA_1996, REFERENCE_SUBJECTS, leg_parameters
 from mbcdr_pin.exceptions import ConfigError
-from mbcdr_pin.patient import DEFAULT_PATIENT, JOINT_LIMITS_DEG, make_patient_urdf
+from mbcdr_pin.model.patient import DEFAULT_PATIENT, JOINT_LIMITS_DEG, make_patient_urdf
 
 URDF_DIR = Path(__file__).resolve().parents[1] / "urdf"
 SEGMENT_OF_JOINT = {"hip": "thigh", "knee": "shank", "ankle": "foot"}

@@ -14,8 +14,9 @@ import pytest
 from conftest import ROOT, WINCH, cable, robot_from
 
 from mbcdr_pin.exceptions import ConfigError
-from mbcdr_pin.plant import COULOMB_VELOCITY, Plant, scaled_robot, static_pretension
-from mbcdr_pin.sensors import Encoder, RateFilter
+from mbcdr_pin.model.winch import COULOMB_VELOCITY
+from mbcdr_pin.sim.plant import Plant, static_pretension
+from mbcdr_pin.sim.sensors import Encoder, RateFilter
 from mbcdr_pin.tension import TensionSolver
 
 K_CABLE = 5.0e4
@@ -92,7 +93,7 @@ def run_energy(robot, theta0, dtheta0, T0, *, duration=5.0, winch_law="corrected
                 if not math.isfinite(e):
                     return math.inf, kmax, tmin
                 drift = max(drift, abs(e - e0))
-                kmax = max(kmax, terms["leg_kinetic"] + terms["winch_kinetic"])
+                kmax = max(kmax, terms["chain_kinetic"] + terms["winch_kinetic"])
                 tmin = min(tmin, float(p.tensions(x).min()))
     return drift / kmax, kmax, tmin
 
@@ -273,7 +274,7 @@ def test_observe_matches_tensions(pend):
 
 
 def test_scaled_robot_scales_mass_and_gravity(pend):
-    heavy = scaled_robot(pend, 1.2)
+    heavy = pend.scaled(1.2)
     th = np.array([0.7])
     np.testing.assert_allclose(heavy.mass_matrix(th), 1.2 * pend.mass_matrix(th), rtol=1e-12)
     np.testing.assert_allclose(heavy.gravity_torque(th), 1.2 * pend.gravity_torque(th),
@@ -281,7 +282,7 @@ def test_scaled_robot_scales_mass_and_gravity(pend):
     np.testing.assert_allclose(heavy.cable_jacobian(th), pend.cable_jacobian(th), rtol=0)
     assert pend.mass_matrix(th)[0, 0] == pytest.approx(0.27, abs=1e-12)   # untouched
     with pytest.raises(ConfigError):
-        scaled_robot(pend, -1.0)
+        pend.scaled(-1.0)
 
 
 def test_static_pretension_is_an_equilibrium(pend):

@@ -9,20 +9,25 @@ from __future__ import annotations
 
 import json
 import math
+from typing import NamedTuple
 
 import numpy as np
 import pytest
 
 from mbcdr_pin import CableRobot
 from mbcdr_pin.config import load_yaml, parse_config
+from mbcdr_pin.config.resources import default_cables
 from mbcdr_pin.control import SlidingModeController
 from mbcdr_pin.exceptions import ConfigError
-from mbcdr_pin.plant import Plant
-from mbcdr_pin.resources import default_cables
-from mbcdr_pin.result import FIELDS, Result
-from mbcdr_pin.scenarios import SCENARIOS, Scenario, run_scenario
-from mbcdr_pin.simulate import SUMMARY_KEYS, simulate, write_outputs
-from mbcdr_pin.trajectory import build_reference, default_trajectory
+from mbcdr_pin.plan.gait import gait_trajectory
+from mbcdr_pin.plan.reference import build_reference
+from mbcdr_pin.report.metrics import SUMMARY_KEYS, summarize
+from mbcdr_pin.report.outputs import write_outputs
+from mbcdr_pin.sim.loop import simulate
+from mbcdr_pin.sim.options import merge_options
+from mbcdr_pin.sim.plant import Plant
+from mbcdr_pin.sim.result import FIELDS, Result
+from mbcdr_pin.sim.scenarios import SCENARIOS, Scenario, convergence_offset, run_scenario
 
 DEG = math.pi / 180.0
 
@@ -40,14 +45,26 @@ def robot():
 
 @pytest.fixture(scope="module")
 def convergence(robot):
-    (run,) = run_scenario("convergence", robot=robot)
-    return run
+    (r,) = run(robot, "convergence")
+    return r
 
 
-def after_convergence(run):
-    conv = run.summary["convergence_time_s"]
+class Run(NamedTuple):
+    label: str
+    result: Result
+    summary: dict
+
+
+def run(robot, scenario, **cli):
+    """Run a preset with command-line-like overrides; each run with its summary."""
+    return [Run(r.label, r.result, summarize(r.result))
+            for r in run_scenario(robot, merge_options(robot, scenario, cli))]
+
+
+def after_convergence(r):
+    conv = r.summary["convergence_time_s"]
     assert conv is not None, "the winch error never stayed below 1e-3 rad"
-    return run.result.t >= conv
+    return r.result.t >= conv
 
 
 # --------------------------------------------------------------------------------------
@@ -96,57 +113,63 @@ def test_convergence_then_tracks_without_slack(convergence, robot, capsys):
 # nominal: three cycles, no slack at all
 # --------------------------------------------------------------------------------------
 def test_nominal_has_no_slack(robot, capsys):
-    (run,) = run_scenario("nominal", robot=robot)
-    show(capsys, "nominal (SMC)", run.summary)
-    assert run.result.duration == pytest.approx(7.5)
-    assert run.summary["slack_events"] == 0
-    assert run.summary["infeasible_ticks"] == 0
-    assert run.summary["rms_error_theta_rad"] <= 0.5 * DEG
+    (r,) = run(robot, "nominal")
+    show(capsys, "nominal (SMC)", r.summary)
+    assert r.result.duration == pytest.approx(7.5)
+    assert r.summary["slack_events"] == 0
+    assert r.summary["infeasible_ticks"] == 0
+    assert r.summary["rms_error_theta_rad"] <= 0.5 * DEG
 
 
 # --------------------------------------------------------------------------------------
 # mass-mismatch: the plant +-20 %, the controller nominal (one cycle each)
 # --------------------------------------------------------------------------------------
 def test_mass_mismatch_smc_tracks(robot, capsys):
-    smc = run_scenario("mass-mismatch", robot=robot, duration=2.5)
-    pd = run_scenario("mass-mismatch", robot=robot, duration=2.5, controller="pd")
+    smc = run(robot, "mass-mismatch", duration=2.5)
+    pd = run(robot, "mass-mismatch", duration=2.5, controller="pd")
     assert [r.label for r in smc] == ["mass+20%", "mass-20%"]
     for a, b in zip(smc, pd, strict=True):
         show(capsys, f"{a.label} SMC", a.summary)
         show(capsys, f"{b.label} PD ", b.summary)
         assert a.result.meta["mass_factor"] in (1.2, 0.8)
-    for run in smc:
-        assert run.summary["rms_error_theta_rad"] <= 1.0 * DEG
+    for a, b in zip(smc, pd, strict=True):
+        assert a.summary["rms_error_theta_rad"] <= 1.0 * DEG
+        assert a.summary["slack_events"] == 0
+        assert a.summary["infeasible_ticks"] == 0
+        # the sliding-mode terms reject the model error better than the PD baseline
+        assert a.summary["rms_error_theta_rad"] < b.summary["rms_error_theta_rad"]
 
 
 # --------------------------------------------------------------------------------------
 # the other presets, briefly
 # --------------------------------------------------------------------------------------
 def test_disturbance_is_rejected(robot, capsys):
-    (run,) = run_scenario("disturbance", robot=robot, duration=2.5)
-    show(capsys, "disturbance (SMC)", run.summary)
-    pulse = run.result.meta["pulse"]
+    (r,) = run(robot, "disturbance", duration=2.5)
+    show(capsys, "disturbance (SMC)", r.summary)
+    pulse = r.result.meta["pulse"]
     assert pulse["end_s"] - pulse["start_s"] == pytest.approx(0.2)
-    res = run.result
+    assert pulse["joint"] == "knee" and pulse["torque"] == pytest.approx(5.0)  # leg preset
+    res = r.result
     late = res.t >= pulse["end_s"] + 0.3
     assert np.sqrt(np.mean((res.theta - res.theta_d)[late] ** 2)) <= 0.5 * DEG
 
 
 def test_noisy_encoders_still_track(robot, capsys):
-    (run,) = run_scenario("noise", robot=robot, duration=1.0)
-    show(capsys, "noise (SMC)", run.summary)
-    res = run.result
+    (r,) = run(robot, "noise", duration=1.0)
+    show(capsys, "noise (SMC)", r.summary)
+    res = r.result
     step = 2 * math.pi / 4096
     np.testing.assert_allclose(res.q_meas / step, np.rint(res.q_meas / step), atol=1e-6)
-    assert run.summary["rms_error_theta_rad"] <= 0.5 * DEG
+    assert r.summary["rms_error_theta_rad"] <= 0.5 * DEG
 
 
 def test_switching_variants_chatter_differently(robot, capsys):
-    # PAPER_NOTES item 8: sign() chatters in a sampled loop; the boundary layer does not.
+    # docs/paper_corrections.md item 8: sign() chatters in a sampled loop; the boundary
+    # layer does not.
     chat = {}
     for sw in ("sat", "sign"):
-        (run,) = run_scenario("nominal", robot=robot, duration=1.0, switching=sw)
-        chat[sw] = run.summary["chattering_nm_per_s"]
+        (r,) = run(robot, "nominal", duration=1.0, switching=sw)
+        chat[sw] = r.summary["chattering_nm_per_s"]
     with capsys.disabled():
         print(f"\nchattering (total variation of tau) [N m/s]: sat {chat['sat']:.1f}, "
               f"sign {chat['sign']:.1f}")
@@ -156,9 +179,8 @@ def test_switching_variants_chatter_differently(robot, capsys):
 def test_stretch_compensation_on_the_leg(robot, capsys):
     out = {}
     for comp in (True, False):
-        (run,) = run_scenario("nominal", robot=robot, duration=2.5,
-                              stretch_compensation=comp)
-        out[comp] = run.summary
+        (r,) = run(robot, "nominal", duration=2.5, stretch_compensation=comp)
+        out[comp] = r.summary
     with capsys.disabled():
         print(f"\nleg RMS joint error: stretch compensation on "
               f"{out[True]['rms_error_theta_rad']:.2e} rad, off "
@@ -168,7 +190,7 @@ def test_stretch_compensation_on_the_leg(robot, capsys):
 
 
 def test_paper_law_diverges_on_the_leg(robot):
-    traj = default_trajectory(robot)
+    traj = gait_trajectory(robot)
     ref = build_reference(robot, traj, np.arange(301) * 1e-3)
     res = {}
     for law in ("corrected", "paper"):
@@ -187,35 +209,38 @@ def test_paper_law_diverges_on_the_leg(robot):
 # outputs and bad input
 # --------------------------------------------------------------------------------------
 def test_write_outputs(robot, tmp_path):
-    (run,) = run_scenario("nominal", robot=robot, duration=0.2)
-    assert set(FIELDS) <= set(run.result.arrays)
-    paths = write_outputs(tmp_path / "out", run.result, run.summary)
+    (r,) = run(robot, "nominal", duration=0.2)
+    assert set(FIELDS) <= set(r.result.arrays)  # the leg sets end_effector: ee is there
+    paths = write_outputs(tmp_path / "out", r.result, r.summary)
     summary = json.loads(paths["summary"].read_text())
     assert tuple(summary) == SUMMARY_KEYS
     back = Result.load(paths["npz"])
-    np.testing.assert_array_equal(back.theta, run.result.theta)
+    np.testing.assert_array_equal(back.theta, r.result.theta)
     assert back.meta["scenario"] == "nominal"
     assert back.meta["joint_names"] == ["hip", "knee", "ankle"]
     assert back.meta["controller"]["name"] == "smc"
     header = paths["csv"].read_text().splitlines()[0]
-    assert "theta[hip]" in header and f"T[{robot.cable_names[0]}]" in header
-    assert run.result.t[-1] == pytest.approx(0.2)
-    assert run.result.attach.shape == (201, robot.n_cables, 3)
+    assert "theta_hip[rad]" in header and f"T_{robot.cable_names[0]}[N]" in header
+    assert r.result.t[-1] == pytest.approx(0.2)
+    assert r.result.attach.shape == (201, robot.n_cables, 3)
 
 
 def test_bad_input_names_the_key(robot):
     with pytest.raises(ConfigError) as ei:
-        run_scenario("nominall", robot=robot)
+        merge_options(robot, "nominall")
     assert ei.value.key == "--scenario" and ei.value.value == "nominall"
     with pytest.raises(ConfigError) as ei:
-        run_scenario("nominal", robot=robot, duration=-1.0)
+        merge_options(robot, "nominal", {"duration": -1.0})
     assert ei.value.key == "--duration"
     with pytest.raises(ConfigError) as ei:
-        run_scenario("nominal", robot=robot, duration=0.01, gains={"lambda": [50.0, 50.0]})
-    assert ei.value.key == "gains.lambda"
+        merge_options(robot, "nominal", {"gains": {"lambda": [50.0, 50.0]}})
+    assert ei.value.key == "--lambda"
     with pytest.raises(ConfigError) as ei:
-        run_scenario("nominal", robot=robot, controller="lqr")
+        merge_options(robot, "nominal", {"controller": "lqr"})
     assert ei.value.key == "--controller"
+    with pytest.raises(ConfigError) as ei:  # a gain of the other controller
+        merge_options(robot, "nominal", {"controller": "pd", "gains": {"lambda": 5.0}})
+    assert ei.value.key == "--lambda"
 
 
 @pytest.mark.parametrize("section,raw,key", [
@@ -230,17 +255,18 @@ def test_bad_yaml_sections_name_the_key(section, raw, key, tmp_path):
     base = load_yaml(default_cables())
     base[section] = raw
     file = tmp_path / "cables.yaml"
-    bad = CableRobot.from_config(parse_config(base, file, base=default_cables().parent))
-    with pytest.raises(ConfigError) as ei:
-        run_scenario("nominal", robot=bad, duration=0.01)
+    with pytest.raises(ConfigError) as ei:  # refused where the file is read
+        CableRobot.from_config(parse_config(base, file, base=default_cables().parent))
     assert ei.value.key == key
     assert str(file) in str(ei.value)
 
 
-def test_presets():
+def test_presets(robot):
     assert set(SCENARIOS) == {"nominal", "convergence", "mass-mismatch", "disturbance",
                               "noise"}
     assert SCENARIOS["mass-mismatch"].mass_factors == (1.2, 0.8)
-    assert dict(SCENARIOS["convergence"].offset) == {"hip": 0.05, "knee": 0.05}
+    assert SCENARIOS["convergence"].offset_start
     assert SCENARIOS["noise"].encoder["resolution"] == 4096
     assert isinstance(SCENARIOS["nominal"], Scenario)
+    # the leg preset (roles:) keeps the paper's hip-and-knee start
+    assert convergence_offset(robot) == {"hip": 0.05, "knee": 0.05}

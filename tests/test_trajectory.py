@@ -7,21 +7,16 @@ import pytest
 from conftest import FIXTURES, ROOT
 
 from mbcdr_pin import CableRobot, ConfigError, TrajectoryError
-from mbcdr_pin.trajectory import (
-    FootPath,
-    GaitSpec,
-    JointTrajectory,
-    build_reference,
-    default_foot_path,
-    default_trajectory,
-    foot_path_from_angles,
-    load_foot_csv,
+from mbcdr_pin.plan.gait import GaitSpec, gait_task_path, gait_trajectory, normative_gait_angles
+from mbcdr_pin.plan.ik import solve_ik
+from mbcdr_pin.plan.joint_trajectory import JointTrajectory
+from mbcdr_pin.plan.reference import build_reference
+from mbcdr_pin.plan.task_path import TaskPath, motion_plane, task_path_from_angles
+from mbcdr_pin.plan.trajectory_io import (
     load_joint_csv,
+    load_task_csv,
     load_trajectory,
-    normative_gait_angles,
-    sagittal_plane,
     save_joint_csv,
-    solve_ik,
 )
 
 DEG = np.pi / 180.0
@@ -29,7 +24,7 @@ DEG = np.pi / 180.0
 
 @pytest.fixture(scope="module")
 def gait(leg) -> JointTrajectory:
-    return default_trajectory(leg)
+    return gait_trajectory(leg)
 
 
 @pytest.fixture(scope="module")
@@ -111,7 +106,7 @@ def test_gait_spec_validates_and_scales():
 # Foot path and inverse kinematics
 # --------------------------------------------------------------------------------------
 def test_sagittal_plane_of_the_leg(leg):
-    plane = sagittal_plane(leg, "ankle")
+    plane = motion_plane(leg, "ankle")
     np.testing.assert_allclose(plane.axis, [0.0, -1.0, 0.0])
     assert plane.normal_index == 1
     np.testing.assert_allclose(plane.basis.T @ plane.basis, np.eye(2), atol=1e-15)
@@ -125,7 +120,7 @@ def test_foot_pitch_is_the_absolute_foot_angle(leg, rng):
     theta = leg.lower + 0.02 + (leg.upper - leg.lower - 0.04) * rng.random((8, 3))
     theta[:, 1] = np.clip(theta[:, 1], 0.0, 1.5)  # keep the absolute pitch within (-pi, pi)
     theta[:, 0] = np.clip(theta[:, 0], -0.5, 1.5)
-    path = foot_path_from_angles(leg, np.arange(8.0), theta)
+    path = task_path_from_angles(leg, np.arange(8.0), theta)
     np.testing.assert_allclose(path.pitch, _pitch_of_leg(theta), atol=1e-12)
     # toes up is positive: dorsiflexing the ankle lifts the toe
     toe0 = leg.frame_position("toe", np.zeros(3))[2]
@@ -133,10 +128,10 @@ def test_foot_pitch_is_the_absolute_foot_angle(leg, rng):
 
 
 def test_ik_reproduces_the_default_foot_path_inside_the_limits(leg):
-    path = default_foot_path(leg)
+    path = gait_task_path(leg)
     theta = solve_ik(leg, path)  # seeded from the middle of the joint ranges
     assert np.all(theta >= leg.lower) and np.all(theta <= leg.upper)
-    back = foot_path_from_angles(leg, path.t, theta)
+    back = task_path_from_angles(leg, path.t, theta)
     np.testing.assert_allclose(back.position, path.position, atol=1e-9)
     np.testing.assert_allclose(back.pitch, path.pitch, atol=1e-9)
     # the normative angles are the (unique flexed-knee) solution
@@ -157,7 +152,7 @@ def test_default_trajectory_round_trip_to_normative_angles(leg, gait):
 
 
 def test_period_scales_the_rates(leg, gait):
-    fast = default_trajectory(leg, GaitSpec(period=2.0))
+    fast = gait_trajectory(leg, GaitSpec(period=2.0))
     s = np.linspace(0.0, 1.0, 23)
     a, b = gait.evaluate(2.5 * s), fast.evaluate(2.0 * s)
     np.testing.assert_allclose(b[0], a[0], atol=1e-12)
@@ -168,10 +163,10 @@ def test_period_scales_the_rates(leg, gait):
 
 
 def test_ik_names_the_time_of_an_unreachable_sample(leg):
-    path = default_foot_path(leg, GaitSpec(samples=10))
+    path = gait_task_path(leg, GaitSpec(samples=10))
     pos = path.position.copy()
     pos[4] = [2.0, pos[4, 1], 0.98]  # 2 m in front of the hip
-    bad = FootPath(t=path.t, position=pos, pitch=path.pitch, period=path.period, frame="ankle")
+    bad = TaskPath(t=path.t, position=pos, pitch=path.pitch, period=path.period, frame="ankle")
     with pytest.raises(TrajectoryError, match="out of reach") as info:
         solve_ik(leg, bad)
     assert info.value.time == pytest.approx(path.t[4])
@@ -179,10 +174,10 @@ def test_ik_names_the_time_of_an_unreachable_sample(leg):
 
 
 def test_ik_names_the_joint_limit_a_sample_needs(leg):
-    path = default_foot_path(leg, GaitSpec(samples=10))
+    path = gait_task_path(leg, GaitSpec(samples=10))
     pitch = path.pitch.copy()
     pitch[3] += 40 * DEG  # reachable position, but the ankle would need > 25 deg
-    bad = FootPath(t=path.t, position=path.position, pitch=pitch, period=2.5, frame="ankle")
+    bad = TaskPath(t=path.t, position=path.position, pitch=pitch, period=2.5, frame="ankle")
     with pytest.raises(TrajectoryError, match="outside its limits") as info:
         solve_ik(leg, bad, theta0=GaitSpec().angles()[0])
     assert "ankle" in str(info.value) and info.value.time == pytest.approx(path.t[3])
@@ -190,13 +185,13 @@ def test_ik_names_the_joint_limit_a_sample_needs(leg):
 
 def test_human_urdf_turning_about_z(tmp_path):
     human = CableRobot.from_files(None, ROOT / "urdf" / "human_left_leg.yaml")
-    plane = sagittal_plane(human, "left_ankle_Z")
+    plane = motion_plane(human, "left_ankle_Z")
     np.testing.assert_allclose(np.abs(plane.axis), [0.0, 0.0, 1.0], atol=1e-12)
     assert plane.normal_index == 2
     spec = GaitSpec(samples=60)
-    traj = default_trajectory(human, spec, frame="left_ankle_Z")
+    traj = gait_trajectory(human, spec, frame="left_ankle_Z")
     np.testing.assert_allclose(traj.theta[:-1], spec.angles(), atol=1e-7)
-    path = default_foot_path(human, spec, frame="left_ankle_Z")
+    path = gait_task_path(human, spec, frame="left_ankle_Z")
     assert np.ptp(path.position[:, 2]) < 1e-12  # the foot stays in its plane (z const)
     assert np.ptp(path.position[:, 0]) > 0.4  # and strides along x
     np.testing.assert_allclose(path.pitch, _pitch_of_leg(spec.angles()), atol=1e-12)
@@ -205,7 +200,7 @@ def test_human_urdf_turning_about_z(tmp_path):
     xy = np.vstack([path.position[:, :2], path.position[:1, :2]])
     f = _write_foot_csv(tmp_path / "human.csv", t, xy, np.append(path.pitch, path.pitch[0]),
                         cols=("x", "y"))
-    back = load_foot_csv(f, human, frame="left_ankle_Z")
+    back = load_task_csv(f, human, frame="left_ankle_Z")
     np.testing.assert_allclose(back.theta, traj.theta, atol=1e-7)
 
 
@@ -287,7 +282,7 @@ def test_reference_dynamics_structure_matrix_and_foot(leg, gait, ref):
                                    atol=1e-9)
         np.testing.assert_allclose(r0.W[k], leg.cable_jacobian(th[k]).T, atol=1e-12)
         np.testing.assert_allclose(r0.rho[k], leg.cable_lengths(th[k]), atol=1e-12)
-        np.testing.assert_allclose(r0.foot[k], leg.frame_position("ankle", th[k]), atol=1e-12)
+        np.testing.assert_allclose(r0.ee[k], leg.frame_position("ankle", th[k]), atol=1e-12)
     assert np.abs(r0.U).max() > 1.0  # gravity alone needs N m
 
 
@@ -315,7 +310,7 @@ def test_joint_csv_round_trip(leg, gait, tmp_path, rng):
 
 
 def test_foot_csv_round_trip(leg, gait, tmp_path):
-    path = default_foot_path(leg, GaitSpec(samples=100))
+    path = gait_task_path(leg, GaitSpec(samples=100))
     t = np.append(path.t, 2.5)  # the closing row makes it periodic
     xz = np.vstack([path.position[:, [0, 2]], path.position[:1, [0, 2]]])
     pitch = np.append(path.pitch, path.pitch[0])
@@ -328,7 +323,7 @@ def test_foot_csv_round_trip(leg, gait, tmp_path):
     np.testing.assert_allclose(traj.evaluate(2.5 * s)[0], gait.evaluate(2.5 * s)[0], atol=1e-5)
     # the human model's plane is x, y: the header must say so
     with pytest.raises(TrajectoryError, match="header"):
-        load_foot_csv(f, CableRobot.from_files(None, ROOT / "urdf" / "human_left_leg.yaml"),
+        load_task_csv(f, CableRobot.from_files(None, ROOT / "urdf" / "human_left_leg.yaml"),
                       frame="left_ankle_Z")
 
 

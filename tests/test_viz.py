@@ -18,20 +18,22 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from viz_fixtures import SLACK_CABLE, SLACK_WINDOW, fabricate_result  # noqa: E402
 
-import mbcdr_pin.viz.playback as playback  # noqa: E402
+import mbcdr_pin.viz.live as live_mod  # noqa: E402
+import mbcdr_pin.viz.scene as scene_mod  # noqa: E402
 from mbcdr_pin.exceptions import MbcdrError, ResultError  # noqa: E402
 from mbcdr_pin.viz import plots  # noqa: E402
-from mbcdr_pin.viz.playback import (  # noqa: E402
+from mbcdr_pin.viz.live import LiveViewer, ViewerError  # noqa: E402
+from mbcdr_pin.viz.scene import (  # noqa: E402
     BLUE,
     GREY,
     RED,
-    LiveViewer,
     PlaybackScene,
-    SceneRecorder,
-    ViewerError,
-    animation_summary,
     frame_indices,
     tension_colors,
+)
+from mbcdr_pin.viz.static_html import (  # noqa: E402
+    SceneRecorder,
+    animation_summary,
     write_playback_html,
 )
 from mbcdr_pin.viz.plots import FIGURE_NAMES, downsample_minmax, write_figures  # noqa: E402
@@ -171,7 +173,7 @@ def test_write_figures_without_compare_and_labels(result10, tmp_path):
 
 
 def test_write_figures_skips_missing_arrays(result10, tmp_path):
-    from mbcdr_pin.result import Result
+    from mbcdr_pin.sim.result import Result
 
     partial = Result(arrays={k: v for k, v in result10.arrays.items() if k != "tau"},
                      meta=result10.meta)
@@ -187,7 +189,7 @@ ALLOWED_URLS = {"http://www.w3.org/1999/xhtml"}  # XML namespace names, never fe
 
 def test_html_is_self_contained(html10):
     path, html, _ = html10
-    viewer_js = (Path(playback.meshcat.__file__).parent / "viewer" / "dist" / "main.min.js")
+    viewer_js = (Path(scene_mod.meshcat.__file__).parent / "viewer" / "dist" / "main.min.js")
     js = viewer_js.read_text(encoding="utf-8")
     assert js[:2000] in html and js[-2000:] in html  # meshcat's viewer inlined, whole
     assert not re.search(r"<script[^>]*\bsrc\s*=", html, re.I)
@@ -225,7 +227,7 @@ def test_html_size_time_and_frames(html10, result10):
 
 def test_animation_values_match_result(leg):
     res = fabricate_result(leg, duration=2.0)
-    scene = PlaybackScene(playback.meshcat.Visualizer(window=SceneRecorder()), leg, res,
+    scene = PlaybackScene(scene_mod.meshcat.Visualizer(window=SceneRecorder()), leg, res,
                           fps=50)
     anim = scene.animation().lower()
     clips = {a["path"]: a["clip"] for a in anim}
@@ -247,7 +249,7 @@ def test_animation_values_match_result(leg):
     assert np.allclose(tracks[".position"], 0.5 * (A + B), atol=1e-5)
     # the quaternion turns the cylinder's axis (y) onto the cable
     q = tracks[".quaternion"]
-    axis = np.array([playback._quat_matrix(qk)[:, 1] for qk in q])
+    axis = np.array([scene_mod._quat_matrix(qk)[:, 1] for qk in q])
     u = (A - B) / np.linalg.norm(A - B, axis=1, keepdims=True)
     assert np.allclose(np.abs(np.sum(axis * u, axis=1)), 1.0, atol=1e-5)
     # and it moves smoothly from frame to frame (no flip between y -> u and y -> -u)
@@ -257,7 +259,7 @@ def test_animation_values_match_result(leg):
 
 def test_scene_uses_the_recorded_cables(leg):
     """A Result made with another cable layout (here 2 cables) plays with its own cables."""
-    from mbcdr_pin.result import Result
+    from mbcdr_pin.sim.result import Result
 
     res = fabricate_result(leg, duration=0.4)
     arrays = dict(res.arrays)
@@ -265,7 +267,7 @@ def test_scene_uses_the_recorded_cables(leg):
         arrays[key] = arrays[key][:, :2]
     meta = dict(res.meta, anchors=res.meta["anchors"][:2], cable_names=["a", "b"])
     meta.pop("t_min")
-    scene = PlaybackScene(playback.meshcat.Visualizer(window=SceneRecorder()), leg,
+    scene = PlaybackScene(scene_mod.meshcat.Visualizer(window=SceneRecorder()), leg,
                           Result(arrays=arrays, meta=meta), fps=50)
     scene.build()
     clips = {a["path"] for a in scene.animation().lower()}
@@ -303,7 +305,7 @@ def test_static_export_starts_no_server(leg, tmp_path, monkeypatch):
         raise AssertionError("a meshcat server was started for a static export")
 
     monkeypatch.setattr(zmqserver, "start_zmq_server_as_subprocess", forbidden)
-    monkeypatch.setattr(playback.meshcat.visualizer, "start_zmq_server_as_subprocess",
+    monkeypatch.setattr(scene_mod.meshcat.visualizer, "start_zmq_server_as_subprocess",
                         forbidden)
     before = _children()
     threads = {t.name for t in threading.enumerate()}
@@ -332,11 +334,11 @@ def test_long_runs_are_recorded_at_a_lower_rate(leg, tmp_path):
 # ----------------------------------------------------------------------------- live viewer
 def test_serve_missing_or_corrupt_result(tmp_path):
     with pytest.raises(ResultError):
-        playback.serve(tmp_path / "nope.npz")
+        live_mod.serve(tmp_path / "nope.npz")
     bad = tmp_path / "bad.npz"
     bad.write_bytes(b"not a zip file")
     with pytest.raises(ResultError):
-        playback.serve(bad)
+        live_mod.serve(bad)
     assert issubclass(ResultError, MbcdrError)
 
 
@@ -351,7 +353,7 @@ def test_live_viewer_local_only_and_plays(leg):
             assert reply.status == 200 and b"MeshCat" in reply.read()
         scene = PlaybackScene(live.vis, leg, res, fps=50)
         scene.build()
-        playback.play_live(scene, loop=False)
+        live_mod.play_live(scene, loop=False)
         node = live.bridge.tree["meshcat"]["cables"][res.meta["cable_names"][0]]
         assert node.object is not None and node.transform is not None
         assert len(node.properties) == 1  # only the latest colour is kept
@@ -377,8 +379,8 @@ def test_serve_stops_cleanly_on_ctrl_c(leg, tmp_path, monkeypatch, capsys):
     def interrupt(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(playback, "play_live", interrupt)
-    playback.serve(saved, robot=leg)
+    monkeypatch.setattr(live_mod, "play_live", interrupt)
+    live_mod.serve(saved, robot=leg)
     out = capsys.readouterr().out
     assert re.search(r"http://127\.0\.0\.1:\d+/static/", out)
     assert "stopped" in out

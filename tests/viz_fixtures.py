@@ -1,8 +1,8 @@
 """Fabricated Results for the viewer and plot tests (no simulator involved).
 
-:func:`fabricate_result` builds a :class:`~mbcdr_pin.result.Result` with every field of
-:data:`mbcdr_pin.result.FIELDS` from a smooth, gait-like joint motion of the default leg:
-the kinematic fields (attachment points, foot, winch angles) are exact for the motion,
+:func:`fabricate_result` builds a :class:`~mbcdr_pin.sim.result.Result` with every field of
+:data:`mbcdr_pin.sim.result.FIELDS` from a smooth, gait-like joint motion of the default leg:
+the kinematic fields (attachment points, end effector, winch angles) are exact for the motion,
 the tensions are smooth positive values inside the bounds, and one cable goes slack
 (below 1 N) for a short time so that the viewer's grey is exercised.
 """
@@ -12,8 +12,8 @@ from __future__ import annotations
 import numpy as np
 
 from mbcdr_pin import CableRobot
-from mbcdr_pin.resources import default_cables
-from mbcdr_pin.result import Result
+from mbcdr_pin.config.resources import default_cables
+from mbcdr_pin.sim.result import Result
 
 #: Cable that goes slack, and when (fractions of the duration).
 SLACK_CABLE = 1
@@ -89,7 +89,7 @@ def fabricate_result(robot: CableRobot | None = None, *, duration: float = 2.0,
         "t": t, "theta": theta, "dtheta": dtheta, "theta_d": theta_d,
         "q": q, "dq": dq, "q_d": q_d, "dq_d": dq_d, "q_meas": q.copy(),
         "tau": tau, "T": T, "T_d": T_d, "s": s, "e": e,
-        "foot": foot, "foot_d": foot_d, "attach": attach,
+        "ee": foot, "ee_d": foot_d, "attach": attach,
         "status": np.zeros(K, dtype=np.int8),
     }
     meta = {
@@ -97,6 +97,6 @@ def fabricate_result(robot: CableRobot | None = None, *, duration: float = 2.0,
         "t_min": t_min, "t_max": t_max, "anchors": robot.anchors.tolist(),
         "urdf": str(robot.urdf_path), "cables": str(robot.config.file or default_cables()),
         "controller": "smc", "scenario": "fabricated gait", "dt_control": dt,
-        "dt_plant": dt, "n_dof": n,
+        "dt_plant": dt, "n_dof": n, "end_effector": "ankle",
     }
     return Result(arrays=arrays, meta=meta)

@@ -10,6 +10,11 @@
 robot: example-robot-data:human_description/robots/human.urdf
 gravity: [0.0, -9.81, 0.0]
 joints: [left_hip_Z, left_knee_Z, left_ankle_Z]
+# the leg presets: the normative gait, the floor, the foot's path, the hip/knee/ankle roles
+task: {type: gait, period: 2.5}
+floor: auto
+end_effector: {frame: left_ankle_Z}
+roles: {hip: left_hip_Z, knee: left_knee_Z, ankle: left_ankle_Z}
 cables:
 - name: shank_front
   anchor:

@@ -4,11 +4,13 @@
   QP, stretch compensation, winch model).
 * :class:`SlidingModeController` (``smc.py``): the paper's SMC, corrected.
 * :class:`PDController` (``pd.py``): the PD baseline.
+* ``gains.py``: the gain containers and the default gains computed from the model.
 """
 
 from .base import Controller
-from .pd import PDController, PDGains, default_pd_gains
-from .smc import SlidingModeController, SMCGains, default_smc_gains
+from .gains import PDGains, SMCGains, default_pd_gains, default_smc_gains, model_gains
+from .pd import PDController
+from .smc import SlidingModeController
 
 __all__ = [
     "Controller",
@@ -18,4 +20,5 @@ __all__ = [
     "SlidingModeController",
     "default_pd_gains",
     "default_smc_gains",
+    "model_gains",
 ]

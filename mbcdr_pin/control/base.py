@@ -38,7 +38,7 @@ The base class owns the feedforward that all of them share (eqs. 7-9, 20, 28):
   ``stretch_compensation=False``, :math:`q_d = R^{-1}(\rho_d - \rho_0)` (eq. 7) and
   the leg sags by about :math:`T_d / (k J_c)` off its reference.
 * **Winch feedforward**: :math:`I_m\ddot q_d + f(\dot q) - R T_d` (eqs. 10, 25 with the
-  sign decision of :mod:`mbcdr_pin.plant`: the tension unwinds the drum, so the motor
+  sign decision of :mod:`mbcdr_pin.sim.plant`: the tension unwinds the drum, so the motor
   holds it with :math:`-R T_d`). The friction :math:`f` is the model of eq. (11) with
   the smoothed sign that the plant uses (``coulomb_velocity``), evaluated at the
   estimated rate.
@@ -46,7 +46,7 @@ The base class owns the feedforward that all of them share (eqs. 7-9, 20, 28):
 Subclasses implement :meth:`Controller.tick`. It writes into and returns one
 preallocated torque array, and allocates nothing of its own; the tension solver returns
 a small result object per solve. After each tick the buffers ``s``, ``e``, ``T_d``,
-``q_d``, ``dq_d`` and ``status`` hold what the :class:`~mbcdr_pin.result.Result`
+``q_d``, ``dq_d`` and ``status`` hold what the :class:`~mbcdr_pin.sim.result.Result`
 records.
 """
 
@@ -59,10 +59,10 @@ import numpy as np
 from scipy.signal import lfilter
 
 from ..exceptions import ConfigError
-from ..model import CableRobot
-from ..plant import COULOMB_VELOCITY
-from ..sensors import RateFilter
+from ..model.robot import CableRobot
+from ..model.winch import COULOMB_VELOCITY
 from ..tension import TensionSolver
+from .rate_filter import RateFilter
 
 __all__ = ["Controller"]
 
@@ -74,7 +74,7 @@ class Controller(ABC):
 
     Args:
         robot: the controller's model of the robot (nominal masses, winches, cables).
-        reference: a :class:`~mbcdr_pin.trajectory.Reference` sampled at the controller
+        reference: a :class:`~mbcdr_pin.plan.reference.Reference` sampled at the controller
             ticks: sample k is used at tick k.
         stretch_compensation: build q_d from :math:`\\rho_d - T_d/k` (module docs).
         tension_solver: the solver of eq. (20) (default: ``mid_range``, ``auto``, i.e. the
@@ -164,12 +164,12 @@ class Controller(ABC):
         self.dq_d_est = np.zeros(m)        # the reference rate the error rate uses
 
     def match_rate_filter(self, dt: float, cutoff_hz: float | None) -> None:
-        r"""Run the encoders' rate filter on q_d too (:class:`~mbcdr_pin.sensors.RateFilter`).
+        r"""Run the encoders' rate filter on q_d too (:class:`~mbcdr_pin.control.rate_filter.RateFilter`).
 
         Then the error rate is :math:`\hat{\dot q} - \hat{\dot q}_d`, the encoders' filter
         applied to :math:`\dot e`: delayed, but without the bias :math:`\ddot q_d\,
         t_{lag}` that comparing a filtered rate with the exact :math:`\dot q_d` leaves.
-        :func:`~mbcdr_pin.simulate.simulate` calls it with the encoder's settings.
+        :func:`~mbcdr_pin.sim.loop.simulate` calls it with the encoder's settings.
         """
         # q_d depends on the tick's T_d, which equals the planned T_d (same solver
         # settings, the solve is exact): so the filtered rate is computed here, once,

@@ -4,7 +4,7 @@ r"""A baseline: PD on the winch angles plus the same feedforward as the SMC.
     \tau = I_m\ddot q_d + f(\dot q) - R T_d - K_p e - K_d \dot e,
     \qquad e = q - q_d
 
-(eq. 10 with the sign decision of :mod:`mbcdr_pin.plant`; the feedforward, including
+(eq. 10 with the sign decision of :mod:`mbcdr_pin.sim.plant`; the feedforward, including
 the stretch compensation, is :class:`~mbcdr_pin.control.base.Controller`'s). It shows
 what the sliding-mode terms add on the same scenarios.
 
@@ -22,73 +22,17 @@ reaching torque).
 
 from __future__ import annotations
 
-import math
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..config import check_mapping
-from ..exceptions import ConfigError
-from ..model import CableRobot
-from ..plant import COULOMB_VELOCITY
+from ..model.robot import CableRobot
+from ..model.winch import COULOMB_VELOCITY
 from ..tension import TensionSolver
 from .base import Controller
-from .smc import _gain_vector
+from .gains import PDGains, default_pd_gains
 
-__all__ = ["PDController", "PDGains", "default_pd_gains"]
-
-
-@dataclass(frozen=True)
-class PDGains:
-    """PD gains per winch (size m).
-
-    Attributes:
-        kp: stiffness [N m/rad] (> 0).
-        kd: damping [N m s/rad] (>= 0).
-    """
-
-    kp: np.ndarray
-    kd: np.ndarray
-
-    KEYS = {"kp": "kp", "kd": "kd"}
-
-    @classmethod
-    def from_mapping(cls, raw: Mapping[str, Any] | None, *, m: int,
-                     file: str | Path | None = None, key: str = "controller",
-                     defaults: PDGains | None = None, ignore: Sequence[str] = ()) -> PDGains:
-        """Validate ``kp``, ``kd`` (a number or m numbers) from a mapping.
-
-        Raises:
-            ConfigError: naming e.g. ``controller.kp``.
-        """
-        raw = check_mapping(raw, (*cls.KEYS, *ignore), file=file, key=key)
-        base = defaults if defaults is not None else default_pd_gains(np.full(m, 5e-4))
-        kp = _gain_vector(raw["kp"], m, f"{key}.kp", file, positive=True) if "kp" in raw \
-            else base.kp
-        kd = _gain_vector(raw["kd"], m, f"{key}.kd", file, positive=False) if "kd" in raw \
-            else base.kd
-        return cls(np.array(kp, float), np.array(kd, float))
-
-    def check(self, m: int, key: str = "controller") -> None:
-        for yk in ("kp", "kd"):
-            v = np.asarray(getattr(self, yk))
-            if v.shape != (m,):
-                raise ConfigError(f"expected {m} values (one per winch), got shape {v.shape}",
-                                  key=f"{key}.{yk}", value=v.tolist())
-
-    def as_dict(self) -> dict[str, list[float]]:
-        return {"kp": np.asarray(self.kp).tolist(), "kd": np.asarray(self.kd).tolist()}
-
-
-def default_pd_gains(inertia: np.ndarray, omega: float = 150.0) -> PDGains:
-    """Critically damped winch at ``omega`` [rad/s]: kp = I w², kd = 2 I w."""
-    inertia = np.asarray(inertia, dtype=float)
-    if not (math.isfinite(omega) and omega > 0):
-        raise ConfigError("must be > 0 [rad/s]", key="omega", value=omega)
-    return PDGains(inertia * omega**2, 2.0 * inertia * omega)
+__all__ = ["PDController"]
 
 
 class PDController(Controller):

@@ -1,21 +1,21 @@
 r"""Sliding-mode control in winch-angle space (section 3.2), with the paper's sign errors
 corrected.
 
-Plant (eq. 18 first line, eq. 10 with the sign decision of :mod:`mbcdr_pin.plant`):
+Plant (eq. 18 first line, eq. 10 with the sign decision of :mod:`mbcdr_pin.sim.plant`):
 :math:`I_m\ddot q = \tau - f(\dot q) + R T` (the tension unwinds the drum). With
 
 .. math::
     e = q - q_d, \qquad \dot e = \dot q - \dot q_d, \qquad s = \dot e + \lambda e
-    \qquad \text{(eqs. 21, 23; } q_d, \lambda \in \mathbb{R}^m\text{, PAPER_NOTES item 4)}
+    \qquad \text{(eqs. 21, 23; } q_d, \lambda \in \mathbb{R}^m\text{, docs/paper_corrections.md, item 4)}
 
 eq. (22) reads :math:`\ddot e = I_m^{-1}(\tau - f + RT) - \ddot q_d`. Setting
 :math:`\dot s = \ddot e + \lambda\dot e = 0` (eq. 24) gives the equivalent control
-(eq. 25 corrected, PAPER_NOTES item 5; the tension term has our eq. (10) sign)
+(eq. 25 corrected, docs/paper_corrections.md, item 5; the tension term has our eq. (10) sign)
 
 .. math:: \tau_{eq} = I_m(\ddot q_d - \lambda\dot e) + f(\dot q) - R T_d
 
 and the reaching law enters with the sign that makes :math:`\dot s = -K\,\mathrm{sw}(s) -
-\beta s` (eqs. 26, 28 and 33 corrected, PAPER_NOTES item 6):
+\beta s` (eqs. 26, 28 and 33 corrected, docs/paper_corrections.md, item 6):
 
 .. math:: \tau = I_m(\ddot q_d - \lambda\dot e - K\,\mathrm{sw}(s) - \beta s) + f(\dot q)
           - R T_d.
@@ -25,7 +25,7 @@ Then :math:`\dot s = -K\,\mathrm{sw}(s) - \beta s + I_m^{-1} R (T - T_d)`, and w
 up to the tension mismatch :math:`R(T - T_d)/I_m`, which K and β must dominate.
 
 ``switching="sign"`` is eq. (27), :math:`\mathrm{sign}(0) = 0`. ``switching="sat"``
-(default) is the boundary layer :math:`\mathrm{sat}(s/\varphi)` (PAPER_NOTES item 8): in
+(default) is the boundary layer :math:`\mathrm{sat}(s/\varphi)` (docs/paper_corrections.md, item 8): in
 a loop sampled every :math:`\Delta t`, one tick of :math:`-K\,\mathrm{sign}(s)` moves s
 by about :math:`K\Delta t`, so a layer thinner than that chatters between its edges. The
 default :math:`\varphi = 1.5 K \Delta t`.
@@ -62,147 +62,19 @@ Default gains (:func:`default_smc_gains`, every winch alike), chosen by measurem
 
 from __future__ import annotations
 
-import math
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..config import check_mapping
+from ..config.sections import LAWS, SWITCHING
 from ..exceptions import ConfigError
-from ..model import CableRobot
-from ..plant import COULOMB_VELOCITY
+from ..model.robot import CableRobot
+from ..model.winch import COULOMB_VELOCITY
 from ..tension import TensionSolver
 from .base import Controller
+from .gains import SMCGains, default_smc_gains
 
-__all__ = ["default_smc_gains", "SMCGains", "SlidingModeController"]
-
-SWITCHING = ("sat", "sign")
-LAWS = ("corrected", "paper")
-
-
-def _gain_vector(value: Any, m: int | None, key: str, file, *, positive: bool) -> np.ndarray:
-    """A scalar (broadcast) or a list of m numbers, all finite and > 0 (or >= 0)."""
-    if isinstance(value, bool):
-        raise ConfigError("expected a number or a list of numbers", file=file, key=key,
-                          value=value)
-    scalar = isinstance(value, (int, float, np.integer, np.floating))
-    if scalar:
-        arr = np.array([float(value)])
-    elif isinstance(value, (Sequence, np.ndarray)) and not isinstance(value, str):
-        items = list(value)
-        if m is not None and len(items) != m:
-            raise ConfigError(f"expected {m} numbers (one per winch) or one number, got "
-                              f"{len(items)}", file=file, key=key, value=list(items))
-        if not items:
-            raise ConfigError("expected at least one number", file=file, key=key, value=[])
-        for i, v in enumerate(items):
-            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
-                raise ConfigError("expected a number", file=file, key=f"{key}[{i}]", value=v)
-        arr = np.array(items, dtype=float)
-    else:
-        raise ConfigError("expected a number or a list of numbers", file=file, key=key,
-                          value=value)
-    for i, v in enumerate(arr):
-        if not math.isfinite(v) or (v <= 0.0 if positive else v < 0.0):
-            raise ConfigError("must be > 0" if positive else "must be >= 0", file=file,
-                              key=key if scalar else f"{key}[{i}]", value=float(v))
-    if scalar and m is not None:
-        arr = np.full(m, arr[0])
-    return arr
-
-
-@dataclass(frozen=True)
-class SMCGains:
-    r"""Sliding-mode gains, one value per winch (size m).
-
-    Attributes:
-        lam: :math:`\lambda` [1/s], slope of the sliding surface (> 0).
-        K: switching gain [rad/s²] (> 0).
-        beta: linear reaching gain :math:`\beta` [1/s] (>= 0).
-        phi: boundary-layer width :math:`\varphi` [rad/s] (> 0; unused by ``sign``).
-    """
-
-    lam: np.ndarray
-    K: np.ndarray
-    beta: np.ndarray
-    phi: np.ndarray
-
-    #: YAML keys of the ``controller:`` section and the attribute each one sets.
-    KEYS = {"lambda": "lam", "K": "K", "beta": "beta", "phi": "phi"}
-
-    @classmethod
-    def uniform(cls, m: int, *, lam: float = 40.0, K: float = 4000.0, beta: float = 10.0,
-                phi: float = 6.0) -> SMCGains:
-        """The same gains on every winch."""
-        return cls(np.full(m, float(lam)), np.full(m, float(K)), np.full(m, float(beta)),
-                   np.full(m, float(phi)))
-
-    @classmethod
-    def from_mapping(cls, raw: Mapping[str, Any] | None, *, m: int | None = None,
-                     file: str | Path | None = None, key: str = "controller",
-                     defaults: SMCGains | None = None,
-                     ignore: Sequence[str] = ()) -> SMCGains:
-        """Validate gains from a mapping such as the YAML ``controller:`` section.
-
-        Keys ``lambda``, ``K``, ``beta``, ``phi``: a number (same on every winch) or a
-        list of m numbers. Missing keys keep ``defaults`` (default
-        :func:`default_smc_gains` for m winches).
-
-        Args:
-            raw: the mapping (``None``: the defaults).
-            m: the number of winches; lists of another length are an error.
-            file: the YAML file, for error messages.
-            key: the key path of the mapping (errors name ``controller.lambda``...).
-            defaults: gains for the missing keys.
-            ignore: other keys allowed in the mapping (read by someone else).
-
-        Raises:
-            ConfigError: naming e.g. ``controller.lambda`` for a wrong length, a
-                negative or zero value, or an unknown key.
-        """
-        raw = check_mapping(raw, (*cls.KEYS, *ignore), file=file, key=key)
-        vals: dict[str, np.ndarray] = {}
-        for yk, attr in cls.KEYS.items():
-            if yk in raw:
-                vals[attr] = _gain_vector(raw[yk], m, f"{key}.{yk}", file,
-                                          positive=(yk != "beta"))
-        sizes = {v.size for v in vals.values() if v.size > 1}
-        if m is None:
-            if len(sizes) > 1:
-                raise ConfigError("gain lists of different lengths", file=file, key=key,
-                                  value={k: len(v) for k, v in vals.items()})
-            m = sizes.pop() if sizes else 1
-        base = defaults if defaults is not None else default_smc_gains(m)
-        if base.lam.size != m:
-            raise ConfigError(f"the default gains have {base.lam.size} entries, not {m}",
-                              key=key)
-        out = {}
-        for attr in ("lam", "K", "beta", "phi"):
-            v = vals.get(attr, getattr(base, attr))
-            out[attr] = np.broadcast_to(v, (m,)).astype(float).copy()
-        return cls(**out)
-
-    def check(self, m: int, key: str = "controller") -> None:
-        """Raise ConfigError unless every gain has m entries."""
-        for yk, attr in self.KEYS.items():
-            v = np.asarray(getattr(self, attr))
-            if v.shape != (m,):
-                raise ConfigError(f"expected {m} values (one per winch), got shape {v.shape}",
-                                  key=f"{key}.{yk}", value=v.tolist())
-
-    def as_dict(self) -> dict[str, list[float]]:
-        """JSON-ready gains, with the YAML key names."""
-        return {yk: np.asarray(getattr(self, attr)).tolist() for yk, attr in self.KEYS.items()}
-
-
-def default_smc_gains(m: int, dt_control: float = 1e-3) -> SMCGains:
-    r"""The default gains for m winches (module docs): λ = 40 1/s, K = 4000 rad/s²,
-    β = 10 1/s, :math:`\varphi = 1.5 K \Delta t` (6 rad/s at 1 kHz)."""
-    K = 4000.0
-    return SMCGains.uniform(m, lam=40.0, K=K, beta=10.0, phi=1.5 * K * dt_control)
+__all__ = ["SlidingModeController"]
 
 
 class SlidingModeController(Controller):
@@ -210,7 +82,7 @@ class SlidingModeController(Controller):
 
     Args:
         robot: the controller's (nominal) model.
-        reference: the reference sampled at the ticks (:class:`~mbcdr_pin.trajectory.
+        reference: the reference sampled at the ticks (:class:`~mbcdr_pin.plan.reference.
             Reference`).
         gains: :class:`SMCGains` (default :func:`default_smc_gains`).
         switching: ``"sat"`` (boundary layer, default) or ``"sign"`` (eq. 27).
@@ -276,7 +148,7 @@ class SlidingModeController(Controller):
         np.add(s, de, out=s)                                # eq. (23)
         if self.switching == "sat":
             np.multiply(s, self._inv_phi, out=sw)
-            np.minimum(sw, 1.0, out=sw)                     # PAPER_NOTES item 8: sat(s/phi)
+            np.minimum(sw, 1.0, out=sw)                     # item 8 of the corrections: sat(s/phi)
             np.maximum(sw, -1.0, out=sw)
         else:
             np.sign(s, out=sw)                              # eq. (27), sign(0) = 0

@@ -6,7 +6,8 @@ the names below is first used.
 * :func:`write_playback_html` (``mbcdr run``): one self-contained HTML file that plays
   the motion in any browser, with no server and no network.
 * :func:`serve` (``mbcdr view``): the live meshcat viewer on 127.0.0.1.
-* :func:`write_figures`: the PNG figures (foot path, tensions, torques, winch tracking...).
+* :func:`write_figures`: the PNG figures (end-effector path, tensions, torques, winch
+  tracking...).
 """
 
 from __future__ import annotations
@@ -15,12 +16,12 @@ from importlib import import_module
 from typing import Any
 
 _LAZY = {
-    "PlaybackScene": "playback",
-    "SceneRecorder": "playback",
-    "ViewerError": "playback",
-    "serve": "playback",
-    "tension_colors": "playback",
-    "write_playback_html": "playback",
+    "PlaybackScene": "scene",
+    "SceneRecorder": "static_html",
+    "ViewerError": "live",
+    "serve": "live",
+    "tension_colors": "scene",
+    "write_playback_html": "static_html",
     "downsample_minmax": "plots",
     "write_figures": "plots",
 }

@@ -4,7 +4,8 @@
 ``result.meta``:
 
 ============================  ===========================================================
-``fig3_foot_path.png``        task-space ankle trajectory (x-z), desired against actual
+``fig3_end_effector_path.png`` the end effector's path (only with ``end_effector:``),
+                              desired against actual, in its plane of largest motion
 ``fig4_tensions.png``         cable tensions, planned (T_d) and actual (T), with t_min, t_max
 ``fig5_torques.png``          motor torques
 ``fig6_winch_tracking.png``   winch angles, desired against actual, one panel per winch
@@ -31,12 +32,13 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from ..exceptions import ResultError
-from ..result import Result
+from ..files import atomic_path
+from ..sim.result import Result
 
 #: Most points drawn per line.
 MAX_POINTS = 2000
 DPI = 120
-FIGURE_NAMES = ("fig3_foot_path", "fig4_tensions", "fig5_torques", "fig6_winch_tracking",
+FIGURE_NAMES = ("fig3_end_effector_path", "fig4_tensions", "fig5_torques", "fig6_winch_tracking",
                 "fig7_winch_errors", "joint_tracking", "joint_errors")
 COMPARISON_NAME = "controller_comparison"
 _PLANNED = {"linestyle": "--", "linewidth": 1.2}
@@ -132,22 +134,26 @@ def _label(meta: dict, fallback: str) -> str:
 # The figures. Each takes the Result and returns a Figure (or raises KeyError for a
 # missing array).
 # --------------------------------------------------------------------------------------
-def fig_foot_path(result: Result) -> Figure:
-    """Fig. 3: the ankle's path in the sagittal plane, desired against actual."""
-    a = result.arrays
+def fig_end_effector_path(result: Result) -> Figure:
+    """Fig. 3: the end effector's path, desired against actual, projected on the two
+    world axes along which the desired path spreads most (x-z for the shipped leg)."""
+    a, meta = result.arrays, result.meta
+    p, pd = a["ee"], a["ee_d"]
+    ref = pd if np.all(np.isfinite(pd)) else p
+    i, j = sorted(np.argsort(np.ptp(ref, axis=0))[-2:])
+    axes_names = "xyz"
     fig = Figure(figsize=(7.0, 5.5), layout="constrained")
     ax = fig.subplots()
-    for key, label, color, style in (("foot", "actual", "C3", _ACTUAL),
-                                     ("foot_d", "desired", "C0", _PLANNED)):
-        p = a[key]
-        _line(ax, p[:, 0], p[:, 2], label=label, color=color, **style)
-    ax.plot(*a["foot"][0, [0, 2]], "o", color="k", markersize=4, label="start")
-    ax.set_xlabel("x (forward) [m]")
-    ax.set_ylabel("z (up) [m]")
+    for arr, label, color, style in ((p, "actual", "C3", _ACTUAL),
+                                     (pd, "desired", "C0", _PLANNED)):
+        _line(ax, arr[:, i], arr[:, j], label=label, color=color, **style)
+    ax.plot(p[0, i], p[0, j], "o", color="k", markersize=4, label="start")
+    ax.set_xlabel(f"{axes_names[i]} [m]")
+    ax.set_ylabel(f"{axes_names[j]} [m]")
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(True, alpha=0.3)
     ax.legend()
-    ax.set_title("Foot (ankle centre) trajectory in the sagittal plane")
+    ax.set_title(f"Path of the end effector '{meta.get('end_effector') or 'ee'}'")
     return fig
 
 
@@ -300,7 +306,7 @@ def fig_controller_comparison(result: Result, compare: Result) -> Figure:
 
 
 _FIGURES: dict[str, Callable[[Result], Figure]] = {
-    "fig3_foot_path": fig_foot_path,
+    "fig3_end_effector_path": fig_end_effector_path,
     "fig4_tensions": fig_tensions,
     "fig5_torques": fig_torques,
     "fig6_winch_tracking": fig_winch_tracking,
@@ -335,14 +341,35 @@ def write_figures(result: Result | str | Path, out_dir: str | Path, *,
         (name, (lambda f=f: f(result))) for name, f in _FIGURES.items()]
     if compare is not None:
         jobs.append((COMPARISON_NAME, lambda: fig_controller_comparison(result, compare)))
+    if "ee" not in result.arrays:  # no end effector set: no path figure
+        jobs = [(name, make) for name, make in jobs if name != "fig3_end_effector_path"]
     written = []
+    tag = run_title(result.meta)
     for name, make in jobs:
         try:
             fig = make()
         except KeyError as exc:
             warnings.warn(f"{name}.png skipped: the result has no array {exc}", stacklevel=2)
             continue
+        fig.text(0.995, 0.005, tag, ha="right", va="bottom", fontsize="x-small",
+                 color="0.35")
         path = out / f"{name}.png"
-        fig.savefig(path, dpi=DPI)
+        with atomic_path(path, suffix=".png") as tmp:
+            fig.savefig(tmp, dpi=DPI, format="png")
         written.append(path)
     return written
+
+
+def run_title(meta: dict) -> str:
+    """One line naming the run: scenario, controller, model (URDF) and task source."""
+    ctrl = meta.get("controller")
+    if isinstance(ctrl, dict):
+        ctrl = ctrl.get("name")
+    task = meta.get("task") if isinstance(meta.get("task"), dict) else {}
+    urdf = Path(str(meta["urdf"])).name if meta.get("urdf") else None
+    parts = [f"scenario {meta.get('run') or meta.get('scenario')}" if meta.get("scenario")
+             else None, f"controller {ctrl}" if ctrl else None,
+             f"model {urdf}" if urdf else None,
+             f"task {Path(str(task.get('source'))).name if task.get('kind') == 'trajectory' else task.get('kind')}"
+             if task else None]
+    return " | ".join(p for p in parts if p)

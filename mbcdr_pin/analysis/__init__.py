@@ -1,0 +1,1 @@
+"""Analyses of a layout along a motion: tensionability, geometry, stability, layout search."""

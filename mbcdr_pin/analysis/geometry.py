@@ -1,0 +1,179 @@
+r"""Geometry of a layout: the limbs as capsules, cable-limb interference, the floor.
+
+* **Capsules** from the URDF's collision geometry (its visual geometry when it has none):
+  a cylinder is a capsule of the same radius and length; a box or a mesh becomes the
+  capsule along its longest axis whose radius is its smallest half extent.
+* **Interference**: a cable segment :math:`A_j B_j` closer to a capsule's axis than its
+  radius. Distances come from coal (installed with Pinocchio): each segment is a
+  zero-radius ``coal.Capsule``. The cable's own attachment point does not count: on its
+  own link, only the part of the cable farther than one capsule radius from its
+  attachment is tested (a cable that leaves the limb's surface outward never meets its
+  limb again, the capsule being convex; one that runs through its own limb does).
+* **Floor**: only where the cable file sets ``floor:`` (a height along the up direction,
+  or ``auto``: :data:`~mbcdr_pin.config.sections.FLOOR_CLEARANCE` below the lowest limb
+  surface at home).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from ..config.resources import package_dirs
+from ..config.sections import FLOOR_CLEARANCE
+from ..model.robot import CableRobot
+
+__all__ = ["INTERFERENCE_TOL", "Capsule", "anchors_below_floor", "floor_height",
+           "interference", "limb_capsules", "segment_distance", "up_direction"]
+
+#: Geometry closer than this to a capsule's surface does not count as inside [m].
+INTERFERENCE_TOL = 1e-3
+
+_EZ = np.array([0.0, 0.0, 1.0])
+_REQUEST = coal.DistanceRequest()
+
+
+@dataclass(frozen=True)
+class Capsule:
+    """A limb as a capsule: axis from ``p0`` to ``p1`` in its joint's frame [m]."""
+
+    name: str
+    joint: int
+    p0: np.ndarray
+    p1: np.ndarray
+    radius: float
+
+
+def _capsule_of(obj: pin.GeometryObject) -> Capsule | None:
+    geom = obj.geometry
+    kind = type(geom).__name__
+    if kind in ("Cylinder", "Capsule"):
+        half = np.array([0.0, 0.0, float(geom.halfLength)])
+        radius, centre, axis_local = float(geom.radius), np.zeros(3), half
+    else:
+        if kind == "Box":
+            half_sides = np.asarray(geom.halfSide, float)
+            centre = np.zeros(3)
+        elif hasattr(geom, "aabb_local"):
+            geom.computeLocalAABB()
+            box = geom.aabb_local
+            lo, hi = np.asarray(box.min_, float), np.asarray(box.max_, float)
+            half_sides, centre = (hi - lo) / 2.0, (hi + lo) / 2.0
+        else:
+            return None
+        if kind == "Sphere":
+            return None
+        k = int(np.argmax(half_sides))
+        radius = float(np.min(np.delete(half_sides, k)))
+        axis_local = np.zeros(3)
+        axis_local[k] = half_sides[k] - radius  # caps end at the box's faces
+    M = obj.placement
+    p0 = M.act(centre - axis_local)
+    p1 = M.act(centre + axis_local)
+    return Capsule(name=obj.name, joint=int(obj.parentJoint), p0=p0, p1=p1, radius=radius)
+
+
+def limb_capsules(robot: CableRobot) -> list[Capsule]:
+    """Capsules of the robot's links from the URDF's collision geometry (its visual
+    geometry when it has none, as example-robot-data's human)."""
+    full = robot.full_model
+    geom = None
+    for kind in (pin.GeometryType.COLLISION, pin.GeometryType.VISUAL):
+        try:
+            geom = pin.buildGeomFromUrdf(full, str(robot.urdf_path), kind,
+                                         package_dirs=package_dirs())
+        except Exception:  # geometry that coal cannot read: try the next kind
+            geom = None
+        if geom is not None and len(geom.geometryObjects):
+            break
+    if geom is None or not len(geom.geometryObjects):
+        return []
+    if robot.locked_ids:
+        _, geom = pin.buildReducedModel(full, geom, robot.locked_ids, robot.q_ref_full)
+    caps = []
+    for obj in geom.geometryObjects:
+        cap = _capsule_of(obj)
+        if cap is not None and cap.radius > 0.0:
+            caps.append(cap)
+    return caps
+
+
+def segment_distance(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray,
+                     q1: np.ndarray) -> float:
+    """The smallest distance between the segments [p0, p1] and [q0, q1] [m], by coal."""
+    return float(coal.distance(*_segment(p0, p1), *_segment(q0, q1), _REQUEST,
+                               coal.DistanceResult()))
+
+
+def _segment(p0: np.ndarray, p1: np.ndarray) -> tuple[coal.Capsule, coal.Transform3s]:
+    """A segment as a zero-radius coal capsule (its axis is z) and its placement."""
+    d = np.asarray(p1, float) - np.asarray(p0, float)
+    length = float(np.linalg.norm(d))
+    R = np.eye(3) if length < 1e-12 else \
+        pin.Quaternion.FromTwoVectors(_EZ, d / length).toRotationMatrix()
+    return coal.Capsule(0.0, length), coal.Transform3s(R, 0.5 * (np.asarray(p0, float) + p1))
+
+
+def up_direction(robot: CableRobot) -> np.ndarray:
+    """The unit vector against gravity (zeros in zero gravity)."""
+    g = np.asarray(robot.model.gravity.linear, float)
+    norm = float(np.linalg.norm(g))
+    return -g / norm if norm > 0.0 else np.zeros(3)
+
+
+def floor_height(robot: CableRobot, capsules: list[Capsule]) -> float | None:
+    """Height of the floor along :func:`up_direction` [m], or ``None`` without ``floor:``.
+
+    ``floor: auto`` is :data:`FLOOR_CLEARANCE` below the lowest limb surface at home (z =
+    0 for generated patients); a number is the height itself.
+    """
+    floor = robot.config.floor
+    if floor is None:
+        return None
+    if floor != "auto":
+        return float(floor)
+    up = up_direction(robot)
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, robot.home)
+    if not capsules:
+        return float(min(data.oMf[f].translation @ up for f in range(robot.model.nframes))
+                     - FLOOR_CLEARANCE)
+    low = min(min(data.oMi[c.joint].act(c.p0) @ up, data.oMi[c.joint].act(c.p1) @ up)
+              - c.radius for c in capsules)
+    return float(low - FLOOR_CLEARANCE)
+
+
+def anchors_below_floor(robot: CableRobot, capsules: list[Capsule]) -> tuple[str, ...]:
+    """The cables whose winch exit point A_j is below the floor (none without a floor)."""
+    floor = floor_height(robot, capsules)
+    if floor is None:
+        return ()
+    up = up_direction(robot)
+    return tuple(nm for nm, a in zip(robot.cable_names, robot.anchors, strict=True)
+                 if a @ up < floor)
+
+
+def interference(robot: CableRobot, theta: np.ndarray,
+                 capsules: list[Capsule]) -> list[tuple[str, str]]:
+    """The (cable, capsule) pairs that interfere at ``theta``.
+
+    ``robot`` runs one kinematics pass: give the analysis's own clone.
+    """
+    st = robot.update(theta)
+    B = st.B.copy()
+    oMi = robot.data.oMi
+    world = [(c, oMi[c.joint].act(c.p0), oMi[c.joint].act(c.p1)) for c in capsules]
+    hits = []
+    for j, name in enumerate(robot.cable_names):
+        A = robot.anchors[j]
+        u = (A - B[j]) / np.linalg.norm(A - B[j])
+        own = int(robot.cable_joints[j])
+        for cap, w0, w1 in world:
+            # on its own link, the cable starts one capsule radius away from B_j
+            start = B[j] + cap.radius * u if cap.joint == own else B[j]
+            if segment_distance(start, A, w0, w1) < cap.radius - INTERFERENCE_TOL:
+                hits.append((name, cap.name))
+    return hits

@@ -1,0 +1,149 @@
+r"""The reference in joint, cable and winch space, sampled at given times (section 2.2).
+
+.. math::
+    \rho_d = \rho(\theta_d), \qquad
+    \dot\rho_d = -J_c \dot\theta_d \quad\text{(eq. 6)}, \qquad
+    \ddot\rho_d = -J_c \ddot\theta_d - \dot J_c \dot\theta_d
+
+and the winch angles by eqs. (7)-(9), with no finite difference of sampled data, plus
+the inverse dynamics :math:`U = M\ddot\theta_d + N` (eq. 12) and :math:`W = J_c^T`
+(eq. 16). The builder runs on its own clone of the robot (its own Pinocchio Data).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+
+from ..exceptions import TrajectoryError
+from .joint_trajectory import JointTrajectory
+
+if TYPE_CHECKING:
+    from ..model.robot import CableRobot
+
+__all__ = ["Reference", "build_reference", "sampled_reference"]
+
+
+@dataclass(frozen=True, eq=False)
+class Reference:
+    """The reference sampled at given times (for example every controller tick).
+
+    Attributes:
+        t: times (K,) [s].
+        theta, dtheta, ddtheta: joint reference (K, n) [rad, rad/s, rad/s²].
+        rho, drho, ddrho: cable lengths and their derivatives (K, m) [m, m/s, m/s²],
+            eqs. (2) and (6) differentiated exactly.
+        q, dq, ddq: winch angles (K, m) [rad, rad/s, rad/s²], eqs. (7)-(9).
+        U: the joint torques of the reference, M θ̈_d + N (K, n) [N m], eq. (12).
+        W: the structure matrix J_cᵀ along the reference (K, n, m) [m/rad], eq. (16).
+        ee: the desired position of the end-effector frame in the world (K, 3) [m], or
+            ``None`` when the cable file sets no ``end_effector``.
+    """
+
+    t: np.ndarray
+    theta: np.ndarray
+    dtheta: np.ndarray
+    ddtheta: np.ndarray
+    rho: np.ndarray
+    drho: np.ndarray
+    ddrho: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    ddq: np.ndarray
+    U: np.ndarray
+    W: np.ndarray
+    ee: np.ndarray | None = None
+
+    def __len__(self) -> int:
+        return int(self.t.size)
+
+
+def build_reference(robot: CableRobot, traj: JointTrajectory, t: np.ndarray) -> Reference:
+    r"""Sample the reference in joint, cable and winch space at times t.
+
+    Per sample, one kinematics pass gives :math:`\rho` and :math:`J_c`, RNEA gives U, and
+    :math:`\dot J_c\dot\theta` comes from the classical accelerations of the attachment
+    points; then, exactly (no finite differences):
+
+    .. math::
+        \dot\rho_d = -J_c\dot\theta_d, \qquad
+        \ddot\rho_d = -J_c\ddot\theta_d - \dot J_c\dot\theta_d, \qquad
+        q_d = R^{-1}(\rho_d - \rho_0),\ \dot q_d = R^{-1}\dot\rho_d,\
+        \ddot q_d = R^{-1}\ddot\rho_d \quad \text{(eqs. 7-9)}.
+
+    Args:
+        robot: the cable robot (the builder works on its own clone).
+        traj: the joint trajectory (its joints in the robot's order).
+        t: sample times (K,) [s] (any order; outside the span see
+            :meth:`JointTrajectory.evaluate`).
+    """
+    tt = np.atleast_1d(np.asarray(t, dtype=float))
+    if tt.ndim != 1 or not np.all(np.isfinite(tt)):
+        raise TrajectoryError("t must be a 1-D array of finite times")
+    if traj.n_dof != robot.n_dof:
+        raise TrajectoryError(f"the trajectory has {traj.n_dof} joints, the robot "
+                              f"{robot.n_dof}")
+    own = robot.clone()
+    model, data = own.model, own.data
+    theta, dtheta, ddtheta = (np.ascontiguousarray(a) for a in traj.evaluate(tt))
+    K, n, m = tt.size, robot.n_dof, robot.n_cables
+    rho = np.empty((K, m))
+    Jc = np.empty((K, m, n))
+    jdot = np.empty((K, m))
+    U = np.empty((K, n))
+    ee = None
+    if robot.end_effector is not None:
+        ee = np.empty((K, 3))
+        placement = data.oMf[model.getFrameId(robot.end_effector)]
+    for k in range(K):
+        st = own.update(theta[k])  # eq. (2) and eq. (17): rho, J_c in one pass
+        rho[k] = st.rho
+        Jc[k] = st.J_c
+        if ee is not None:
+            ee[k] = placement.translation
+        U[k] = pin.rnea(model, data, theta[k], dtheta[k], ddtheta[k])  # eq. (12)
+        jdot[k] = own.jdot_dtheta(theta[k], dtheta[k])
+    drho = -np.einsum("kmn,kn->km", Jc, dtheta)  # eq. (6): rho_dot = -J_c theta_dot
+    ddrho = -np.einsum("kmn,kn->km", Jc, ddtheta) - jdot  # its time derivative
+    winch = robot.winch
+    return Reference(t=tt, theta=theta, dtheta=dtheta, ddtheta=ddtheta, rho=rho, drho=drho,
+                     ddrho=ddrho, q=winch.angles(rho), dq=winch.rates(drho),
+                     ddq=winch.accelerations(ddrho), U=U,
+                     W=np.ascontiguousarray(Jc.transpose(0, 2, 1)), ee=ee)
+
+
+def sampled_reference(robot: CableRobot, traj: JointTrajectory, K: int,
+                      dt: float) -> Reference:
+    """The reference at the ticks ``t0 + k dt``, k = 0..K-1 (t0: the trajectory's start).
+
+    A periodic trajectory whose period is a whole number of ticks is built for one
+    period and repeated: the samples agree with a direct evaluation to rounding (about
+    1e-11 in the winch accelerations, from wrapping t into the cycle), and the set-up of
+    a three-cycle run is three times shorter. The returned times start at 0.
+    """
+    period = traj.period
+    n_per = None if period is None else period / dt
+    if n_per is None or abs(n_per - round(n_per)) > 1e-9 * n_per or round(n_per) >= K:
+        ref = build_reference(robot, traj, traj.t0 + np.arange(K) * dt)
+        return _with_times(ref, np.arange(K) * dt)
+    n_per = int(round(n_per))
+    one = build_reference(robot, traj, traj.t0 + np.arange(n_per) * dt)
+    reps = -(-K // n_per)
+    out: dict[str, np.ndarray | None] = {}
+    for f in fields(Reference):
+        a = getattr(one, f.name)
+        if f.name == "t":
+            out["t"] = np.arange(K) * dt
+        elif a is None:
+            out[f.name] = None
+        else:
+            out[f.name] = np.ascontiguousarray(np.concatenate([a] * reps, axis=0)[:K])
+    return Reference(**out)  # type: ignore[arg-type]
+
+
+def _with_times(ref: Reference, t: np.ndarray) -> Reference:
+    return Reference(**{f.name: (t if f.name == "t" else getattr(ref, f.name))
+                        for f in fields(Reference)})

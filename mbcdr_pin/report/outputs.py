@@ -1,0 +1,126 @@
+"""The output folder of a run: exactly this run's files, written atomically, listed.
+
+Policy (``mbcdr run --out DIR``):
+
+* DIR is created if needed. If it holds an earlier run (its ``manifest.json``), the
+  files that manifest lists are removed first, so that no stale figure or playback is
+  left beside the new result. Files that mbcdr did not write are never removed: a
+  folder that holds such files (and no manifest) is refused, with status 2.
+* Every file is written to a temporary name in its folder and renamed into place.
+* ``manifest.json`` is written last; it lists every file of the run (relative paths,
+  sizes) and the package version. A folder without it is an interrupted run.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any, Final
+
+from ..exceptions import RefusedError
+from ..files import atomic_write_text
+from ..sim.result import Result
+from .metrics import summarize
+
+__all__ = ["MANIFEST", "OutputDir", "write_outputs"]
+
+MANIFEST: Final = "manifest.json"
+#: Names the first release wrote without a manifest (removed as stale).
+_LEGACY: Final = ("result.npz", "result.csv", "summary.json", "playback.html", "figures")
+
+
+class OutputDir:
+    """A run's output folder (module docs): :meth:`prepare`, :meth:`add`, :meth:`finish`."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self.files: list[Path] = []
+
+    def prepare(self) -> OutputDir:
+        """Create the folder, remove the previous run's files; refuse a foreign folder."""
+        out = self.path
+        if out.exists() and not out.is_dir():
+            raise RefusedError(f"--out {out} is a file, not a folder")
+        out.mkdir(parents=True, exist_ok=True)
+        manifest = out / MANIFEST
+        stale: list[Path] = []
+        if manifest.is_file():
+            try:
+                listed = json.loads(manifest.read_text(encoding="utf-8")).get("files", [])
+                stale = [out / str(f["path"]) for f in listed if isinstance(f, Mapping)]
+            except (ValueError, AttributeError, TypeError):
+                stale = []
+            stale.append(manifest)
+        else:
+            foreign = [p.name for p in out.iterdir() if p.name not in _LEGACY
+                       and not p.name.startswith(".")]
+            if foreign:
+                raise RefusedError(f"--out {out} holds files that mbcdr did not write (e.g. "
+                                   f"{sorted(foreign)[0]}); choose an empty or new folder")
+            stale = [out / name for name in _LEGACY]
+        for p in stale:
+            _remove(p, out)
+        return self
+
+    def add(self, paths: Path | Iterable[Path]) -> None:
+        """Record files written by this run."""
+        for p in [paths] if isinstance(paths, Path) else paths:
+            self.files.append(Path(p))
+
+    def finish(self, extra: Mapping[str, Any] | None = None) -> Path:
+        """Write ``manifest.json`` listing every recorded file (last, atomically)."""
+        from .. import __version__
+
+        out = self.path.resolve()
+        rows = []
+        for p in self.files:
+            rp = p.resolve()
+            rows.append({"path": str(rp.relative_to(out)), "bytes": rp.stat().st_size})
+        body = {"mbcdr_pin": __version__, "files": rows, **(extra or {})}
+        return atomic_write_text(self.path / MANIFEST, json.dumps(body, indent=1) + "\n")
+
+
+def _remove(p: Path, root: Path) -> None:
+    """Remove a stale file (or a folder of stale files) under ``root`` only."""
+    try:
+        p.resolve().relative_to(root.resolve())
+    except ValueError:
+        return
+    if p.is_dir() and not p.is_symlink():
+        for child in p.iterdir():
+            _remove(child, root)
+        try:
+            p.rmdir()
+        except OSError:
+            pass
+    elif p.exists() or p.is_symlink():
+        p.unlink()
+
+
+def write_outputs(out_dir: str | Path, result: Result,
+                  summary: Mapping[str, Any] | None = None) -> dict[str, Path]:
+    """Write ``result.npz``, ``result.csv`` and ``summary.json`` into ``out_dir``.
+
+    Each file is written atomically. The folder policy (stale files, the manifest) is
+    :class:`OutputDir`'s, which the command line applies around this call.
+
+    Args:
+        out_dir: the directory (created if needed).
+        result: the run.
+        summary: its summary (default: :func:`~mbcdr_pin.report.metrics.summarize` of
+            the result). NaN and infinity are written as null.
+
+    Returns:
+        The paths written, by kind (``npz``, ``csv``, ``summary``).
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    summary = dict(summarize(result) if summary is None else summary)
+    clean = {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+             for k, v in summary.items()}
+    paths = {"npz": result.save(out / "result.npz"), "csv": result.to_csv(out / "result.csv")}
+    paths["summary"] = atomic_write_text(out / "summary.json",
+                                         json.dumps(clean, indent=1, allow_nan=False) + "\n")
+    return paths

@@ -1,0 +1,1 @@
+"""The simulation: the plant (its own model data), sensors, the loop, scenarios, Result."""

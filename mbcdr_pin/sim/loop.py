@@ -1,0 +1,265 @@
+r"""The closed loop: a fixed-step plant, a sampled controller, the encoders, a Result.
+
+:func:`simulate` runs the loop of the paper's Fig. 2. At each controller tick
+:math:`t_k = k\,\Delta t_c` (default 1 kHz):
+
+1. the encoders read the winch angles and estimate their rates
+   (:class:`~mbcdr_pin.sim.sensors.Encoder`; the controller never sees the plant's state);
+2. the controller computes the motor torque from the readings and reference sample k
+   (its reference rate passes through the encoders' rate filter,
+   :meth:`~mbcdr_pin.control.base.Controller.match_rate_filter`);
+3. the plant saturates it at ``±torque_max`` and holds it (zero-order hold) for
+   :math:`\Delta t_c / \Delta t_p` plant steps (default 0.5 ms, velocity Verlet,
+   :mod:`mbcdr_pin.sim.plant`);
+4. the tick is recorded (:class:`~mbcdr_pin.sim.recorder.Recorder`): the state, the
+   plant's exact tensions, the attachment points and the end effector at :math:`t_k`,
+   with what the controller computed from them;
+5. every :data:`GUARD_EVERY` ticks the :class:`DivergenceGuard` looks at the rows just
+   recorded: a non-finite value, a tension beyond :data:`TENSION_LIMIT_FACTOR` × t_max
+   or a speed beyond a physical bound stops the run. The result then ends at the last
+   sound tick and says ``diverged: true`` with the time.
+
+This module holds only the loop; the metrics (:mod:`mbcdr_pin.report.metrics`) and the
+output files (:mod:`mbcdr_pin.report.outputs`) sit above it.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, Final
+
+import numpy as np
+
+from ..config import validators
+from ..control.base import Controller
+from ..exceptions import ConfigError
+from ..model.robot import CableRobot
+from .plant import Plant
+from .recorder import Recorder
+from .result import SLACK_TENSION, Result
+from .sensors import Encoder
+
+__all__ = ["CONVERGENCE_TOL", "GUARD_EVERY", "TENSION_LIMIT_FACTOR", "DivergenceGuard",
+           "simulate"]
+
+#: Threshold of the convergence time: ``max_j |q_j - q_d,j|`` below it [rad].
+CONVERGENCE_TOL: Final = 1e-3
+
+#: The guard looks at the recorded rows this often [ticks].
+GUARD_EVERY: Final = 10
+#: A tension above this many times the cable's t_max is not physical: the run diverged.
+TENSION_LIMIT_FACTOR: Final = 10.0
+#: Joint speeds above this are not physical for a limb or an arm [rad/s or m/s].
+JOINT_SPEED_LIMIT: Final = 100.0
+#: Winch speeds above this are not physical (about 100,000 rpm) [rad/s].
+WINCH_SPEED_LIMIT: Final = 1.0e4
+
+
+@dataclass
+class DivergenceGuard:
+    """Decides, from recorded rows, whether the simulation has diverged.
+
+    Attributes:
+        tension_limit: (m,) tensions above this are not physical [N].
+        joint_speed_limit, winch_speed_limit: speeds above these are not physical.
+        index: the first bad tick, once found.
+        cause: a one-line reason, once found.
+    """
+
+    tension_limit: np.ndarray
+    joint_speed_limit: float = JOINT_SPEED_LIMIT
+    winch_speed_limit: float = WINCH_SPEED_LIMIT
+    index: int | None = None
+    cause: str = ""
+
+    def check(self, rec: Recorder, start: int, stop: int) -> bool:
+        """Rows [start, stop) of ``rec``: True (and ``index``, ``cause`` set) if bad."""
+        block = rec.rows[start:stop]
+        T = rec.view(block, "T")
+        dth = rec.view(block, "dtheta")
+        dq = rec.view(block, "dq")
+        finite = np.isfinite(block).all(axis=1)
+        over_T = (T > self.tension_limit).any(axis=1)
+        over_v = (np.abs(dth) > self.joint_speed_limit).any(axis=1) | \
+            (np.abs(dq) > self.winch_speed_limit).any(axis=1)
+        bad = ~finite | over_T | over_v
+        if not bad.any():
+            return False
+        i = int(np.argmax(bad))
+        self.index = start + i
+        if not finite[i]:
+            names = [name for name in rec.columns if not np.all(np.isfinite(
+                rec.view(block[i:i + 1], name)))]
+            self.cause = f"non-finite {', '.join(names)}"
+        elif over_T[i]:
+            j = int(np.argmax(T[i] / self.tension_limit))
+            self.cause = (f"cable {j} tension {T[i, j]:.4g} N is beyond "
+                          f"{TENSION_LIMIT_FACTOR:g} x t_max")
+        else:
+            self.cause = "a joint or winch speed beyond its physical bound"
+        return True
+
+
+def _check_steps(duration: Any, dt_control: Any, plant: Plant) -> tuple[float, float, int]:
+    duration = validators.positive(duration, "duration", unit="s")
+    dt_control = validators.positive(dt_control, "dt_control", unit="s")
+    ratio = dt_control / plant.dt
+    nsub = int(round(ratio))
+    if nsub < 1 or abs(ratio - nsub) > 1e-6 * ratio:
+        raise ConfigError(f"dt_control ({dt_control:g} s) must be an integer multiple of "
+                          f"dt_plant ({plant.dt:g} s)", key="dt_plant", value=plant.dt)
+    return duration, dt_control, nsub
+
+
+def _check_reference(reference: Any, controller: Controller, K: int, dt_control: float,
+                     duration: float) -> np.ndarray:
+    t_ref = np.asarray(reference.t, dtype=float)
+    if t_ref.size < K:
+        raise ConfigError(f"the reference has {t_ref.size} samples, the run needs {K} "
+                          f"({duration:g} s at {dt_control:g} s)", key="reference",
+                          value=t_ref.size)
+    ticks = t_ref[0] + dt_control * np.arange(K)
+    if not np.allclose(t_ref[:K], ticks, rtol=0.0, atol=1e-9 + 1e-12 * duration):
+        raise ConfigError("the reference must be sampled at the controller ticks "
+                          "(t[k] = t[0] + k dt_control)", key="reference")
+    if controller.n_ticks < K:
+        raise ConfigError("the controller's reference is shorter than the run",
+                          key="reference", value=controller.n_ticks)
+    return ticks
+
+
+def simulate(robot: CableRobot, reference: Any, controller: Controller, plant: Plant, *,
+             duration: float, dt_control: float = 1e-3, x0: np.ndarray | None = None,
+             encoder: Encoder | None = None, progress: bool = False,
+             meta: Mapping[str, Any] | None = None) -> Result:
+    r"""Run the closed loop for ``duration`` seconds and record every controller tick.
+
+    Args:
+        robot: the controller's robot (names, bounds, anchors and files for the metadata).
+        reference: the reference sampled at the ticks, ``reference.t[k] = k dt_control``,
+            with at least ``round(duration / dt_control) + 1`` samples.
+        controller: the controller (reset before the run).
+        plant: the plant; ``dt_control`` must be an integer multiple of its step.
+        duration: simulated time [s] (> 0). Ticks at 0, dt_control, ..., duration.
+        dt_control: controller period [s] (default 1 ms).
+        x0: initial state ``[theta, dtheta, q, dq]`` (default: on the reference, the
+            winches at the controller's compensated q_d(0), dq_d(0)).
+        encoder: the encoders (default: ideal, rate filter at its default cutoff). They
+            start from the first reading and x0's winch rates, the run's declared
+            initial condition.
+        progress: show a tqdm progress bar on stderr.
+        meta: extra metadata (scenario name, ...) merged into ``Result.meta``.
+
+    Returns:
+        A :class:`~mbcdr_pin.sim.result.Result` with the fields of
+        :data:`~mbcdr_pin.sim.result.FIELDS` at the ticks run (all of them, or up to the
+        last sound tick when the run diverged: ``meta["diverged"]``,
+        ``meta["diverged_at_s"]``, ``meta["divergence"]``).
+    """
+    duration, dt_control, nsub = _check_steps(duration, dt_control, plant)
+    K = int(round(duration / dt_control)) + 1
+    n, m = robot.n_dof, robot.n_cables
+    if plant.n != n or plant.m != m or controller.m != m:
+        raise ConfigError("robot, plant and controller disagree on n and m", key="plant")
+    ticks = _check_reference(reference, controller, K, dt_control, duration)
+    if x0 is None:
+        q0, dq0, _ = controller.desired(0)
+        x0 = plant.pack(reference.theta[0], reference.dtheta[0], q0, dq0)
+    x0 = np.asarray(x0, dtype=float)
+    encoder = encoder if encoder is not None else Encoder(m)
+    if encoder.m != m:
+        raise ConfigError(f"the encoder has {encoder.m} channels, the robot {m} cables",
+                          key="encoder")
+
+    rec = Recorder(K, n, m, end_effector=robot.end_effector is not None)
+    guard = DivergenceGuard(TENSION_LIMIT_FACTOR * np.asarray(robot.t_max, float))
+    controller.match_rate_filter(dt_control, encoder.cutoff_hz)
+    controller.reset()
+    plant.reset(x0, t0=float(ticks[0]))
+    encoder.reset(plant.q, dt_control, dq0=x0[2 * n + m:])
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=K, file=sys.stderr, unit="tick", desc="simulate",
+                   mininterval=0.25)
+    clock = time.perf_counter_ns
+    tick = controller.tick
+    measure = encoder.measure
+    set_torque = plant.set_torque
+    observe = plant.observe
+    step = plant.step
+    record = rec.record
+    z = plant.z
+    checked = 0
+    done = K
+    wall0 = time.perf_counter()
+    for k in range(K):
+        q_meas, dq_est = measure(plant.q)
+        c0 = clock()
+        tau = tick(k, float(ticks[k]), q_meas, dq_est)
+        rec.tick_ns[k] = clock() - c0
+        tau_sat = set_torque(tau)
+        T, B, ee = observe()
+        record(k, z, q_meas, tau_sat, T, controller, B, ee)
+        rec.status[k] = controller.status
+        if k + 1 - checked >= GUARD_EVERY or k + 1 == K:
+            if guard.check(rec, checked, k + 1):
+                done = guard.index if guard.index is not None else k
+                break
+            checked = k + 1
+        if k + 1 < K:
+            for _ in range(nsub):
+                step()
+        if bar is not None and k % 100 == 99:
+            bar.update(100)
+    wall = time.perf_counter() - wall0
+    if bar is not None:
+        bar.update(max(0, done - bar.n))
+        bar.close()
+
+    arrays = rec.arrays(done, ticks, reference)
+    info = _metadata(robot, controller, plant, encoder, x0, duration, dt_control, rec, done,
+                     wall)
+    if guard.index is not None:
+        info.update({"diverged": True, "diverged_at_s": float(ticks[guard.index] - ticks[0]),
+                     "divergence": guard.cause})
+    if meta:
+        info.update(meta)
+    return Result(arrays=arrays, meta=info)
+
+
+def _metadata(robot: CableRobot, controller: Controller, plant: Plant, encoder: Encoder,
+              x0: np.ndarray, duration: float, dt_control: float, rec: Recorder, done: int,
+              wall: float) -> dict[str, Any]:
+    sim_time = done * dt_control
+    tick_ns = rec.tick_ns[:max(done, 1)]
+    return {
+        "scenario": None,
+        "joint_names": list(robot.joint_names),
+        "cable_names": list(robot.cable_names),
+        "t_min": np.asarray(robot.t_min).tolist(),
+        "t_max": np.asarray(robot.t_max).tolist(),
+        "torque_max": np.asarray(robot.winch.torque_max).tolist(),
+        "anchors": np.asarray(robot.anchors).tolist(),
+        "end_effector": robot.end_effector,
+        "urdf": str(robot.urdf_path),
+        "cables": None if robot.config.file is None else str(robot.config.file),
+        "controller": controller.describe(),
+        "dt_control": dt_control,
+        "dt_plant": plant.dt,
+        "integrator": plant.integrator,
+        "duration": duration,
+        "encoder": encoder.describe(),
+        "x0": x0.tolist(),
+        "controller_tick_us_median": float(np.median(tick_ns)) / 1e3,
+        "wall_time_s": wall,
+        "realtime_factor": sim_time / wall if wall > 0 else float("inf"),
+        "convergence_tol_rad": CONVERGENCE_TOL,
+        "slack_tension_n": SLACK_TENSION,
+        "diverged": False,
+        "diverged_at_s": None,
+    }

@@ -1,0 +1,545 @@
+r"""The simulated plant: the chain, elastic one-way cables and the winches (eq. 18).
+
+State layout
+------------
+The public state is one flat array
+
+.. code-block:: text
+
+    x = [theta (n), dtheta (n), q (m), dq (m)]      [rad, rad/s, rad, rad/s]
+
+(:meth:`Plant.pack` / :meth:`Plant.unpack`). Internally the integrator keeps the
+positions and the velocities contiguous, ``z = [theta, q, dtheta, dq]``, so that one
+numpy call updates all of them.
+
+Cables (docs/paper_corrections.md, "cables are elastic in the plant")
+-------------------------------------------------------
+Each cable is a one-way spring and damper between the winch and the link:
+
+.. math::
+
+    \delta_j = \rho_j(\theta) - (\rho_{0j} + r_j q_j), \qquad
+    \dot\delta_j = -(J_c\dot\theta)_j - r_j \dot q_j, \qquad
+    T_j = \begin{cases} \max(0,\; k_j\delta_j + c_j\dot\delta_j) & \delta_j > 0 \\
+                        0 & \delta_j \le 0 \end{cases}
+
+(a slack cable neither pulls nor, through its damper, pushes).
+
+Sign decision for eq. (10)
+--------------------------
+A positive q pays cable out (eq. 3, :math:`\rho_{free} = \rho_0 + R q`), so the tension
+*unwinds* the drum: its torque on the winch is :math:`+r_j T_j` along q. The paper's
+eq. (10), :math:`\tau = I_m\ddot q + f(\dot q) + R T`, is therefore not energy-consistent
+with eqs. (3) and (7)-(9) as printed (the total energy would change at the rate
+:math:`-2 T^T R \dot q`). We implement eq. (10) as
+
+.. math:: \tau = I_m \ddot q + f(\dot q) - R T
+          \quad\Longleftrightarrow\quad
+          I_m \ddot q = \tau - f(\dot q) + R T,
+
+so that holding a taut cable takes a negative motor torque :math:`\tau = -r T`. Eq. (18),
+second line, is unchanged: :math:`M(\theta)\ddot\theta + N(\theta,\dot\theta) = J_c^T T
++ \tau_{ext}(t)`, solved by Pinocchio's ABA. ``winch_law="paper"`` keeps the printed
+sign (:math:`I_m\ddot q = \tau - f - R T`) for the regression test only: the energy test
+fails with it (``tests/test_plant.py``).
+
+Friction (eq. 11) with a smoothed sign
+--------------------------------------
+:math:`f(\dot q) = F_s \tanh(\dot q / v_s) + F_v \dot q`, with
+``coulomb_velocity`` :math:`v_s` = 0.1 rad/s by default. A discontinuous sign() in an
+explicit fixed-step integrator makes the winch chatter around :math:`\dot q = 0`. A
+stick-slip model needs event detection. The winches are never held still against a
+zero net torque: the cable tension always loads them, so the friction's behaviour inside
+the stick band is not what matters. :math:`v_s` = 0.1 rad/s is 2.5 mm/s of cable, small
+compared with the winch speeds of a gait (several rad/s), so the friction is
+Coulomb-like wherever it does work. It is also large enough that the slope of the
+smoothed term, :math:`F_s / (v_s I_m)` = 400 1/s for the default winch, is resolved by the
+explicit step (h times the slope = 0.2 at h = 0.5 ms, well inside the stability limit 2).
+
+Integrator
+----------
+``integrator="verlet"`` (default): velocity Verlet, one evaluation of the derivative per
+step. The acceleration of the previous step is reused for the first half kick; the
+velocity-dependent forces (Coriolis, cable damping, friction) of the new step are
+evaluated at the predicted velocity :math:`v_n + h a_n`, which keeps the method second
+order (the error falls four times per halving of h; ``tests/test_plant.py``). A change of the motor torque
+between steps is applied exactly to the cached winch acceleration (it is affine in
+tau). ``"rk4"`` (four evaluations per step) and ``"euler"`` (semi-implicit, one
+evaluation) are kept for comparison.
+
+The default step, 0.5 ms, and the integrator were chosen by measuring the energy drift
+(motor at a constant torque, no damping, no friction, 5 s) against the cost per step;
+the figures are in the README ("Modelling choices"). Verlet meets the 1e-4 budget at a
+quarter of the cost of RK4. With the paper's eq. (10) sign the same runs blow up.
+
+The derivative evaluates the m-vector parts (cable law, winch law) on plain Python
+floats: for small m that is faster than a dozen numpy calls on m-vectors. Its only
+allocations are those small lists and ABA's result.
+
+Stability: the step must resolve the stiffest cable-winch and cable-link modes;
+:func:`mbcdr_pin.analysis.stability.plant_stability` checks it before a run.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from ..config.sections import INTEGRATORS
+from ..exceptions import ConfigError
+from ..model.robot import CableRobot
+from ..model.winch import COULOMB_VELOCITY
+
+__all__ = ["INTEGRATORS", "Plant", "PlantState", "static_pretension"]
+
+
+@dataclass(frozen=True)
+class PlantState:
+    """A state split into its parts (copies).
+
+    Attributes:
+        theta: joint angles (n,) [rad].
+        dtheta: joint rates (n,) [rad/s].
+        q: winch angles (m,) [rad].
+        dq: winch rates (m,) [rad/s].
+    """
+
+    theta: np.ndarray
+    dtheta: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+
+
+def _per_cable(value, default: np.ndarray, key: str) -> np.ndarray:
+    """A scalar or an (m,) override of a per-cable parameter, or the robot's value."""
+    if value is None:
+        return np.array(default, dtype=float)
+    arr = np.array(value, dtype=float)
+    if arr.ndim == 0:
+        arr = np.full(default.shape, float(arr))
+    if arr.shape != default.shape or not np.all(np.isfinite(arr)) or np.any(arr < 0):
+        raise ConfigError(f"expected a number >= 0 or {default.size} of them", key=key,
+                          value=value)
+    return arr
+
+
+class Plant:
+    r"""The chain, its m elastic cables and m winches, integrated at a fixed step.
+
+    Args:
+        robot: the cable robot (its Pinocchio model sets the masses; see
+            :meth:`~mbcdr_pin.model.robot.CableRobot.scaled` for a plant whose masses
+            differ from the controller's). The plant works on its own clone: no query
+            of ``robot`` by anyone else can change the plant's state.
+        dt: the integration step [s] (default 0.5 ms).
+        integrator: ``"verlet"`` (default), ``"rk4"`` or ``"euler"``.
+        tau_ext: optional external joint torque, a callable ``t -> (n,)`` [N m] (for the
+            disturbance scenario). It may return the same array every time.
+        stiffness, damping: override the cables' k [N/m] and c [N s/m] (scalar or (m,)).
+        coulomb, viscous: override the winches' F_s [N m] and F_v [N m s/rad].
+        coulomb_velocity: v_s of the smoothed sign [rad/s] (module docs).
+        winch_law: ``"corrected"`` (default, :math:`I_m\ddot q = \tau - f + RT`) or
+            ``"paper"`` (the printed eq. (10), :math:`I_m\ddot q = \tau - f - RT`; for the
+            regression test only).
+
+    The plant owns its state; :meth:`reset` sets it, :meth:`set_torque` sets the motor
+    torque (saturated at ``±torque_max``, held until the next call) and :meth:`step`
+    advances by ``dt``. The derivative allocates nothing it can reuse, and runs one
+    kinematics pass (``robot.update``) and one ABA per evaluation.
+    """
+
+    def __init__(self, robot: CableRobot, *, dt: float = 5e-4, integrator: str = "verlet",
+                 tau_ext: Callable[[float], np.ndarray] | None = None,
+                 stiffness=None, damping=None, coulomb=None, viscous=None,
+                 coulomb_velocity: float = COULOMB_VELOCITY,
+                 winch_law: str = "corrected") -> None:
+        if not (isinstance(dt, (int, float)) and np.isfinite(dt) and dt > 0):
+            raise ConfigError("the plant step must be > 0 [s]", key="simulation.dt_plant",
+                              value=dt)
+        if integrator not in INTEGRATORS:
+            raise ConfigError(f"integrator must be one of {INTEGRATORS}",
+                              key="simulation.integrator", value=integrator)
+        if winch_law not in ("corrected", "paper"):
+            raise ConfigError("winch_law must be 'corrected' or 'paper'", key="winch_law",
+                              value=winch_law)
+        if not (coulomb_velocity > 0):
+            raise ConfigError("must be > 0 [rad/s]", key="coulomb_velocity",
+                              value=coulomb_velocity)
+        self.robot = robot = robot.clone()   # the plant's own Pinocchio Data and buffers
+        self.dt = float(dt)
+        self.integrator = integrator
+        self.tau_ext = tau_ext
+        self.winch_law = winch_law
+        n, m = robot.n_dof, robot.n_cables
+        self.n, self.m = n, m
+        w = robot.winch
+        self.r = np.array(w.r, dtype=float)
+        self.rho0 = np.array(w.rho0, dtype=float)
+        self.inertia = np.array(w.inertia, dtype=float)
+        self.torque_max = np.array(w.torque_max, dtype=float)
+        self.k = _per_cable(stiffness, robot.stiffness, "stiffness")
+        self.c = _per_cable(damping, robot.damping, "damping")
+        self.coulomb = _per_cable(coulomb, w.coulomb, "coulomb")
+        self.viscous = _per_cable(viscous, w.viscous, "viscous")
+        self.coulomb_velocity = float(coulomb_velocity)
+        if np.any(self.k <= 0):
+            raise ConfigError("cable stiffness must be > 0 [N/m]", key="stiffness",
+                              value=stiffness)
+        self._sign = 1.0 if winch_law == "corrected" else -1.0
+        self._inv_vs = 1.0 / self.coulomb_velocity
+        self._inv_inertia = 1.0 / self.inertia
+        self._neg_torque_max = -self.torque_max
+        # Plain-Python copies of the per-cable constants: for m ~ 4 a Python loop over
+        # floats is faster than a dozen numpy calls on 4-vectors (bench_loop).
+        self._cab = list(zip(self.rho0.tolist(), self.r.tolist(), self.k.tolist(),
+                             self.c.tolist(), strict=True))
+        self._win = list(zip(self.r.tolist(), self.inertia.tolist(), self.coulomb.tolist(),
+                             self.viscous.tolist(), strict=True))
+
+        # Buffers (the hot path writes only into these).
+        self._tau = np.zeros(m)                 # the held, saturated motor torque
+        self._tau_list = [0.0] * m
+        self.T = np.zeros(m)                    # tensions of the last evaluation [N]
+        self._jd = np.zeros(m)
+        self._T_list = [0.0] * m
+        self._acc_list = [0.0] * m
+        self._U = np.zeros(n)
+        self._np = n + m
+        self.z = np.zeros(2 * (n + m))          # [theta, q, dtheta, dq]
+        self._acc = np.zeros(n + m)             # [ddtheta, ddq] at the current state
+        self._tmp = np.zeros(n + m)
+        self._tmp2 = np.zeros(n + m)
+        self._vp = np.zeros(n + m)
+        self._zs = np.zeros(2 * (n + m))        # RK4 stage state
+        self._k = np.zeros((4, 2 * (n + m)))    # RK4 slopes
+        self._dz = np.zeros(2 * (n + m))
+        self.t = 0.0
+        self._fresh = False
+        # Public layout <-> internal layout.
+        self._to_public = np.r_[0:n, n + m:2 * n + m, n:n + m, 2 * n + m:2 * (n + m)]
+        self._to_internal = np.argsort(self._to_public)
+        self._x = np.zeros(2 * (n + m))
+        # Observation buffers.
+        self._T_obs = np.zeros(m)
+        # Pinocchio updates data.oMf[...].translation in place: keep the view.
+        self._ee = None if robot.end_effector is None else \
+            robot.data.oMf[robot.model.getFrameId(robot.end_effector)].translation
+
+    # ----------------------------------------------------------------------------------
+    # State
+    # ----------------------------------------------------------------------------------
+    def pack(self, theta, dtheta=None, q=None, dq=None) -> np.ndarray:
+        """The public state ``[theta, dtheta, q, dq]`` (zeros for the parts not given)."""
+        n, m = self.n, self.m
+        x = np.zeros(2 * (n + m))
+        x[:n] = theta
+        if dtheta is not None:
+            x[n:2 * n] = dtheta
+        if q is not None:
+            x[2 * n:2 * n + m] = q
+        if dq is not None:
+            x[2 * n + m:] = dq
+        return x
+
+    def unpack(self, x: np.ndarray) -> PlantState:
+        """Split a public state into (theta, dtheta, q, dq), as copies."""
+        n, m = self.n, self.m
+        x = np.asarray(x, dtype=float)
+        return PlantState(x[:n].copy(), x[n:2 * n].copy(), x[2 * n:2 * n + m].copy(),
+                          x[2 * n + m:].copy())
+
+    @property
+    def x(self) -> np.ndarray:
+        """The current public state ``[theta, dtheta, q, dq]`` (a buffer, overwritten)."""
+        np.take(self.z, self._to_public, out=self._x)
+        return self._x
+
+    @property
+    def theta(self) -> np.ndarray:
+        return self.z[:self.n]
+
+    @property
+    def q(self) -> np.ndarray:
+        return self.z[self.n:self._np]
+
+    @property
+    def dtheta(self) -> np.ndarray:
+        return self.z[self._np:self._np + self.n]
+
+    @property
+    def dq(self) -> np.ndarray:
+        return self.z[self._np + self.n:]
+
+    @property
+    def tau(self) -> np.ndarray:
+        """The held motor torque after saturation (m,) [N m] (a buffer)."""
+        return self._tau
+
+    def reset(self, x0: np.ndarray, t0: float = 0.0, tau: np.ndarray | None = None) -> None:
+        """Set the state (public layout) and the time; the motor torque is ``tau`` or 0."""
+        x0 = np.asarray(x0, dtype=float)
+        if x0.shape != (2 * self._np,):
+            raise ConfigError(f"the state must have {2 * self._np} entries "
+                              "[theta, dtheta, q, dq]", key="x0", value=x0.shape)
+        np.take(x0, self._to_internal, out=self.z)
+        self.t = float(t0)
+        self._tau[:] = 0.0
+        if tau is not None:
+            np.clip(tau, -self.torque_max, self.torque_max, out=self._tau)
+        self._tau_list = self._tau.tolist()
+        self._accel(self.z[:self._np], self.z[self._np:], self.t, self._acc)
+        self._fresh = True
+
+    def set_torque(self, tau: np.ndarray) -> np.ndarray:
+        """Hold the motor torque ``clip(tau, ±torque_max)`` until the next call.
+
+        Returns the saturated torque (a buffer). The cached winch acceleration of the
+        Verlet integrator is corrected exactly (it is affine in tau).
+        """
+        m, n = self.m, self.n
+        new = self._tmp[:m]
+        np.minimum(tau, self.torque_max, out=new)          # saturation (np.clip is slower)
+        np.maximum(new, self._neg_torque_max, out=new)
+        dtau = self._tmp2[:m]
+        np.subtract(new, self._tau, out=dtau)
+        np.copyto(self._tau, new)
+        self._tau_list = new.tolist()
+        np.multiply(dtau, self._inv_inertia, out=dtau)
+        acc_q = self._acc[n:]
+        np.add(acc_q, dtau, out=acc_q)
+        return self._tau
+
+    # ----------------------------------------------------------------------------------
+    # Derivative (hot path)
+    # ----------------------------------------------------------------------------------
+    def _tensions(self, rho: list, jd: list, q: list, dq: list, out: list) -> None:
+        """The one-way cable law (module docs) in plain floats; writes ``out``."""
+        for j, (rho0, r, k, c) in enumerate(self._cab):
+            d = rho[j] - rho0 - r * q[j]                    # stretch
+            if d > 0.0:
+                t = k * d - c * (jd[j] + r * dq[j])         # k d + c d', d' = -J dth - r dq
+                out[j] = t if t > 0.0 else 0.0              # a cable only pulls
+            else:
+                out[j] = 0.0                                # slack: no damper push either
+
+    def _accel(self, P: np.ndarray, V: np.ndarray, t: float, out: np.ndarray) -> None:
+        """Accelerations ``[ddtheta, ddq]`` at positions P = [theta, q], velocities
+        V = [dtheta, dq], time t, and the held torque. Fills ``self.T`` (eq. 18)."""
+        n = self.n
+        th, dth = P[:n], V[:n]
+        robot = self.robot
+        st = robot.update(th)                               # one kinematics pass: rho, J_c
+        np.matmul(st.J_c, dth, out=self._jd)
+        dq = V[n:].tolist()
+        T = self._T_list
+        self._tensions(st.rho.tolist(), self._jd.tolist(), P[n:].tolist(), dq, T)
+        Tb = self.T
+        Tb[:] = T
+        U = np.matmul(Tb, st.J_c, out=self._U)              # eq. (16): U = J_c^T T
+        if self.tau_ext is not None:
+            np.add(U, self.tau_ext(t), out=U)
+        # eq. (18), second line: M ddtheta + N = J_c^T T + tau_ext (ABA)
+        out[:n] = pin.aba(robot.model, robot.data, th, dth, U)
+        # eqs. (10) (sign: module docs) and (11) with the smoothed sign:
+        # I ddq = tau - F_s tanh(dq / v_s) - F_v dq + sign R T
+        tau, sg, ivs, acc = self._tau_list, self._sign, self._inv_vs, self._acc_list
+        for j, (r, inertia, fs, fv) in enumerate(self._win):
+            v = dq[j]
+            acc[j] = (tau[j] - fs * math.tanh(v * ivs) - fv * v + sg * r * T[j]) / inertia
+        out[n:] = acc
+
+    def derivative(self, x: np.ndarray, tau: np.ndarray | None = None,
+                   t: float | None = None) -> np.ndarray:
+        """dx/dt in the public layout, for a state x and a torque (saturated); for tests.
+
+        Does not change the plant's state (it does change the held torque if given).
+        """
+        if tau is not None:
+            np.clip(tau, -self.torque_max, self.torque_max, out=self._tau)
+            self._tau_list = self._tau.tolist()
+        self._fresh = False
+        z = np.take(np.asarray(x, float), self._to_internal)
+        acc = np.zeros(self._np)
+        self._accel(z[:self._np], z[self._np:], self.t if t is None else t, acc)
+        dz = np.concatenate([z[self._np:], acc])
+        return dz[self._to_public]
+
+    # ----------------------------------------------------------------------------------
+    # Integration
+    # ----------------------------------------------------------------------------------
+    def step(self) -> None:
+        """Advance the state by ``dt`` with the held torque."""
+        if self.integrator == "verlet":
+            self._step_verlet()
+        elif self.integrator == "rk4":
+            self._step_rk4()
+        else:
+            self._step_euler()
+
+    def _step_verlet(self) -> None:
+        h = self.dt
+        npos = self._np
+        P, V, A = self.z[:npos], self.z[npos:], self._acc
+        half = np.multiply(A, 0.5 * h, out=self._tmp)     # h/2 a_n
+        np.add(V, half, out=V)                            # v_{n+1/2}
+        np.multiply(V, h, out=self._tmp2)
+        np.add(P, self._tmp2, out=P)                      # x_{n+1}
+        np.add(V, half, out=self._vp)                     # predicted v_{n+1} = v_n + h a_n
+        self.t += h
+        self._accel(P, self._vp, self.t, A)               # a_{n+1}
+        np.multiply(A, 0.5 * h, out=self._tmp)
+        np.add(V, self._tmp, out=V)                       # v_{n+1}
+        self._fresh = True                                # kinematics at x_{n+1}
+
+    def _step_euler(self) -> None:
+        h = self.dt
+        npos = self._np
+        P, V, A = self.z[:npos], self.z[npos:], self._acc
+        self._fresh = False
+        self._accel(P, V, self.t, A)
+        np.multiply(A, h, out=self._tmp)
+        np.add(V, self._tmp, out=V)
+        np.multiply(V, h, out=self._tmp2)
+        np.add(P, self._tmp2, out=P)
+        self.t += h
+
+    def _slope(self, z: np.ndarray, t: float, out: np.ndarray) -> None:
+        npos = self._np
+        np.copyto(out[:npos], z[npos:])
+        self._accel(z[:npos], z[npos:], t, out[npos:])
+
+    def _step_rk4(self) -> None:
+        h, z, zs, k = self.dt, self.z, self._zs, self._k
+        t = self.t
+        self._fresh = False
+        self._slope(z, t, k[0])
+        np.multiply(k[0], 0.5 * h, out=zs)
+        np.add(zs, z, out=zs)
+        self._slope(zs, t + 0.5 * h, k[1])
+        np.multiply(k[1], 0.5 * h, out=zs)
+        np.add(zs, z, out=zs)
+        self._slope(zs, t + 0.5 * h, k[2])
+        np.multiply(k[2], h, out=zs)
+        np.add(zs, z, out=zs)
+        self._slope(zs, t + h, k[3])
+        dz = self._dz
+        np.add(k[1], k[2], out=dz)
+        np.multiply(dz, 2.0, out=dz)
+        np.add(dz, k[0], out=dz)
+        np.add(dz, k[3], out=dz)
+        np.multiply(dz, h / 6.0, out=dz)
+        np.add(z, dz, out=z)
+        self.t = t + h
+        npos = self._np
+        self._acc[:] = k[3][npos:]
+
+    # ----------------------------------------------------------------------------------
+    # Observation and energy
+    # ----------------------------------------------------------------------------------
+    def observe(self) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """Exact tensions, attachment points and end-effector position at the current state.
+
+        After a Verlet step (or :meth:`reset`) the robot's kinematics buffers already hold
+        the current posture (the step's last evaluation is at the new positions), so
+        they are reused; otherwise one kinematics pass runs. The tensions are recomputed
+        with the current velocities. The plant's robot is its own clone, so no query
+        elsewhere can change those buffers.
+
+        Returns buffers ``(T (m,), B (m, 3), ee (3,) or None)``, overwritten by the next
+        call (and by the next step); ``ee`` is ``None`` without an end effector.
+        """
+        n = self.n
+        P, V = self.z[:self._np], self.z[self._np:]
+        st = self.robot.state if self._fresh else self.robot.update(P[:n])
+        np.matmul(st.J_c, V[:n], out=self._jd)
+        T = self._T_list
+        self._tensions(st.rho.tolist(), self._jd.tolist(), P[n:].tolist(), V[n:].tolist(), T)
+        self._T_obs[:] = T
+        return self._T_obs, st.B, self._ee
+
+    def tensions(self, x: np.ndarray) -> np.ndarray:
+        """Cable tensions (m,) [N] at a public state x (a copy)."""
+        s = self.unpack(x)
+        self._fresh = False
+        st = self.robot.update(s.theta)
+        stretch = st.rho - (self.rho0 + self.r * s.q)
+        rate = -(st.J_c @ s.dtheta) - self.r * s.dq
+        T = np.maximum(self.k * stretch + self.c * rate, 0.0)
+        T[stretch <= 0.0] = 0.0
+        return T
+
+    def stretch(self, x: np.ndarray) -> np.ndarray:
+        """Cable stretch rho(theta) - (rho0 + r q) (m,) [m] at a public state x."""
+        s = self.unpack(x)
+        self._fresh = False
+        return self.robot.update(s.theta).rho - (self.rho0 + self.r * s.q)
+
+    def energy_terms(self, x: np.ndarray, tau: np.ndarray | None = None) -> dict[str, float]:
+        r"""The energy of a public state x, by parts [J].
+
+        ``chain_kinetic`` (:math:`\tfrac12\dot\theta^T M\dot\theta`), ``gravity`` (Pinocchio's
+        potential energy with the model's gravity), ``elastic``
+        (:math:`\sum_{\delta_j>0}\tfrac12 k_j\delta_j^2`), ``winch_kinetic``
+        (:math:`\tfrac12\sum I_j\dot q_j^2`) and, when a constant motor torque ``tau`` is
+        given, ``motor`` (:math:`-\tau^T q`, the potential of that conservative field).
+        """
+        s = self.unpack(x)
+        self._fresh = False
+        model, data = self.robot.model, self.robot.data
+        kin = float(pin.computeKineticEnergy(model, data, s.theta, s.dtheta))
+        pot = float(pin.computePotentialEnergy(model, data, s.theta))
+        d = self.stretch(x)
+        elastic = float(0.5 * np.sum(self.k * np.where(d > 0.0, d, 0.0) ** 2))
+        wk = float(0.5 * np.sum(self.inertia * s.dq ** 2))
+        motor = 0.0 if tau is None else float(-np.dot(np.clip(tau, -self.torque_max,
+                                                              self.torque_max), s.q))
+        return {"chain_kinetic": kin, "gravity": pot, "elastic": elastic,
+                "winch_kinetic": wk, "motor": motor}
+
+    def energy(self, x: np.ndarray, tau: np.ndarray | None = None) -> float:
+        """Total energy [J]: link kinetic + gravity + cable elastic + winch kinetic
+        (- tau^T q for a constant motor torque tau). See :meth:`energy_terms`."""
+        return float(sum(self.energy_terms(x, tau).values()))
+
+
+# --------------------------------------------------------------------------------------
+# Helper: pretensioned initial states
+# --------------------------------------------------------------------------------------
+def static_pretension(robot: CableRobot, theta: np.ndarray, *, solver=None,
+                      stiffness: np.ndarray | None = None
+                      ) -> tuple[np.ndarray, np.ndarray, str]:
+    r"""Winch angles that hold the chain at rest at ``theta``, and their tensions.
+
+    Solves the tension QP for the static load, :math:`W(\theta) T_0 = g(\theta)`, and sets
+    the winches so that each cable is stretched by :math:`T_0 / k`:
+
+    .. math:: q_0 = R^{-1}(\rho(\theta) - T_0 / k - \rho_0)
+
+    Args:
+        robot: the cable robot.
+        theta: the posture (n,) [rad].
+        solver: a :class:`~mbcdr_pin.tension.TensionSolver` (default: a new one,
+            ``min_norm``, ``auto``, with the robot's bounds).
+        stiffness: the plant's k [N/m] (default: the robot's).
+
+    Returns:
+        ``(q0 (m,), T0 (m,), status)``.
+    """
+    from ..tension import TensionSolver
+
+    theta = np.asarray(theta, dtype=float)
+    if solver is None:
+        solver = TensionSolver(robot.n_dof, robot.n_cables, robot.t_min, robot.t_max,
+                               method="auto")
+    k = robot.stiffness if stiffness is None else np.asarray(stiffness, float)
+    W = np.ascontiguousarray(robot.cable_jacobian(theta).T)
+    g = robot.gravity_torque(theta)
+    res = solver.solve(W, g)
+    T0 = np.asarray(res.T, dtype=float).copy()
+    rho = robot.cable_lengths(theta)
+    q0 = (rho - T0 / k - robot.winch.rho0) / robot.winch.r
+    return q0, T0, res.status

@@ -1,0 +1,126 @@
+"""Checks before a run: is the request sound, and will it fit? Decided before any work.
+
+1. **Tensionability** of the task's reference (:func:`~mbcdr_pin.analysis.
+   tensionability.check_reference`, the same check as ``mbcdr check``). A reference that
+   fails it is refused (exit status 2) unless ``--force``; a forced run exits 1.
+2. **The plant step** against the stiffest cable-winch and cable-link modes
+   (:func:`~mbcdr_pin.analysis.stability.plant_stability`) along the reference. An
+   unstable step is refused, naming the largest stable ``dt_plant``.
+3. **Memory and time**: the arrays the run will hold, estimated before allocating. A run
+   that would need more than :data:`MEMORY_FRACTION` of the available memory is refused,
+   with the estimate.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from typing import Final
+
+import numpy as np
+
+from ..analysis.stability import PlantStability, plant_stability
+from ..analysis.tensionability import CheckReport, check_reference
+from ..model.robot import CableRobot
+from ..plan.reference import build_reference
+from ..plan.task import Task
+from .options import RunOptions
+from .scenarios import run_duration
+
+__all__ = ["CHECK_STEP", "MEMORY_FRACTION", "Preflight", "available_memory", "preflight"]
+
+#: Sample step of the tensionability check [s] (``mbcdr check``'s default).
+CHECK_STEP: Final = 0.01
+#: A run may use at most this fraction of the available memory [-].
+MEMORY_FRACTION: Final = 0.5
+#: Rough cost of one plant step and of one controller tick on this machine class [s],
+#: for the printed time estimate only (``bench_loop`` measures them).
+STEP_COST_S: Final = 25e-6
+TICK_COST_S: Final = 20e-6
+
+
+@dataclass
+class Preflight:
+    """What the checks found.
+
+    Attributes:
+        report: the tensionability report of the reference (None when skipped).
+        stability: the plant-step verdict.
+        memory_bytes: the estimated memory of the run [B].
+        seconds: the estimated wall time of the loop [s].
+        refusals: why the run is refused, one line each (empty: it may run).
+        forced: refusals that ``force`` overrides (the run then fails its checks).
+    """
+
+    report: CheckReport | None
+    stability: PlantStability
+    memory_bytes: int
+    seconds: float
+    refusals: list[str] = field(default_factory=list)
+    forced: list[str] = field(default_factory=list)
+
+
+def available_memory() -> int:
+    """Bytes of memory available to a new allocation (Linux MemAvailable, else total)."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):
+        return 8 << 30
+
+
+def run_memory(robot: CableRobot, ticks: int) -> int:
+    """Bytes the run holds: recorder rows, the sampled reference, the controller's plan
+    and the Result's copies (8-byte floats, with a margin for numpy's temporaries)."""
+    n, m = robot.n_dof, robot.n_cables
+    recorder = 2 * (n + m) + 11 * m + 3
+    reference = 4 * n + 9 * m + n * m + 4
+    controller = n * m + n + 8 * m
+    result = recorder + 2 * n
+    return int(1.5 * 8 * ticks * (recorder + reference + controller + result))
+
+
+def preflight(robot: CableRobot, options: RunOptions, task: Task, *,
+              tension: bool = True) -> Preflight:
+    """Run the checks of the module docs for a run of ``task`` with ``options``."""
+    duration = run_duration(options, task)
+    ticks = int(round(duration / options.dt_control)) + 1
+    nsub = max(1, int(round(options.dt_control / options.dt_plant)))
+    memory = run_memory(robot, ticks)
+    seconds = ticks * (TICK_COST_S + nsub * STEP_COST_S)
+    refusals: list[str] = []
+    budget = MEMORY_FRACTION * available_memory()
+    if memory > budget:
+        refusals.append(f"a {duration:g} s run needs about {memory / 2**20:.0f} MB "
+                        f"({ticks} ticks), more than {MEMORY_FRACTION:.0%} of the "
+                        f"{available_memory() / 2**20:.0f} MB available; shorten --duration")
+        return Preflight(None, plant_stability(robot, robot.home[None, :], options.dt_plant,
+                                               options.integrator), memory, seconds, refusals)
+    span = task.span
+    t = np.arange(0.0, span, CHECK_STEP) if span > 0 else np.zeros(1)
+    ref = build_reference(robot, task.trajectory, t)
+    postures = ref.theta[np.linspace(0, len(t) - 1, min(len(t), 12)).astype(int)]
+    stab = plant_stability(robot, np.vstack([robot.home, postures]), options.dt_plant,
+                           options.integrator)
+    if not stab.ok:
+        refusals.append(stab.message(options.dt_control))
+    forced: list[str] = []
+    report = None
+    if tension:
+        report = check_reference(robot, ref)
+        if not report.ok:
+            s = report.summary()
+            why = (f"the reference is not tensionable (worst margin {s['worst_margin_n']:.2f} N "
+                   f"at t = {s['worst_t_s']:.3f} s; {s['feasible_samples']}/{s['samples']} "
+                   "samples feasible" + (f", {s['interference_samples']} with cable-limb "
+                                         "interference" if s["interference_samples"] else "")
+                   + (f", anchors below the floor: {', '.join(report.below_floor)}"
+                      if report.below_floor else "") + "); see mbcdr check, or add --force")
+            (forced if options.force else refusals).append(why)
+    return Preflight(report, stab, memory, seconds, refusals, forced)

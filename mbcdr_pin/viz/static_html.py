@@ -1,0 +1,259 @@
+r"""The playback as one self-contained HTML file: no server, no network.
+
+:func:`write_playback_html` records a meshcat :class:`~meshcat.animation.Animation` of the
+:class:`~mbcdr_pin.viz.scene.PlaybackScene` at ``fps`` frames per second of the Result's
+time (real speed, looped) and writes the page returned by meshcat's
+``Visualizer.static_html()``, with meshcat's viewer inlined. No meshcat server is
+started: the Visualizer talks to a :class:`SceneRecorder`, an in-memory stand-in for
+meshcat's ZMQ window.
+
+Two differences from meshcat's own ``static_html()`` page, on purpose: the commands run in a
+fixed order (objects, then properties and transforms, then the animation) and synchronously.
+meshcat's page decodes each command with an asynchronous ``fetch`` and puts the animation
+first, so a colour track (``.material.color`` of a cable's mesh) can bind before its mesh
+exists and then stays dead.
+"""
+
+from __future__ import annotations
+
+import base64
+import math
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+with warnings.catch_warnings():  # meshcat imports pyzmq's deprecated zmq.eventloop.ioloop
+    warnings.simplefilter("ignore", DeprecationWarning)
+    import meshcat
+    import umsgpack
+
+from ..files import atomic_write_text
+from ..model.robot import CableRobot
+from ..sim.result import SLACK_TENSION, Result
+from .scene import (
+    ACTUAL_PATH_RGB,
+    BLUE,
+    DESIRED_PATH_RGB,
+    GREY,
+    RED,
+    PlaybackScene,
+    _as_result,
+    _css,
+    _escape,
+    robot_for_result,
+)
+
+__all__ = ["MAX_FRAMES", "SceneRecorder", "animation_summary", "write_playback_html"]
+
+#: Frames recorded at most in a static playback (about 1 kB each).
+MAX_FRAMES = 8000
+
+
+class SceneRecorder:
+    """Stands in for meshcat's ``ViewerWindow``: keeps the scene in memory, no server.
+
+    ``meshcat.Visualizer(window=SceneRecorder())`` accepts every command (``set_object``,
+    ``set_transform``, ``set_property``, ``set_animation``, ``delete``) and keeps the
+    latest state of each node, as meshcat's server does. :meth:`get_scene` (what
+    ``Visualizer.static_html()`` calls) returns the standalone HTML page.
+    """
+
+    def __init__(self, title: str = "mbcdr playback", overlay: str = "") -> None:
+        self.title = title
+        self.overlay = overlay
+        self.objects: dict[str, bytes] = {}
+        self.properties: dict[tuple[str, str], bytes] = {}
+        self.transforms: dict[str, bytes] = {}
+        self.animation: bytes | None = None
+        self.web_url = ""
+
+    def send(self, command: Any) -> None:
+        data = command.lower()
+        kind, path = data["type"], data.get("path", "")
+        # Animation keys in single precision (about 0.1 um on a 1 m scene): a third smaller.
+        packed = umsgpack.packb(data, force_float_precision="single") \
+            if kind == "set_animation" else umsgpack.packb(data)
+        if kind == "set_object":
+            self.objects.pop(path, None)  # re-insert: keep creation order
+            self.objects[path] = packed
+            for key in [k for k in self.properties if k[0] == path]:
+                del self.properties[key]
+        elif kind == "set_transform":
+            self.transforms[path] = packed
+        elif kind == "set_property":
+            self.properties[(path, data["property"])] = packed
+        elif kind == "set_animation":
+            self.animation = packed
+        elif kind == "delete":
+            prefix = path.rstrip("/") + "/"
+            for store in (self.objects, self.transforms):
+                for key in [k for k in store if k == path or k.startswith(prefix)]:
+                    del store[key]
+            for key in [k for k in self.properties
+                        if k[0] == path or k[0].startswith(prefix)]:
+                del self.properties[key]
+        else:
+            raise ValueError(f"meshcat command '{kind}' cannot be recorded")
+
+    def commands(self) -> list[bytes]:
+        """The msgpack commands in the order the page runs them."""
+        out = list(self.objects.values()) + list(self.properties.values())
+        out += list(self.transforms.values())
+        if self.animation is not None:
+            out.append(self.animation)
+        return out
+
+    def get_scene(self) -> str:
+        """The standalone HTML page: meshcat's viewer inlined, then the commands."""
+        viewer_js = Path(meshcat.__file__).resolve().parent / "viewer" / "dist" / "main.min.js"
+        js = viewer_js.read_text(encoding="utf-8")
+        if "</script" in js:  # would end the inline script early
+            raise RuntimeError(f"{viewer_js} cannot be inlined: it contains '</script'")
+        encoded = ",\n".join(f'"{base64.b64encode(c).decode("ascii")}"'
+                             for c in self.commands())
+        return _PAGE.format(title=_escape(self.title), overlay=self.overlay,
+                            n=len(self.commands())) \
+            .replace("@VIEWER_JS@", js).replace("@COMMANDS@", encoded)
+
+    # ViewerWindow's other methods, for a Visualizer that is asked for them
+    def connect_zmq(self) -> None:  # pragma: no cover - nothing to connect
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+_PAGE = """<!DOCTYPE html>
+<html lang="en">
+<head>
+<meta charset="utf-8">
+<title>{title}</title>
+<style>
+body {{ margin: 0; font-family: sans-serif; }}
+#meshcat-pane {{ width: 100vw; height: 100vh; overflow: hidden; }}
+#mbcdr-legend {{ position: absolute; left: 10px; bottom: 10px; padding: 6px 9px;
+  background: rgba(255, 255, 255, 0.85); border-radius: 4px; font-size: 12px;
+  color: #222; line-height: 1.5; pointer-events: none; }}
+#mbcdr-legend .bar {{ display: inline-block; width: 90px; height: 9px;
+  vertical-align: middle; background: linear-gradient(to right, {blue}, {red}); }}
+#mbcdr-legend .sw {{ display: inline-block; width: 18px; height: 4px;
+  vertical-align: middle; }}
+</style>
+</head>
+<body>
+<div id="meshcat-pane"></div>
+{overlay}
+<!-- meshcat's viewer (meshcat-python, MIT licence), inlined: no network needed -->
+<script>
+@VIEWER_JS@
+</script>
+<script>
+var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
+var mbcdrCommands = [
+@COMMANDS@
+];
+(function () {{
+  // Run the {n} recorded meshcat commands in order, synchronously.
+  for (var i = 0; i < mbcdrCommands.length; i++) {{
+    var raw = atob(mbcdrCommands[i]);
+    var bytes = new Uint8Array(raw.length);
+    for (var j = 0; j < raw.length; j++) {{ bytes[j] = raw.charCodeAt(j); }}
+    viewer.handle_command_bytearray(bytes);
+  }}
+  var clock = document.getElementById("mbcdr-time");
+  if (clock) {{
+    setInterval(function () {{
+      clock.textContent = viewer.animator.time.toFixed(2);
+    }}, 100);
+  }}
+}})();
+</script>
+</body>
+</html>
+"""
+
+
+_PAGE = _PAGE.replace("{blue}", _css(BLUE)).replace("{red}", _css(RED))
+
+
+def _overlay(result: Result, scene: PlaybackScene) -> str:
+    meta = result.meta
+    lo, hi = float(np.min(scene.t_min)), float(np.max(scene.t_max))
+    ctrl = meta.get("controller")
+    if isinstance(ctrl, dict):  # the simulator stores the controller's description
+        ctrl = ctrl.get("name")
+    title = " / ".join(str(v) for v in (ctrl, meta.get("run") or meta.get("scenario")) if v)
+    return (
+        '<div id="mbcdr-legend">'
+        + (f"<b>{_escape(title)}</b><br>" if title else "")
+        + 't = <span id="mbcdr-time">0.00</span> s<br>'
+        + f'cable tension: {lo:g} N <span class="bar"></span> {hi:g} N, '
+        + f'<span style="color:{_css(GREY)}">&#9632;</span> slack (&lt; {SLACK_TENSION:g} N)<br>'
+        + f'end-effector path: <span class="sw" style="background:{_css(DESIRED_PATH_RGB)}"></span> '
+        + f'desired <span class="sw" style="background:{_css(ACTUAL_PATH_RGB)}"></span> actual'
+        + "</div>")
+
+
+def write_playback_html(result: Result | str | Path, path: str | Path, fps: float = 50.0, *,
+                        robot: CableRobot | None = None, loop: bool = True,
+                        max_frames: int | None = MAX_FRAMES) -> Path:
+    """Write the playback of ``result`` as one self-contained HTML file.
+
+    The page plays the motion at real speed as soon as it loads (looped when ``loop``;
+    meshcat's "Animations" panel, top right, has play/pause/reset and a time slider). It
+    needs no server and no network. No meshcat server is started to write it.
+
+    Args:
+        result: a Result, or the path of a saved one.
+        path: the HTML file to write (its folder is created).
+        fps: frames per second of the recorded animation (the Result is downsampled).
+        robot: the robot the Result was made with (default: from ``meta['urdf']`` and
+            ``meta['cables']``).
+        loop: repeat the animation forever (otherwise it plays once, and meshcat then
+            resets it to the first frame).
+        max_frames: the most frames recorded (about 1 kB each); a longer run is
+            recorded at a lower frame rate, with a warning, still at real speed. ``None``
+            for no limit.
+
+    Returns:
+        The path written.
+    """
+    result = _as_result(result)
+    robot = robot_for_result(result) if robot is None else robot
+    if max_frames is not None and result.duration * fps + 1 > max_frames:
+        slower = (max_frames - 1) / result.duration
+        warnings.warn(f"{result.duration:g} s at {fps:g} frames/s is more than {max_frames} "
+                      f"frames: the playback is recorded at {slower:.3g} frames/s",
+                      stacklevel=2)
+        fps = slower
+    recorder = SceneRecorder()
+    vis = meshcat.Visualizer(window=recorder)
+    scene = PlaybackScene(vis, robot, result, fps=fps)
+    scene.build()
+    vis.set_animation(scene.animation(), play=True, repetitions=math.inf if loop else 1)
+    recorder.title = f"mbcdr playback: {Path(path).stem}"
+    recorder.overlay = _overlay(result, scene)
+    html = vis.static_html()
+    return atomic_write_text(path, html)
+
+
+def animation_summary(html: str) -> dict[str, Any]:
+    """Decode the recorded commands of a page written by :func:`write_playback_html`.
+
+    Returns the command types in order, and for the animation its fps, its options, and
+    the number of keys of each track (``{clip_path: {track: n_keys}}``).
+    """
+    start = html.index("var mbcdrCommands = [") + len("var mbcdrCommands = [")
+    body = html[start:html.index("];", start)]
+    cmds = [umsgpack.unpackb(base64.b64decode(s.strip().strip('"')))
+            for s in body.split(",") if s.strip()]
+    out: dict[str, Any] = {"types": [c["type"] for c in cmds], "tracks": {}}
+    for c in cmds:
+        if c["type"] == "set_animation":
+            out["options"] = c["options"]
+            for a in c["animations"]:
+                out["fps"] = a["clip"]["fps"]
+                out["tracks"][a["path"]] = {t["name"]: len(t["keys"]) for t in a["clip"]["tracks"]}
+    return out
