@@ -170,6 +170,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
     pre = preflight(robot, options, task)
     if pre.refusals:
         raise RefusedError("; ".join(pre.refusals))
+    for note in pre.notes:
+        print(f"note: {note}")
+    options = pre.options or options
     if not args.quiet:
         print(f"run: {options.scenario}, {options.controller}"
               f"{' and the other controller' if options.compare else ''}, "

@@ -115,12 +115,18 @@ def test_bad_values_raise(tmp_path, raw, what, fn, key, value):
     expect_error(tmp_path, mutate(raw, fn), key, value)
 
 
-def test_urdf_that_does_not_parse(tmp_path, raw):
+def test_urdf_that_does_not_parse(tmp_path, raw, capfd):
+    # the error names the URDF itself (not the cable file's robot: key), in one line that
+    # folds urdfdom's own message in; urdfdom prints nothing of its own
     bad = tmp_path / "broken.urdf"
     bad.write_text("<robot name='x'><link name='a'></robot>")
-    msg = expect_error(tmp_path, mutate(raw, lambda d: d.__setitem__("robot", str(bad))),
-                       "robot")
-    assert "does not parse" in msg
+    path = write(tmp_path, mutate(raw, lambda d: d.__setitem__("robot", str(bad))))
+    with pytest.raises(ConfigError) as info:
+        CableRobot.from_files(None, path)
+    msg = str(info.value)
+    assert msg.startswith(str(bad)) and "\n" not in msg
+    assert "urdfdom" in msg and "XML" in msg
+    assert capfd.readouterr().err == ""
 
 
 def test_missing_files(tmp_path):

@@ -78,7 +78,7 @@ def _kinematics(robot: CableRobot, reference: Reference, links: Sequence[str]) -
         fr = model.frames[fid]
         joint[ln] = int(fr.parentJoint)
         try:
-            distal[ln] = CableRobot.distal_point(model, fr)
+            distal[ln] = robot.distal_point(ln)
         except Exception:
             distal[ln] = np.zeros(3)
         own = [c.radius for c in caps if c.joint == fr.parentJoint]
@@ -98,7 +98,7 @@ def _kinematics(robot: CableRobot, reference: Reference, links: Sequence[str]) -
             M = data.oMf[fid]
             R[ln][k] = M.rotation
             p[ln][k] = M.translation
-            J[ln][k] = data.J * mask[ln]
+            J[ln][k] = data.J.reshape(6, -1) * mask[ln]  # eigenpy: 1-D when n = 1
         for i, c in enumerate(caps):
             Mi = data.oMi[c.joint]
             cap_world[i][0][k] = Mi.act(c.p0)

@@ -19,7 +19,8 @@ from ..exceptions import ConfigError
 if TYPE_CHECKING:
     from ..model.robot import CableRobot
 
-__all__ = ["PDGains", "SMCGains", "default_pd_gains", "default_smc_gains", "model_gains"]
+__all__ = ["PDGains", "SMCGains", "default_pd_gains", "default_smc_gains", "model_gains",
+           "reflected_quantities"]
 
 
 def _frozen(a: Any) -> np.ndarray:
@@ -132,7 +133,75 @@ def default_pd_gains(inertia: np.ndarray, omega: float = 150.0) -> PDGains:
     return PDGains(inertia * omega**2, 2.0 * inertia * omega)
 
 
+def reflected_quantities(robot: CableRobot) -> dict[str, np.ndarray]:
+    r"""The per-winch quantities of :func:`model_gains`, at the home posture (arrays of m).
+
+    ``m_ref`` :math:`= 1/(J_c M^{-1} J_c^T)_{jj}` [kg], the limb's mass reflected along
+    cable j (the mass a unit force along the cable accelerates); ``I_L`` :math:`= r^2
+    m_{ref}` [kg m²], the same seen at the winch shaft; ``w_w`` :math:`= \sqrt{k r^2/I_m}`
+    [rad/s], the winch ringing on its cable against a limb it cannot move; ``w_z``
+    :math:`= \sqrt{k/m_{ref}}` [rad/s], the limb ringing on its cable against a held winch.
+    """
+    I_m = np.asarray(robot.winch.inertia, float)
+    r = np.asarray(robot.winch.r, float)
+    k = np.asarray(robot.stiffness, float)
+    M = robot.mass_matrix(robot.home)
+    J = robot.cable_jacobian(robot.home)
+    inv_m = np.einsum("jn,nj->j", J, np.linalg.solve(M, J.T))   # (J M^-1 J^T)_jj [1/kg]
+    m_ref = 1.0 / np.maximum(inv_m, 1e-300)
+    return {"m_ref": m_ref, "I_L": r**2 * m_ref, "w_w": np.sqrt(k * r**2 / I_m),
+            "w_z": np.sqrt(k / m_ref)}
+
+
 def model_gains(robot: CableRobot, dt_control: float = 1e-3) -> tuple[SMCGains, PDGains]:
-    """The default SMC and PD gains of ``robot`` at the control period ``dt_control``."""
-    m = robot.n_cables
-    return default_smc_gains(m, dt_control), default_pd_gains(robot.winch.inertia)
+    r"""The default SMC and PD gains of ``robot`` at the control period :math:`\Delta t`.
+
+    Every winch gets the same gains, the worst case over the winches: inside the
+    boundary layer every winch error then obeys the same linear dynamics, so an error
+    that starts kinematically compatible (:math:`e(0) \propto J_c\,\delta\theta`) stays
+    compatible and does not turn into internal force (slack or overload). With the
+    quantities of :func:`reflected_quantities`:
+
+    * **Boundary layer**, :math:`\varphi = 1.5\,K\,\Delta t`: inside it the rate pole is
+      :math:`K/\varphi = 1/(1.5\Delta t)`, 0.67 per tick, well inside the sampled loop's
+      limit (2 per tick) with room for the hold and the rate filter; a layer thinner than
+      :math:`K\Delta t` chatters between its edges.
+    * **Surface**, :math:`\lambda = \min(\omega_{z,\min}/\sqrt 6,\ 1/(12\Delta t))`: on the
+      surface the winch error decays as :math:`e^{-\lambda t}`; the tension that
+      accelerates the reflected mass along that exponential is :math:`m_{ref}\, r \ddot e
+      = k r e\,(\lambda/\omega_z)^2`, a fraction :math:`(\lambda/\omega_z)^2` of the cable
+      force of the error itself, kept at 1/6 for the heaviest reflected mass. The cap
+      keeps the surface eight times slower than the rate pole (a light limb).
+    * **Switching gain**, :math:`K = \max(\min(K_\tau, K_T),\ 10 F_s/I_m)`: outside the
+      layer each winch accelerates at about K whatever its error, so winches that reach
+      their surface at different times move incompatibly, and the stretch turns the
+      difference into up to about :math:`I_m K/r` of tension. (a) The motor must hold the
+      largest admissible tension and still have the switching torque, with 20 % to
+      spare: :math:`K_\tau = 0.8\,(\tau_{\max} - r\,t_{\max})/I_m`. (b) That authority
+      must not carry a mid-range planned tension more than two thirds of the way to
+      either bound: :math:`K_T = r\,(t_{\max} - t_{\min})/(3 I_m)`. The floor dominates the
+      winch's own friction.
+    * :math:`\beta` = 10 1/s, not scaled: it only has to be positive, and its torque
+      :math:`I_m \beta s` grows with s (scaling it with :math:`\lambda` would grow the
+      reaching torque as :math:`\lambda^2`).
+    * **PD**, :math:`k_p = I_m\omega^2`, :math:`k_d = 2 I_m\omega`, :math:`\omega =
+      \min(0.6\,\omega_{w,\min},\ 1/(3\Delta t))`: against an immobile limb the winch on
+      its cable has stiffness :math:`k_p + k r^2` and damping :math:`k_d`, a damping ratio
+      :math:`\omega/\sqrt{\omega^2 + \omega_w^2}` (0.51 at :math:`0.6\,\omega_w`); a lighter
+      limb moves with the winch and only adds damping to that mode.
+
+    On the shipped leg the rule gives the first release's hand-tuned gains (λ = 40 1/s,
+    K = 4000 rad/s², PD at 150 rad/s) to within a fraction of a per cent; the figures
+    of both are in the CHANGELOG. The reflected inertia enters through λ only.
+    """
+    q = reflected_quantities(robot)
+    w = robot.winch
+    I_m, r = np.asarray(w.inertia, float), np.asarray(w.r, float)
+    lam = min(float(np.min(q["w_z"])) / math.sqrt(6.0), 1.0 / (12.0 * dt_control))
+    K_torque = 0.8 * (np.asarray(w.torque_max, float) - r * np.asarray(robot.t_max)) / I_m
+    K_tension = r * (np.asarray(robot.t_max) - np.asarray(robot.t_min)) / (3.0 * I_m)
+    K_friction = 10.0 * np.asarray(w.coulomb, float) / I_m
+    K = float(max(np.min(np.minimum(K_torque, K_tension)), np.max(K_friction), 1e-9))
+    smc = SMCGains.uniform(robot.n_cables, lam=lam, K=K, beta=10.0, phi=1.5 * K * dt_control)
+    omega = min(0.6 * float(np.min(q["w_w"])), 1.0 / (3.0 * dt_control))
+    return smc, PDGains(I_m * omega**2, 2.0 * I_m * omega)

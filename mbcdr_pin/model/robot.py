@@ -29,16 +29,8 @@ import pinocchio as pin
 
 from ..config import RobotConfig, load_config
 from ..exceptions import ConfigError, ModelError
+from .urdf_check import load_urdf_model, validate_urdf
 from .winch import WinchModel
-
-
-def _load_urdf(path: Path, file: Path | None) -> pin.Model:
-    try:
-        return pin.buildModelFromUrdf(str(path))
-    except Exception as exc:  # Pinocchio raises ValueError/RuntimeError on bad XML
-        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise ConfigError(f"URDF does not parse: {msg}", file=file, key="robot",
-                          value=str(path)) from exc
 
 
 @dataclass
@@ -79,7 +71,7 @@ class CableRobot:
     def __init__(self, config: RobotConfig) -> None:
         self.config = config
         file = config.file
-        full = _load_urdf(config.robot, file)
+        full = load_urdf_model(config.robot)  # urdfdom's own messages folded in
         self.urdf_path = Path(config.robot)
         self.full_model = full
 
@@ -112,6 +104,9 @@ class CableRobot:
                 raise ConfigError(f"outside the joint's limits [{lo:.6g}, {hi:.6g}]",
                                   file=file, key=f"locked.{name}", value=value)
             q_ref[full.joints[jid].idx_q] = value
+        # the URDF's dynamics and joints, checked for the chosen driven joints (errors name
+        # the URDF file and its element)
+        validate_urdf(config.robot, driven=config.joints, locked=tuple(config.locked))
         self.q_ref_full = q_ref
         self.locked_ids = [j for j in range(1, full.njoints) if j not in controlled]
         model = pin.buildReducedModel(full, self.locked_ids, q_ref) if self.locked_ids \
@@ -154,13 +149,16 @@ class CableRobot:
             if cab.attachment.point is not None:
                 b_link = np.asarray(cab.attachment.point, float)
             else:
-                b_link = cab.attachment.along * self.distal_point(model, fr) \
+                b_link = cab.attachment.along * self.distal_point(link) \
                     + cab.attachment.offset
             placement = fr.placement * pin.SE3(np.eye(3), b_link)
             fid = model.addFrame(pin.Frame(f"cable:{cab.name}", fr.parentJoint,
                                            model.getFrameId(link), placement,
                                            pin.FrameType.OP_FRAME))
             frame_ids.append(fid)
+            if fr.parentJoint == 0:
+                raise ConfigError("no driven joint moves this link: the cable could do no "
+                                  "work", file=file, key=f"{key}.link", value=link)
             self.cable_joints[j] = fr.parentJoint
         self._cable_frames = tuple(frame_ids)
         if config.end_effector is not None and not model.existFrame(config.end_effector.frame):
@@ -290,24 +288,29 @@ class CableRobot:
             self._query = self.clone()
         return self._query
 
-    @staticmethod
-    def distal_point(model: pin.Model, fr: pin.Frame) -> np.ndarray:
-        """The segment's distal end in the link frame: its child joint's origin, or for a
-        terminal link the farthest fixed child frame (the toe for the foot)."""
+    def distal_point(self, link: str) -> np.ndarray:
+        """The segment's distal end in the link frame [m]: the origin of its child joint
+        in the URDF (driven or locked), or for a terminal link the farthest fixed child
+        frame (the toe for the foot). Read on the full model, so that a locked child
+        joint still ends its segment."""
+        full = self.full_model
+        if not full.existFrame(link):
+            raise ModelError(f"unknown link '{link}'")
+        fr = full.frames[full.getFrameId(link)]
         jid = fr.parentJoint
         link_inv = fr.placement.inverse()
-        children = [k for k in range(1, model.njoints) if model.parents[k] == jid]
+        children = [k for k in range(1, full.njoints) if full.parents[k] == jid]
         if len(children) == 1:
-            return (link_inv * model.jointPlacements[children[0]]).translation.copy()
+            return (link_inv * full.jointPlacements[children[0]]).translation.copy()
         best = np.zeros(3)
-        for f in model.frames:
+        for f in full.frames:
             if f.parentJoint == jid and f.type in (pin.FrameType.FIXED_JOINT,
                                                    pin.FrameType.BODY) and f.name != fr.name:
                 p = (link_inv * f.placement).translation
                 if np.linalg.norm(p) > np.linalg.norm(best):
                     best = p.copy()
         if not np.any(best):
-            raise ModelError(f"link '{fr.name}' has no distal joint or frame for 'along'")
+            raise ModelError(f"link '{link}' has no distal joint or frame for 'along'")
         return best
 
     # ----------------------------------------------------------------------------------

@@ -92,7 +92,8 @@ def motion_plane(robot: CableRobot, frame: str | None = None) -> MotionPlane:
     data = model.createData()
     pin.computeJointJacobians(model, data, robot.home)
     pin.updateFramePlacements(model, data)
-    omega = data.J[3:, :]  # world joint axes (angular parts of the motion subspaces)
+    J = data.J if data.J.ndim == 2 else data.J.reshape(6, 1)  # eigenpy: 1-D when n = 1
+    omega = J[3:, :]  # world joint axes (angular parts of the motion subspaces)
     a = omega[:, 0].copy()
     if np.linalg.norm(a) < 0.5:
         raise ModelError(f"the first joint '{robot.joint_names[0]}' does not rotate: no "
@@ -101,7 +102,7 @@ def motion_plane(robot: CableRobot, frame: str | None = None) -> MotionPlane:
     for k in range(1, robot.n_dof):
         w = omega[:, k]
         if np.linalg.norm(np.cross(w, a)) > 1e-9 or (np.linalg.norm(w) < 0.5
-                                                      and abs(data.J[:3, k] @ a) > 1e-9):
+                                                      and abs(J[:3, k] @ a) > 1e-9):
             raise ModelError(f"joint '{robot.joint_names[k]}' does not move in the plane "
                              f"normal to {np.round(a, 6).tolist()}: the chain is not planar")
     i = int(np.argmax(np.abs(a)))

@@ -4,8 +4,10 @@
    tensionability.check_reference`, the same check as ``mbcdr check``). A reference that
    fails it is refused (exit status 2) unless ``--force``; a forced run exits 1.
 2. **The plant step** against the stiffest cable-winch and cable-link modes
-   (:func:`~mbcdr_pin.analysis.stability.plant_stability`) along the reference. An
-   unstable step is refused, naming the largest stable ``dt_plant``.
+   (:func:`~mbcdr_pin.analysis.stability.plant_stability`) along the reference. A step
+   set in the cable file or on the command line that is not stable is refused, naming
+   the largest stable ``dt_plant``; the default step (0.5 ms) is replaced, with a note,
+   by the largest stable step that divides ``dt_control``.
 3. **Memory and time**: the arrays the run will hold, estimated before allocating. A run
    that would need more than :data:`MEMORY_FRACTION` of the available memory is refused,
    with the estimate.
@@ -24,7 +26,7 @@ from ..analysis.tensionability import CheckReport, check_reference
 from ..model.robot import CableRobot
 from ..plan.reference import build_reference
 from ..plan.task import Task
-from .options import RunOptions
+from .options import RunOptions, with_options
 from .scenarios import run_duration
 
 __all__ = ["CHECK_STEP", "MEMORY_FRACTION", "Preflight", "available_memory", "preflight"]
@@ -50,6 +52,8 @@ class Preflight:
         seconds: the estimated wall time of the loop [s].
         refusals: why the run is refused, one line each (empty: it may run).
         forced: refusals that ``force`` overrides (the run then fails its checks).
+        options: the options to run with (the default plant step may be replaced).
+        notes: what was changed, one line each.
     """
 
     report: CheckReport | None
@@ -58,6 +62,8 @@ class Preflight:
     seconds: float
     refusals: list[str] = field(default_factory=list)
     forced: list[str] = field(default_factory=list)
+    options: RunOptions | None = None
+    notes: list[str] = field(default_factory=list)
 
 
 def available_memory() -> int:
@@ -101,15 +107,27 @@ def preflight(robot: CableRobot, options: RunOptions, task: Task, *,
                         f"({ticks} ticks), more than {MEMORY_FRACTION:.0%} of the "
                         f"{available_memory() / 2**20:.0f} MB available; shorten --duration")
         return Preflight(None, plant_stability(robot, robot.home[None, :], options.dt_plant,
-                                               options.integrator), memory, seconds, refusals)
+                                               options.integrator), memory, seconds, refusals,
+                         options=options)
     span = task.span
     t = np.arange(0.0, span, CHECK_STEP) if span > 0 else np.zeros(1)
     ref = build_reference(robot, task.trajectory, t)
     postures = ref.theta[np.linspace(0, len(t) - 1, min(len(t), 12)).astype(int)]
     stab = plant_stability(robot, np.vstack([robot.home, postures]), options.dt_plant,
                            options.integrator)
+    notes: list[str] = []
     if not stab.ok:
-        refusals.append(stab.message(options.dt_control))
+        step = stab.divisor_step(options.dt_control)
+        if "dt_plant" not in options.sources and step is not None:
+            notes.append(f"the default plant step {options.dt_plant:g} s is not stable on this "
+                         f"model (largest stable step {stab.h_stable:.3g} s): using "
+                         f"dt_plant = {step:.3g} s")
+            options = with_options(options, dt_plant=step)
+            stab = plant_stability(robot, np.vstack([robot.home, postures]), step,
+                                   options.integrator)
+            seconds *= round(options.dt_control / step) / nsub
+        else:
+            refusals.append(stab.message(options.dt_control))
     forced: list[str] = []
     report = None
     if tension:
@@ -123,4 +141,4 @@ def preflight(robot: CableRobot, options: RunOptions, task: Task, *,
                    + (f", anchors below the floor: {', '.join(report.below_floor)}"
                       if report.below_floor else "") + "); see mbcdr check, or add --force")
             (forced if options.force else refusals).append(why)
-    return Preflight(report, stab, memory, seconds, refusals, forced)
+    return Preflight(report, stab, memory, seconds, refusals, forced, options, notes)

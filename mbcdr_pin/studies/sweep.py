@@ -97,6 +97,7 @@ def run_patient(patient: Patient, cables: str | None = None,
     from ..plan.task import task_trajectory
     from ..report.metrics import failed_checks, summarize
     from ..sim.options import merge_options
+    from ..sim.preflight import preflight
     from ..sim.scenarios import run_scenario
 
     row: dict[str, Any] = {"height_m": patient.height, "mass_kg": patient.mass,
@@ -116,7 +117,12 @@ def run_patient(patient: Patient, cables: str | None = None,
             options = merge_options(robot, "convergence",
                                     {"duration": duration if duration is not None
                                      else task.span})
-            (run,) = run_scenario(robot, options, task=task)
+            pre = preflight(robot, options, task, tension=False)  # tension: checked above
+            if pre.refusals:
+                row["passed"] = False
+                row["error"] = "; ".join(pre.refusals)
+                return {k: row.get(k, "") for k in COLUMNS}
+            (run,) = run_scenario(robot, pre.options or options, task=task)
             s = summarize(run.result)
             failures = failed_checks(s, run.checks)
             row["peak_tension_n"] = s["tension_max_n"]

@@ -32,6 +32,8 @@ from .scene import PlaybackScene, robot_for_result
 __all__ = ["LOCALHOST", "LiveViewer", "ViewerError", "play_live", "serve"]
 
 LOCALHOST = "127.0.0.1"
+#: The web port tried first when none is given (meshcat's usual one).
+DEFAULT_PORT = 7000
 
 
 class ViewerError(MbcdrError):
@@ -41,19 +43,33 @@ class ViewerError(MbcdrError):
 def _bridge_class() -> type:
     """meshcat's ZMQ/websocket bridge, bound to 127.0.0.1 only (meshcat's own server
     listens on every interface), keeping only the latest value of each property."""
+    import zmq
     from meshcat.servers.tree import find_node
     from meshcat.servers.zmqserver import ZMQWebSocketBridge
 
     class LocalBridge(ZMQWebSocketBridge):  # type: ignore[misc]
-        def __init__(self, **kwargs: Any) -> None:
+        def __init__(self, *, port: int) -> None:
             self.http_servers: list[Any] = []
             try:
-                super().__init__(**kwargs)
+                # the OS assigns the ZMQ port ("*"): no probing of ports, so no race
+                # between choosing a port and binding it
+                super().__init__(zmq_url=f"tcp://{LOCALHOST}:*", host=LOCALHOST, port=port)
             except BaseException:
+                for server in self.http_servers:
+                    server.stop()
+                stream = getattr(self, "zmq_stream", None)
+                if stream is not None:  # unregisters its socket from the event loop
+                    stream.close(linger=0)
                 sock = getattr(self, "zmq_socket", None)
-                if sock is not None:
+                if sock is not None and not sock.closed:
                     sock.close(linger=0)
                 raise
+            # the ports actually bound (port 0 asks the OS for a free one)
+            self.zmq_url = self.zmq_socket.getsockopt_string(zmq.LAST_ENDPOINT)
+            bound = [sock.getsockname()[1] for server in self.http_servers
+                     for sock in server._sockets.values()]
+            self.fileserver_port = int(bound[0])
+            self.web_url = f"http://{LOCALHOST}:{self.fileserver_port}/static/"
 
         def make_app(self) -> Any:
             app = super().make_app()
@@ -89,7 +105,9 @@ class LiveViewer:
     """A meshcat server on 127.0.0.1 in a background thread, and a client to it.
 
     Use it as a context manager; :meth:`close` stops the server (sockets closed, thread
-    joined). ``port`` is the web port; ``None`` takes the first free one from 7000.
+    joined). ``port`` is the web port, used exactly (a taken port is an error); ``None``
+    takes :data:`DEFAULT_PORT` if it is free, else one the OS assigns. Ports are never
+    probed: each is bound directly and the URL is read back from the bound socket.
     """
 
     def __init__(self, port: int | None = None) -> None:
@@ -103,7 +121,14 @@ class LiveViewer:
             loop = asyncio.new_event_loop()
             asyncio.set_event_loop(loop)
             try:
-                self.bridge = _bridge_class()(host=LOCALHOST, port=port)
+                bridge = _bridge_class()
+                if port is not None:
+                    self.bridge = bridge(port=port)
+                else:
+                    try:
+                        self.bridge = bridge(port=DEFAULT_PORT)
+                    except OSError:
+                        self.bridge = bridge(port=0)
             except BaseException as exc:  # noqa: BLE001 - reported to the caller
                 self._error = exc
                 self._ready.set()
@@ -125,6 +150,7 @@ class LiveViewer:
         if not self._ready.wait(20.0):
             raise ViewerError("the meshcat server did not start within 20 s")
         if self._error is not None:
+            self._thread.join(10.0)  # the failed server's thread is gone before we report
             if isinstance(self._error, OSError):
                 raise ViewerError(f"cannot listen on {LOCALHOST}:{port}: "
                                   f"{self._error.strerror or self._error}; choose another "
