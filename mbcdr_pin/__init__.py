@@ -63,11 +63,11 @@ _EXPORTS: dict[str, str] = {
     "load_trajectory": "plan.trajectory_io",
     "make_patient_urdf": "model.patient",
     "model_gains": "control.gains",
-    "patient_grid": "studies.sweep",
+    "patient_grid": "studies.patient_sweep",
     "run_scenario": "sim.scenarios",
     "simulate": "sim.loop",
     "summarize": "report.metrics",
-    "sweep": "studies.sweep",
+    "sweep": "studies.patient_sweep",
     "task_trajectory": "plan.task",
     "write_outputs": "report.outputs",
 }

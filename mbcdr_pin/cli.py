@@ -159,6 +159,16 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from .sim.scenarios import run_scenario
 
     robot = _load_robot(args)
+    if not args.no_playback:
+        from .config.resources import package_dirs
+        from .model.urdf_check import missing_meshes
+
+        missing = missing_meshes(robot.urdf_path, package_dirs())
+        if missing:
+            raise RefusedError(f"{robot.urdf_path}: mesh file {missing[0]} is missing"
+                               f"{f' (and {len(missing) - 1} more)' if len(missing) > 1 else ''}"
+                               ": the playback cannot draw the robot; fix the path or add "
+                               "--no-playback")
     task = _task(robot, args)
     gains = {k: (v[0] if len(v) == 1 else v) for k in ("lambda", "K", "beta", "phi", "kp",
                                                        "kd")
@@ -285,7 +295,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from .model.anthropometry import SEXES, check_subject
-    from .studies.sweep import (
+    from .studies.patient_sweep import (
         DEFAULT_HEIGHTS,
         DEFAULT_MASSES,
         SweepCSV,

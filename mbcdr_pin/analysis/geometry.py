@@ -27,7 +27,8 @@ from ..config.sections import FLOOR_CLEARANCE
 from ..model.robot import CableRobot
 
 __all__ = ["INTERFERENCE_TOL", "Capsule", "anchors_below_floor", "floor_height",
-           "interference", "limb_capsules", "segment_distance", "up_direction"]
+           "interference", "limb_capsules", "limb_geometry", "segment_distance",
+           "up_direction"]
 
 #: Geometry closer than this to a capsule's surface does not count as inside [m].
 INTERFERENCE_TOL = 1e-3
@@ -78,19 +79,27 @@ def _capsule_of(obj: pin.GeometryObject) -> Capsule | None:
 
 def limb_capsules(robot: CableRobot) -> list[Capsule]:
     """Capsules of the robot's links from the URDF's collision geometry (its visual
-    geometry when it has none, as example-robot-data's human)."""
+    geometry when it has none, as example-robot-data's human); ``[]`` when the URDF has
+    no usable geometry (see :func:`limb_geometry` for why)."""
+    return limb_geometry(robot)[0]
+
+
+def limb_geometry(robot: CableRobot) -> tuple[list[Capsule], str | None]:
+    """The capsules of :func:`limb_capsules`, and why there are none (or ``None``)."""
     full = robot.full_model
     geom = None
+    why = "the URDF has no collision or visual geometry"
     for kind in (pin.GeometryType.COLLISION, pin.GeometryType.VISUAL):
         try:
             geom = pin.buildGeomFromUrdf(full, str(robot.urdf_path), kind,
                                          package_dirs=package_dirs())
-        except Exception:  # geometry that coal cannot read: try the next kind
+        except Exception as exc:  # noqa: BLE001 - geometry coal cannot read: the next kind
             geom = None
+            why = f"its geometry cannot be read ({' '.join(str(exc).split())[:100]})"
         if geom is not None and len(geom.geometryObjects):
             break
     if geom is None or not len(geom.geometryObjects):
-        return []
+        return [], why
     if robot.locked_ids:
         _, geom = pin.buildReducedModel(full, geom, robot.locked_ids, robot.q_ref_full)
     caps = []
@@ -98,7 +107,7 @@ def limb_capsules(robot: CableRobot) -> list[Capsule]:
         cap = _capsule_of(obj)
         if cap is not None and cap.radius > 0.0:
             caps.append(cap)
-    return caps
+    return caps, None if caps else "no link geometry makes a capsule (spheres only?)"
 
 
 def segment_distance(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray,

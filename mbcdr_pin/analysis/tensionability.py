@@ -32,7 +32,7 @@ import numpy as np
 from ..model.robot import CableRobot
 from ..plan.reference import Reference
 from ..tension import TensionSolver, force_closure, tension_margins
-from .geometry import Capsule, anchors_below_floor, interference, limb_capsules
+from .geometry import Capsule, anchors_below_floor, interference, limb_geometry
 
 __all__ = ["FEASIBILITY_TOL", "CheckReport", "check_reference"]
 
@@ -56,6 +56,7 @@ class CheckReport:
     below_floor: tuple[str, ...] = ()  # cables whose anchor is below the floor
     has_floor: bool = False  # whether the cable file sets a floor
     theta: np.ndarray | None = None  # (K, n) joint angles of the samples [rad]
+    geometry_note: str | None = None  # why interference could not be checked
     joint_names: tuple[str, ...] = ()
 
     @property
@@ -79,6 +80,7 @@ class CheckReport:
             "feasible_samples": int(np.sum(self.feasible)),
             "force_closure_samples": int(np.sum(self.force_closure)),
             "interference_samples": int(n_int),
+            "interference_checked": self.geometry_note is None,
             "anchors_below_floor": list(self.below_floor),
             "ok": self.ok,
             "worst_margin_n": float(np.min(self.margin)),
@@ -110,7 +112,9 @@ class CheckReport:
             f"samples            {s['samples']}",
             f"feasible           {s['feasible_samples']}/{s['samples']}",
             f"force closure      {s['force_closure_samples']}/{s['samples']}",
-            f"interference       {s['interference_samples']} samples",
+            "interference       " + (f"{s['interference_samples']} samples"
+                                     if self.geometry_note is None else
+                                     f"NOT CHECKED: {self.geometry_note}"),
             "anchors            " + ("no floor set" if not self.has_floor else
                                      "above the floor" if not self.below_floor else
                                      "BELOW THE FLOOR: " + ", ".join(self.below_floor)),
@@ -134,8 +138,9 @@ def check_reference(robot: CableRobot, reference: Reference, *,
     if solver is None:
         solver = TensionSolver(robot.n_dof, robot.n_cables, robot.t_min, robot.t_max,
                                method="auto")
+    geometry_note = None
     if capsules is None:
-        capsules = limb_capsules(robot)
+        capsules, geometry_note = limb_geometry(robot)
     own = robot.clone()  # this analysis's own Pinocchio Data
     K = reference.t.size
     # The tension margin decides feasibility exactly (closed form for m - n = 1).
@@ -159,5 +164,6 @@ def check_reference(robot: CableRobot, reference: Reference, *,
                        tensions=tensions, residual=residual, cable_names=robot.cable_names,
                        below_floor=anchors_below_floor(robot, capsules),
                        has_floor=robot.config.floor is not None,
+                       geometry_note=geometry_note,
                        theta=np.array(reference.theta, dtype=float),
                        joint_names=robot.joint_names)

@@ -6,13 +6,13 @@ the file, the key path (``cables[2].bounds.t_min``) and the value.
 
 Example ``cables.yaml``::
 
-    robot: urdf/lower_limb.urdf        # relative to this file, or example-robot-data:<path>
+    robot: arm.urdf                    # relative to this file, or example-robot-data:<path>
     gravity: [0.0, 0.0, -9.81]         # [m/s^2]
-    joints: [hip, knee, ankle]         # theta, in kinematic order; other joints are locked
+    joints: [shoulder, elbow]          # theta, in kinematic order; other joints are locked
     cables:
-      - name: front_thigh
-        anchor: [0.6, -0.09, 1.3]      # A_j in the world [m], or {relative_to: hip, point: [...]}
-        attachment: {link: thigh, point: [0.07, 0.0, -0.25]}   # B_j in the link frame [m]
+      - name: upper_front
+        anchor: [0.6, 0.0, 1.3]        # A_j in the world [m], or {relative_to: FRAME, point: [...]}
+        attachment: {link: upper_arm, point: [0.07, 0.0, -0.25]}   # B_j in the link frame [m]
         winch: {drum_radius: 0.025, pitch: 0.0025, ratio: 1.0, inertia: 5.0e-4,
                 coulomb: 0.02, viscous: 0.001, torque_max: 10.0}
         bounds: {t_min: 10.0, t_max: 300.0}                   # [N]
@@ -95,7 +95,8 @@ class AnchorSpec:
     """Winch exit point A_j: ``point`` [m] in world axes, from ``relative_to``'s origin.
 
     ``relative_to`` is ``None`` for an absolute world point, or the name of a frame or
-    joint of the robot whose origin at the home posture is added (for example ``hip``).
+    joint of the robot whose origin at the home posture is added (for example the first
+    joint's, so that one layout follows the limb).
     """
 
     point: np.ndarray

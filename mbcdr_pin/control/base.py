@@ -14,11 +14,9 @@ The base class owns the feedforward that all of them share (eqs. 7-9, 20, 28):
   not the paper's ``min_norm`` (:math:`\min T^T T`). With elastic cables a planned
   tension is also a planned stretch, :math:`T_d/k`: at t_min = 10 N and k = 5e4 N/m the
   least-norm plan leaves one cable 0.2 mm from slack, and any transient error of that
-  size slackens it. Measured on a tensionable layout: the ``convergence`` scenario had
-  244 slack ticks with ``min_norm`` and none with ``mid_range`` (converging in 0.31 s
-  instead of 0.50 s); ``mass-mismatch`` +20 % had 67 slack ticks against none. The price
-  is higher tensions (up to about 240 N instead of 125 N in ``nominal``) and motor
-  torques. ``objective`` in the YAML's ``controller:`` section selects ``min_norm``.
+  size slackens it (the README compares the two objectives on the leg's scenarios). The
+  price is higher tensions and motor torques. ``objective`` in the YAML's
+  ``controller:`` section selects ``min_norm``.
 * **Stretch compensation** (``stretch_compensation=True``, the default): the plant's
   cables are elastic, so to hold the tension :math:`T_d` with the leg on its reference,
   the winch must pay out *less* than :math:`\rho_d - \rho_0` by the stretch

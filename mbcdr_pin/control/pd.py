@@ -8,16 +8,13 @@ r"""A baseline: PD on the winch angles plus the same feedforward as the SMC.
 the stretch compensation, is :class:`~mbcdr_pin.control.base.Controller`'s). It shows
 what the sliding-mode terms add on the same scenarios.
 
-Default gains (:func:`default_pd_gains`): the winch alone, :math:`I_m\ddot e = -K_p e -
-K_d\dot e`, critically damped at :math:`\omega` = 150 rad/s:
-:math:`K_p = I_m\omega^2` (11.25 N m/rad at :math:`I_m` = 5e-4 kg m²) and
-:math:`K_d = 2 I_m\omega` (0.15 N m s/rad), a textbook servo design. For comparison, the
-SMC's linear part inside its boundary layer is :math:`K_p = I_m\lambda(K/\varphi+\beta)`
-= 13.5 N m/rad, :math:`K_d = I_m(\lambda + K/\varphi + \beta)` = 0.36 N m s/rad at the
-SMC defaults. Measured on the ``convergence`` case: this PD converges in 0.56 s with 119
-slack ticks; a PD with the SMC's linear gains in 0.24 s, but saturating the motors
-(10 N m) with 82 slack ticks; the SMC in 0.22 s with none (its switching term bounds the
-reaching torque).
+Default gains (:func:`~mbcdr_pin.control.gains.model_gains`): the winch alone,
+:math:`I_m\ddot e = -K_p e - K_d\dot e`, critically damped at :math:`\omega`:
+:math:`K_p = I_m\omega^2`, :math:`K_d = 2 I_m\omega`, a textbook servo design with
+:math:`\omega` from the winch and its cable. For comparison, the SMC's linear part
+inside its boundary layer is :math:`K_p = I_m\lambda(K/\varphi+\beta)`,
+:math:`K_d = I_m(\lambda + K/\varphi + \beta)`; unlike the PD, its switching term bounds
+the reaching torque (the README compares the two on the scenarios).
 """
 
 from __future__ import annotations

@@ -36,28 +36,24 @@ for the regression test only: it gives :math:`\dot s = 2\lambda\dot e + K\,\math
 + \beta s`, which drives s away from zero (``tests/test_control.py``). (The sign of the
 tension term is the subject of the eq. (10) decision, tested by the plant's energy test.)
 
-Default gains (:func:`default_smc_gains`, every winch alike), chosen by measurement
-(sweeps of the ``convergence``, ``nominal``, ``mass-mismatch``, ``disturbance`` and
-``noise`` scenarios on tensionable layouts of the default leg):
+Default gains: :func:`~mbcdr_pin.control.gains.model_gains` computes them from the model
+(the winch inertia, the drum rate, the cable stiffness and the reflected link inertia);
+its docstring gives the rule and its derivation. Why each gain matters:
 
-* :math:`\lambda` = 40 1/s: on the surface e decays with a 25 ms time constant. A
-  faster surface does not converge sooner: the winch error cannot fall below 1e-3 rad
-  (25 µm of cable) before the leg itself is on its reference, because the cable
-  stretch couples them, and the leg (2.6 kg m² about the hip) moves only as fast as
-  the cable tensions allow. With λ = 60 the ``convergence`` case took 0.30 s, with
-  λ = 100-150 the winches outran the leg, cables went slack in the transient and it
-  took 0.43-0.56 s; λ = 40 takes 0.22 s, λ = 30 is slower again on ``nominal``.
-* K = 4000 rad/s² (:math:`I_m K` = 2 N m, 80 N of cable tension through the drum):
-  the switching term must dominate the tension mismatch :math:`R(T - T_d)/I_m`
-  (50 rad/s² per newton at the default winch). With K = 500 a mismatch of 85 N
-  dragged the winches off (measured divergence).
-* :math:`\varphi` = 6 rad/s (= 1.5 K Δt at 1 kHz): in a loop sampled every Δt one tick
-  of :math:`-K\,\mathrm{sign}(s)` moves s by about K Δt, so a layer thinner than that
-  chatters between its edges. Inside the layer :math:`\dot s = -(K/\varphi + \beta)s`:
-  a 677 1/s pole, 0.68 per tick, inside the sampled loop's stability limit (2 per tick)
-  with room for the rate filter's lag.
-* β = 10 1/s (the paper asks β > 0; a larger β speeds the reaching little and adds
-  chattering).
+* :math:`\lambda`: on the surface e decays as :math:`e^{-\lambda t}`. A faster surface
+  does not converge sooner: the winch error cannot fall below the convergence tolerance
+  before the limb itself is on its reference, because the cable stretch couples them,
+  and the limb moves only as fast as the cable tensions allow; a surface that outruns
+  the limb slackens cables in the transient.
+* K: the switching term must dominate the tension mismatch :math:`R(T - T_d)/I_m`; too
+  small a K lets a mismatch drag the winches off.
+* :math:`\varphi = 1.5 K \Delta t`: in a loop sampled every Δt one tick of
+  :math:`-K\,\mathrm{sign}(s)` moves s by about K Δt, so a layer thinner than that
+  chatters between its edges. Inside the layer :math:`\dot s = -(K/\varphi + \beta)s`,
+  a pole of 0.67 per tick, inside the sampled loop's stability limit (2 per tick) with
+  room for the rate filter's lag.
+* β > 0 (the paper asks for it); a larger β speeds the reaching little and adds
+  chattering.
 """
 
 from __future__ import annotations

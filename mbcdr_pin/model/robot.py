@@ -291,7 +291,7 @@ class CableRobot:
     def distal_point(self, link: str) -> np.ndarray:
         """The segment's distal end in the link frame [m]: the origin of its child joint
         in the URDF (driven or locked), or for a terminal link the farthest fixed child
-        frame (the toe for the foot). Read on the full model, so that a locked child
+        frame (a tip marker). Read on the full model, so that a locked child
         joint still ends its segment."""
         full = self.full_model
         if not full.existFrame(link):

@@ -70,6 +70,10 @@ def _read_table(path: str | Path) -> _Table:
             continue
         fields = [f.strip() for f in line.split(",")]
         if header is None:
+            if len(fields) == 1 and (";" in line or "\t" in line):
+                sep = "';'" if ";" in line else "tabs"
+                raise TrajectoryError(f"line {lineno}: the columns are separated by {sep}; "
+                                      "this reader takes comma-separated values", file=file)
             header, header_line = tuple(fields), lineno
             continue
         row = len(rows) + 1

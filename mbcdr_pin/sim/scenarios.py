@@ -8,18 +8,19 @@ name               what it runs
 ``convergence``    starts at rest off the reference's start, the winches holding that
                    posture with the static pretension (:func:`~mbcdr_pin.sim.plant.
                    static_pretension`); 1 s. The offset: the cable file's
-                   ``scenarios.convergence.offset``, else the leg preset (0.05 rad at
-                   the hip and the knee, with ``roles``), else every driven joint by
+                   ``scenarios.convergence.offset``, else the leg preset (the paper's
+                   case, :mod:`~mbcdr_pin.sim.leg_presets`), else every driven joint by
                    :data:`DEFAULT_OFFSET_REVOLUTE` rad (:data:`DEFAULT_OFFSET_PRISMATIC` m
                    for a prismatic joint), at most 10 % of its range, clipped to the
                    limits.
 ``mass-mismatch``  the plant's masses and inertias at +20 % and at -20 % (two runs), the
                    controller keeps the nominal model; three cycles.
 ``disturbance``    a joint torque pulse; two cycles. The pulse: the cable file's
-                   ``scenarios.disturbance``, else the leg preset (5 N m at the knee for
-                   0.2 s at 75 % of the cycle), else the joint with the largest reflected
-                   inertia (the largest diagonal entry of M at the start), 20 % of the
-                   peak reference torque of that joint, 0.2 s centred at 75 % of the cycle.
+                   ``scenarios.disturbance``, else the leg preset (the paper's mid-swing
+                   pulse, :mod:`~mbcdr_pin.sim.leg_presets`), else the joint with the
+                   largest reflected inertia (the largest diagonal entry of M at the
+                   start), 20 % of the peak reference torque of that joint, 0.2 s centred
+                   at 75 % of the cycle.
 ``noise``          encoders of 4096 counts per revolution plus Gaussian noise of half a
                    count, rate filter at 50 Hz; three cycles.
 =================  =====================================================================
@@ -113,8 +114,8 @@ class Scenario:
 
 SCENARIOS: dict[str, Scenario] = {s.name: s for s in (
     Scenario("nominal", "the task, three cycles, starting on the reference", cycles=3.0),
-    Scenario("convergence", "starts at rest off the reference (the paper's 0.05 rad at hip "
-             "and knee on the leg), winches pretensioned there; 1 s", duration=1.0,
+    Scenario("convergence", "starts at rest off the reference (by default 0.05 rad per joint; "
+             "the leg preset: the paper's case), winches pretensioned there; 1 s", duration=1.0,
              offset_start=True, checks=Checks(converge=True, transient_slack=True)),
     Scenario("mass-mismatch", "plant masses and inertias +20 % and -20 % (two runs), "
              "controller nominal", cycles=3.0, mass_factors=(1.2, 0.8),

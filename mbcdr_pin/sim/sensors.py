@@ -25,11 +25,10 @@ An :class:`Encoder` turns the true winch angles into what the controller gets:
    uses a lower cutoff (``scenarios.py``).
 
    The lag would bias the error rate by :math:`\ddot q_d\,t_{lag}` if the controller
-   compared the estimate with the exact :math:`\dot q_d` (up to 0.5 rad/s on the foot
-   cables of the default gait, which leaves a winch error of that over λ on the sliding
-   surface). The controllers therefore pass q_d through the same :class:`RateFilter`
-   (:meth:`~mbcdr_pin.control.base.Controller.match_rate_filter`): measured on
-   ``nominal`` (λ = 100), the largest winch error fell from 2.5e-3 rad to 2.8e-4 rad.
+   compared the estimate with the exact :math:`\dot q_d`, which leaves a winch error of
+   that over λ on the sliding surface. The controllers therefore pass q_d through the same :class:`RateFilter`
+   (:meth:`~mbcdr_pin.control.base.Controller.match_rate_filter`), which removes that
+   bias (``tests/test_control.py`` checks the matched filter).
 
 The estimator is initialised by :meth:`Encoder.reset` with the first reading and a
 rate the *caller* declares (the known initial condition of the run, by default zero).
