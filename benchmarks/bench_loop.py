@@ -3,7 +3,9 @@
 Prints one JSON object:
 
 * ``controller_tick_us_median``: one SMC tick (reference lookup, tension solve, law),
-  median over repeated calls along the default gait [us]; target <= 25.
+  median over repeated calls along the default leg's task (the gait) [us]; target <= 25.
+  The controller is the ``nominal`` run's (:func:`~mbcdr_pin.sim.scenarios.make_controller`
+  with the merged options: the model's default gains).
 * ``controller_tick_us_median_in_loop``: the same, timed inside the nominal run.
 * ``plant_step_us`` (one velocity-Verlet step, one derivative) and
   ``plant_derivative_us`` [us].
@@ -28,23 +30,24 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _timing import median_us  # noqa: E402
 
 from mbcdr_pin import CableRobot  # noqa: E402
-from mbcdr_pin.control import SlidingModeController  # noqa: E402
-from mbcdr_pin.plant import Plant  # noqa: E402
-from mbcdr_pin.resources import default_cables  # noqa: E402
-from mbcdr_pin.scenarios import run_scenario  # noqa: E402
-from mbcdr_pin.sensors import DEFAULT_CUTOFF_HZ  # noqa: E402
-from mbcdr_pin.trajectory import build_reference, default_trajectory  # noqa: E402
-
-DT = 1e-3
+from mbcdr_pin.config.resources import default_cables  # noqa: E402
+from mbcdr_pin.plan.reference import build_reference  # noqa: E402
+from mbcdr_pin.plan.task import task_trajectory  # noqa: E402
+from mbcdr_pin.report.metrics import summarize  # noqa: E402
+from mbcdr_pin.sim.options import merge_options  # noqa: E402
+from mbcdr_pin.sim.plant import Plant  # noqa: E402
+from mbcdr_pin.sim.scenarios import make_controller, run_scenario  # noqa: E402
 
 
 def main() -> None:
     robot = CableRobot.from_files(None, default_cables())
-    traj = default_trajectory(robot)
-    K = int(round(traj.period / DT))
-    ref = build_reference(robot, traj, np.arange(K) * DT)
-    ctrl = SlidingModeController(robot, ref)
-    ctrl.match_rate_filter(DT, DEFAULT_CUTOFF_HZ)
+    options = merge_options(robot, "nominal")  # the nominal run's controller and steps
+    DT = options.dt_control
+    task = task_trajectory(robot)  # the cable file's task: the gait
+    K = int(round(task.span / DT))
+    ref = build_reference(robot, task.trajectory, np.arange(K) * DT)
+    ctrl = make_controller(robot, ref, options)
+    ctrl.match_rate_filter(DT, options.encoder.cutoff_hz)
     ctrl.reset()
     q = np.ascontiguousarray(ref.q + 1e-3)
     dq = np.ascontiguousarray(ref.dq)
@@ -56,7 +59,7 @@ def main() -> None:
 
     tick_us = median_us(tick, number=2000)
 
-    plant = Plant(robot)
+    plant = Plant(robot, dt=options.dt_plant, integrator=options.integrator)
     q0, dq0, T0 = ctrl.desired(0)
     plant.reset(plant.pack(ref.theta[0], ref.dtheta[0], q0, dq0), tau=-plant.r * T0)
     step_us = median_us(plant.step, number=200, repeat=5)
@@ -64,18 +67,19 @@ def main() -> None:
     deriv_us = median_us(lambda: plant._accel(P, V, 0.0, A), number=1000)
 
     t0 = time.perf_counter()
-    (run,) = run_scenario("nominal", robot=robot)
+    (run,) = run_scenario(robot, options)
     total = time.perf_counter() - t0
+    summary = summarize(run.result)
     result = {
-        "robot": "default leg (3 DOF, 4 cables), default gait 2.5 s",
+        "robot": f"default leg (3 DOF, 4 cables), task: {task.source}",
         "controller_tick_us_median": tick_us,
-        "controller_tick_us_median_in_loop": run.summary["controller_tick_us_median"],
+        "controller_tick_us_median_in_loop": summary["controller_tick_us_median"],
         "target_controller_tick_us": 25.0,
         "plant_step_us": step_us,
         "plant_derivative_us": deriv_us,
         "plant": f"{run.result.meta['integrator']}, dt_plant {run.result.meta['dt_plant']} s, "
                  f"dt_control {run.result.meta['dt_control']} s",
-        "realtime_factor_nominal": run.summary["realtime_factor"],
+        "realtime_factor_nominal": summary["realtime_factor"],
         "target_realtime_factor": 10.0,
         "nominal_simulated_s": run.result.duration,
         "nominal_wall_s_loop": run.result.meta["wall_time_s"],

@@ -1,6 +1,11 @@
 """Median time per call of the model's kinematics and dynamics on the default leg.
 
-Prints one JSON object. Machines are shared and noisy: compare ratios from one run.
+Prints one JSON object: the leg's kinematics pass (cable lengths and Jacobian), the full
+pass (plus M and N), M and N alone, the Pinocchio calls they are made of, and the full
+pass on each generic model of ``tests/models`` (``full_pass_us_by_model``, with its n
+and m). The robots are the shared test problems of ``tests/problems.py``.
+
+Machines are shared and noisy: compare ratios from one run.
 """
 
 from __future__ import annotations
@@ -12,21 +17,32 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+sys.path.insert(0, str(HERE.parent / "tests"))
+import problems  # noqa: E402
 from _timing import median_us  # noqa: E402
 
-from mbcdr_pin import CableRobot  # noqa: E402
-from mbcdr_pin.resources import default_cables  # noqa: E402
+
+def _random_state(robot, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """A configuration inside the joint limits and joint rates in [-2, 2]."""
+    theta = robot.lower + (robot.upper - robot.lower) * rng.random(robot.n_dof)
+    return theta, rng.uniform(-2, 2, robot.n_dof)
 
 
 def main() -> None:
-    robot = CableRobot.from_files(None, default_cables())
+    robot = problems.leg_robot()
     rng = np.random.default_rng(0)
-    theta = robot.lower + (robot.upper - robot.lower) * rng.random(robot.n_dof)
-    dtheta = rng.uniform(-2, 2, robot.n_dof)
+    theta, dtheta = _random_state(robot, rng)
     model, data = robot.model, robot.data
+    by_model = {}
+    for name in problems.MODEL_NAMES:
+        other = problems.generic_robot(name)
+        th, dth = _random_state(other, rng)
+        us = median_us(lambda r=other, a=th, b=dth: r.update(a, b), number=1000, repeat=5)
+        by_model[name] = {"n": other.n_dof, "m": other.n_cables, "us": round(us, 3)}
     result = {
-        "robot": "default leg (3 DOF, 4 cables)",
+        "robot": f"default leg ({robot.n_dof} DOF, {robot.n_cables} cables)",
         "kinematics_lengths_jacobian_us": median_us(lambda: robot.update(theta)),
         "full_pass_lengths_jacobian_M_N_us": median_us(lambda: robot.update(theta, dtheta)),
         "mass_matrix_us": median_us(lambda: robot.mass_matrix(theta)),
@@ -37,6 +53,7 @@ def main() -> None:
             lambda: pin.computeAllTerms(model, data, theta, dtheta)),
         "pinocchio_aba_us": median_us(lambda: pin.aba(model, data, theta, dtheta, dtheta)),
         "target_full_pass_us": 10.0,
+        "full_pass_us_by_model": by_model,
     }
     print(json.dumps({k: (round(v, 3) if isinstance(v, float) else v)
                       for k, v in result.items()}, indent=1))

@@ -25,9 +25,9 @@ matplotlib.use("Agg")
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
-from mbcdr_pin.result import Result  # noqa: E402
-from mbcdr_pin.viz.playback import animation_summary, write_playback_html  # noqa: E402
+from mbcdr_pin.sim.result import Result  # noqa: E402
 from mbcdr_pin.viz.plots import write_figures  # noqa: E402
+from mbcdr_pin.viz.static_html import animation_summary, write_playback_html  # noqa: E402
 
 FPS = 50
 DURATION = 10.0  # [s]

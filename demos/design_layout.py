@@ -1,9 +1,12 @@
 """Design the default cable layout: the largest worst-case tension margin over the gait.
 
-Runs :func:`mbcdr_pin.layout.design_layout` on the default leg and the default gait
-cycle, prints the layout and its figures, and with ``--write`` rewrites ``cables.yaml``
-(winch, bounds and cable parameters are kept from the current file). Then it checks the
-written layout with the exact tensionability check (``mbcdr check``).
+Runs :func:`mbcdr_pin.analysis.layout.design_layout` on the default leg and its task (the
+cable file's ``task:``, the normative gait), prints the layout and its figures, and with
+``--write`` rewrites ``cables.yaml`` (winch, bounds and cable parameters are kept from
+the current file, and so are its leg sections ``task``, ``floor``, ``end_effector`` and
+``roles``; a file without them gets the leg presets, its joints taken as hip, knee and
+ankle). Then it checks the written layout with the exact tensionability check
+(``mbcdr check``).
 
     python demos/design_layout.py [--samples 1500] [--seed 0] [--write]
 
@@ -25,19 +28,54 @@ import numpy as np
 import yaml
 
 from mbcdr_pin import CableRobot
-from mbcdr_pin.check import check_reference
-from mbcdr_pin.config import load_yaml
-from mbcdr_pin.layout import LayoutBounds, Site, default_sites, design_layout
-from mbcdr_pin.patient import make_patient_urdf
-from mbcdr_pin.resources import default_cables
-from mbcdr_pin.trajectory import build_reference, default_trajectory
+from mbcdr_pin.analysis.layout import LayoutBounds, Site, design_layout
+from mbcdr_pin.analysis.leg_layout import default_sites
+from mbcdr_pin.analysis.tensionability import check_reference
+from mbcdr_pin.config import load_yaml, parse_config
+from mbcdr_pin.config.leg_roles import LEG_ROLES
+from mbcdr_pin.config.resources import default_cables
+from mbcdr_pin.model.patient import make_patient_urdf
+from mbcdr_pin.plan.reference import build_reference
+from mbcdr_pin.plan.task import task_trajectory
 
 ROOT = Path(__file__).resolve().parents[1]
 
+#: The cable file's leg sections, in the shipped file's order, with its comment.
+LEG_SECTIONS = ("task", "floor", "end_effector", "roles")
+LEG_COMMENT = ("# the leg presets: the normative gait, the floor, the foot's path, the "
+               "hip/knee/ankle roles\n")
+
+
+def with_leg_sections(template: dict) -> dict:
+    """The template with its leg sections, the leg presets filling in the missing ones
+    (the gait of 2.5 s, the floor found from the model, the last joint's frame as the
+    end effector, the joints as hip, knee and ankle in kinematic order)."""
+    joints = list(template["joints"])
+    presets = {"task": {"type": "gait", "period": 2.5}, "floor": "auto",
+               "end_effector": {"frame": joints[-1]},
+               "roles": dict(zip(LEG_ROLES, joints))}
+    out = dict(template)
+    for key in LEG_SECTIONS:
+        out.setdefault(key, presets[key])
+    return out
+
+
+def robot_from(raw: dict, path: Path, urdf: Path | None = None) -> CableRobot:
+    """The robot of the cable mapping ``raw`` read from ``path`` (``urdf`` overrides
+    its ``robot:``)."""
+    return CableRobot.from_config(parse_config(raw, path.resolve(), robot=urdf))
+
+
+def _dump(body: dict) -> str:
+    return yaml.dump(body, Dumper=_Dumper, sort_keys=False, default_flow_style=None,
+                     width=100) if body else ""
+
 
 def layout_yaml(template: dict, comments: list[str], result, stats: str) -> str:
-    """cables.yaml text: the template's comment header, robot, joints, winch, bounds and
-    cable keys, the new anchors and attachments, and the search's figures."""
+    """cables.yaml text: the template's comment header, robot, gravity, joints (and home,
+    locked), the leg sections (task, floor, end_effector, roles), the new cables (anchors
+    and attachments, the template's winch, bounds and cable keys), the controller,
+    simulation and scenarios sections, and the search's figures."""
     first = template["cables"][0]
     cables = []
     for site, anchor, attach in zip(result.sites, result.anchors, result.attachments):
@@ -50,14 +88,17 @@ def layout_yaml(template: dict, comments: list[str], result, stats: str) -> str:
             "attachment": attach,
             "winch": first["winch"], "bounds": first["bounds"], "cable": first["cable"],
         })
-    body = {"robot": template["robot"], "gravity": template.get("gravity", [0, 0, -9.81]),
-            "joints": template["joints"], "cables": cables}
-    for key in ("controller", "simulation"):
+    top = {"robot": template["robot"], "gravity": template.get("gravity", [0, 0, -9.81]),
+           "joints": template["joints"]}
+    for key in ("home", "locked"):
         if key in template:
-            body[key] = template[key]
+            top[key] = template[key]
+    leg = {key: template[key] for key in LEG_SECTIONS if key in template}
+    tail = {key: template[key] for key in ("controller", "simulation", "scenarios")
+            if key in template}
     head = "".join(comments) + "".join(f"# {line}\n" for line in stats.splitlines())
-    return head + yaml.dump(body, Dumper=_Dumper, sort_keys=False, default_flow_style=None,
-                            width=100)
+    return (head + _dump(top) + (LEG_COMMENT + _dump(leg) if leg else "")
+            + _dump({"cables": cables}) + _dump(tail))
 
 
 class _Dumper(yaml.SafeDumper):
@@ -90,19 +131,20 @@ def main() -> None:
     args = ap.parse_args()
 
     path = Path(args.cables) if args.cables else default_cables()
-    robot = CableRobot.from_files(None, path)
-    traj = default_trajectory(robot)
-    t = np.linspace(0.0, traj.period, args.points, endpoint=False)
-    ref = build_reference(robot, traj, t)
+    template = with_leg_sections(load_yaml(path))
+    robot = robot_from(template, path)
+    task = task_trajectory(robot)
+    print(f"task: {task.kind} ({task.source})")
+    t = np.linspace(0.0, task.span, args.points, endpoint=False)
+    ref = build_reference(robot, task.trajectory, t)
     patients = []
     tmp = Path(tempfile.mkdtemp(prefix="mbcdr-layout-"))
     for spec in filter(None, args.patients.split(",")):
         h, mass, sex = spec.split(":")
         urdf = tmp / f"patient_{h}_{mass}_{sex}.urdf"
         make_patient_urdf(float(h), float(mass), sex, path=urdf)
-        pr = CableRobot.from_files(urdf, path)
-        ptraj = default_trajectory(pr)
-        patients.append((pr, build_reference(pr, ptraj, t)))
+        pr = robot_from(template, path, urdf)
+        patients.append((pr, build_reference(pr, task_trajectory(pr).trajectory, t)))
     t0 = time.perf_counter()
     def site(name: str, text: str) -> Site:
         link, xyz = text.split(":")
@@ -127,7 +169,6 @@ def main() -> None:
     for s, a, att in zip(res.sites, res.anchors, res.attachments):
         print(f"  {s.name:<12s} anchor (hip +) {np.round(a, 3)}  attachment {att}")
     if args.write:
-        template = load_yaml(path)
         comments = []
         for line in path.read_text().splitlines(keepends=True):
             if not line.startswith("#"):
@@ -137,13 +178,14 @@ def main() -> None:
         path.write_text(layout_yaml(template, comments, res, stats))
         print(f"wrote {path}")
         robot = CableRobot.from_files(None, path)
-        traj = default_trajectory(robot)
-        fine = build_reference(robot, traj, np.arange(0.0, traj.period, 0.01))
+        task = task_trajectory(robot)
+        fine = build_reference(robot, task.trajectory, np.arange(0.0, task.span, 0.01))
         print(check_reference(robot, fine).table())
         for old, _ in patients:
             pr = CableRobot.from_files(old.urdf_path, path)  # the new layout
-            pt = default_trajectory(pr)
-            rep = check_reference(pr, build_reference(pr, pt, np.arange(0.0, pt.period, 0.01)))
+            pt = task_trajectory(pr)
+            rep = check_reference(pr, build_reference(pr, pt.trajectory,
+                                                      np.arange(0.0, pt.span, 0.01)))
             print(f"{pr.urdf_path.name}: worst margin {rep.margin.min():.2f} N, "
                   f"{'FEASIBLE' if rep.ok else 'NOT FEASIBLE'}")
 

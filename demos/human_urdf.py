@@ -4,7 +4,8 @@ The full-body model (``human_description/robots/human.urdf``, found through the 
 example-robot-data package) has y up, x forward, and its sagittal joints turn about z.
 ``urdf/human_left_leg.yaml`` names the left leg's sagittal hip, knee and ankle joints in
 ``joints:``; every other joint is locked at 0 with ``pinocchio.buildReducedModel``, and
-gravity is along -y. The same check, closed loop and playback as for the default leg then
+gravity is along -y. Its ``task:``, ``floor:``, ``end_effector:`` and ``roles:`` sections
+are the leg's, so the same check, closed loop and playback as for the default leg then
 run unchanged.
 
     python demos/human_urdf.py [--out out/human] [--duration 2.5]
@@ -18,11 +19,15 @@ from pathlib import Path
 import numpy as np
 
 from mbcdr_pin import CableRobot
-from mbcdr_pin.check import check_reference
-from mbcdr_pin.scenarios import run_scenario
-from mbcdr_pin.simulate import write_outputs
-from mbcdr_pin.trajectory import build_reference, default_trajectory
-from mbcdr_pin.viz import write_figures, write_playback_html
+from mbcdr_pin.analysis.tensionability import check_reference
+from mbcdr_pin.plan.reference import build_reference
+from mbcdr_pin.plan.task import task_trajectory
+from mbcdr_pin.report.metrics import failed_checks, summarize
+from mbcdr_pin.report.outputs import write_outputs
+from mbcdr_pin.sim.options import merge_options
+from mbcdr_pin.sim.scenarios import run_scenario
+from mbcdr_pin.viz.plots import write_figures
+from mbcdr_pin.viz.static_html import write_playback_html
 
 ROOT = Path(__file__).resolve().parents[1]
 CABLES = ROOT / "urdf" / "human_left_leg.yaml"
@@ -31,7 +36,8 @@ CABLES = ROOT / "urdf" / "human_left_leg.yaml"
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/human", help="output directory")
-    ap.add_argument("--duration", type=float, default=None, help="simulated time [s]")
+    ap.add_argument("--duration", type=float, default=None,
+                    help="simulated time [s] (default: one task period)")
     args = ap.parse_args()
 
     robot = CableRobot.from_files(None, CABLES)
@@ -40,21 +46,25 @@ def main() -> None:
     print(f"full model: {robot.full_model.nq} joints; {locked} locked, "
           f"{robot.n_dof} driven; gravity {robot.model.gravity.linear}")
 
-    traj = default_trajectory(robot)
-    report = check_reference(robot, build_reference(robot, traj,
-                                                    np.arange(0.0, traj.period, 0.01)))
+    task = task_trajectory(robot)  # the cable file's task: (the gait)
+    print(f"task: {task.kind} ({task.source})")
+    report = check_reference(robot, build_reference(robot, task.trajectory,
+                                                    np.arange(0.0, task.span, 0.01)))
     print(report.table())
 
-    run = run_scenario("nominal", robot=robot, trajectory=traj,
-                       duration=args.duration or traj.period, progress=True)[0]
+    options = merge_options(robot, "nominal", {"duration": args.duration or task.span,
+                                               "progress": True})
+    (run,) = run_scenario(robot, options, task=task)
+    summary = summarize(run.result)
+    summary["checks_failed"] = failed_checks(summary, run.checks)
     out = Path(args.out)
-    write_outputs(out, run.result, run.summary)
+    write_outputs(out, run.result, summary)
     write_figures(run.result, out / "figures")
-    write_playback_html(run.result, out / "playback.html")
-    for key in ("rms_error_theta_rad", "tension_min_n", "tension_max_n", "slack_events",
-                "realtime_factor"):
-        print(f"{key:24s} {run.summary[key]}")
-    print(f"wrote {out}/: result.npz, summary.json, figures/, playback.html")
+    write_playback_html(run.result, out / "playback.html", robot=robot)
+    for key in ("rms_error_theta_rad", "ee_rms_error_m", "tension_min_n", "tension_max_n",
+                "slack_events", "realtime_factor", "checks_failed"):
+        print(f"{key:24s} {summary.get(key)}")
+    print(f"wrote {out}/: result.npz, result.csv, summary.json, figures/, playback.html")
 
 
 if __name__ == "__main__":

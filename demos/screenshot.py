@@ -96,8 +96,8 @@ def main(argv: list[str] | None = None) -> int:
         print("needs Debian's chromium and chromium-driver: "
               "apt-get install chromium chromium-driver", file=sys.stderr)
         return 2
-    from mbcdr_pin.result import Result
-    from mbcdr_pin.viz.playback import write_playback_html
+    from mbcdr_pin.sim.result import Result
+    from mbcdr_pin.viz.static_html import write_playback_html
 
     result = None
     if args.fabricated:

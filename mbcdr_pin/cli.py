@@ -3,8 +3,9 @@
 Every command follows one exit-status policy (:data:`EXIT_STATUS`, also in ``--help``
 and the README). A non-zero status prints one line on stderr that names the cause: the
 file, key and value, or the time, cable and figure. Nothing heavy is imported before a
-command needs it: ``mbcdr --help`` and ``mbcdr patient`` load no Pinocchio, SciPy,
-Matplotlib or meshcat.
+command needs it: ``mbcdr --help`` loads none of Pinocchio, SciPy, Matplotlib, meshcat or
+yourdfpy, and ``mbcdr patient`` only yourdfpy (which writes the URDF, and brings SciPy
+through trimesh); ``benchmarks/bench_startup.py`` measures both.
 """
 
 from __future__ import annotations
@@ -337,8 +338,9 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     path = csv_file.close(order=grid)
     rows = csv_file.rows
     s = summarize_rows(rows)
-    print(f"wrote {path}: {s['patients']} patients, {s['feasible']} tensionable with this "
-          f"layout, {s['passed']} pass every check, worst margin {s['worst_margin_n']} N")
+    print(f"wrote {path}: {s['patients']} patients, {s['tensionable']} tensionable with this "
+          f"layout, {s['feasible']} pass the layout check, {s['passed']} pass every check, "
+          f"worst margin {s['worst_margin_n']} N")
     failing = [r for r in rows if r["passed"] not in (True, "True")]
     for r in failing:
         print(f"  {r['sex']:6s} {float(r['height_m']):.2f} m {float(r['mass_kg']):5.1f} kg: "

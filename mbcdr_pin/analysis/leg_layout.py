@@ -9,9 +9,13 @@ from .layout import Site
 __all__ = ["default_sites"]
 
 
-def default_sites(thigh: str = "thigh", shank: str = "shank",
-                  toe: Site = Site("toe", "toe", "point"),
-                  heel: Site = Site("heel", "heel", "point")) -> list[tuple[Site, ...]]:
+#: The foot's two sites of the patient generator's URDF: its ``toe`` and ``heel`` frames.
+TOE = Site("toe", "toe", "point")
+HEEL = Site("heel", "heel", "point")
+
+
+def default_sites(thigh: str = "thigh", shank: str = "shank", toe: Site = TOE,
+                  heel: Site = HEEL) -> list[tuple[Site, ...]]:
     """Site patterns tried by :func:`design_layout` for a thigh-shank-foot leg.
 
     Two cables on the foot (toe and heel) give the ankle both signs, and two on the

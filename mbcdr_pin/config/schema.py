@@ -279,20 +279,20 @@ def parse_config(raw: Any, file: Path | None = None, *, robot: str | Path | None
     if len(cables) < n + 1:
         raise rd.fail(f"{len(cables)} cables cannot keep {n} joints taut: a cable only "
                       f"pulls, so m >= n + 1 = {n + 1} are needed", "cables", len(cables))
-    sections = {
-        "task": parse_task(rd, m["task"], base) if "task" in m else TaskConfig(),
-        "floor": parse_floor(rd, m.get("floor")),
-        "end_effector": parse_end_effector(rd, m["end_effector"])
-        if "end_effector" in m else None,
-        "roles": parse_roles(rd, m["roles"], joints) if "roles" in m else {},
-        "controller": parse_controller(rd, m.get("controller"), len(cables)),
-        "simulation": parse_simulation(rd, m.get("simulation")),
-        "scenarios": parse_scenarios(rd, m.get("scenarios"), joints),
-    }
-    if sections["floor"] is not None and not np.any(gravity):
+    floor = parse_floor(rd, m.get("floor"))
+    if floor is not None and not np.any(gravity):
         raise rd.fail("a floor needs gravity to tell up from down", "floor", m.get("floor"))
-    return RobotConfig(file=file, robot=robot_path, gravity=gravity, joints=joints,
-                       cables=cables, home=home, locked=locked, **sections)
+    return RobotConfig(
+        file=file, robot=robot_path, gravity=gravity, joints=joints, cables=cables,
+        home=home, locked=locked,
+        task=parse_task(rd, m["task"], base) if "task" in m else TaskConfig(),
+        floor=floor,
+        end_effector=parse_end_effector(rd, m["end_effector"]) if "end_effector" in m
+        else None,
+        roles=parse_roles(rd, m["roles"], joints) if "roles" in m else {},
+        controller=parse_controller(rd, m.get("controller"), len(cables)),
+        simulation=parse_simulation(rd, m.get("simulation")),
+        scenarios=parse_scenarios(rd, m.get("scenarios"), joints))
 
 
 def load_config(path: str | Path, *, robot: str | Path | None = None) -> RobotConfig:

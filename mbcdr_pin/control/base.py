@@ -162,7 +162,8 @@ class Controller(ABC):
         self.dq_d_est = np.zeros(m)        # the reference rate the error rate uses
 
     def match_rate_filter(self, dt: float, cutoff_hz: float | None) -> None:
-        r"""Run the encoders' rate filter on q_d too (:class:`~mbcdr_pin.control.rate_filter.RateFilter`).
+        r"""Run the encoders' rate filter on q_d too (:class:`~mbcdr_pin.control.
+        rate_filter.RateFilter`).
 
         Then the error rate is :math:`\hat{\dot q} - \hat{\dot q}_d`, the encoders' filter
         applied to :math:`\dot e`: delayed, but without the bias :math:`\ddot q_d\,

@@ -6,7 +6,9 @@ Plant (eq. 18 first line, eq. 10 with the sign decision of :mod:`mbcdr_pin.sim.p
 
 .. math::
     e = q - q_d, \qquad \dot e = \dot q - \dot q_d, \qquad s = \dot e + \lambda e
-    \qquad \text{(eqs. 21, 23; } q_d, \lambda \in \mathbb{R}^m\text{, docs/paper_corrections.md, item 4)}
+    \qquad \text{(eqs. 21, 23; } q_d, \lambda \in \mathbb{R}^m\text{)}
+
+(:math:`q_d` and :math:`\lambda` are of size m: docs/paper_corrections.md, item 4)
 
 eq. (22) reads :math:`\ddot e = I_m^{-1}(\tau - f + RT) - \ddot q_d`. Setting
 :math:`\dot s = \ddot e + \lambda\dot e = 0` (eq. 24) gives the equivalent control
@@ -25,10 +27,10 @@ Then :math:`\dot s = -K\,\mathrm{sw}(s) - \beta s + I_m^{-1} R (T - T_d)`, and w
 up to the tension mismatch :math:`R(T - T_d)/I_m`, which K and β must dominate.
 
 ``switching="sign"`` is eq. (27), :math:`\mathrm{sign}(0) = 0`. ``switching="sat"``
-(default) is the boundary layer :math:`\mathrm{sat}(s/\varphi)` (docs/paper_corrections.md, item 8): in
-a loop sampled every :math:`\Delta t`, one tick of :math:`-K\,\mathrm{sign}(s)` moves s
-by about :math:`K\Delta t`, so a layer thinner than that chatters between its edges. The
-default :math:`\varphi = 1.5 K \Delta t`.
+(default) is the boundary layer :math:`\mathrm{sat}(s/\varphi)`
+(docs/paper_corrections.md, item 8): in a loop sampled every :math:`\Delta t`, one tick
+of :math:`-K\,\mathrm{sign}(s)` moves s by about :math:`K\Delta t`, so a layer thinner
+than that chatters between its edges. The default :math:`\varphi = 1.5 K \Delta t`.
 
 ``law="paper"`` keeps the printed signs of eqs. (25) and (28),
 :math:`\tau = I_m(\ddot q_d + \lambda\dot e + K\,\mathrm{sw}(s) + \beta s) + f - R T_d`,

@@ -72,7 +72,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from numbers import Real
-from typing import Final
 
 import numpy as np
 import numpy.typing as npt
@@ -92,6 +91,7 @@ from .anthropometry_data import (
     SEXES,
     SegmentRow,
 )
+
 
 def _frozen(a: npt.ArrayLike) -> np.ndarray:
     out = np.array(a, dtype=float)
@@ -245,18 +245,18 @@ def leg_parameters(height: float, mass: float, sex: str) -> LegParameters:
         return row, row.length_ref / ref.stature * height, row.mass_frac * mass
 
     row, length, m = scaled("thigh")
-    thigh = SegmentParameters("thigh", length, m, (0.0, 0.0, -row.com_frac * length),
+    thigh = SegmentParameters("thigh", length, m, np.array([0.0, 0.0, -row.com_frac * length]),
                               _limb_inertia(m, length, row))
     row, length, m = scaled("shank")
-    shank = SegmentParameters("shank", length, m, (0.0, 0.0, -row.com_frac * length),
+    shank = SegmentParameters("shank", length, m, np.array([0.0, 0.0, -row.com_frac * length]),
                               _limb_inertia(m, length, row))
 
     ankle_height = ANKLE_HEIGHT_FRAC * height
     row, length, m = scaled("foot")
     heel_setback = HEEL_SETBACK_FRAC * length
     # Pitfall 1: de Leva's foot CoM is measured from the heel, not from the ankle.
-    foot_com = (-heel_setback + row.com_frac * length, 0.0,
-                -FOOT_COM_HEIGHT_FRAC * ankle_height)
+    foot_com = np.array([-heel_setback + row.com_frac * length, 0.0,
+                         -FOOT_COM_HEIGHT_FRAC * ankle_height])
     foot = SegmentParameters("foot", length, m, foot_com, _foot_inertia(m, length, row))
 
     return LegParameters(height=height, mass=mass, sex=sex, thigh=thigh, shank=shank,

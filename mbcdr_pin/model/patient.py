@@ -47,12 +47,14 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 from types import MappingProxyType
-from typing import Final
+from typing import Any, Final
 
 import numpy as np
 import yourdfpy
 from lxml import etree
 
+from ..config.sections import FLOOR_CLEARANCE  # [m] floor -> sole of the extended leg
+from ..exceptions import ConfigError
 from .anthropometry import (
     ANKLE_HEIGHT_FRAC,
     FOOT_COM_HEIGHT_FRAC,
@@ -64,12 +66,10 @@ from .anthropometry import (
     cylinder_radius,
     leg_parameters,
 )
-from ..config.sections import FLOOR_CLEARANCE  # [m] floor -> sole of the extended leg
-from ..exceptions import ConfigError
 
 SIDES: Final = ("left", "right")
 DEFAULT_NAME: Final = "lower_limb"
-DEFAULT_PATIENT: Final = MappingProxyType(
+DEFAULT_PATIENT: Final[MappingProxyType[str, Any]] = MappingProxyType(
     {"height": 1.75, "mass": 75.0, "sex": "male", "side": "right"}
 )
 JOINT_NAMES: Final = ("hip", "knee", "ankle")
@@ -88,7 +88,7 @@ PELVIS_HEIGHT_FRAC: Final = 0.06  # [H] vertical size of the pelvis box
 _REPO_URDF = Path(__file__).resolve().parents[2] / "urdf" / "lower_limb.urdf"
 
 
-def _origin(xyz: Sequence[float]) -> np.ndarray:
+def _origin(xyz: Sequence[float] | np.ndarray) -> np.ndarray:
     """Homogeneous transform [m] of a pure translation (yourdfpy's origin format)."""
     t = np.eye(4)
     t[:3, 3] = xyz

@@ -26,8 +26,8 @@ from typing import TYPE_CHECKING, Final
 
 import numpy as np
 
-from ..exceptions import ConfigError
 from ..config.leg_roles import LEG_ROLES
+from ..exceptions import ConfigError
 from .gait_data import GAIT_KEYPOINTS_DEG
 from .ik import solve_ik
 from .joint_trajectory import (

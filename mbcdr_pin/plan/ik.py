@@ -124,9 +124,11 @@ def solve_ik(robot: CableRobot, path: TaskPath, theta0: np.ndarray | None = None
             if err <= math.sqrt(3.0) * tol:
                 break
         else:
+            assert best is not None
             fail = _diagnose(robot, model, data, plane, target, pitch_d, best[0], tol,
                              max_iter, damping, max_step, best[1])
             raise TrajectoryError(fail, time=float(path.t[k]))
+        assert best is not None
         out[k] = best[0]
         prev = best[0]
     return out

@@ -148,8 +148,9 @@ def summarize(result: Result) -> dict[str, Any]:
     return {k: _json(v) for k, v in out.items()}
 
 
-def failed_checks(summary: Mapping[str, Any], checks: Checks = Checks()) -> list[str]:
+def failed_checks(summary: Mapping[str, Any], checks: Checks | None = None) -> list[str]:
     """The reasons a run fails its checks, one line each (empty: every check passed)."""
+    checks = Checks() if checks is None else checks
     s = summary
     out = []
     if s.get("diverged"):

@@ -81,8 +81,8 @@ class DivergenceGuard:
         T = rec.view(block, "T")
         dth = rec.view(block, "dtheta")
         dq = rec.view(block, "dq")
-        finite = np.isfinite(block).all(axis=1)
-        over_T = (T > self.tension_limit).any(axis=1)
+        finite = np.asarray(np.isfinite(block).all(axis=1))
+        over_T = np.asarray((T > self.tension_limit).any(axis=1))
         over_v = (np.abs(dth) > self.joint_speed_limit).any(axis=1) | \
             (np.abs(dq) > self.winch_speed_limit).any(axis=1)
         bad = ~finite | over_T | over_v

@@ -62,9 +62,9 @@ Integrator
 step. The acceleration of the previous step is reused for the first half kick; the
 velocity-dependent forces (Coriolis, cable damping, friction) of the new step are
 evaluated at the predicted velocity :math:`v_n + h a_n`, which keeps the method second
-order (the error falls four times per halving of h; ``tests/test_plant.py``). A change of the motor torque
-between steps is applied exactly to the cached winch acceleration (it is affine in
-tau). ``"rk4"`` (four evaluations per step) and ``"euler"`` (semi-implicit, one
+order (the error falls four times per halving of h; ``tests/test_plant.py``). A change
+of the motor torque between steps is applied exactly to the cached winch acceleration
+(it is affine in tau). ``"rk4"`` (four evaluations per step) and ``"euler"`` (semi-implicit, one
 evaluation) are kept for comparison.
 
 The default step, 0.5 ms, and the integrator were chosen by measuring the energy drift

@@ -53,8 +53,9 @@ class Recorder:
     def record(self, k: int, z: np.ndarray, q_meas: np.ndarray, tau: np.ndarray,
                T: np.ndarray, controller: Any, B: np.ndarray, ee: np.ndarray | None) -> None:
         """Write tick k's row (no allocation besides numpy's concatenate of views)."""
-        parts = (z, q_meas, tau, T, controller.T_d, controller.s, controller.e,
-                 controller.q_d, controller.dq_d, B.reshape(-1))
+        parts: tuple[np.ndarray, ...] = (z, q_meas, tau, T, controller.T_d, controller.s,
+                                         controller.e, controller.q_d, controller.dq_d,
+                                         B.reshape(-1))
         if self.end_effector:
             parts = (*parts, ee if ee is not None else self._empty)
         np.concatenate(parts, out=self.rows[k])

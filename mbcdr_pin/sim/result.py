@@ -88,7 +88,8 @@ class Result:
         path = Path(path)
         meta = json.dumps(self.meta, allow_nan=False, default=_json_default)
         with atomic_path(path, suffix=".npz") as tmp:
-            np.savez_compressed(tmp, __meta__=np.array(meta), **self.arrays)
+            arrays: dict[str, Any] = {"__meta__": np.array(meta), **self.arrays}
+            np.savez_compressed(tmp, **arrays)
         return path
 
     @classmethod

@@ -26,9 +26,10 @@ An :class:`Encoder` turns the true winch angles into what the controller gets:
 
    The lag would bias the error rate by :math:`\ddot q_d\,t_{lag}` if the controller
    compared the estimate with the exact :math:`\dot q_d`, which leaves a winch error of
-   that over λ on the sliding surface. The controllers therefore pass q_d through the same :class:`RateFilter`
-   (:meth:`~mbcdr_pin.control.base.Controller.match_rate_filter`), which removes that
-   bias (``tests/test_control.py`` checks the matched filter).
+   that over λ on the sliding surface. The controllers therefore pass q_d through the
+   same :class:`RateFilter`
+   (:meth:`~mbcdr_pin.control.base.Controller.match_rate_filter`), which removes that bias
+   (``tests/test_control.py`` checks the matched filter).
 
 The estimator is initialised by :meth:`Encoder.reset` with the first reading and a
 rate the *caller* declares (the known initial condition of the run, by default zero).

@@ -75,7 +75,8 @@ def patient_grid(heights: Sequence[float] = DEFAULT_HEIGHTS,
 class SerialExecutor(Executor):
     """Runs each job at once in this process (for tests, debugging, one core)."""
 
-    def submit(self, fn, /, *args, **kwargs):  # type: ignore[override]
+    def submit(self, fn: Callable[..., Any], /, *args: Any,  # type: ignore[override]
+               **kwargs: Any) -> Future:
         fut: Future = Future()
         try:
             fut.set_result(fn(*args, **kwargs))
@@ -130,14 +131,13 @@ def run_patient(patient: Patient, cables: str | None = None,
             row["rms_error_theta_rad"] = s["rms_error_theta_rad"]
             row["slack_events"] = s["slack_events"]
             problems = []
-            if not report.ok:
-                problems.append("layout not tensionable for this patient" + (
-                    "" if report.margin.min() >= 0 else
-                    f" (margin {report.margin.min():.1f} N)") + (
-                    f"; cable-limb interference in {row['interference_samples']} samples"
-                    if row["interference_samples"] else "") + (
-                    f"; anchors below the floor: {', '.join(report.below_floor)}"
-                    if report.below_floor else ""))
+            if report.margin.min() < 0:
+                problems.append(f"not tensionable (worst margin {report.margin.min():.1f} N)")
+            if row["interference_samples"]:
+                problems.append(f"cable-limb interference in {row['interference_samples']} "
+                                "samples")
+            if report.below_floor:
+                problems.append(f"anchors below the floor: {', '.join(report.below_floor)}")
             problems += failures
             row["passed"] = not problems
             row["error"] = "; ".join(problems)
@@ -202,6 +202,7 @@ class SweepCSV:
             rank = {p.key: i for i, p in enumerate(order)}
             rows = sorted(self.rows, key=lambda r: rank.get(
                 (_fmt(r["height_m"]), _fmt(r["mass_kg"]), str(r["sex"])), len(rank)))
+            self.rows = rows
             buf = io.StringIO()
             w = csv.DictWriter(buf, fieldnames=COLUMNS, lineterminator="\n")
             w.writeheader()
@@ -266,6 +267,7 @@ def summarize_rows(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
         except (TypeError, ValueError):
             continue
     return {"patients": len(rows),
+            "tensionable": sum(1 for v in margins if v >= 0.0),
             "feasible": sum(1 for r in rows if r["feasible"] in (True, "True")),
             "passed": sum(1 for r in rows if r["passed"] in (True, "True")),
             "worst_margin_n": min(margins) if margins else None,

@@ -17,8 +17,8 @@ import numpy as np
 
 from ..exceptions import ModelError
 
-__all__ = ["INFEASIBLE", "RANK_DEFICIENT", "ClosedForm", "box_margin", "gcross4", "interval", "line_svd",
-           "nullspace_interval", "residual"]
+__all__ = ["INFEASIBLE", "RANK_DEFICIENT", "ClosedForm", "box_margin", "gcross4", "interval",
+           "line_svd", "nullspace_interval", "residual"]
 
 #: Relative size under which a singular value, or a cofactor null vector, counts as zero.
 RANK_TOL: Final = 1e-12

@@ -160,7 +160,8 @@ class TensionSolver:
                 raise ConfigError(
                     f"t_min of cable {j} must be > 0 N: a cable can only pull, and a "
                     "positive lower bound keeps it taut (the paper's t_min = -70 N is a "
-                    "typo, docs/paper_corrections.md, item 7)", key=f"t_min[{j}]", value=float(lo[j]))
+                    "typo, docs/paper_corrections.md, item 7)", key=f"t_min[{j}]",
+                    value=float(lo[j]))
             if lo[j] >= hi[j]:
                 raise ConfigError(f"t_min of cable {j} ({lo[j]} N) must be below its t_max",
                                   key=f"t_max[{j}]", value=float(hi[j]))
@@ -285,5 +286,6 @@ class TensionSolver:
                                "infeasible")
             res.solver = "closed_form"
             return res
-        T, res_norm, margin = out  # type: ignore[misc]
+        assert not isinstance(out, str)
+        T, res_norm, margin = out
         return TensionResult(np.array(T), "optimal", res_norm, margin, 0.0, 0, "closed_form")

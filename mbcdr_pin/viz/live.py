@@ -156,9 +156,10 @@ class LiveViewer:
                                   f"{self._error.strerror or self._error}; choose another "
                                   "port, or none to take the next free one") from self._error
             raise ViewerError(f"the meshcat server failed: {self._error}") from self._error
-        self.web_url = self.bridge.web_url
-        self.zmq_url = self.bridge.zmq_url
-        self.port = int(self.bridge.fileserver_port)
+        bridge: Any = self.bridge
+        self.web_url = bridge.web_url
+        self.zmq_url = bridge.zmq_url
+        self.port = int(bridge.fileserver_port)
         self.vis = _client(self.zmq_url)
 
     def listening(self) -> list[tuple[str, int]]:

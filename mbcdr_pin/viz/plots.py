@@ -23,9 +23,11 @@ object API on the Agg canvas: no pyplot state, no display needed.
 
 from __future__ import annotations
 
+import functools
 import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from matplotlib.axes import Axes
@@ -80,7 +82,7 @@ def downsample_minmax(x: np.ndarray, y: np.ndarray,
     return x[keep], y[keep]
 
 
-def _line(ax: Axes, x: np.ndarray, y: np.ndarray, **kwargs: object) -> None:
+def _line(ax: Axes, x: np.ndarray, y: np.ndarray, **kwargs: Any) -> None:
     xs, ys = downsample_minmax(x, y)
     ax.plot(xs, ys, **kwargs)
 
@@ -337,8 +339,9 @@ def write_figures(result: Result | str | Path, out_dir: str | Path, *,
         raise ResultError("the figures need the time array 't'")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    res: Result = result
     jobs: list[tuple[str, Callable[[], Figure]]] = [
-        (name, (lambda f=f: f(result))) for name, f in _FIGURES.items()]
+        (name, functools.partial(f, res)) for name, f in _FIGURES.items()]
     if compare is not None:
         jobs.append((COMPARISON_NAME, lambda: fig_controller_comparison(result, compare)))
     if "ee" not in result.arrays:  # no end effector set: no path figure
@@ -365,11 +368,11 @@ def run_title(meta: dict) -> str:
     ctrl = meta.get("controller")
     if isinstance(ctrl, dict):
         ctrl = ctrl.get("name")
-    task = meta.get("task") if isinstance(meta.get("task"), dict) else {}
+    task: dict = meta["task"] if isinstance(meta.get("task"), dict) else {}
     urdf = Path(str(meta["urdf"])).name if meta.get("urdf") else None
+    source = Path(str(task.get("source"))).name if task.get("kind") == "trajectory" \
+        else task.get("kind")
     parts = [f"scenario {meta.get('run') or meta.get('scenario')}" if meta.get("scenario")
              else None, f"controller {ctrl}" if ctrl else None,
-             f"model {urdf}" if urdf else None,
-             f"task {Path(str(task.get('source'))).name if task.get('kind') == 'trajectory' else task.get('kind')}"
-             if task else None]
+             f"model {urdf}" if urdf else None, f"task {source}" if task else None]
     return " | ".join(p for p in parts if p)

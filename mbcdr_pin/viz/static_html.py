@@ -89,8 +89,8 @@ class SceneRecorder:
         elif kind == "delete":
             prefix = path.rstrip("/") + "/"
             for store in (self.objects, self.transforms):
-                for key in [k for k in store if k == path or k.startswith(prefix)]:
-                    del store[key]
+                for name in [k for k in store if k == path or k.startswith(prefix)]:
+                    del store[name]
             for key in [k for k in self.properties
                         if k[0] == path or k[0].startswith(prefix)]:
                 del self.properties[key]
@@ -191,7 +191,8 @@ def _overlay(result: Result, scene: PlaybackScene) -> str:
         + 't = <span id="mbcdr-time">0.00</span> s<br>'
         + f'cable tension: {lo:g} N <span class="bar"></span> {hi:g} N, '
         + f'<span style="color:{_css(GREY)}">&#9632;</span> slack (&lt; {SLACK_TENSION:g} N)<br>'
-        + f'end-effector path: <span class="sw" style="background:{_css(DESIRED_PATH_RGB)}"></span> '
+        + 'end-effector path: '
+        + f'<span class="sw" style="background:{_css(DESIRED_PATH_RGB)}"></span> '
         + f'desired <span class="sw" style="background:{_css(ACTUAL_PATH_RGB)}"></span> actual'
         + "</div>")
 
