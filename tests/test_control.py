@@ -1,5 +1,6 @@
-"""Controllers on the analytic pendulum: the reaching law, the corrected signs, the tick's
-arithmetic, the stretch compensation, the gains' validation."""
+"""Controllers on the analytic pendulum and on decoupled winches integrated exactly: the
+reaching law, the closed-loop error dynamics, the corrected signs, the stretch
+compensation, the gains' validation."""
 
 from __future__ import annotations
 
@@ -10,6 +11,8 @@ import numpy as np
 import pytest
 from conftest import ROOT, cable, robot_from
 
+from mbcdr_pin.config.sections import parse_controller
+from mbcdr_pin.config.validators import Reader
 from mbcdr_pin.control import (
     PDController,
     PDGains,
@@ -18,8 +21,6 @@ from mbcdr_pin.control import (
     default_pd_gains,
     default_smc_gains,
 )
-from mbcdr_pin.config.sections import parse_controller
-from mbcdr_pin.config.validators import Reader
 from mbcdr_pin.exceptions import ConfigError
 from mbcdr_pin.model.winch import COULOMB_VELOCITY
 from mbcdr_pin.sim.loop import simulate
@@ -29,10 +30,10 @@ from mbcdr_pin.sim.sensors import Encoder
 DT = 1e-3
 
 
-def pendulum2(stiffness=5.0e4, coulomb=0.0):
+def pendulum2(stiffness=5.0e4, coulomb=0.0, viscous=0.0):
     """1-DOF pendulum (m = 1 kg, l_c = 0.5 m), two antagonistic horizontal cables."""
     winch = {"drum_radius": 0.025, "pitch": 0.0025, "ratio": 1.0, "inertia": 5.0e-4,
-             "coulomb": coulomb, "viscous": 0.0, "torque_max": 10.0}
+             "coulomb": coulomb, "viscous": viscous, "torque_max": 10.0}
     over = {"cable": {"stiffness": stiffness, "damping": 0.0}, "winch": winch,
             "bounds": {"t_min": 10.0, "t_max": 300.0}}
     return robot_from(ROOT / "urdf" / "pendulum.urdf", ["joint"],
@@ -135,42 +136,274 @@ def test_corrected_law_converges_paper_law_does_not(stiff):
 
 
 # --------------------------------------------------------------------------------------
-# The tick's arithmetic (eqs. 21-28 corrected, 27, and the PD)
+# Decoupled winches in closed loop, integrated exactly (eqs. 21-33 corrected, and the PD)
+#
+# The plant here is the winch alone, I_m q'' = tau - F_v q' + r T, with T held at a known
+# tension and tau held over each tick (zero-order hold). Over one tick that ODE is linear
+# with constant input, so it is integrated in closed form. The tick H is short (50 kHz),
+# so the sampled loop follows the continuous closed loop that the paper's law predicts,
+# and the analytic solutions of that closed loop are the reference.
 # --------------------------------------------------------------------------------------
-def expected_smc(ctrl, k, q, dq, law, switching):
-    g = ctrl.gains
-    r, inertia = ctrl.robot.winch.r, ctrl.robot.winch.inertia
-    T_d = ctrl.solver.solve(ctrl.reference.W[k], ctrl.reference.U[k]).T
-    kr = ctrl.robot.stiffness * r
-    q_d = ctrl.reference.q[k] - T_d / kr
-    e = q - q_d
-    de = dq - ctrl.dq_d_est
+H = 2e-5               # tick of the closed-loop checks [s]
+F_V = 1e-2             # viscous winch friction [N m s/rad]: F_v / I_m = 20 1/s
+T_MID = 155.0          # the mid-range tension of [10, 300] N [N]
+SMC = {"lam": 40.0, "K": 4000.0, "beta": 10.0, "phi": 6.0}
+E0 = np.array([0.05, -0.03])          # initial winch errors [rad]
+S0 = np.array([60.0, -40.0])          # initial sliding variables [rad/s], outside phi
+
+
+def held_reference(robot, n, amp=(0.3, -0.2), freq=3.0, theta0=0.0):
+    """The pendulum held at theta0 (n samples every H) while the winches follow
+    q_d = amp sin(2 pi freq t), with its exact rates.
+
+    At theta0 = 0 the two cables are mirror images (W = [w, -w]) and U = 0: the
+    mid-range tensions (T_MID, T_MID) satisfy W T = U, so they are the planned ones.
+    """
+    t = np.arange(n) * H
+    w = 2 * math.pi * freq
+    a = np.asarray(amp, float)
+    q = a * np.sin(w * t)[:, None]
+    th = np.array([theta0])
+    zero = np.zeros((n, 1))
+    return SimpleNamespace(
+        t=t, theta=np.full((n, 1), theta0), dtheta=zero, ddtheta=zero,
+        rho=robot.winch.rho0 + robot.winch.r * q, drho=np.zeros_like(q),
+        ddrho=np.zeros_like(q), q=q, dq=a * w * np.cos(w * t)[:, None],
+        ddq=-a * w * w * np.sin(w * t)[:, None],
+        U=np.tile(robot.gravity_torque(th), (n, 1)),
+        W=np.tile(robot.structure_matrix(th), (n, 1, 1)))
+
+
+def run_winches(ctrl, ref, q0, dq0, T):
+    """Tick ``ctrl`` every H on the winches I_m q'' = tau - F_v q' + r T.
+
+    Returns the errors e = q - q_d and their rates at the ticks (K, m), from the
+    reference's own q_d, dq_d. With a = F_v / I_m and b = (tau + r T) / I_m held over a
+    tick, q' = b/a + (q'_0 - b/a) exp(-a t) exactly.
+    """
+    w = ctrl.robot.winch
+    a = F_V / w.inertia
+    decay = np.exp(-a * H)
+    q, dq = np.array(q0, float), np.array(dq0, float)
+    Q, DQ = np.empty_like(ref.q), np.empty_like(ref.q)
+    for k in range(ref.t.size):
+        Q[k], DQ[k] = q, dq
+        tau = ctrl.tick(k, ref.t[k], q.copy(), dq.copy())
+        v_inf = (tau + w.r * T) / w.inertia / a
+        q = q + v_inf * H + (dq - v_inf) * (1.0 - decay) / a
+        dq = v_inf + (dq - v_inf) * decay
+    return Q - ref.q, DQ - ref.dq
+
+
+def reaching_solution(t, e0, s0, lam, K, beta, phi):
+    r"""e(t), s(t) of :math:`\dot s = -K\,\mathrm{sat}(s/\varphi) - \beta s`,
+    :math:`\dot e = s - \lambda e` from :math:`|s_0| > \varphi`, and the time t1 at which
+    |s| = phi.
+
+    Outside the layer :math:`s = (s_0 + \sigma K/\beta) e^{-\beta t} - \sigma K/\beta`
+    (:math:`\sigma = \mathrm{sign}\,s_0`); inside it :math:`s = \sigma\varphi
+    e^{-c(t - t_1)}`, c = K/phi + beta; e is the convolution of s with exp(-lam t).
+    """
+    sg = math.copysign(1.0, s0)
+    a, b = s0 + sg * K / beta, -sg * K / beta
+    t1 = math.log((abs(s0) + K / beta) / (phi + K / beta)) / beta
+
+    def e_out(tt):
+        return (e0 * np.exp(-lam * tt) + a * (np.exp(-beta * tt) - np.exp(-lam * tt))
+                / (lam - beta) + b * (1.0 - np.exp(-lam * tt)) / lam)
+
+    c = K / phi + beta
+    e1 = float(e_out(np.array(t1)))
+    u = np.maximum(t - t1, 0.0)
+    e_in = e1 * np.exp(-lam * u) + sg * phi * (np.exp(-c * u) - np.exp(-lam * u)) / (lam - c)
+    s = np.where(t < t1, a * np.exp(-beta * t) + b, sg * phi * np.exp(-c * u))
+    return np.where(t < t1, e_out(t), e_in), s, t1
+
+
+def test_smc_closed_loop_is_the_reaching_law():
+    # eqs. (26), (28) corrected: with T = T_d the closed loop is s' = -K sat(s/phi) - beta
+    # s. Outside the layer V = s^2 / 2 falls at V' = -K |s| - beta s^2 (eq. 31) and s
+    # reaches phi by (|s0| - phi) / K; inside it e'' + (lam + c) e' + lam c e = 0, c =
+    # K/phi + beta (poles -lam and -c).
+    robot = pendulum2(viscous=F_V)
+    ref = held_reference(robot, 6001)
+    g = SMCGains.uniform(2, **SMC)
+    ctrl = SlidingModeController(robot, ref, g, stretch_compensation=False)
+    e, de = run_winches(ctrl, ref, ref.q[0] + E0, ref.dq[0] + S0 - g.lam * E0,
+                        np.full(2, T_MID))
+    np.testing.assert_allclose(ctrl.T_d, T_MID, rtol=1e-9)    # the planned tensions
     s = de + g.lam * e
-    sw = np.clip(s / g.phi, -1, 1) if switching == "sat" else np.sign(s)
-    sg = 1.0 if law == "corrected" else -1.0
-    f = ctrl.robot.winch.coulomb * np.tanh(dq / COULOMB_VELOCITY) + \
-        ctrl.robot.winch.viscous * dq
-    return inertia * (ctrl._ddq_d[k] - sg * (g.lam * de + g.K * sw + g.beta * s)) + f - r * T_d
+    t = ref.t
+    lam, K, beta, phi = SMC["lam"], SMC["K"], SMC["beta"], SMC["phi"]
+    for j in range(2):
+        e_an, s_an, t1 = reaching_solution(t, E0[j], S0[j], lam, K, beta, phi)
+        outside = np.abs(s[:, j]) > phi
+        k1 = int(np.argmin(outside))                      # first tick inside the layer
+        assert not outside[k1:].any()                     # and it stays inside
+        assert abs(t[k1] - t1) <= 2 * H
+        assert t[k1] <= (abs(S0[j]) - phi) / K + H
+        V = 0.5 * s[:k1 + 1, j] ** 2
+        assert np.all(np.diff(V) < 0.0)                   # eq. (31), every tick
+        s_mid = 0.5 * (s[1:k1, j] + s[:k1 - 1, j])
+        np.testing.assert_allclose(np.diff(V[:k1]) / H, -K * np.abs(s_mid) - beta * s_mid**2,
+                                   rtol=2e-3)
+        np.testing.assert_allclose(s[:, j], s_an, atol=2e-3 * abs(S0[j]))
+        np.testing.assert_allclose(e[:, j], e_an, atol=1e-2 * abs(E0[j]))
+        # on the surface, once the fast pole has died out, e decays at the rate lam
+        late = t > 0.05
+        slope = np.polyfit(t[late], np.log(np.abs(e[late, j])), 1)[0]
+        assert slope == pytest.approx(-lam, rel=1e-2)
+    V = 0.5 * np.sum(s * s, axis=1)
+    k_all = int(np.argmin(np.all(np.abs(s) > phi, axis=1)))
+    assert np.all(np.diff(V[:k_all + 1]) < 0.0)
 
 
-@pytest.mark.parametrize("law", ["corrected", "paper"])
+def test_smc_sign_switching_reaches_in_finite_time_and_chatters_by_one_tick():
+    # eq. (27): with sign(s), s' = -K sign(s) - beta s reaches s = 0 at
+    # t1 = ln(1 + beta |s0| / K) / beta < |s0| / K; the sampled loop then chatters by
+    # about K H, and e decays as exp(-lam t) up to that chattering, |s|/lam.
+    robot = pendulum2(viscous=F_V)
+    ref = held_reference(robot, 4001)
+    g = SMCGains.uniform(2, **SMC)
+    ctrl = SlidingModeController(robot, ref, g, switching="sign", stretch_compensation=False)
+    e, de = run_winches(ctrl, ref, ref.q[0] + E0, ref.dq[0] + S0 - g.lam * E0,
+                        np.full(2, T_MID))
+    s = de + g.lam * e
+    t = ref.t
+    lam, K, beta = SMC["lam"], SMC["K"], SMC["beta"]
+    for j in range(2):
+        t1 = math.log(1.0 + beta * abs(S0[j]) / K) / beta
+        k1 = int(np.argmax(np.sign(s[:, j]) != np.sign(S0[j])))   # first crossing
+        assert abs(t[k1] - t1) <= 2 * H and t[k1] < abs(S0[j]) / K
+        assert np.all(np.diff(0.5 * s[:k1, j] ** 2) < 0.0)
+        band = np.abs(s[k1:, j]).max()
+        assert 0.1 * K * H < band <= 1.5 * K * H          # it does chatter, by one tick
+        decay = e[k1, j] * np.exp(-lam * (t[k1:] - t[k1]))
+        assert np.all(np.abs(e[k1:, j] - decay) <= band / lam)
+
+
 @pytest.mark.parametrize("switching", ["sat", "sign"])
-def test_smc_tick_is_the_law(law, switching):
-    robot = pendulum2(coulomb=0.02)
-    ref = reference(robot, 0.05)
-    ctrl = SlidingModeController(robot, ref, default_smc_gains(2), law=law,
-                                 switching=switching)
-    rng = np.random.default_rng(3)
-    for k in (0, 7, 31):
-        q = ref.q[k] + rng.normal(0, 0.05, 2)
-        dq = ref.dq[k] + rng.normal(0, 3.0, 2)
-        tau = ctrl.tick(k, k * DT, q, dq)
-        ctrl.solver.reset()
-        np.testing.assert_allclose(tau, expected_smc(ctrl, k, q, dq, law, switching),
-                                   rtol=1e-9, atol=1e-9)
-        np.testing.assert_allclose(ctrl.s, (dq - ctrl.dq_d) + ctrl.gains.lam * ctrl.e,
-                                   rtol=1e-12)
-    assert ctrl.tick(1, DT, q, dq) is ctrl.tau            # written into one buffer
+def test_printed_reaching_law_drives_s_away(switching):
+    # PAPER_NOTES item 6: the printed signs give s' = 2 lam e' + K sw(s) + beta s. From a
+    # small error inside the layer, V = s^2 / 2 grows every tick.
+    robot = pendulum2(viscous=F_V)
+    ref = held_reference(robot, 1001)
+    g = SMCGains.uniform(2, **SMC)
+    ctrl = SlidingModeController(robot, ref, g, law="paper", switching=switching,
+                                 stretch_compensation=False)
+    e0 = np.array([0.01, -0.01])
+    e, de = run_winches(ctrl, ref, ref.q[0] + e0, ref.dq[0], np.full(2, T_MID))
+    V = 0.5 * np.sum((de + g.lam * e) ** 2, axis=1)
+    assert np.all(np.diff(V) > 0.0)
+    assert V[-1] > 1e4 * V[0]
+    assert np.all(np.abs(e[-1]) > 10 * np.abs(e0))
+
+
+def pd_solution(t, e0, de0, inertia, kp, kd):
+    """e(t) of I e'' + kd e' + kp e = 0: c1 exp(p1 t) + c2 exp(p2 t) (distinct roots)."""
+    p = np.roots([inertia, kd, kp]).astype(complex)
+    c = np.linalg.solve(np.array([[1.0, 1.0], p]), np.array([e0, de0], complex))
+    return (c[0] * np.exp(p[0] * t) + c[1] * np.exp(p[1] * t)).real
+
+
+@pytest.mark.parametrize("gains", ["default", "omega150", "underdamped"])
+def test_pd_closed_loop_is_the_second_order_error_ode(gains):
+    # With T = T_d and the friction compensated, the PD leaves I_m e'' + kd e' + kp e = 0.
+    # Its default gains are critically damped: e = (e0 + (e0' + w e0) t) exp(-w t),
+    # w = sqrt(kp / I_m), which never crosses zero from e0, e0' of one sign.
+    robot = pendulum2(viscous=F_V)
+    ref = held_reference(robot, 2001)
+    inertia = robot.winch.inertia
+    g = {"default": None, "omega150": default_pd_gains(inertia, omega=150.0),
+         "underdamped": PDGains(np.array([11.0, 12.0]), np.array([0.1, 0.2]))}[gains]
+    ctrl = PDController(robot, ref, g, stretch_compensation=False)
+    de0 = np.array([2.0, -1.0])
+    e, _ = run_winches(ctrl, ref, ref.q[0] + E0, ref.dq[0] + de0, np.full(2, T_MID))
+    t = ref.t
+    for j in range(2):
+        kp, kd = ctrl.gains.kp[j], ctrl.gains.kd[j]
+        if gains == "underdamped":
+            expected = pd_solution(t, E0[j], de0[j], inertia[j], kp, kd)
+        else:
+            w = 150.0 if gains == "omega150" else math.sqrt(kp / inertia[j])
+            expected = (E0[j] + (de0[j] + w * E0[j]) * t) * np.exp(-w * t)
+            assert np.all(np.sign(e[:, j]) == np.sign(E0[j]))       # no overshoot
+        np.testing.assert_allclose(e[:, j], expected, atol=2e-3 * abs(E0[j]))
+    if gains == "underdamped":                            # winch 0 rings: it overshoots
+        assert np.any(np.sign(e[:, 0]) != np.sign(E0[0]))
+
+
+@pytest.mark.parametrize("kind", ["smc", "pd"])
+def test_on_the_reference_the_law_is_the_winch_inverse_dynamics(kind):
+    # Zero error is invariant: on the reference (e = e' = 0) with T = T_d, the torque
+    # must give the winch, I_m q'' = tau - F_s tanh(q'/v_s) - F_v q' + r T (eqs. 10
+    # corrected, 11), exactly the reference's acceleration, friction and all.
+    robot = pendulum2(coulomb=0.02, viscous=F_V)
+    ref = held_reference(robot, 400)
+    cls = SlidingModeController if kind == "smc" else PDController
+    ctrl = cls(robot, ref, stretch_compensation=False)
+    w = robot.winch
+    for k in range(0, 400, 7):
+        q, dq = ref.q[k], ref.dq[k]
+        tau = ctrl.tick(k, ref.t[k], q, dq)
+        friction = 0.02 * np.tanh(dq / COULOMB_VELOCITY) + F_V * dq
+        ddq = (tau - friction + w.r * T_MID) / w.inertia
+        np.testing.assert_allclose(ddq, ref.ddq[k], rtol=0.0, atol=1e-9 * 5e3)
+
+
+def static_reference(robot, theta0, n=5):
+    """The pendulum at rest at theta0: rho, q by the robot's geometry, U its gravity."""
+    th = np.array([theta0])
+    rho = robot.cable_lengths(th)
+    zero = np.zeros((n, robot.n_cables))
+    return SimpleNamespace(
+        t=np.arange(n) * DT, theta=np.full((n, 1), theta0), dtheta=np.zeros((n, 1)),
+        ddtheta=np.zeros((n, 1)), rho=np.tile(rho, (n, 1)), drho=zero, ddrho=zero,
+        q=np.tile(robot.winch.angles(rho), (n, 1)), dq=zero, ddq=zero,
+        U=np.tile(robot.gravity_torque(th), (n, 1)),
+        W=np.tile(robot.structure_matrix(th), (n, 1, 1)))
+
+
+@pytest.mark.parametrize("kind", ["smc", "pd"])
+@pytest.mark.parametrize("compensation", [False, True])
+def test_feedforward_minus_r_T_d_holds_a_taut_cable(kind, compensation):
+    # The corrected sign of eq. (10): the tension unwinds the drum (I_m q'' = tau - f + r
+    # T), so at rest on the reference with T = T_d the law must command tau = -r T_d +
+    # f(0) = -r T_d, exactly (Coulomb friction on: f(0) = 0).
+    theta0 = 0.3
+    robot = pendulum2(coulomb=0.02, viscous=F_V)
+    ref = static_reference(robot, theta0)
+    cls = SlidingModeController if kind == "smc" else PDController
+    ctrl = cls(robot, ref, stretch_compensation=compensation)
+    q_d, dq_d, _ = ctrl.desired(2)
+    np.testing.assert_array_equal(dq_d, 0.0)
+    tau = ctrl.tick(2, 2 * DT, q_d, np.zeros(2)).copy()
+    T_d = ctrl.T_d.copy()
+    # T_d itself: it balances gravity, m g l_c sin(theta0), and is the mid-range optimum
+    # (T_d - c orthogonal to the null space of W; the null space is W's normal).
+    W = ref.W[2]
+    assert (W @ T_d)[0] == pytest.approx(1.0 * 9.81 * 0.5 * math.sin(theta0), rel=1e-9)
+    null = np.array([W[0, 1], -W[0, 0]])
+    assert (T_d - T_MID) @ null == pytest.approx(0.0, abs=1e-9)
+    assert np.all(T_d > robot.t_min)
+    if compensation:
+        np.testing.assert_allclose(tau, -robot.winch.r * T_d, rtol=0.0, atol=1e-12)
+    else:
+        np.testing.assert_array_equal(tau, -robot.winch.r * T_d)
+    assert ctrl.tick(3, 3 * DT, q_d, np.zeros(2)) is ctrl.tau   # written into one buffer
+    if not compensation:
+        return
+    # And in the elastic plant: the winches at q_d stretch the cables to T_d, the torque
+    # -r T_d holds the drums and T_d holds the pendulum, so nothing moves.
+    plant = Plant(robot)
+    x0 = plant.pack(np.array([theta0]), np.zeros(1), q_d, np.zeros(2))
+    np.testing.assert_allclose(plant.tensions(x0), T_d, rtol=1e-9)
+    plant.reset(x0, tau=tau)
+    for _ in range(200):                                  # 0.1 s
+        plant.step()
+    np.testing.assert_allclose(plant.theta, theta0, atol=1e-9)
+    np.testing.assert_allclose(plant.q, q_d, atol=1e-9)
+    np.testing.assert_allclose(plant.dq, 0.0, atol=1e-6)
 
 
 def test_sign_of_zero_is_zero():
@@ -184,26 +417,6 @@ def test_sign_of_zero_is_zero():
     ctrl.tick(0, 0.0, q, dq)
     np.testing.assert_array_equal(ctrl.s, 0.0)
     np.testing.assert_array_equal(ctrl._v_sw, 0.0)
-
-
-def test_pd_tick_is_the_law():
-    robot = pendulum2(coulomb=0.02)
-    ref = reference(robot, 0.05)
-    g = PDGains(np.array([11.0, 12.0]), np.array([0.1, 0.2]))
-    ctrl = PDController(robot, ref, g)
-    q = ref.q[3] + np.array([0.01, -0.02])
-    dq = ref.dq[3] + np.array([1.0, 2.0])
-    tau = ctrl.tick(3, 3 * DT, q, dq)
-    w = robot.winch
-    T_d = ctrl.T_d.copy()
-    e = q - (ref.q[3] - T_d / (robot.stiffness * w.r))
-    de = dq - ctrl.dq_d
-    f = w.coulomb * np.tanh(dq / COULOMB_VELOCITY) + w.viscous * dq
-    np.testing.assert_allclose(tau, w.inertia * ctrl._ddq_d[3] + f - w.r * T_d
-                               - g.kp * e - g.kd * de, rtol=1e-12)
-    d = default_pd_gains(np.full(2, 5e-4))
-    np.testing.assert_allclose(d.kp, 5e-4 * 150.0**2)
-    np.testing.assert_allclose(d.kd, 2 * 5e-4 * 150.0)
 
 
 # --------------------------------------------------------------------------------------

@@ -200,27 +200,75 @@ def test_cable_directions_and_anchors(leg, rng):
 # --------------------------------------------------------------------------------------
 # Winch model: eqs. (3), (4) corrected, (7)-(9)
 # --------------------------------------------------------------------------------------
+def helix_length_per_radian(e: float, p: float, turns: int = 10,
+                            samples: int = 200_001) -> float:
+    """Arc length of a sampled helix of radius e and pitch p, per radian of drum turn."""
+    phi = np.linspace(0.0, turns * 2 * math.pi, samples)
+    helix = np.stack([e * np.cos(phi), e * np.sin(phi), p * phi / (2 * math.pi)], axis=1)
+    return float(np.sum(np.linalg.norm(np.diff(helix, axis=0), axis=1)) / phi[-1])
+
+
 def test_drum_rate_matches_sampled_helix():
     # PAPER_NOTES item 1: r = kappa sqrt(e^2 + (p / 2 pi)^2), not sqrt(e^2 + p^2 / 2 pi).
     e, p, kappa = 0.025, 0.003, 0.5
-    phi = np.linspace(0.0, 10 * 2 * math.pi, 200_001)
-    helix = np.stack([e * np.cos(phi), e * np.sin(phi), p * phi / (2 * math.pi)], axis=1)
-    length_per_rad = np.sum(np.linalg.norm(np.diff(helix, axis=0), axis=1)) / phi[-1]
+    length_per_rad = helix_length_per_radian(e, p)
     assert drum_rate(e, p, kappa) == pytest.approx(kappa * length_per_rad, rel=1e-8)
     paper = kappa * math.sqrt(e**2 + p**2 / (2 * math.pi))  # eq. (4) as printed
     assert abs(paper - kappa * length_per_rad) > 1e-4 * kappa * length_per_rad
 
 
-def test_winch_round_trip(leg, rng):
+def anchor_in_world(robot, j: int) -> np.ndarray:
+    """A_j from the cable file: its point, plus the origin of its ``relative_to`` frame
+    at the home posture."""
+    spec = robot.config.cables[j].anchor
+    origin = np.zeros(3) if spec.relative_to is None else \
+        robot.frame_position(spec.relative_to, robot.home)
+    return origin + np.asarray(spec.point, float)
+
+
+def cable_distance(robot, j: int, theta: np.ndarray) -> float:
+    """|A_j - B_j(theta)| from the attachment frame's world position (eq. 2)."""
+    name = robot.cable_names[j]
+    return float(np.linalg.norm(anchor_in_world(robot, j)
+                                - robot.frame_position(f"cable:{name}", theta)))
+
+
+def test_winch_drum_rate_and_zero_are_the_geometry(leg):
+    # r_j: the cable paid out per motor radian, the helix's arc length times kappa
+    # (PAPER_NOTES item 1); rho0_j: the cable's length at the home posture, where q = 0.
     w = leg.winch
-    np.testing.assert_allclose(leg.cable_lengths(leg.home), w.rho0, atol=1e-14)
-    np.testing.assert_allclose(w.angles(w.rho0), 0.0, atol=1e-14)
-    q = rng.uniform(-5, 5, leg.n_cables)
-    np.testing.assert_allclose(w.angles(w.paid_out(q)), q, atol=1e-12)
-    drho = rng.uniform(-1, 1, leg.n_cables)
-    np.testing.assert_allclose(w.rates(drho) * w.r, drho, atol=1e-15)
-    np.testing.assert_allclose(w.accelerations(drho) * w.r, drho, atol=1e-15)
+    for j, cab in enumerate(leg.config.cables):
+        d = cab.winch
+        assert w.r[j] == pytest.approx(
+            d.ratio * helix_length_per_radian(d.drum_radius, d.pitch), rel=1e-8)
+        assert w.rho0[j] == pytest.approx(cable_distance(leg, j, leg.home), abs=1e-12)
+    # the motors can hold every cable at t_max through the drum (PAPER_NOTES item 7)
     assert np.all(leg.t_max * w.r <= w.torque_max)
+
+
+def test_winch_angles_pay_out_the_geometric_length(leg, rng):
+    # eq. (7) inverted by eq. (3): the angle of a posture pays out exactly the distance
+    # from the anchor to the attachment point, and its rates and accelerations (eqs. 8,
+    # 9) are the time derivatives of that angle along a joint path (finite differences).
+    w = leg.winch
+    for theta in random_configs(leg, rng, 10):
+        q = w.angles(leg.cable_lengths(theta))
+        paid = w.rho0 + w.r * q                  # a positive q pays cable out (eq. 3)
+        expected = [cable_distance(leg, j, theta) for j in range(leg.n_cables)]
+        np.testing.assert_allclose(paid, expected, atol=1e-12)
+        np.testing.assert_allclose(w.paid_out(q), expected, atol=1e-12)
+        dtheta = rng.uniform(-2.0, 2.0, leg.n_dof)
+        h = 1e-4
+
+        def q_at(s, theta=theta, dtheta=dtheta):
+            return w.angles(leg.cable_lengths(theta + s * dtheta))  # theta(s) = theta + s v
+
+        dq = w.rates(leg.cable_rates(theta, dtheta))
+        np.testing.assert_allclose(dq, (q_at(h) - q_at(-h)) / (2 * h),
+                                   rtol=1e-6, atol=1e-6)
+        ddq = w.accelerations(-leg.jacobian_derivative_times_velocity(theta, dtheta))
+        np.testing.assert_allclose(ddq, (q_at(h) - 2 * q_at(0.0) + q_at(-h)) / h**2,
+                                   rtol=1e-4, atol=1e-3)
 
 
 def test_summary_mentions_every_joint_and_cable(leg):

@@ -11,8 +11,8 @@ import pinocchio as pin
 import pytest
 import yourdfpy
 
-from mbcdr_pin.model.anthropometry import DE_LEVA_1996, REFERENCE_SUBJECTS, leg_parameters
 from mbcdr_pin.exceptions import ConfigError
+from mbcdr_pin.model.anthropometry import DE_LEVA_1996, REFERENCE_SUBJECTS, leg_parameters
 from mbcdr_pin.model.patient import DEFAULT_PATIENT, JOINT_LIMITS_DEG, make_patient_urdf
 
 URDF_DIR = Path(__file__).resolve().parents[1] / "urdf"

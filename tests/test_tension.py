@@ -6,10 +6,19 @@ against an independent QP solver (quadprog), not only for their shapes.
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
+from problems import (
+    N_CABLES,
+    N_JOINTS,
+    SYNTH_T_MAX,
+    SYNTH_T_MIN,
+    feasible_instance,
+    infeasible_instances,
+    leg_tension_instances,
+    random_structure,
+    synthetic_path,
+)
 from scipy.optimize import lsq_linear
 
 from mbcdr_pin.exceptions import ConfigError, ModelError
@@ -21,47 +30,19 @@ from mbcdr_pin.tension import (
     nullspace_interval,
 )
 
-N, M = 3, 4
-T_MIN = np.array([5.0, 4.0, 6.0, 5.0])       # [N], positive: cables only pull
-T_MAX = np.array([70.0, 65.0, 80.0, 70.0])   # [N]
+N, M = N_JOINTS, N_CABLES
+T_MIN, T_MAX = SYNTH_T_MIN, SYNTH_T_MAX       # [N], positive: cables only pull
 #: W of a leg whose null vector is (1, 1, 1, 1): the fourth cable balances the others.
 W_BALANCED = np.array([[1.0, 0.0, 0.0, -1.0],
                        [0.0, 1.0, 0.0, -1.0],
                        [0.0, 0.0, 1.0, -1.0]])
-WALL_TIME_GUARD_S = 0.05    # guards against a hang only; speed is for the benchmark
+#: ProxSuite's iteration caps in the tests: outer iterations, and inner ones per outer one.
+MAX_ITER, MAX_ITER_IN = 20, 10
 
 
 def center(objective: str, t_min: np.ndarray, t_max: np.ndarray) -> np.ndarray:
     """The point c of the objective ½‖T − c‖² [N]."""
     return np.zeros_like(t_min) if objective == "min_norm" else 0.5 * (t_min + t_max)
-
-
-def random_structure(rng: np.random.Generator, n: int = N, m: int = M,
-                     cond_max: float = 10.0) -> np.ndarray:
-    """A random n × m structure matrix [m] with a strictly positive null vector.
-
-    Rows are moment arms of a few centimetres, projected orthogonally to a random
-    positive vector p, so that W p = 0 (force closure), and W is well conditioned.
-    """
-    while True:
-        p = rng.uniform(0.3, 1.5, m)
-        w0 = rng.normal(0.0, 0.05, (n, m))
-        W = w0 - np.outer(w0 @ p, p) / (p @ p)
-        s = np.linalg.svd(W, compute_uv=False)
-        if s[-1] * cond_max > s[0]:
-            return W
-
-
-def feasible_instance(rng: np.random.Generator, t_min=T_MIN, t_max=T_MAX, n: int = N,
-                      m: int = M) -> tuple[np.ndarray, np.ndarray]:
-    """(W, U) with U = W T* for tensions T* strictly inside the box.
-
-    T* is drawn from a Beta(0.5, 0.5) law, often near a bound, so that the solutions of
-    both objectives have active bounds.
-    """
-    W = random_structure(rng, n, m)
-    t_star = t_min + (t_max - t_min) * (0.001 + 0.998 * rng.beta(0.5, 0.5, m))
-    return W, W @ t_star
 
 
 def quadprog_tensions(W, U, c, t_min, t_max) -> np.ndarray:
@@ -176,6 +157,31 @@ def test_closed_form_lies_on_the_nullspace_line():
         np.testing.assert_allclose(closed.solve(W, U).T, T_p + lam_star * nu, atol=1e-9)
 
 
+@pytest.fixture(scope="module")
+def leg_instances():
+    """The leg's tension problems along its default gait at 1 kHz (2500 instances)."""
+    return leg_tension_instances()
+
+
+@pytest.mark.parametrize("objective", ["min_norm", "mid_range"])
+def test_leg_gait_instances_agree_with_quadprog(leg_instances, objective):
+    # The problems the controller's feedforward solves (and benchmarks/bench_tension.py
+    # times): warm started along the gait, every instance is feasible and optimal.
+    pytest.importorskip("quadprog")
+    inst = leg_instances
+    assert len(inst) == 2500 and inst.W.shape[1:] == (N, M)
+    c = center(objective, inst.t_min, inst.t_max)
+    solver = TensionSolver(N, M, inst.t_min, inst.t_max, objective=objective,
+                           method="proxsuite")
+    for k, (W, U) in enumerate(inst.pairs()):
+        res = solver.solve(W, U)
+        assert res.feasible, k
+        if k % 10 == 0:
+            ref = quadprog_tensions(W, U, c, inst.t_min, inst.t_max)
+            np.testing.assert_allclose(res.T, ref, atol=1e-6)
+    assert np.abs(inst.U).max() > 1.0                   # gravity alone needs N m
+
+
 @pytest.mark.parametrize(("n", "m"), [(3, 6), (2, 3), (6, 7)])
 def test_other_sizes_agree_with_quadprog(n, m):
     pytest.importorskip("quadprog")
@@ -237,39 +243,19 @@ def test_false_infeasibility_of_proxsuite_is_overruled():
 
 
 # ------------------------------------------------------------------- infeasible cases
-def infeasible_instances():
-    """Seeded infeasible instances: U far too large, and W without force closure."""
-    rng = np.random.default_rng(77)
-    cases = []
-    for _ in range(8):
-        W = random_structure(rng)
-        direction = rng.normal(size=N)
-        cases.append((W, 500.0 * direction / np.linalg.norm(direction)))   # [N·m]
-    # Null vector (−1, 1, 1, 1)/2: mixed signs. T_0 + T_3 = 0 would need a pushing cable.
-    w_mixed = np.array([[1.0, 0.0, 0.0, 1.0],
-                        [0.0, 1.0, 0.0, -1.0],
-                        [0.0, 0.0, 1.0, -1.0]])
-    cases.append((w_mixed, np.array([0.0, 1.0, 2.0])))
-    cases.append((w_mixed, np.array([-3.0, 10.0, -4.0])))
-    for _ in range(4):                          # random W with a mixed-sign null vector
-        p = rng.uniform(0.3, 1.5, M) * np.array([1.0, -1.0, 1.0, 1.0])
-        w0 = rng.normal(0.0, 0.05, (N, M))
-        W = w0 - np.outer(w0 @ p, p) / (p @ p)
-        t_push = np.array([20.0, -20.0, 20.0, 20.0])                # cable 1 pushes
-        cases.append((W, W @ t_push))
-    return cases
-
-
 @pytest.mark.parametrize("method", ["proxsuite", "closed_form"])
 def test_infeasible_instances_return_least_violation(method):
-    solver = TensionSolver(N, M, T_MIN, T_MAX, method=method)
+    # The solve ends with a decision: ProxSuite's work is capped (res.iterations counts
+    # its inner iterations) and an exact method returns the status. How long that takes
+    # is measured by benchmarks/bench_tension.py (infeasible_detection_us).
+    solver = TensionSolver(N, M, T_MIN, T_MAX, method=method, max_iter=MAX_ITER,
+                           max_iter_in=MAX_ITER_IN)
     rng = np.random.default_rng(3)
     for W, U in infeasible_instances():
         solver.solve(*feasible_instance(rng))           # a warm start to break, each time
-        t0 = time.perf_counter()
         res = solver.solve(W, U)
-        assert time.perf_counter() - t0 < WALL_TIME_GUARD_S
-        assert 0.0 < res.solve_time_s < WALL_TIME_GUARD_S
+        assert res.iterations <= MAX_ITER * MAX_ITER_IN
+        assert res.solver == ("fallback" if method == "proxsuite" else "closed_form")
         assert res.status == "infeasible" and not res.feasible
         assert np.all(res.T >= T_MIN - 1e-9) and np.all(res.T <= T_MAX + 1e-9)
         assert res.margin >= 0.0
@@ -333,21 +319,6 @@ def test_closest_admissible_of_feasible_instance_solves_w_t_eq_u():
 
 
 # ----------------------------------------------------------------------- warm start
-def smooth_path(n_steps: int = 300, seed: int = 21):
-    """(W(t), U(t)) along one smooth gait-like cycle, feasible everywhere."""
-    rng = np.random.default_rng(seed)
-    W0 = random_structure(rng)
-    A1 = rng.normal(0.0, 0.004, (N, M))
-    A2 = rng.normal(0.0, 0.004, (N, M))
-    out = []
-    for k in range(n_steps):
-        phase = 2.0 * np.pi * k / n_steps
-        W = W0 + A1 * np.sin(phase) + A2 * np.cos(2.0 * phase)
-        t_star = 30.0 + 15.0 * np.sin(phase + np.arange(M))
-        out.append((W, W @ t_star))
-    return out
-
-
 def test_same_instance_twice_gives_same_answer():
     rng = np.random.default_rng(13)
     solver = TensionSolver(N, M, T_MIN, T_MAX)
@@ -360,7 +331,7 @@ def test_same_instance_twice_gives_same_answer():
 
 
 def test_warm_start_along_a_path_is_continuous_and_matches_cold_solves():
-    path = smooth_path()
+    path = synthetic_path(1000, seed=0, t_min=T_MIN, t_max=T_MAX).pairs()
     warm = TensionSolver(N, M, T_MIN, T_MAX, objective="mid_range")
     closed = TensionSolver(N, M, T_MIN, T_MAX, objective="mid_range", method="closed_form")
     previous = None

@@ -264,13 +264,34 @@ def test_cable_rates_are_exact_derivatives_of_the_lengths(ref):
     np.testing.assert_allclose(r0.ddrho, (rp.drho - rm.drho) / (2 * h), atol=1e-5 * scale2)
 
 
-def test_winch_angles_follow_eqs_7_to_9(leg, ref):
+def test_winch_reference_is_differentiated_exactly(ref):
+    # eqs. (8), (9): dq_d and ddq_d are the time derivatives of q_d (finite differences of
+    # the reference at t +- h), not finite differences of sampled data themselves.
+    h, _, (rm, r0, rp) = ref
+    scale1, scale2 = np.abs(r0.dq).max(), np.abs(r0.ddq).max()
+    assert scale1 > 0.1 and scale2 > 0.1  # the winches do turn
+    np.testing.assert_allclose(r0.dq, (rp.q - rm.q) / (2 * h), atol=1e-6 * scale1)
+    np.testing.assert_allclose(r0.ddq, (rp.q - 2 * r0.q + rm.q) / h**2, atol=1e-4 * scale2)
+    np.testing.assert_allclose(r0.ddq, (rp.dq - rm.dq) / (2 * h), atol=1e-5 * scale2)
+
+
+def test_winch_reference_pays_out_the_anchor_to_attachment_distance(leg, ref):
+    # eqs. (2), (3), (7): at the reference's q_d the winch has paid out rho0 + r q_d, which
+    # must be the distance from the anchor A_j (the cable file's point, relative to its
+    # frame at home) to the attachment frame's world position B_j(theta_d).
     _, _, (_, r0, _) = ref
     w = leg.winch
-    np.testing.assert_allclose(r0.q, (r0.rho - w.rho0) / w.r, atol=1e-12)  # eq. (7)
-    np.testing.assert_allclose(r0.dq, r0.drho / w.r, atol=1e-12)  # eq. (8)
-    np.testing.assert_allclose(r0.ddq, r0.ddrho / w.r, atol=1e-9)  # eq. (9)
-    np.testing.assert_allclose(w.paid_out(r0.q), r0.rho, atol=1e-12)  # eq. (3) inverts (7)
+    anchors = []
+    for cab in leg.config.cables:
+        spec = cab.anchor
+        origin = np.zeros(3) if spec.relative_to is None else \
+            leg.frame_position(spec.relative_to, leg.home)
+        anchors.append(origin + np.asarray(spec.point, float))
+    for k in (0, 5, 17, 31, 39):
+        for j, name in enumerate(leg.cable_names):
+            B = leg.frame_position(f"cable:{name}", r0.theta[k])
+            assert w.rho0[j] + w.r[j] * r0.q[k, j] == pytest.approx(
+                float(np.linalg.norm(anchors[j] - B)), abs=1e-12)
 
 
 def test_reference_dynamics_structure_matrix_and_foot(leg, gait, ref):

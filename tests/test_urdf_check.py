@@ -13,7 +13,6 @@ from conftest import ROOT
 from lxml import etree
 
 from mbcdr_pin.exceptions import ConfigError
-
 from mbcdr_pin.model import urdf_check
 
 load_urdf_model = urdf_check.load_urdf_model

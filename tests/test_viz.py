@@ -23,6 +23,7 @@ import mbcdr_pin.viz.scene as scene_mod  # noqa: E402
 from mbcdr_pin.exceptions import MbcdrError, ResultError  # noqa: E402
 from mbcdr_pin.viz import plots  # noqa: E402
 from mbcdr_pin.viz.live import LiveViewer, ViewerError  # noqa: E402
+from mbcdr_pin.viz.plots import FIGURE_NAMES, downsample_minmax, write_figures  # noqa: E402
 from mbcdr_pin.viz.scene import (  # noqa: E402
     BLUE,
     GREY,
@@ -36,7 +37,6 @@ from mbcdr_pin.viz.static_html import (  # noqa: E402
     animation_summary,
     write_playback_html,
 )
-from mbcdr_pin.viz.plots import FIGURE_NAMES, downsample_minmax, write_figures  # noqa: E402
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
@@ -48,14 +48,11 @@ def result10(leg):
 
 
 @pytest.fixture(scope="module")
-def html10(result10, leg, tmp_path_factory) -> tuple[Path, str, float]:
-    import time
-
+def html10(result10, leg, tmp_path_factory) -> tuple[Path, str]:
+    """The playback of result10 (its write time is benchmarks/bench_playback.py's)."""
     path = tmp_path_factory.mktemp("playback") / "playback.html"
-    t0 = time.perf_counter()
     write_playback_html(result10, path, fps=50, robot=leg)
-    seconds = time.perf_counter() - t0
-    return path, path.read_text(encoding="utf-8"), seconds
+    return path, path.read_text(encoding="utf-8")
 
 
 # ----------------------------------------------------------------------------- colours
@@ -188,7 +185,7 @@ ALLOWED_URLS = {"http://www.w3.org/1999/xhtml"}  # XML namespace names, never fe
 
 
 def test_html_is_self_contained(html10):
-    path, html, _ = html10
+    path, html = html10
     viewer_js = (Path(scene_mod.meshcat.__file__).parent / "viewer" / "dist" / "main.min.js")
     js = viewer_js.read_text(encoding="utf-8")
     assert js[:2000] in html and js[-2000:] in html  # meshcat's viewer inlined, whole
@@ -201,11 +198,10 @@ def test_html_is_self_contained(html10):
     assert "ws://" not in html.split("</script>")[-2]  # our own script connects nowhere
 
 
-def test_html_size_time_and_frames(html10, result10):
-    path, html, seconds = html10
+def test_html_size_and_frames(html10, result10):
+    path, html = html10
     size_mb = path.stat().st_size / 1e6
     assert size_mb < 10.0, f"{size_mb:.2f} MB"
-    assert seconds < 10.0, f"{seconds:.2f} s"
     summary = animation_summary(html)
     assert summary["fps"] == 50
     assert summary["options"]["play"] is True

@@ -14,9 +14,8 @@ import pytest
 import yaml
 from conftest import ROOT
 
-from mbcdr_pin.exceptions import ConfigError
-
 from mbcdr_pin.config import yamlio
+from mbcdr_pin.exceptions import ConfigError
 
 load_yaml = yamlio.load_yaml
 loads_yaml = yamlio.loads_yaml
