@@ -1,4 +1,4 @@
-"""Tensionability check and the shipped layout (issue 3, sections 3 and 4)."""
+"""Tensionability check and the shipped layout (sections 3 and 4 of the paper)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The command line: outputs, exit statuses, one-line errors (DESIGN.md, issues 4-6)."""
+"""The command line: outputs, exit statuses, one-line errors (README, "Exit status")."""
 
 from __future__ import annotations
 

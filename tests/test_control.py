@@ -108,7 +108,7 @@ def test_reaching_time_and_lyapunov_decrease():
 
 
 # --------------------------------------------------------------------------------------
-# PAPER_NOTES items 5, 6: the printed signs diverge, the corrected law converges
+# docs/paper_corrections.md, items 5 and 6: the printed signs diverge, the corrected law converges
 # --------------------------------------------------------------------------------------
 def run_law(robot, ref, law, duration=0.5):
     ctrl = SlidingModeController(robot, ref, law=law)
@@ -284,8 +284,9 @@ def test_smc_sign_switching_reaches_in_finite_time_and_chatters_by_one_tick():
 
 @pytest.mark.parametrize("switching", ["sat", "sign"])
 def test_printed_reaching_law_drives_s_away(switching):
-    # PAPER_NOTES item 6: the printed signs give s' = 2 lam e' + K sw(s) + beta s. From a
-    # small error inside the layer, V = s^2 / 2 grows every tick.
+    # docs/paper_corrections.md, item 6: the printed signs give
+    # s' = 2 lam e' + K sw(s) + beta s. From a small error inside the layer, V = s^2 / 2
+    # grows every tick.
     robot = pendulum2(viscous=F_V)
     ref = held_reference(robot, 1001)
     g = SMCGains.uniform(2, **SMC)
@@ -519,3 +520,24 @@ def test_controller_rejects_gains_of_the_wrong_size(stiff):
     with pytest.raises(ConfigError) as ei:
         PDController(robot, ref, PDGains(np.ones(3), np.ones(3)))
     assert ei.value.key == "controller.kp"
+
+
+def test_gains_are_sized_by_the_cables_not_the_joints(leg):
+    # docs/paper_corrections.md, item 4: q_d and lambda live in winch space (size m), not
+    # in joint space (size n): on the leg (n = 3, m = 4) n gains are refused, m accepted
+    from mbcdr_pin.plan.gait import gait_trajectory
+    from mbcdr_pin.plan.reference import build_reference
+
+    n, m = leg.n_dof, leg.n_cables
+    assert (n, m) == (3, 4)
+    ref = build_reference(leg, gait_trajectory(leg), np.arange(5) * 1e-3)
+    with pytest.raises(ConfigError) as ei:
+        SlidingModeController(leg, ref, default_smc_gains(n))
+    assert ei.value.key == "controller.lambda"
+    with pytest.raises(ConfigError):
+        PDController(leg, ref, default_pd_gains(np.full(n, 5e-4)))
+    ctrl = SlidingModeController(leg, ref, default_smc_gains(m))
+    assert ctrl.s.shape == (m,) and ctrl.q_d.shape == (m,)
+    with pytest.raises(ConfigError) as ei:  # the cable file: one per winch, not per joint
+        parse_controller(Reader("cables.yaml"), {"lambda": [40.0] * n}, m)
+    assert ei.value.key == "controller.lambda"

@@ -1,4 +1,4 @@
-"""Any human URDF reduced to its leg: example-robot-data's full-body human (issue 6)."""
+"""Any human URDF reduced to its leg: example-robot-data's full-body human."""
 
 from __future__ import annotations
 

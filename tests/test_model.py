@@ -1,4 +1,4 @@
-"""CableRobot against analytic pendulums and finite differences (issue 2)."""
+"""CableRobot against analytic pendulums and finite differences."""
 
 from __future__ import annotations
 
@@ -149,8 +149,9 @@ def test_power_balance(leg, rng):
 
 
 def test_structure_matrix_is_the_transposed_jacobian(leg, rng):
-    """PAPER_NOTES item 3 (eq. 20 reads J_c T = U): U = J_c^T T = W T, checked against
-    Pinocchio's RNEA with the cable forces T_j u_j applied at B_j as external forces."""
+    """docs/paper_corrections.md, item 3 (eq. 20 reads J_c T = U): U = J_c^T T = W T,
+    checked against Pinocchio's RNEA with the cable forces T_j u_j applied at B_j as
+    external forces."""
     import pinocchio as pin
 
     model, data = leg.model, leg.data
@@ -209,7 +210,8 @@ def helix_length_per_radian(e: float, p: float, turns: int = 10,
 
 
 def test_drum_rate_matches_sampled_helix():
-    # PAPER_NOTES item 1: r = kappa sqrt(e^2 + (p / 2 pi)^2), not sqrt(e^2 + p^2 / 2 pi).
+    # docs/paper_corrections.md, item 1: r = kappa sqrt(e^2 + (p / 2 pi)^2), not
+    # sqrt(e^2 + p^2 / 2 pi).
     e, p, kappa = 0.025, 0.003, 0.5
     length_per_rad = helix_length_per_radian(e, p)
     assert drum_rate(e, p, kappa) == pytest.approx(kappa * length_per_rad, rel=1e-8)
@@ -235,14 +237,15 @@ def cable_distance(robot, j: int, theta: np.ndarray) -> float:
 
 def test_winch_drum_rate_and_zero_are_the_geometry(leg):
     # r_j: the cable paid out per motor radian, the helix's arc length times kappa
-    # (PAPER_NOTES item 1); rho0_j: the cable's length at the home posture, where q = 0.
+    # (docs/paper_corrections.md, item 1); rho0_j: the cable's length at the home posture,
+    # where q = 0.
     w = leg.winch
     for j, cab in enumerate(leg.config.cables):
         d = cab.winch
         assert w.r[j] == pytest.approx(
             d.ratio * helix_length_per_radian(d.drum_radius, d.pitch), rel=1e-8)
         assert w.rho0[j] == pytest.approx(cable_distance(leg, j, leg.home), abs=1e-12)
-    # the motors can hold every cable at t_max through the drum (PAPER_NOTES item 7)
+    # the motors can hold every cable at t_max through the drum (docs/paper_corrections.md, item 7)
     assert np.all(leg.t_max * w.r <= w.torque_max)
 
 

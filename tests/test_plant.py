@@ -203,8 +203,8 @@ def test_leg_dynamics_is_eq18(pend):
 
 
 def test_winch_is_second_order_eq18(pend):
-    """PAPER_NOTES item 2: eq. (18) reads I_m q' where eq. (10) has I_m q''. The winch is a
-    double integrator: with slack cables and no friction, a constant torque gives
+    """docs/paper_corrections.md, item 2: eq. (18) reads I_m q' where eq. (10) has I_m q''.
+    The winch is a double integrator: with slack cables and no friction, a constant torque gives
     q(t) = q0 + tau t^2 / (2 I_m) (a first-order I_m q' = tau would give q0 + tau t / I_m).
     """
     p = Plant(pend, damping=0.0, coulomb=0.0, viscous=0.0)
