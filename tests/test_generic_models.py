@@ -18,7 +18,7 @@ import math
 import numpy as np
 import pytest
 import yaml
-from conftest import ROOT
+from problems import MODELS, generic_robot
 
 from mbcdr_pin import CableRobot
 from mbcdr_pin.cli import main
@@ -33,7 +33,6 @@ from mbcdr_pin.sim.options import merge_options
 from mbcdr_pin.sim.plant import Plant
 from mbcdr_pin.sim.scenarios import make_controller, run_scenario
 
-MODELS = ROOT / "tests" / "models"
 WITH_EXPECTATIONS = ("pendulum_3c", "arm2_6c", "prismatic_revolute", "leg4_abduction",
                      "arm_yup", "arm5_locked3")
 ALL = (*WITH_EXPECTATIONS, "planar_2r")
@@ -41,7 +40,7 @@ TABLE: dict[str, dict] = {}
 
 
 def robot(name: str) -> CableRobot:
-    return CableRobot.from_files(None, MODELS / f"{name}.yaml")
+    return generic_robot(name)
 
 
 def run_cli(capsys, *args: str) -> tuple[int, str, str]:
