@@ -2,10 +2,10 @@
 
 Generates a URDF per patient (de Leva 1996), checks tensionability along the cable file's
 task (the shipped leg's is the gait) and runs the closed loop (the ``convergence``
-scenario, one task period), in parallel over the local cores. Writes ``out/sweep.csv``
+scenario, one task period), in parallel over the local cores. Writes ``out-sweep/sweep.csv``
 (the same as ``mbcdr sweep``), row by row as each patient finishes.
 
-    python demos/patient_sweep.py [--jobs 2] [--out out] [--heights 1.5,1.95] \
+    python demos/patient_sweep.py [--jobs 2] [--out out-sweep] [--heights 1.5,1.95] \
         [--masses 45,110] [--sexes female,male]
 """
 
@@ -33,7 +33,7 @@ def _floats(text: str) -> list[float]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--jobs", type=int, default=None, help="parallel workers")
-    ap.add_argument("--out", default="out", help="output directory")
+    ap.add_argument("--out", default="out-sweep", help="output directory")
     ap.add_argument("--heights", type=_floats, default=list(DEFAULT_HEIGHTS),
                     help="patient heights [m], comma-separated (default: "
                     f"{','.join(f'{h:g}' for h in DEFAULT_HEIGHTS)})")

@@ -92,6 +92,11 @@ def _floats(text: str) -> list[float]:
 
 
 # --------------------------------------------------------------------------------------
+def _progress(args: argparse.Namespace) -> bool:
+    """A progress bar only for a person at a terminal (never in a log or a pipe)."""
+    return not args.quiet and sys.stderr.isatty()
+
+
 def _load_robot(args: argparse.Namespace) -> Any:
     from .config.resources import default_cables
     from .model.robot import CableRobot
@@ -177,7 +182,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     options = merge_options(robot, args.scenario, {
         "controller": args.controller, "compare": args.compare or None,
         "duration": args.duration, "switching": args.switching, "force": args.force or None,
-        "progress": not args.quiet, "gains": gains})
+        "progress": _progress(args), "gains": gains})
     pre = preflight(robot, options, task)
     if pre.refusals:
         raise RefusedError("; ".join(pre.refusals))
@@ -196,14 +201,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
         compare = run_scenario(robot, options, task=task, controller=other) \
             if options.compare else None
     columns = []
-    failures: list[str] = list(pre.forced)
+    failures: list[str] = []
     flat: dict[str, Any] = {}
     for i, r in enumerate(runs):
         target = out.path if len(runs) == 1 else out.path / r.label
         pairs = [(options.controller, r)] + ([(other, compare[i])] if compare else [])
         for name, run in pairs:
             summary = summarize(run.result)
-            summary["checks_failed"] = failed_checks(summary, run.checks)
+            summary["checks_failed"] = [*pre.forced, *failed_checks(summary, run.checks)]
             where = target if name == options.controller else target / name
             label = f"{name} {r.label}" if len(runs) > 1 else name
             failures += [f"{label}: {f}" for f in summary["checks_failed"]]
@@ -331,7 +336,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
               f"{len(todo)} to run")
     try:
         sweep(todo, cables=args.cables, duration=args.duration, jobs=args.jobs,
-              progress=not args.quiet, on_row=csv_file.append)
+              progress=_progress(args), on_row=csv_file.append)
     except KeyboardInterrupt:
         csv_file.close()
         raise
@@ -403,7 +408,8 @@ def build_parser() -> argparse.ArgumentParser:
                      "earlier run's files there are replaced")
     run.add_argument("--no-playback", action="store_true", help="skip out/playback.html")
     run.add_argument("--no-figures", action="store_true", help="skip out/figures/*.png")
-    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument("--quiet", action="store_true",
+                     help="no progress bar (there is none when stderr is not a terminal)")
     run.set_defaults(func=_cmd_run)
 
     chk = command("check", "tensionability along the task; exit 0 if feasible, 1 if not, 2 "
@@ -430,7 +436,7 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--once", action="store_true", help="play once instead of looping")
     view.set_defaults(func=_cmd_view)
 
-    sw = command("sweep", "closed loop over a grid of patients, writes out/sweep.csv",
+    sw = command("sweep", "closed loop over a grid of patients, writes out-sweep/sweep.csv",
                  description="For each patient of the grid: a patient URDF, the "
                  "tensionability check along the task, and the convergence scenario for "
                  "one task period, in parallel; one CSV row each (feasible, worst margin, "
@@ -448,9 +454,11 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--jobs", type=_integer(1, 1024),
                     help="parallel workers, 1-1024 (default: the CPU count)")
     sw.add_argument("--resume", action="store_true",
-                    help="keep the rows already in out/sweep.csv and run only the others")
-    sw.add_argument("--out", default="out", help="output directory (default: out)")
-    sw.add_argument("--quiet", action="store_true", help="no progress bar")
+                    help="keep the rows already in OUT/sweep.csv and run only the others")
+    sw.add_argument("--out", default="out-sweep", help="output directory (default: out-sweep; "
+                    "not the run's out/, which holds one run only)")
+    sw.add_argument("--quiet", action="store_true",
+                    help="no progress bar (there is none when stderr is not a terminal)")
     sw.set_defaults(func=_cmd_sweep)
     return p
 

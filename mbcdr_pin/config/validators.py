@@ -102,8 +102,8 @@ def per_item(value: Any, m: int, key: str, *, file: Path | str | None = None,
     """One number for all m items, or a list of m numbers: > 0 (or >= 0) and finite."""
     if isinstance(value, Sequence) and not isinstance(value, str):
         if len(value) != m:
-            raise ConfigError(f"expected one number or {m} numbers (one per winch), got "
-                              f"{len(value)}", file=file, key=key, value=value)
+            raise ConfigError(f"expected one number or {m} numbers (one per winch)",
+                              file=file, key=key, value=value)
         items = [(f"{key}[{i}]", v) for i, v in enumerate(value)]
     else:
         items = [(key, value)]

@@ -84,7 +84,9 @@ class CableRobot:
                                   file=file, key=f"joints[{i}]", value=name)
             jid = full.getJointId(name)
             if full.joints[jid].nq != 1 or full.joints[jid].nv != 1:
-                raise ConfigError("only 1-DOF joints (revolute, prismatic) can be driven",
+                kind = full.joints[jid].shortname().replace("JointModel", "")
+                raise ConfigError(f"{config.robot} makes it a {kind} joint: only revolute and "
+                                  "prismatic joints (one coordinate, with limits) can be driven",
                                   file=file, key=f"joints[{i}]", value=name)
             controlled.append(jid)
         kinds = tuple("prismatic" if "Prismatic" in full.joints[j].shortname()

@@ -60,6 +60,7 @@ _SHOWN = 80  # longest excerpt of a value in a message [characters]
 _STDERR_SHOWN = 160  # longest excerpt of urdfdom's message [characters]
 
 logger = logging.getLogger(__name__)
+logger.addHandler(logging.NullHandler())  # a library: the application decides
 
 
 # --------------------------------------------------------------------------------------

@@ -3,9 +3,10 @@
 Policy (``mbcdr run --out DIR``):
 
 * DIR is created if needed. If it holds an earlier run (its ``manifest.json``), the
-  files that manifest lists are removed first, so that no stale figure or playback is
-  left beside the new result. Files that mbcdr did not write are never removed: a
-  folder that holds such files (and no manifest) is refused, with status 2.
+  files that manifest lists are removed first, and the folders they leave empty, so
+  that no stale figure or playback is left beside the new result. Files that mbcdr did
+  not write are never removed: a folder that holds any such file is refused, with
+  status 2.
 * Every file is written to a temporary name in its folder and renamed into place.
 * ``manifest.json`` is written last; it lists every file of the run (relative paths,
   sizes) and the package version. A folder without it is an interrupted run.
@@ -45,23 +46,30 @@ class OutputDir:
             raise RefusedError(f"--out {out} is a file, not a folder")
         out.mkdir(parents=True, exist_ok=True)
         manifest = out / MANIFEST
-        stale: list[Path] = []
         if manifest.is_file():
             try:
                 listed = json.loads(manifest.read_text(encoding="utf-8")).get("files", [])
-                stale = [out / str(f["path"]) for f in listed if isinstance(f, Mapping)]
+                stale = {(out / str(f["path"])).resolve() for f in listed
+                         if isinstance(f, Mapping) and "path" in f}
             except (ValueError, AttributeError, TypeError):
-                stale = []
-            stale.append(manifest)
+                stale = set()
+            stale.add(manifest.resolve())
+            mine = stale
         else:
-            foreign = [p.name for p in out.iterdir() if p.name not in _LEGACY
-                       and not p.name.startswith(".")]
-            if foreign:
-                raise RefusedError(f"--out {out} holds files that mbcdr did not write (e.g. "
-                                   f"{sorted(foreign)[0]}); choose an empty or new folder")
-            stale = [out / name for name in _LEGACY]
-        for p in stale:
+            mine = set()
+            for name in _LEGACY:
+                p = out / name
+                mine |= {p.resolve()} | ({q.resolve() for q in p.rglob("*")} if p.is_dir()
+                                         else set())
+        foreign = sorted(str(p.relative_to(out)) for p in out.rglob("*")
+                         if p.is_file() and p.resolve() not in mine
+                         and not any(part.startswith(".") for part in p.relative_to(out).parts))
+        if foreign:
+            raise RefusedError(f"--out {out} holds files that mbcdr did not write (e.g. "
+                               f"{foreign[0]}); choose an empty or new folder")
+        for p in sorted(mine, key=lambda q: len(q.parts), reverse=True):
             _remove(p, out)
+        _prune_empty(out)
         return self
 
     def add(self, paths: Path | Iterable[Path]) -> None:
@@ -80,6 +88,16 @@ class OutputDir:
             rows.append({"path": str(rp.relative_to(out)), "bytes": rp.stat().st_size})
         body = {"mbcdr_pin": __version__, "files": rows, **(extra or {})}
         return atomic_write_text(self.path / MANIFEST, json.dumps(body, indent=1) + "\n")
+
+
+def _prune_empty(root: Path) -> None:
+    """Remove the empty folders under ``root`` (left by the previous run's files)."""
+    for d in sorted((p for p in root.rglob("*") if p.is_dir() and not p.is_symlink()),
+                    key=lambda q: len(q.parts), reverse=True):
+        try:
+            d.rmdir()  # only succeeds when empty
+        except OSError:
+            pass
 
 
 def _remove(p: Path, root: Path) -> None:

@@ -169,13 +169,21 @@ def merge_options(robot: CableRobot, scenario: Scenario | str = "nominal",
     if sources.get("stretch_compensation") == "cli":
         rd.boolean(values["stretch_compensation"], "--stretch-compensation")
 
-    # gains: YAML first, then the command line over it
+    # gains: YAML first, then the command line over it; a gain of the controller that does
+    # not run is refused (it would be silently ignored), unless both run (compare)
     m = robot.n_cables
+    chosen = values.get("controller", "smc")
     gains: dict[str, np.ndarray] = dict(yc.gains)
+    if not values.get("compare", False):
+        for k in gains:
+            if k not in sections.GAINS[chosen]:
+                raise ConfigError(f"is a gain of the other controller; this run uses "
+                                  f"{chosen} (set controller.type, or run with --compare)",
+                                  file=cfg.file, key=f"controller.{k}",
+                                  value=np.asarray(gains[k]).tolist())
     cli_gains = cli.get("gains") or {}
     if not isinstance(cli_gains, Mapping):
         raise ConfigError("expected a mapping of gains", key="gains", value=cli_gains)
-    chosen = values.get("controller", "smc")
     for k, v in cli_gains.items():
         owner = next((c for c, table in sections.GAINS.items() if k in table), None)
         if owner is None:

@@ -23,6 +23,7 @@ import numpy as np
 
 from ..analysis.stability import PlantStability, plant_stability
 from ..analysis.tensionability import CheckReport, check_reference
+from ..config.sections import DT_PLANT_RANGE
 from ..model.robot import CableRobot
 from ..plan.reference import build_reference
 from ..plan.task import Task
@@ -118,7 +119,11 @@ def preflight(robot: CableRobot, options: RunOptions, task: Task, *,
     notes: list[str] = []
     if not stab.ok:
         step = stab.divisor_step(options.dt_control)
-        if "dt_plant" not in options.sources and step is not None:
+        if step is not None and step < DT_PLANT_RANGE[0]:
+            refusals.append(f"{stab.message(options.dt_control)}; that is below the smallest "
+                            f"plant step supported, {DT_PLANT_RANGE[0]:g} s: check the cable "
+                            "stiffness and damping and the link masses")
+        elif "dt_plant" not in options.sources and step is not None:
             notes.append(f"the default plant step {options.dt_plant:g} s is not stable on this "
                          f"model (largest stable step {stab.h_stable:.3g} s): using "
                          f"dt_plant = {step:.3g} s")
@@ -139,6 +144,9 @@ def preflight(robot: CableRobot, options: RunOptions, task: Task, *,
                    "samples feasible" + (f", {s['interference_samples']} with cable-limb "
                                          "interference" if s["interference_samples"] else "")
                    + (f", anchors below the floor: {', '.join(report.below_floor)}"
-                      if report.below_floor else "") + "); see mbcdr check, or add --force")
-            (forced if options.force else refusals).append(why)
+                      if report.below_floor else "") + ")")
+            if options.force:
+                forced.append(why + " (run anyway: --force)")
+            else:
+                refusals.append(why + "; see mbcdr check, or add --force")
     return Preflight(report, stab, memory, seconds, refusals, forced, options, notes)

@@ -80,9 +80,9 @@ class SerialExecutor(Executor):
         fut: Future = Future()
         try:
             fut.set_result(fn(*args, **kwargs))
-        except BaseException as exc:  # handed to the caller through the future
+        except Exception as exc:  # handed to the caller through the future
             fut.set_exception(exc)
-        return fut
+        return fut                # (KeyboardInterrupt and SystemExit propagate at once)
 
 
 def run_patient(patient: Patient, cables: str | None = None,
@@ -235,8 +235,9 @@ def sweep(patients: Iterable[Patient], *, cables: str | None = None,
     own = executor is None
     if executor is None:
         workers = jobs or os.cpu_count() or 1
-        executor = SerialExecutor() if workers == 1 or len(patients) <= 1 else \
-            ProcessPoolExecutor(min(workers, len(patients)))
+        if workers == 1 or len(patients) <= 1:
+            return _serial(patients, cables, duration, progress, on_row)
+        executor = ProcessPoolExecutor(min(workers, len(patients)))
     pool: Executor = executor
     rows: list[dict[str, Any] | None] = [None] * len(patients)
     try:
@@ -256,6 +257,25 @@ def sweep(patients: Iterable[Patient], *, cables: str | None = None,
         if own:
             pool.shutdown(wait=True, cancel_futures=True)
     return [r for r in rows if r is not None]
+
+
+def _serial(patients: Sequence[Patient], cables: str | None, duration: float | None,
+            progress: bool, on_row: Callable[[dict[str, Any]], None] | None
+            ) -> list[dict[str, Any]]:
+    """The sweep in this process, one patient after the other (each row handed on as
+    soon as it is done; Ctrl-C stops between or inside patients)."""
+    rows = []
+    items: Iterable[Patient] = patients
+    if progress:
+        from tqdm import tqdm
+
+        items = tqdm(patients, desc="sweep", unit="patient")
+    for p in items:
+        row = run_patient(p, cables, duration)
+        rows.append(row)
+        if on_row is not None:
+            on_row(row)
+    return rows
 
 
 def summarize_rows(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
