@@ -1,0 +1,7 @@
+"""``python -m mbcdr_pin.cli``: the ``mbcdr`` command."""
+
+import sys
+
+from . import main
+
+sys.exit(main())

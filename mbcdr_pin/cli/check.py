@@ -1,0 +1,65 @@
+"""``mbcdr check``: tensionability along the task (exit 0 feasible, 1 not, 2 bad input)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from ..exceptions import ConfigError
+from .common import (
+    CheckFailed,
+    Command,
+    add_robot_args,
+    load_robot,
+    number,
+    resolve_task,
+)
+
+#: ``mbcdr check`` evaluates at most this many samples.
+MAX_CHECK_SAMPLES = 100_000
+
+
+def register(command: Command) -> None:
+    """Add the command's parser."""
+    chk = command("check", "tensionability along the task; exit 0 if feasible, 1 if not, 2 "
+                  "on bad input")
+    add_robot_args(chk)
+    chk.add_argument("--dt", type=number(1e-4, 10.0, unit="s"), default=0.01,
+                     help="sample step [s], in [1e-4, 10] (default 0.01)")
+    chk.add_argument("--json", help="write every sample to this JSON file")
+    chk.set_defaults(func=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from ..analysis.tensionability import check_reference
+    from ..plan.reference import build_reference
+
+    robot = load_robot(args)
+    task = resolve_task(robot, args)
+    span = task.span
+    samples = int(math.ceil(span / args.dt)) if span > 0 else 1
+    if samples > MAX_CHECK_SAMPLES:
+        raise ConfigError(f"{samples} samples over {span:g} s; at most {MAX_CHECK_SAMPLES} "
+                          f"(use --dt >= {span / MAX_CHECK_SAMPLES:.3g} s)", key="--dt",
+                          value=args.dt)
+    t = np.arange(samples) * args.dt
+    report = check_reference(robot, build_reference(robot, task.trajectory, t))
+    print(f"robot:  {robot.urdf_path}")
+    print(f"cables: {robot.config.file}")
+    print(f"task:   {task.kind} ({task.source})")
+    print(report.table())
+    if args.json:
+        path = report.to_json(args.json)
+        print(f"wrote {path}")
+    if not report.ok:
+        s = report.summary()
+        raise CheckFailed(f"not tensionable: {s['feasible_samples']}/{s['samples']} samples "
+                          f"feasible, worst margin {s['worst_margin_n']:.2f} N at t = "
+                          f"{s['worst_t_s']:.3f} s" +
+                          (f", cable-limb interference in {s['interference_samples']} samples"
+                           if s["interference_samples"] else "") +
+                          (f", anchors below the floor: {', '.join(report.below_floor)}"
+                           if report.below_floor else ""))
+    return 0

@@ -1,0 +1,153 @@
+"""Shared pieces of the command line: argument types, the robot and task, the table."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from collections.abc import Callable, Sequence
+from typing import Any
+
+EXIT_STATUS = """exit status:
+  0    done, and every check passed
+  1    done and outputs written, but the result fails a check (check: not
+       tensionable; run: diverged, slack or infeasible ticks beyond what the scenario
+       allows, a tension above t_max, or no convergence where the scenario needs it)
+  2    bad input or a refused request, decided before the work starts
+  3    an internal error (a bug): please report it
+  130  interrupted
+A non-zero status prints one line naming the cause."""
+
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that prints one line and exits with status 2 on bad arguments."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+
+class CheckFailed(Exception):
+    """The work was done and written, but the result fails a check (exit status 1)."""
+
+
+
+Command = Callable[..., argparse.ArgumentParser]
+
+
+def add_robot_args(sp: argparse.ArgumentParser) -> None:
+    """--urdf, --cables and --trajectory, shared by the commands that load a robot."""
+    sp.add_argument("--urdf", help="URDF of the robot (default: the cables file's robot:)")
+    sp.add_argument("--cables", help="cable layout YAML (default: the shipped cables.yaml)")
+    sp.add_argument("--trajectory", help="the motion, overriding the cable file's task: a "
+                    "joint CSV (t [s], then one column per driven joint [rad or m]) or a "
+                    "task CSV (t,x,z,pitch of the end effector); its times are rebased "
+                    "to start at 0 (default: the cable file's task:, else the excursion)")
+
+
+def number(lo: float | None = None, hi: float | None = None, *, open_lo: bool = False,
+            unit: str = "") -> Callable[[str], float]:
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, got {text[:40]!r}") from None
+        u = f" {unit}" if unit else ""
+        if not math.isfinite(v):
+            raise argparse.ArgumentTypeError(f"expected a finite number, got {text[:40]!r}")
+        if lo is not None and (v <= lo if open_lo else v < lo):
+            raise argparse.ArgumentTypeError(f"must be {'>' if open_lo else '>='} {lo:g}{u}, "
+                                             f"got {text[:40]}")
+        if hi is not None and v > hi:
+            raise argparse.ArgumentTypeError(f"must be <= {hi:g}{u}, got {text[:40]}")
+        return v
+    return parse
+
+
+def integer(lo: int, hi: int) -> Callable[[str], int]:
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text[:40]!r}") \
+                from None
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"must be within [{lo}, {hi}], got {v}")
+        return v
+    return parse
+
+
+def floats(text: str) -> list[float]:
+    """Comma-separated finite numbers, at least one."""
+    vals = []
+    for part in text.split(","):
+        if not part.strip():
+            raise argparse.ArgumentTypeError(f"expected comma-separated numbers with no empty "
+                                             f"item, got {text[:40]!r}")
+        vals.append(number()(part.strip()))
+    return vals
+
+
+def progress(args: argparse.Namespace) -> bool:
+    """A progress bar only for a person at a terminal (never in a log or a pipe)."""
+    return not args.quiet and sys.stderr.isatty()
+
+
+def load_robot(args: argparse.Namespace) -> Any:
+    from ..config.resources import default_cables
+    from ..model.robot import CableRobot
+
+    return CableRobot.from_files(args.urdf, args.cables or default_cables())
+
+
+def resolve_task(robot: Any, args: argparse.Namespace) -> Any:
+    from ..plan.task import task_trajectory
+
+    task = task_trajectory(robot, args.trajectory)
+    for note in task.notes:
+        print(f"note: {note}")
+    return task
+
+
+_SUMMARY_ROWS = (
+    ("convergence_time_s", "convergence time (winch)", "s", "{:.4f}"),
+    ("convergence_time_joint_s", "convergence time (joint)", "s", "{:.4f}"),
+    ("rms_error_q_rad", "RMS winch error (after conv.)", "rad", "{:.2e}"),
+    ("rms_error_theta_rad", "RMS joint error (after conv.)", "rad", "{:.2e}"),
+    ("max_error_theta_rad", "max joint error (after conv.)", "rad", "{:.2e}"),
+    ("ee_rms_error_m", "RMS end-effector error", "m", "{:.2e}"),
+    ("tension_min_n", "min tension", "N", "{:.1f}"),
+    ("tension_max_n", "max tension", "N", "{:.1f}"),
+    ("slack_events", "slack events (T < 1 N)", "ticks", "{}"),
+    ("infeasible_ticks", "infeasible QP ticks", "ticks", "{}"),
+    ("torque_max_nm", "max |torque|", "N m", "{:.2f}"),
+    ("chattering_nm_per_s", "chattering (TV of torque)", "N m/s", "{:.1f}"),
+    ("controller_tick_us_median", "controller tick (median)", "us", "{:.1f}"),
+    ("realtime_factor", "real-time factor", "x", "{:.1f}"),
+    ("diverged", "diverged", "", "{}"),
+)
+
+
+def _fmt(value: object, spec: str) -> str:
+    if value is None:
+        return "-"
+    try:
+        return spec.format(value)
+    except (ValueError, TypeError):
+        return str(value)
+
+
+def summary_table(columns: Sequence[tuple[str, dict]]) -> str:
+    """The run summary as a small table, one column per run."""
+    head = f"{'':32s}" + "".join(f"{label:>16s}" for label, _ in columns)
+    lines = [head]
+    for key, text, unit, spec in _SUMMARY_ROWS:
+        if not any(key in summ for _, summ in columns):
+            continue
+        row = f"{text + (' [' + unit + ']' if unit else ''):32s}"
+        row += "".join(f"{_fmt(summ.get(key), spec):>16s}" for _, summ in columns)
+        lines.append(row)
+    return "\n".join(lines)
+
+

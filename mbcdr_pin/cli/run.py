@@ -1,0 +1,141 @@
+"""``mbcdr run``: the main job, the closed loop of a scenario, with its checks and outputs."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any
+
+from ..exceptions import RefusedError
+from .common import (
+    CheckFailed,
+    Command,
+    add_robot_args,
+    floats,
+    load_robot,
+    number,
+    progress,
+    resolve_task,
+    summary_table,
+)
+
+
+def register(command: Command) -> None:
+    """Add the command's parser."""
+    run = command("run", "the main job: closed loop, writes result, figures, playback and "
+                  "summary to --out")
+    add_robot_args(run)
+    run.add_argument("--scenario", default="nominal",
+                     help="nominal | convergence | mass-mismatch | disturbance | noise "
+                     "(default: nominal)")
+    run.add_argument("--duration", type=number(0.0, 86400.0, open_lo=True, unit="s"),
+                     help="simulated time [s], in (0, 86400] (default: the scenario's)")
+    run.add_argument("--controller", default=None, choices=("smc", "pd"),
+                     help="sliding-mode or the PD baseline (default: the cables file's "
+                     "controller.type, else smc)")
+    run.add_argument("--compare", action="store_true",
+                     help="also run the other controller and plot both")
+    run.add_argument("--switching", choices=("sat", "sign"),
+                     help="SMC switching term: boundary layer sat(s/phi) or sign(s)")
+    for name, what in (("lambda", "SMC sliding-surface slope lambda [1/s]"),
+                       ("K", "SMC switching gain K [rad/s^2]"),
+                       ("beta", "SMC linear reaching gain beta [1/s]"),
+                       ("phi", "SMC boundary-layer width phi [rad/s]"),
+                       ("kp", "PD stiffness kp [N m/rad]"),
+                       ("kd", "PD damping kd [N m s/rad]")):
+        run.add_argument(f"--{name}", type=floats, metavar="V[,V...]",
+                         help=f"{what}: one value, or one per winch (default: the model's "
+                         "rule, see the README)")
+    run.add_argument("--force", action="store_true",
+                     help="run even if the reference is not tensionable (then exit 1)")
+    run.add_argument("--out", default="out", help="output directory (default: out); an "
+                     "earlier run's files there are replaced")
+    run.add_argument("--no-playback", action="store_true", help="skip out/playback.html")
+    run.add_argument("--no-figures", action="store_true", help="skip out/figures/*.png")
+    run.add_argument("--quiet", action="store_true",
+                     help="no progress bar (there is none when stderr is not a terminal)")
+    run.set_defaults(func=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from ..report.metrics import failed_checks, summarize
+    from ..report.outputs import OutputDir, write_outputs
+    from ..sim.options import merge_options
+    from ..sim.preflight import preflight
+    from ..sim.scenarios import run_scenario
+
+    robot = load_robot(args)
+    if not args.no_playback:
+        from ..config.resources import package_dirs
+        from ..model.urdf_check import missing_meshes
+
+        missing = missing_meshes(robot.urdf_path, package_dirs())
+        if missing:
+            raise RefusedError(f"{robot.urdf_path}: mesh file {missing[0]} is missing"
+                               f"{f' (and {len(missing) - 1} more)' if len(missing) > 1 else ''}"
+                               ": the playback cannot draw the robot; fix the path or add "
+                               "--no-playback")
+    task = resolve_task(robot, args)
+    gains = {k: (v[0] if len(v) == 1 else v) for k in ("lambda", "K", "beta", "phi", "kp",
+                                                       "kd")
+             if (v := getattr(args, k)) is not None}
+    options = merge_options(robot, args.scenario, {
+        "controller": args.controller, "compare": args.compare or None,
+        "duration": args.duration, "switching": args.switching, "force": args.force or None,
+        "progress": progress(args), "gains": gains})
+    pre = preflight(robot, options, task)
+    if pre.refusals:
+        raise RefusedError("; ".join(pre.refusals))
+    for note in pre.notes:
+        print(f"note: {note}")
+    options = pre.options or options
+    if not args.quiet:
+        print(f"run: {options.scenario}, {options.controller}"
+              f"{' and the other controller' if options.compare else ''}, "
+              f"estimated {pre.memory_bytes / 2**20:.0f} MB and about {pre.seconds:.0f} s "
+              "of simulation")
+    out = OutputDir(args.out).prepare()
+    with np.errstate(all="ignore"):  # divergence is detected and reported, not warned
+        runs = run_scenario(robot, options, task=task)
+        other = "pd" if options.controller == "smc" else "smc"
+        compare = run_scenario(robot, options, task=task, controller=other) \
+            if options.compare else None
+    columns = []
+    failures: list[str] = []
+    flat: dict[str, Any] = {}
+    for i, r in enumerate(runs):
+        target = out.path if len(runs) == 1 else out.path / r.label
+        pairs = [(options.controller, r)] + ([(other, compare[i])] if compare else [])
+        for name, run in pairs:
+            summary = summarize(run.result)
+            summary["checks_failed"] = [*pre.forced, *failed_checks(summary, run.checks)]
+            where = target if name == options.controller else target / name
+            label = f"{name} {r.label}" if len(runs) > 1 else name
+            failures += [f"{label}: {f}" for f in summary["checks_failed"]]
+            out.add(write_outputs(where, run.result, summary).values())
+            columns.append((label, summary))
+            flat.update({f"{label}.{k}": v for k, v in summary.items()} if len(runs) > 1 or
+                        compare else {})
+        if not args.no_figures:
+            from ..viz.plots import write_figures
+
+            out.add(write_figures(r.result, target / "figures",
+                                  compare=compare[i].result if compare else None))
+        if not args.no_playback:
+            from ..viz.static_html import write_playback_html
+
+            out.add(write_playback_html(r.result, target / "playback.html", robot=robot))
+    if len(runs) > 1:
+        from ..files import atomic_write_text
+
+        out.add(atomic_write_text(out.path / "summary_all.json",
+                                  json.dumps(flat, indent=1) + "\n"))
+    out.finish({"command": sys.argv[1:], "failures": failures})
+    print(f"wrote {out.path}/ ({len(out.files)} files, listed in manifest.json)")
+    print(summary_table(columns))
+    if failures:
+        raise CheckFailed("; ".join(failures))
+    return 0
