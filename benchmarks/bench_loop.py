@@ -2,13 +2,19 @@
 
 Prints one JSON object:
 
-* ``controller_tick_us_median``: one SMC tick (reference lookup, tension solve, law),
-  median over repeated calls along the default leg's task (the gait) [us]; target <= 25.
-  The controller is the ``nominal`` run's (:func:`~mbcdr_pin.sim.scenarios.make_controller`
-  with the merged options: the model's default gains).
+* ``controller_tick_us_median``: one tick of the default controller (``smc-reentry``:
+  the estimate from encoders and load cells, the joint feedback, the tension solve, the
+  law), median over repeated calls along the default leg's task (the gait) [us]; target
+  <= 25 (issue 11: estimation included). The controller is the ``nominal`` run's
+  (:func:`~mbcdr_pin.sim.scenarios.make_controller` with the merged options: the model's
+  default gains). ``smc_tick_us_median``: the paper's SMC, timed in the same run, and
+  ``tick_ratio_to_smc``.
+* ``supervisor_us_median_in_loop``: the safety supervisor's check per tick while running
+  (issue 12: at most 5 us beyond the controller's tick), timed inside the nominal run.
 * ``controller_tick_us_median_in_loop``: the same, timed inside the nominal run.
-* ``plant_step_us`` (one velocity-Verlet step, one derivative) and
-  ``plant_derivative_us`` [us].
+* ``plant_step_us`` (one velocity-Verlet step, one derivative, with the kernel that
+  ``Plant`` picks: ``plant_kernel``), ``plant_step_us_reference_kernel`` (the same step
+  with the reference kernel) and ``plant_derivative_us`` [us].
 * ``realtime_factor_nominal``: simulated seconds per wall second of the ``nominal``
   scenario's loop (7.5 s of gait, controller at 1 kHz, plant at 0.5 ms, encoders and
   recording included); target >= 10. ``nominal_wall_s_total`` adds the set-up (the
@@ -31,12 +37,35 @@ from _timing import median_us  # noqa: E402
 
 from mbcdr_pin import CableRobot  # noqa: E402
 from mbcdr_pin.config.resources import default_cables  # noqa: E402
-from mbcdr_pin.plan.reference import build_reference  # noqa: E402
+from mbcdr_pin.plan.reference import Reference, build_reference  # noqa: E402
 from mbcdr_pin.plan.task import task_trajectory  # noqa: E402
 from mbcdr_pin.report.metrics import summarize  # noqa: E402
-from mbcdr_pin.sim.options import merge_options  # noqa: E402
+from mbcdr_pin.sim.options import RunOptions, merge_options  # noqa: E402
 from mbcdr_pin.sim.plant import Plant  # noqa: E402
 from mbcdr_pin.sim.scenarios import make_controller, run_scenario  # noqa: E402
+
+
+def _tick_us(robot: CableRobot, ref: Reference, options: RunOptions, kind: str, K: int,
+             DT: float) -> float:
+    """One controller's tick, median over repeated calls along the periodic task: the
+    readings are the planned winch angles (1e-4 rad off), rates and tensions, so an
+    estimating controller tracks them as it would a leg on its reference."""
+    ctrl = make_controller(robot, ref, options, kind)
+    ctrl.match_rate_filter(DT, options.encoder.cutoff_hz)
+    ctrl.reset()
+    plan = [ctrl.desired(k) for k in range(K)]
+    q = np.ascontiguousarray([p[0] for p in plan]) + 1e-4
+    dq = np.ascontiguousarray([p[1] for p in plan])
+    T = np.ascontiguousarray([p[2] for p in plan])
+    ctrl.start(q[0], dq[0], T[0])
+    ctrl.tick(0, 0.0, q[0], dq[0], T[0])
+    k_now = [0]
+
+    def tick() -> None:
+        k = k_now[0] = (k_now[0] + 1) % K
+        ctrl.tick(k, k * DT, q[k], dq[k], T[k])
+
+    return median_us(tick, number=2000)
 
 
 def main() -> None:
@@ -46,23 +75,19 @@ def main() -> None:
     task = task_trajectory(robot)  # the cable file's task: the gait
     K = int(round(task.span / DT))
     ref = build_reference(robot, task.trajectory, np.arange(K) * DT)
-    ctrl = make_controller(robot, ref, options)
-    ctrl.match_rate_filter(DT, options.encoder.cutoff_hz)
-    ctrl.reset()
-    q = np.ascontiguousarray(ref.q + 1e-3)
-    dq = np.ascontiguousarray(ref.dq)
-    k_now = [0]
-
-    def tick() -> None:
-        k = k_now[0] = (k_now[0] + 1) % K
-        ctrl.tick(k, k * DT, q[k], dq[k])
-
-    tick_us = median_us(tick, number=2000)
+    tick_us = {kind: _tick_us(robot, ref, options, kind, K, DT)
+               for kind in (options.controller, "smc")}
 
     plant = Plant(robot, dt=options.dt_plant, integrator=options.integrator)
-    q0, dq0, T0 = ctrl.desired(0)
+    q0, dq0, T0 = make_controller(robot, ref, options, "smc").desired(0)  # the plan at t = 0
     plant.reset(plant.pack(ref.theta[0], ref.dtheta[0], q0, dq0), tau=-plant.r * T0)
     step_us = median_us(plant.step, number=200, repeat=5)
+    # the same step with the reference kernel (mbcdr_pin.sim.plant, "Hot path"), timed
+    # right after, for the ratio
+    plant_ref = Plant(robot, dt=options.dt_plant, integrator=options.integrator,
+                      kernel="reference")
+    plant_ref.reset(plant.pack(ref.theta[0], ref.dtheta[0], q0, dq0), tau=-plant.r * T0)
+    step_ref_us = median_us(plant_ref.step, number=200, repeat=5)
     P, V, A = plant.z[:plant._np], plant.z[plant._np:], plant._acc
     deriv_us = median_us(lambda: plant._accel(P, V, 0.0, A), number=1000)
 
@@ -72,10 +97,17 @@ def main() -> None:
     summary = summarize(run.result)
     result = {
         "robot": f"default leg (3 DOF, 4 cables), task: {task.source}",
-        "controller_tick_us_median": tick_us,
+        "controller": options.controller,
+        "controller_tick_us_median": tick_us[options.controller],
         "controller_tick_us_median_in_loop": summary["controller_tick_us_median"],
+        "smc_tick_us_median": tick_us["smc"],
+        "supervisor_us_median_in_loop": summary.get("supervisor_us_median"),
+        "target_supervisor_us": 5.0,
+        "tick_ratio_to_smc": tick_us[options.controller] / tick_us["smc"],
         "target_controller_tick_us": 25.0,
+        "plant_kernel": plant.kernel,
         "plant_step_us": step_us,
+        "plant_step_us_reference_kernel": step_ref_us,
         "plant_derivative_us": deriv_us,
         "plant": f"{run.result.meta['integrator']}, dt_plant {run.result.meta['dt_plant']} s, "
                  f"dt_control {run.result.meta['dt_control']} s",

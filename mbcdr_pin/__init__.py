@@ -11,7 +11,7 @@ The package, one way from bottom to top::
     model/     CableRobot (rho, J_c, M, N), winch, URDF checks, patients
     plan/      joint trajectories, tasks (excursion, gait, files), the reference
     tension/   closed forms, the ProxSuite workspace, margins
-    analysis/  tensionability, geometry, stability, layout
+    analysis/  tensionability, geometry, stability, layout design, workspace
     control/   one base class, SMC, PD, default gains
     sim/       plant (its own model data), sensors, loop, scenarios, Result
     report/    metrics, output files          studies/  sweeps
@@ -56,7 +56,7 @@ _EXPORTS: dict[str, str] = {
     "WinchModel": "model.winch",
     "build_reference": "plan.reference",
     "check_reference": "analysis.tensionability",
-    "design_layout": "analysis.layout",
+    "design_layout": "analysis.design",
     "excursion_trajectory": "plan.excursion",
     "gait_trajectory": "plan.gait",
     "load_config": "config.schema",

@@ -10,9 +10,12 @@ import numpy as np
 import pytest
 from conftest import FIXTURES, ROOT, SPARE, cable, robot_from
 
-from mbcdr_pin.analysis.geometry import Capsule, interference, limb_capsules
-from mbcdr_pin.analysis.layout import LayoutSearch, Site
-from mbcdr_pin.analysis.layout import _segment_distances as segment_distances
+from mbcdr_pin.analysis.geometry import (
+    Capsule,
+    interference,
+    limb_capsules,
+    segment_distances,
+)
 from mbcdr_pin.analysis.tensionability import check_reference
 from mbcdr_pin.plan.gait import gait_trajectory
 from mbcdr_pin.plan.reference import build_reference
@@ -106,33 +109,6 @@ def test_interference_is_detected():
     back = robot_from(urdf, ["joint"], [cable("c", [-1.0, 0.0, -0.5], "link",
                                               [0.05, 0.0, -0.5]), SPARE])
     assert interference(back, np.zeros(1), [cap]) == [("c", "rod")]
-
-
-def test_layout_search_structure_matrix_equals_the_robot(leg, gait):
-    _, ref = gait
-    sub = build_reference(leg, gait[0], ref.t[::25])
-    sites = [Site("a", "thigh", "along", 1.0), Site("b", "shank", "along", -1.0),
-             Site("t", "toe", "point"), Site("h", "heel", "point")]
-    search = LayoutSearch(leg, sub, sites)
-    anchors = leg.anchors - search.origin
-    along = np.array([0.5, 0.5, np.nan, np.nan])
-    worst, _, _ = search.evaluate(anchors, along)
-    # the same layout through CableRobot and the exact margin
-    import copy
-
-    from mbcdr_pin import CableRobot
-    from mbcdr_pin.config import parse_config
-
-    raw = {"robot": str(leg.urdf_path), "joints": list(leg.joint_names), "cables": []}
-    for j, c in enumerate(leg.config.cables):
-        entry = cable(c.name, leg.anchors[j], "x", [0, 0, 0])
-        entry["attachment"] = copy.deepcopy(search.attachment_spec(sites[j], along[j]))
-        entry["bounds"] = {"t_min": float(c.t_min), "t_max": float(c.t_max)}
-        raw["cables"].append(entry)
-    robot = CableRobot(parse_config(raw, None))
-    W = np.stack([robot.structure_matrix(th) for th in sub.theta])
-    assert worst == pytest.approx(np.min(tension_margins(W, sub.U, robot.t_min, robot.t_max)),
-                                  abs=1e-9)
 
 
 def _mbcdr(*args: str) -> subprocess.CompletedProcess:

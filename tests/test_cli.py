@@ -31,7 +31,9 @@ def test_run_writes_every_output(tmp_path, capsys):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["slack_events"] == 0
     assert summary["checks_failed"] == []
-    assert all(isinstance(v, (int, float, str, list)) or v is None for v in summary.values())
+    assert all(isinstance(v, (int, float, str, list)) or v is None
+               for k, v in summary.items() if k != "provenance")  # flat numbers ...
+    assert summary["provenance"]["command"][:2] == ["mbcdr", "run"]  # ... and what was run
     assert "real-time factor" in stdout
     header = (out / "result.csv").read_text().splitlines()[0]
     assert "theta_hip[rad]" in header and "T_heel[N]" in header
@@ -46,10 +48,10 @@ def test_run_compare_writes_both_controllers(tmp_path, capsys):
     code, stdout, err = run_cli(capsys, "run", "--duration", "0.2", "--quiet", "--compare",
                                 "--no-playback", "--out", str(out))
     assert code == 0, err
-    assert (out / "pd" / "summary.json").is_file()
+    assert (out / "smc" / "summary.json").is_file()     # the default's baseline: the paper's
     assert (out / "figures" / "controller_comparison.png").is_file()
     head = next(line for line in stdout.splitlines() if line.strip().startswith("smc"))
-    assert head.split() == ["smc", "pd"]
+    assert head.split() == ["smc-reentry", "smc"]
 
 
 @pytest.mark.parametrize("args,key", [

@@ -21,7 +21,7 @@ from mbcdr_pin.control import SlidingModeController
 from mbcdr_pin.exceptions import ConfigError
 from mbcdr_pin.plan.gait import gait_trajectory
 from mbcdr_pin.plan.reference import build_reference
-from mbcdr_pin.report.metrics import SUMMARY_KEYS, summarize
+from mbcdr_pin.report.metrics import CONDITIONAL_KEYS, SUMMARY_KEYS, summarize
 from mbcdr_pin.report.outputs import write_outputs
 from mbcdr_pin.sim.loop import simulate
 from mbcdr_pin.sim.options import merge_options
@@ -71,14 +71,14 @@ def after_convergence(r):
 # convergence: the paper's claim (about 0.075 s) and the state after it
 # --------------------------------------------------------------------------------------
 @pytest.mark.xfail(strict=True, reason=(
-    "not met yet: the SMC converges in about 0.25 s, not <= 0.1 s. 1e-3 rad of winch error "
-    "is 25 um of cable or 1.25 N of tension error, so the leg itself must be on its "
-    "reference; the tension box [10, 300] N allows at most about 50-68 rad/s^2 of hip "
-    "acceleration (M_hip = 2.6 kg m^2), a bang-bang lower bound of about 0.07 s, which "
-    "decoupled winch-space loops do not reach (see control/smc.py). strict: remove this "
-    "mark when it passes."))
+    "not met yet: the default controller (smc-reentry) converges in 0.138 s in winch space "
+    "and 0.097 s in joint space, not <= 0.1 s in winch space (the paper's SMC as published: "
+    "0.255 s). 1e-3 rad of winch error is 25 um of cable or 1.25 N of tension error, so the "
+    "leg itself must be on its reference; the tension box allows a re-entry of no less "
+    "than about 0.1 s at a 14.5 N margin (benchmarks/min_reentry_time.py gives the rigid "
+    "time-optimal bound). strict: remove this mark when it passes."))
 def test_convergence_time_matches_the_paper(convergence, capsys):
-    show(capsys, "convergence (SMC)", convergence.summary)
+    show(capsys, "convergence (default controller)", convergence.summary)
     conv = convergence.summary["convergence_time_s"]
     assert conv is not None and conv <= 0.1
 
@@ -106,7 +106,7 @@ def test_convergence_then_tracks_without_slack(convergence, robot, capsys):
     # the initial error follows from the geometry: the leg 0.05 rad off, at rest
     np.testing.assert_allclose(res.theta[0] - res.theta_d[0], [0.05, 0.05, 0.0], atol=1e-12)
     np.testing.assert_array_equal(res.dtheta[0], 0.0)
-    assert np.max(np.abs(res.q[0] - res.q_d[0])) > 1e-2
+    assert np.max(np.abs(res.q[0] - res.q_task[0])) > 1e-2     # off the task's reference
 
 
 # --------------------------------------------------------------------------------------
@@ -213,12 +213,14 @@ def test_write_outputs(robot, tmp_path):
     assert set(FIELDS) <= set(r.result.arrays)  # the leg sets end_effector: ee is there
     paths = write_outputs(tmp_path / "out", r.result, r.summary)
     summary = json.loads(paths["summary"].read_text())
-    assert tuple(summary) == SUMMARY_KEYS
+    assert list(summary) == [k for k in SUMMARY_KEYS if k in summary]   # in METRICS' order
+    assert set(SUMMARY_KEYS) - CONDITIONAL_KEYS <= set(summary)
+    assert {"reentries", "ee_rms_error_m"} <= set(summary)    # smc-reentry, end effector
     back = Result.load(paths["npz"])
     np.testing.assert_array_equal(back.theta, r.result.theta)
     assert back.meta["scenario"] == "nominal"
     assert back.meta["joint_names"] == ["hip", "knee", "ankle"]
-    assert back.meta["controller"]["name"] == "smc"
+    assert back.meta["controller"]["name"] == "smc-reentry"
     header = paths["csv"].read_text().splitlines()[0]
     assert "theta_hip[rad]" in header and f"T_{robot.cable_names[0]}[N]" in header
     assert r.result.t[-1] == pytest.approx(0.2)
@@ -263,7 +265,8 @@ def test_bad_yaml_sections_name_the_key(section, raw, key, tmp_path):
 
 def test_presets(robot):
     assert set(SCENARIOS) == {"nominal", "convergence", "mass-mismatch", "disturbance",
-                              "noise"}
+                              "noise", "cable-break", "encoder-freeze", "encoder-glitch",
+                              "load-cell-bias", "motor-loss", "e-stop", "overspeed"}
     assert SCENARIOS["mass-mismatch"].mass_factors == (1.2, 0.8)
     assert SCENARIOS["convergence"].offset_start
     assert SCENARIOS["noise"].encoder["resolution"] == 4096

@@ -33,6 +33,7 @@ def _queries(robot: CableRobot, theta: np.ndarray, dtheta: np.ndarray) -> dict:
     frame = robot.joint_names[-1]
     return {
         "update": lambda: robot.update(theta, dtheta),
+        "update_lengths": lambda: robot.update_lengths(theta),
         "cable_lengths": lambda: robot.cable_lengths(theta),
         "cable_jacobian": lambda: robot.cable_jacobian(theta),
         "structure_matrix": lambda: robot.structure_matrix(theta),
@@ -85,7 +86,7 @@ def test_queries_between_step_and_observe_change_nothing(cables):
         dtheta = rng.normal(size=robot.n_dof)
         for plants_own, who in ((False, robot), (True, busy.robot)):
             for name, query in _queries(who, theta, dtheta).items():
-                if plants_own and name in ("update", "jdot_dtheta"):
+                if plants_own and name in ("update", "update_lengths", "jdot_dtheta"):
                     continue  # the plant's own hot path: only the plant calls it
                 query()
         build_reference(robot, task.trajectory, np.array([0.1 * k]))

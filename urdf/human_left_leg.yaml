@@ -3,8 +3,8 @@
 # (pinocchio.buildReducedModel). This model has y up and x forward, and its sagittal
 # joints turn about z: hip and ankle about +z, the knee about -z, so that flexion and
 # dorsiflexion are positive, as in the default leg. Gravity is therefore along -y.
-# Anchors are relative to the left hip joint centre; the layout was found by
-# demos/design_layout.py (see its docstring for the command line).
+# Anchors are relative to the left hip joint centre; the layout was found by the first
+# release's layout search (random sampling and Nelder-Mead; mbcdr design replaces it).
 # search: seed 0, 1000 candidates x pattern, 12344 evaluations, 249 s; patients: default 1.75:75:male;
 # worst-case margin 46.73 N, mean margin 66.03 N over 100 samples of the gait cycle, worst patient; interference: 0
 robot: example-robot-data:human_description/robots/human.urdf

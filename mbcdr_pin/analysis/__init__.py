@@ -1,1 +1,2 @@
-"""Analyses of a layout along a motion: tensionability, geometry, stability, layout search."""
+"""Analyses of a layout along a motion: tensionability, geometry, stability, layout design
+(design, default frames), the workspace map."""

@@ -28,7 +28,7 @@ from ..model.robot import CableRobot
 
 __all__ = ["INTERFERENCE_TOL", "Capsule", "anchors_below_floor", "floor_height",
            "interference", "limb_capsules", "limb_geometry", "segment_distance",
-           "up_direction"]
+           "segment_distances", "up_direction"]
 
 #: Geometry closer than this to a capsule's surface does not count as inside [m].
 INTERFERENCE_TOL = 1e-3
@@ -115,6 +115,44 @@ def segment_distance(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray,
     """The smallest distance between the segments [p0, p1] and [q0, q1] [m], by coal."""
     return float(coal.distance(*_segment(p0, p1), *_segment(q0, q1), _REQUEST,
                                coal.DistanceResult()))
+
+
+def segment_distances(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray,
+                      q1: np.ndarray) -> np.ndarray:
+    """Smallest distances between segments [p0, p1] and [q0, q1], broadcast (..., 3) [m].
+
+    The batched form of :func:`segment_distance` (coal), for the design's thousands of
+    candidates and samples at once (the closest points of the two lines, clamped to the
+    segments, then re-projected; degenerate segments are points); a test checks the two
+    agree.
+    """
+    d1, d2, r = p1 - p0, q1 - q0, p0 - q0
+    a, e = _dot(d1, d1), _dot(d2, d2)
+    b, c, f = _dot(d1, d2), _dot(d1, r), _dot(d2, r)
+    a, b, c, e, f = np.broadcast_arrays(a, b, c, e, f)
+    a_s = np.maximum(a, 1e-18)
+    e_s = np.maximum(e, 1e-18)
+    den = a * e - b * b
+    # the closest points of the two lines (s = 0 for parallel ones), then clamped
+    s = np.where(den > 1e-18, np.clip((b * f - c * e) / np.maximum(den, 1e-18), 0, 1), 0.0)
+    t = (b * s + f) / e_s
+    s = np.where(t < 0, np.clip(-c / a_s, 0, 1), np.where(t > 1, np.clip((b - c) / a_s, 0, 1),
+                                                          s))
+    t = np.clip(t, 0, 1)
+    point_q = e <= 1e-18  # [q0, q1] is a point: the closest point of [p0, p1] to it
+    if point_q.any():
+        s = np.where(point_q, np.clip(-c / a_s, 0, 1), s)
+        t = np.where(point_q, 0.0, t)
+    point_p = a <= 1e-18  # [p0, p1] is a point
+    if point_p.any():
+        s = np.where(point_p, 0.0, s)
+        t = np.where(point_p, np.clip(f / e_s, 0, 1), t)
+    diff = r + s[..., None] * d1 - t[..., None] * d2
+    return np.sqrt(_dot(diff, diff))
+
+
+def _dot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    return np.einsum("...i,...i->...", x, y)
 
 
 def _segment(p0: np.ndarray, p1: np.ndarray) -> tuple[coal.Capsule, coal.Transform3s]:

@@ -27,7 +27,7 @@ from .common import EXIT_STATUS, CheckFailed, _Parser
 __all__ = ["COMMANDS", "EXIT_STATUS", "build_parser", "main"]
 
 #: The commands, in the order of ``--help``.
-COMMANDS = ("run", "check", "patient", "view", "sweep")
+COMMANDS = ("run", "check", "patient", "view", "sweep", "design", "workspace")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -55,6 +55,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
+        args.argv = list(sys.argv[1:] if argv is None else map(str, argv))  # provenance
     except SystemExit as exc:  # --help, --version, or bad arguments (one line, status 2)
         return int(exc.code) if isinstance(exc.code, int) else 2
     warnings.formatwarning = _one_line_warnings  # type: ignore[assignment]

@@ -33,6 +33,7 @@ def register(command: Command) -> None:
 def main(args: argparse.Namespace) -> int:
     import numpy as np
 
+    from ..analysis.speed_limit import check_details
     from ..analysis.tensionability import check_reference
     from ..plan.reference import build_reference
 
@@ -50,6 +51,8 @@ def main(args: argparse.Namespace) -> int:
     print(f"cables: {robot.config.file}")
     print(f"task:   {task.kind} ({task.source})")
     print(report.table())
+    details = check_details(robot, task, report, args.dt)
+    print("\n".join(details.lines))
     if args.json:
         path = report.to_json(args.json)
         print(f"wrote {path}")
@@ -57,7 +60,7 @@ def main(args: argparse.Namespace) -> int:
         s = report.summary()
         raise CheckFailed(f"not tensionable: {s['feasible_samples']}/{s['samples']} samples "
                           f"feasible, worst margin {s['worst_margin_n']:.2f} N at t = "
-                          f"{s['worst_t_s']:.3f} s" +
+                          f"{s['worst_t_s']:.3f} s{details.cause}" +
                           (f", cable-limb interference in {s['interference_samples']} samples"
                            if s["interference_samples"] else "") +
                           (f", anchors below the floor: {', '.join(report.below_floor)}"

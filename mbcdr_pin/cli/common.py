@@ -40,10 +40,64 @@ def add_robot_args(sp: argparse.ArgumentParser) -> None:
     """--urdf, --cables and --trajectory, shared by the commands that load a robot."""
     sp.add_argument("--urdf", help="URDF of the robot (default: the cables file's robot:)")
     sp.add_argument("--cables", help="cable layout YAML (default: the shipped cables.yaml)")
-    sp.add_argument("--trajectory", help="the motion, overriding the cable file's task: a "
-                    "joint CSV (t [s], then one column per driven joint [rad or m]) or a "
-                    "task CSV (t,x,z,pitch of the end effector); its times are rebased "
-                    "to start at 0 (default: the cable file's task:, else the excursion)")
+    sp.add_argument("--trajectory", help="the motion, replacing the cable file's task: an "
+                    "OpenSim .mot/.sto (header up to 'endheader', inDegrees=yes|no), a C3D "
+                    "(needs mbcdr-pin[c3d]), a joint CSV (t [s], then one column per driven "
+                    "joint, in rad or m, or with a unit: JOINT[deg]) or a task CSV (t,x,z,pitch "
+                    "of the end effector); its times are rebased to start at 0 (default: the "
+                    "cable file's task:, else the excursion). See the README, 'Your own gait "
+                    "data'")
+    g = sp.add_argument_group("preparing a trajectory file (these override the cable "
+                              "file's task: keys)")
+    g.add_argument("--map", metavar="MAP", help="columns to joints: joint=column or "
+                   "joint=-column (flipped sign), comma-separated; or a built-in map of the "
+                   "leg (gait2392, gait2354, gait10dof18musc, rajagopal, plugingait; needs "
+                   "roles:). Default: the joints' own columns, else the built-in map that "
+                   "fits the file")
+    g.add_argument("--side", choices=("right", "left"), help="the side of a built-in map "
+                   "(default right)")
+    g.add_argument("--filter-hz", type=number(0.0, 1e5, open_lo=True, unit="Hz"),
+                   metavar="HZ", help="zero-phase Butterworth low-pass cutoff [Hz] (default "
+                   "6 for recorded files; a plain joint CSV is not filtered)")
+    g.add_argument("--no-filter", action="store_true", help="do not filter the samples")
+    g.add_argument("--cycle", type=cycle_arg, metavar="T0,T1|auto|all",
+                   help="the cycle, in the file's time [s]; auto (default): one cycle "
+                   "found by autocorrelation, starting at heel strike on the leg; all: every "
+                   "whole cycle")
+    g.add_argument("--speed", type=number(0.0, 10.0, open_lo=True), metavar="F",
+                   help="time scale of the motion, in (0, 10] (0.5: half as fast; default 1)")
+    g.add_argument("--repeat", type=integer(1, 100_000), metavar="N",
+                   help="a run plays N cycles (default: the scenario's, three for nominal)")
+    g.add_argument("--out-of-range", choices=("refuse", "clip"), help="samples outside the "
+                   "joint limits: refuse the file (default) or clip them")
+
+
+def cycle_arg(text: str) -> str | tuple[float, float]:
+    """``--cycle``: ``auto``, ``all`` or ``T0,T1`` [s] with T0 < T1."""
+    if text.strip() in ("auto", "all"):
+        return text.strip()
+    vals = floats(text)
+    if len(vals) != 2 or not vals[1] > vals[0]:
+        raise argparse.ArgumentTypeError(f"expected auto, all or T0,T1 with T0 < T1 [s], got "
+                                         f"{text[:40]!r}")
+    return vals[0], vals[1]
+
+
+def motion_options(args: argparse.Namespace) -> Any:
+    """The preparation flags as :class:`~mbcdr_pin.config.sections.MotionOptions`."""
+    from ..config.sections import MotionOptions
+    from ..exceptions import ConfigError
+    from ..plan.motion_map import parse_map_text
+
+    if getattr(args, "no_filter", False) and getattr(args, "filter_hz", None) is not None:
+        raise ConfigError("give --filter-hz or --no-filter, not both", key="--no-filter")
+    text = getattr(args, "map", None)
+    return MotionOptions(
+        map=None if text is None else parse_map_text(text), side=getattr(args, "side", None),
+        filter_hz=False if getattr(args, "no_filter", False) else getattr(args, "filter_hz",
+                                                                          None),
+        cycle=getattr(args, "cycle", None), speed=getattr(args, "speed", None),
+        repeat=getattr(args, "repeat", None), out_of_range=getattr(args, "out_of_range", None))
 
 
 def number(lo: float | None = None, hi: float | None = None, *, open_lo: bool = False,
@@ -104,7 +158,7 @@ def load_robot(args: argparse.Namespace) -> Any:
 def resolve_task(robot: Any, args: argparse.Namespace) -> Any:
     from ..plan.task import task_trajectory
 
-    task = task_trajectory(robot, args.trajectory)
+    task = task_trajectory(robot, args.trajectory, motion=motion_options(args))
     for note in task.notes:
         print(f"note: {note}")
     return task
@@ -117,6 +171,18 @@ _SUMMARY_ROWS = (
     ("rms_error_theta_rad", "RMS joint error (after conv.)", "rad", "{:.2e}"),
     ("max_error_theta_rad", "max joint error (after conv.)", "rad", "{:.2e}"),
     ("ee_rms_error_m", "RMS end-effector error", "m", "{:.2e}"),
+    ("steady_rms_error_theta_rad", "RMS joint error (steady)", "rad", "{:.2e}"),
+    ("recovery_time_s", "recovery after pulse (joint)", "s", "{:.4f}"),
+    ("peak_accel_rad_s2", "peak accel. (transient)", "rad/s2", "max:{:.1f}"),
+    ("peak_jerk_rad_s3", "peak jerk (transient)", "rad/s3", "max:{:.3g}"),
+    ("reentries", "re-entries planned", "", "{}"),
+    ("fault_time_s", "fault at", "s", "{:.3f}"),
+    ("detection_latency_s", "detected after", "s", "{:.4f}"),
+    ("stop_time_s", "at rest after", "s", "{:.3f}"),
+    ("max_joint_excursion_beyond_rom_rad", "beyond range of motion", "rad", "{:.4f}"),
+    ("tension_max_after_fault_n", "max tension after fault", "N", "{:.1f}"),
+    ("final_state", "supervisor's final state", "", "{}"),
+    ("supervisor_us_median", "supervisor check (median)", "us", "{:.1f}"),
     ("tension_min_n", "min tension", "N", "{:.1f}"),
     ("tension_max_n", "max tension", "N", "{:.1f}"),
     ("slack_events", "slack events (T < 1 N)", "ticks", "{}"),
@@ -132,6 +198,9 @@ _SUMMARY_ROWS = (
 def _fmt(value: object, spec: str) -> str:
     if value is None:
         return "-"
+    if spec.startswith("max:"):           # a per-joint list: its largest entry
+        vals = [v for v in value if v is not None] if isinstance(value, list) else []
+        return _fmt(max(vals), spec[4:]) if vals else "-"
     try:
         return spec.format(value)
     except (ValueError, TypeError):

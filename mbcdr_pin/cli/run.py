@@ -27,15 +27,32 @@ def register(command: Command) -> None:
                   "summary to --out")
     add_robot_args(run)
     run.add_argument("--scenario", default="nominal",
-                     help="nominal | convergence | mass-mismatch | disturbance | noise "
-                     "(default: nominal)")
+                     help="nominal | convergence | mass-mismatch | disturbance | noise, or "
+                     "a fault: cable-break | encoder-freeze | encoder-glitch | "
+                     "load-cell-bias | motor-loss | e-stop | overspeed (default: nominal)")
+    run.add_argument("--fault-time", type=number(0.0, 86400.0, unit="s"), metavar="S",
+                     help="a fault scenario's time [s] (default: the cable file's "
+                     "scenarios.<fault>.time, else its preset, see the README)")
+    run.add_argument("--fault-cable", metavar="NAME",
+                     help="a fault scenario's cable (winch, encoder, load cell)")
+    run.add_argument("--fault-size", type=float, metavar="V",
+                     help="encoder-glitch: the jump [rad] (0.05); load-cell-bias: the bias "
+                     "[N] (30); overspeed: the speed factor (1.6)")
+    run.add_argument("--no-safety", action="store_true",
+                     help="run without the safety supervisor (the cable file's "
+                     "safety.enabled: false does the same)")
     run.add_argument("--duration", type=number(0.0, 86400.0, open_lo=True, unit="s"),
                      help="simulated time [s], in (0, 86400] (default: the scenario's)")
-    run.add_argument("--controller", default=None, choices=("smc", "pd"),
-                     help="sliding-mode or the PD baseline (default: the cables file's "
-                     "controller.type, else smc)")
+    run.add_argument("--controller", default=None,
+                     choices=("smc-reentry", "smc", "ctc", "pd"),
+                     help="smc-reentry: the paper's SMC with the estimate, load cells, "
+                     "joint feedback and a planned re-entry; smc: the paper's SMC as "
+                     "published (corrected); ctc: computed torque through the tension QP; "
+                     "pd: the PD baseline (default: the cables file's controller.type, "
+                     "else smc-reentry)")
     run.add_argument("--compare", action="store_true",
-                     help="also run the other controller and plot both")
+                     help="also run the controller's baseline (smc for smc-reentry, pd "
+                     "for smc, smc-reentry for ctc, smc for pd) and plot both")
     run.add_argument("--switching", choices=("sat", "sign"),
                      help="SMC switching term: boundary layer sat(s/phi) or sign(s)")
     for name, what in (("lambda", "SMC sliding-surface slope lambda [1/s]"),
@@ -61,8 +78,10 @@ def register(command: Command) -> None:
 def main(args: argparse.Namespace) -> int:
     import numpy as np
 
+    from ..config.sections import BASELINE
     from ..report.metrics import failed_checks, summarize
     from ..report.outputs import OutputDir, write_outputs
+    from ..report.provenance import provenance
     from ..sim.options import merge_options
     from ..sim.preflight import preflight
     from ..sim.scenarios import run_scenario
@@ -85,7 +104,8 @@ def main(args: argparse.Namespace) -> int:
     options = merge_options(robot, args.scenario, {
         "controller": args.controller, "compare": args.compare or None,
         "duration": args.duration, "switching": args.switching, "force": args.force or None,
-        "progress": progress(args), "gains": gains})
+        "progress": progress(args), "gains": gains, "safety": False if args.no_safety else None,
+        "fault": {"time": args.fault_time, "cable": args.fault_cable, "size": args.fault_size}})
     pre = preflight(robot, options, task)
     if pre.refusals:
         raise RefusedError("; ".join(pre.refusals))
@@ -94,13 +114,13 @@ def main(args: argparse.Namespace) -> int:
     options = pre.options or options
     if not args.quiet:
         print(f"run: {options.scenario}, {options.controller}"
-              f"{' and the other controller' if options.compare else ''}, "
+              f"{f' and {BASELINE[options.controller]}' if options.compare else ''}, "
               f"estimated {pre.memory_bytes / 2**20:.0f} MB and about {pre.seconds:.0f} s "
               "of simulation")
     out = OutputDir(args.out).prepare()
     with np.errstate(all="ignore"):  # divergence is detected and reported, not warned
         runs = run_scenario(robot, options, task=task)
-        other = "pd" if options.controller == "smc" else "smc"
+        other = BASELINE[options.controller]
         compare = run_scenario(robot, options, task=task, controller=other) \
             if options.compare else None
     columns = []
@@ -108,26 +128,34 @@ def main(args: argparse.Namespace) -> int:
     flat: dict[str, Any] = {}
     for i, r in enumerate(runs):
         target = out.path if len(runs) == 1 else out.path / r.label
-        pairs = [(options.controller, r)] + ([(other, compare[i])] if compare else [])
-        for name, run in pairs:
-            summary = summarize(run.result)
-            summary["checks_failed"] = [*pre.forced, *failed_checks(summary, run.checks)]
-            where = target if name == options.controller else target / name
-            label = f"{name} {r.label}" if len(runs) > 1 else name
-            failures += [f"{label}: {f}" for f in summary["checks_failed"]]
-            out.add(write_outputs(where, run.result, summary).values())
-            columns.append((label, summary))
-            flat.update({f"{label}.{k}": v for k, v in summary.items()} if len(runs) > 1 or
-                        compare else {})
-        if not args.no_figures:
-            from ..viz.plots import write_figures
+        figures = None
+        if not args.no_figures:  # drawn by forked workers while the outputs are written
+            from ..viz.plots import start_figures
 
-            out.add(write_figures(r.result, target / "figures",
-                                  compare=compare[i].result if compare else None))
-        if not args.no_playback:
-            from ..viz.static_html import write_playback_html
+            figures = start_figures(r.result, target / "figures",
+                                    compare=compare[i].result if compare else None)
+        try:
+            pairs = [(options.controller, r)] + ([(other, compare[i])] if compare else [])
+            for name, run in pairs:
+                summary = summarize(run.result)
+                summary["checks_failed"] = [*pre.forced, *failed_checks(summary, run.checks)]
+                where = target if name == options.controller else target / name
+                label = f"{name} {r.label}" if len(runs) > 1 else name
+                failures += [f"{label}: {f}" for f in summary["checks_failed"]]
+                out.add(write_outputs(where, run.result, {
+                    **summary, "provenance": provenance(run.result, getattr(
+                        args, "argv", sys.argv[1:]))}).values())
+                columns.append((label, summary))
+                flat.update({f"{label}.{k}": v for k, v in summary.items()} if len(runs) > 1 or
+                            compare else {})
+            if not args.no_playback:
+                from ..viz.static_html import write_playback_html
 
-            out.add(write_playback_html(r.result, target / "playback.html", robot=robot))
+                out.add(write_playback_html(r.result, target / "playback.html",
+                                            robot=robot))
+        finally:  # the workers always finish: no half-written figure is left behind
+            if figures is not None:
+                out.add(figures.wait())
     if len(runs) > 1:
         from ..files import atomic_write_text
 

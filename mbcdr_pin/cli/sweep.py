@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from contextlib import AbstractContextManager, nullcontext
 from pathlib import Path
 
 from ..exceptions import ConfigError
@@ -18,7 +19,8 @@ from .common import (
 
 def register(command: Command) -> None:
     """Add the command's parser."""
-    sw = command("sweep", "closed loop over a grid of patients, writes out-sweep/sweep.csv",
+    sw = command("sweep", "closed loop over a grid of patients (or a sampled population), "
+                 "writes out-sweep/sweep.csv",
                  description="For each patient of the grid: a patient URDF, the "
                  "tensionability check along the task, and the convergence scenario for "
                  "one task period, in parallel; one CSV row each (feasible, worst margin, "
@@ -35,10 +37,28 @@ def register(command: Command) -> None:
                     help="simulated time per patient [s] (default: one task period)")
     sw.add_argument("--jobs", type=integer(1, 1024),
                     help="parallel workers, 1-1024 (default: the CPU count)")
+    sw.add_argument("--scheduler", metavar="ADDRESS|local",
+                    help="run the patients on a Dask cluster: the address of its scheduler "
+                    "(tcp://host:8786), or local for a LocalCluster of --jobs workers on this "
+                    "machine (default: a process pool of --jobs workers); needs the dask "
+                    "extra (pip install \"mbcdr-pin[dask]\")")
+    sw.add_argument("--population", type=integer(1, 100_000), metavar="N",
+                    help="N distinct patients drawn from the published adult population "
+                    "(NHANES 2021-2023 height and BMI by sex, mbcdr_pin/model/"
+                    "anthropometry_population.py) of the --sexes, instead of the grid")
+    sw.add_argument("--seed", type=integer(0, 2**32 - 1), default=None,
+                    help="seed of the --population draw (default 0)")
     sw.add_argument("--resume", action="store_true",
                     help="keep the rows already in OUT/sweep.csv and run only the others")
     sw.add_argument("--out", default="out-sweep", help="output directory (default: out-sweep; "
                     "not the run's out/, which holds one run only)")
+    sw.add_argument("--design", action="store_true",
+                    help="design a layout for each patient who fails with the shared one "
+                    "(mbcdr design in the default frame; saved in OUT/designs/), then run "
+                    "the patient again with it; columns designed_margin_n, design_seconds, "
+                    "designed_layout, designed_passed, design_note")
+    sw.add_argument("--design-time", type=number(0.0, 86400.0, open_lo=True, unit="s"),
+                    default=None, help="search time per designed patient [s] (default 60)")
     sw.add_argument("--quiet", action="store_true",
                     help="no progress bar (there is none when stderr is not a terminal)")
     sw.set_defaults(func=main)
@@ -72,32 +92,70 @@ def main(args: argparse.Namespace) -> int:
                               v if key == "sex" else "male")
             except ConfigError as exc:
                 raise ConfigError(exc.reason, key=flag, value=exc.value) from exc
-    grid = patient_grid(heights, masses, sexes)
-    csv_file = SweepCSV(Path(args.out) / "sweep.csv", resume=args.resume)
-    done = csv_file.done()
-    todo = [p for p in grid if p.key not in done]
-    if args.resume and len(todo) < len(grid):
-        print(f"resume: {len(grid) - len(todo)} patients already in {csv_file.path}, "
-              f"{len(todo)} to run")
-    try:
-        sweep(todo, cables=args.cables, duration=args.duration, jobs=args.jobs,
-              progress=progress(args), on_row=csv_file.append)
-    except KeyboardInterrupt:
-        csv_file.close()
-        raise
+    grid = _patients(args, heights, masses, sexes) if args.population is not None or \
+        args.seed is not None else patient_grid(heights, masses, sexes)
+    if args.scheduler is not None and args.scheduler != "local" and args.jobs is not None:
+        raise ConfigError("the cluster at --scheduler decides its workers; --jobs is for "
+                          "the process pool and --scheduler local", key="--jobs",
+                          value=args.jobs)
+    # the cluster first: a refused scheduler leaves sweep.csv untouched
+    with _executor(args.scheduler, args.jobs) as executor:
+        csv_file = SweepCSV(Path(args.out) / "sweep.csv", resume=args.resume)
+        done = csv_file.done()
+        todo = [p for p in grid if p.key not in done]
+        if args.resume and len(todo) < len(grid):
+            print(f"resume: {len(grid) - len(todo)} patients already in {csv_file.path}, "
+                  f"{len(todo)} to run")
+        try:
+            sweep(todo, cables=args.cables, duration=args.duration, jobs=args.jobs,
+                  executor=executor, progress=progress(args), on_row=csv_file.append,
+                  design=args.design, design_dir=Path(args.out).resolve() / "designs",
+                  design_time=args.design_time)
+        except KeyboardInterrupt:
+            csv_file.close()
+            raise
     path = csv_file.close(order=grid)
     rows = csv_file.rows
     s = summarize_rows(rows)
     print(f"wrote {path}: {s['patients']} patients, {s['tensionable']} tensionable with this "
           f"layout, {s['feasible']} pass the layout check, {s['passed']} pass every check, "
           f"worst margin {s['worst_margin_n']} N")
-    failing = [r for r in rows if r["passed"] not in (True, "True")]
+    failing = [r for r in rows if r["passed"] not in (True, "True")
+               and not (args.design and r.get("designed_passed") in (True, "True"))]
+    if args.design:
+        served = len(rows) - len(failing)
+        designed = sum(1 for r in rows if r.get("designed_passed") in (True, "True"))
+        print(f"with design: {served} of {len(rows)} patients served ({designed} by a "
+              f"layout of their own, in {Path(args.out) / 'designs'})")
     for r in failing:
         print(f"  {r['sex']:6s} {float(r['height_m']):.2f} m {float(r['mass_kg']):5.1f} kg: "
-              f"{r['error']}")
+              f"{r['error']}" + (f"; {r['design_note']}" if r.get("design_note") else ""))
     if failing:
         r = failing[0]
         raise CheckFailed(f"{len(failing)} of {len(rows)} patients fail a check (first: "
                           f"{r['sex']} {r['height_m']} m {r['mass_kg']} kg: "
                           f"{str(r['error'])[:120]})")
     return 0
+
+
+def _patients(args: argparse.Namespace, heights, masses, sexes) -> list:
+    """``--population N [--seed S]``: patients drawn instead of the grid."""
+    from ..studies.patient_population import patient_population
+
+    if args.population is None:
+        raise ConfigError("--seed draws a --population; the grid has no randomness",
+                          key="--seed", value=args.seed)
+    if args.heights or args.masses:
+        raise ConfigError("a population replaces the grid: give --population or "
+                          "--heights/--masses, not both", key="--population",
+                          value=args.population)
+    return patient_population(args.population, 0 if args.seed is None else args.seed, sexes)
+
+
+def _executor(scheduler: str | None, jobs: int | None) -> AbstractContextManager:
+    """Where the patients run: a Dask cluster, or ``None`` for the sweep's process pool."""
+    if scheduler is None:
+        return nullcontext(None)
+    from ..studies.dask_backend import dask_executor
+
+    return dask_executor(scheduler, jobs)

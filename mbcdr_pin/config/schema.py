@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import ConfigError
+from .safety_section import SafetyConfig, parse_safety
 from .sections import (
     ControllerConfig,
     EndEffectorConfig,
@@ -150,6 +151,7 @@ class RobotConfig:
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     simulation: SimulationConfig = field(default_factory=SimulationConfig)
     scenarios: ScenarioConfig = field(default_factory=ScenarioConfig)
+    safety: SafetyConfig = field(default_factory=SafetyConfig)
 
     @property
     def n_cables(self) -> int:
@@ -159,7 +161,7 @@ class RobotConfig:
 _WINCH_KEYS = ("drum_radius", "pitch", "ratio", "inertia", "coulomb", "viscous", "torque_max")
 _TOP_REQUIRED = ("robot", "joints", "cables")
 _TOP_OPTIONAL = ("gravity", "home", "locked", "task", "floor", "end_effector", "roles",
-                 "controller", "simulation", "scenarios")
+                 "controller", "simulation", "scenarios", "safety")
 
 
 def _parse_anchor(rd: Reader, raw: Any, key: str) -> AnchorSpec:
@@ -285,14 +287,16 @@ def parse_config(raw: Any, file: Path | None = None, *, robot: str | Path | None
     return RobotConfig(
         file=file, robot=robot_path, gravity=gravity, joints=joints, cables=cables,
         home=home, locked=locked,
-        task=parse_task(rd, m["task"], base) if "task" in m else TaskConfig(),
+        task=parse_task(rd, m["task"], base, joints) if "task" in m else TaskConfig(),
         floor=floor,
         end_effector=parse_end_effector(rd, m["end_effector"]) if "end_effector" in m
         else None,
         roles=parse_roles(rd, m["roles"], joints) if "roles" in m else {},
         controller=parse_controller(rd, m.get("controller"), len(cables)),
-        simulation=parse_simulation(rd, m.get("simulation")),
-        scenarios=parse_scenarios(rd, m.get("scenarios"), joints))
+        simulation=parse_simulation(rd, m.get("simulation"), len(cables)),
+        scenarios=parse_scenarios(rd, m.get("scenarios"), joints,
+                                  tuple(c.name for c in cables)),
+        safety=parse_safety(rd, m.get("safety"), joints, len(cables)))
 
 
 def load_config(path: str | Path, *, robot: str | Path | None = None) -> RobotConfig:

@@ -11,16 +11,25 @@ section            keys
 ``task``           ``type`` (``excursion`` | ``gait`` | ``trajectory``), ``file`` (for
                    ``trajectory``, relative to the cable file), ``period`` [s],
                    ``amplitude`` [-] (excursion: fraction of each joint's range, default
-                   0.2; gait: scale of the normative angles, default 1)
+                   0.2; gait: scale of the normative angles, default 1); any type:
+                   ``speed`` [-] (time scale), ``repeat`` (cycles a run plays); a file:
+                   ``map``, ``side``, ``filter_hz`` [Hz] or ``filter: false``, ``cycle``,
+                   ``out_of_range`` (:class:`MotionOptions`)
 ``floor``          a height [m] along the up direction (against gravity), or ``auto``
                    (:data:`FLOOR_CLEARANCE` below the limb's lowest point at home)
 ``end_effector``   ``{frame: NAME}``: the frame whose path is reported and plotted
 ``roles``          ``{hip: JOINT, knee: JOINT, ankle: JOINT}``: the leg presets
-``controller``     ``type``, ``switching``, ``law``, ``stretch_compensation``,
-                   ``objective``, gains ``lambda``, ``K``, ``beta``, ``phi``, ``kp``,
-                   ``kd`` (one number, or one per winch)
+``controller``     ``type`` (:data:`CONTROLLERS`), ``switching``, ``law``,
+                   ``stretch_compensation``, ``objective``, gains ``lambda``, ``K``,
+                   ``beta``, ``phi``, ``kp``, ``kd`` (one number, or one per winch),
+                   ``smc-reentry`` settings ``joint_omega``, ``joint_zeta``,
+                   ``reentry_margin``, ``reentry_min_duration``, ``reentry_max_accel``,
+                   ``reentry_trigger``,
+                   ``reentry_min_interval``, ``ctc`` gains ``ctc_omega``, ``ctc_zeta``
 ``simulation``     ``duration``, ``dt_control``, ``dt_plant`` [s], ``integrator``,
-                   ``encoder`` {``resolution``, ``noise_std``, ``cutoff_hz``, ``seed``}
+                   ``encoder`` {``resolution``, ``noise_std``, ``cutoff_hz``, ``seed``},
+                   ``load_cell`` {``noise_std``, ``bias``, ``cutoff_hz``, ``resolution``
+                   [N, N, Hz, N], ``seed``}
 ``scenarios``      ``convergence: {offset: {JOINT: value}}``,
                    ``disturbance: {joint, torque, phase, length}``
 =================  =====================================================================
@@ -28,8 +37,9 @@ section            keys
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, Final
 
@@ -50,7 +60,11 @@ DEFAULT_PERIOD: Final = 2.5
 #: (the patient generator puts the heel 5 cm above z = 0 with the leg straight).
 FLOOR_CLEARANCE: Final = 0.05
 
-CONTROLLERS: Final = ("smc", "pd")
+#: Controllers: the paper's SMC with estimation, load cells, joint feedback and re-entry
+#: (the default), the paper's SMC as published (corrected), computed torque, the PD.
+CONTROLLERS: Final = ("smc-reentry", "smc", "ctc", "pd")
+#: The baseline ``--compare`` runs beside each controller.
+BASELINE: Final = {"smc-reentry": "smc", "smc": "pd", "ctc": "smc-reentry", "pd": "smc"}
 SWITCHING: Final = ("sat", "sign")
 LAWS: Final = ("corrected", "paper")
 OBJECTIVES: Final = ("mid_range", "min_norm")
@@ -60,7 +74,19 @@ INTEGRATORS: Final = ("verlet", "rk4", "euler")
 SMC_GAINS: Final = {"lambda": (True, 1e4, "1/s"), "K": (True, 1e7, "rad/s^2"),
                     "beta": (False, 1e4, "1/s"), "phi": (True, 1e6, "rad/s")}
 PD_GAINS: Final = {"kp": (True, 1e4, "N m/rad"), "kd": (False, 1e3, "N m s/rad")}
-GAINS: Final = {"smc": SMC_GAINS, "pd": PD_GAINS}
+#: Scalar settings of ``smc-reentry`` (:class:`~mbcdr_pin.control.smc_reentry.JointGains`)
+#: and ``ctc`` (:class:`~mbcdr_pin.control.ctc.CTCGains`): key -> (> 0?, bound, unit).
+REENTRY_SETTINGS: Final = {"joint_omega": (False, 1e4, "rad/s"), "joint_zeta": (False, 10.0, ""),
+                           "reentry_margin": (False, 1e4, "N"),
+                           "reentry_min_duration": (True, 10.0, "s"),
+                           "reentry_max_accel": (True, 1e5, "rad/s^2 or m/s^2"),
+                           "reentry_trigger": (True, 10.0, "rad or m"),
+                           "reentry_min_interval": (False, 100.0, "s")}
+CTC_SETTINGS: Final = {"ctc_omega": (True, 1e4, "rad/s"), "ctc_zeta": (True, 10.0, "")}
+SCALAR_SETTINGS: Final = {**REENTRY_SETTINGS, **CTC_SETTINGS}
+#: What each controller reads from the ``controller:`` section besides its type.
+GAINS: Final = {"smc-reentry": {**SMC_GAINS, **REENTRY_SETTINGS}, "smc": SMC_GAINS,
+                "ctc": {**PD_GAINS, **CTC_SETTINGS}, "pd": PD_GAINS}
 
 #: Documented ranges of the time steps and the duration [s].
 DT_CONTROL_RANGE: Final = (1e-5, 0.1)
@@ -79,6 +105,130 @@ class TaskConfig:
     period: float | None = None
     amplitude: float | None = None
     explicit: bool = False  # False: no task section, the default excursion
+    motion: MotionOptions = field(default_factory=lambda: MotionOptions())
+
+
+#: Cycle choices besides an explicit window ``[t0, t1]`` [s].
+CYCLE_CHOICES: Final = ("auto", "all")
+OUT_OF_RANGE: Final = ("refuse", "clip")
+SIDES: Final = ("right", "left")
+#: Largest ``speed`` factor and ``repeat`` count accepted.
+SPEED_MAX: Final = 10.0
+REPEAT_MAX: Final = 100_000
+#: ``map`` entries: ``joint: column`` or ``joint: -column`` (the sign flips the column).
+_MAP_COLUMN = re.compile(r"^-?\s*[^\s,=-][^,=]*$")
+
+
+@dataclass(frozen=True)
+class MotionOptions:
+    """How a recorded motion is read and prepared (``None``: not set, the default).
+
+    The cable file's ``task:`` keys and the command line's flags
+    (:func:`~mbcdr_pin.cli.common.add_robot_args`) fill it; the flags win
+    (:meth:`over`). :mod:`mbcdr_pin.plan.motion_prep` gives the defaults.
+
+    Attributes:
+        map: a built-in map's name, or ``{joint: "[-]column"}``.
+        side: ``right`` or ``left`` (with a built-in map).
+        filter_hz: low-pass cutoff [Hz]; ``False``: no filter.
+        cycle: ``auto``, ``all`` or ``(t0, t1)`` [s] in the file's time.
+        speed: time scale of the motion [-] (0.5: half as fast).
+        repeat: cycles a run plays (instead of the scenario's).
+        out_of_range: ``refuse`` or ``clip`` samples outside the joint limits.
+    """
+
+    map: str | Mapping[str, str] | None = None
+    side: str | None = None
+    filter_hz: float | bool | None = None
+    cycle: str | tuple[float, float] | None = None
+    speed: float | None = None
+    repeat: int | None = None
+    out_of_range: str | None = None
+
+    def over(self, base: MotionOptions) -> MotionOptions:
+        """These options, with ``base``'s where these are not set."""
+        return MotionOptions(**{f.name: getattr(base, f.name) if getattr(self, f.name) is None
+                                else getattr(self, f.name) for f in fields(self)})
+
+    def given(self) -> tuple[str, ...]:
+        """The names of the options that are set."""
+        return tuple(f.name for f in fields(self) if getattr(self, f.name) is not None)
+
+    def describe(self) -> dict[str, Any]:
+        """JSON-ready (the set options only)."""
+        out: dict[str, Any] = {}
+        for name in self.given():
+            v = getattr(self, name)
+            out[name] = dict(v) if isinstance(v, Mapping) else list(v) \
+                if isinstance(v, tuple) else v
+        return out
+
+
+#: The keys of ``task:`` that prepare a file (``speed`` and ``repeat`` apply to any task).
+FILE_MOTION_KEYS: Final = ("map", "side", "filter_hz", "filter", "cycle", "out_of_range")
+ANY_MOTION_KEYS: Final = ("speed", "repeat")
+
+
+def parse_map(rd: Reader, value: Any, key: str, joints: Sequence[str]) -> str | dict[str, str]:
+    """``map``: a built-in map's name, or ``{joint: "[-]column"}`` for driven joints."""
+    if isinstance(value, str):
+        return rd.string(value, key).strip()
+    m = rd.mapping(value, key, (), tuple(joints) if joints else tuple(
+        str(k) for k in (value if isinstance(value, Mapping) else {})))
+    if not m:
+        raise rd.fail("name at least one joint", key, dict(m))
+    out: dict[str, str] = {}
+    for j, col in m.items():
+        c = rd.string(col, f"{key}.{j}").strip()
+        if not _MAP_COLUMN.match(c):
+            raise rd.fail("expected a column name, or -name to flip its sign", f"{key}.{j}", c)
+        out[str(j)] = c.replace(" ", "") if c.startswith("-") else c
+    return out
+
+
+def parse_cycle(rd: Reader, value: Any, key: str) -> str | tuple[float, float]:
+    """``cycle``: ``auto``, ``all`` or ``[t0, t1]`` [s] with t0 < t1."""
+    if isinstance(value, str):
+        return rd.choice(value, key, CYCLE_CHOICES)
+    pair = rd.vector(value, key, 2)
+    if not pair[1] > pair[0]:
+        raise rd.fail("expected [t0, t1] with t0 < t1 [s]", key, [float(v) for v in pair])
+    return float(pair[0]), float(pair[1])
+
+
+def parse_motion(rd: Reader, m: Mapping[str, Any], kind: str,
+                 joints: Sequence[str] = ()) -> MotionOptions:
+    """The motion keys of ``task:`` (``m``, already checked for unknown keys)."""
+    if kind != "trajectory":
+        for k in FILE_MOTION_KEYS:
+            if k in m:
+                raise rd.fail(f"'{k}' prepares a trajectory file; the task type is '{kind}'",
+                              f"task.{k}", m[k])
+    vals: dict[str, Any] = {}
+    if "map" in m:
+        vals["map"] = parse_map(rd, m["map"], "task.map", joints)
+    if "side" in m:
+        vals["side"] = rd.choice(m["side"], "task.side", SIDES)
+    if "filter" in m and "filter_hz" in m:
+        raise rd.fail("set filter_hz (a cutoff) or filter: false, not both", "task.filter",
+                      m["filter"])
+    if "filter" in m:
+        if rd.boolean(m["filter"], "task.filter"):
+            raise rd.fail("filter: true is the default; set filter_hz for another cutoff",
+                          "task.filter", True)
+        vals["filter_hz"] = False
+    if "filter_hz" in m:
+        vals["filter_hz"] = rd.positive(m["filter_hz"], "task.filter_hz", unit="Hz",
+                                        hi=CUTOFF_HZ_MAX)
+    if "cycle" in m:
+        vals["cycle"] = parse_cycle(rd, m["cycle"], "task.cycle")
+    if "speed" in m:
+        vals["speed"] = rd.positive(m["speed"], "task.speed", hi=SPEED_MAX)
+    if "repeat" in m:
+        vals["repeat"] = rd.integer(m["repeat"], "task.repeat", lo=1, hi=REPEAT_MAX)
+    if "out_of_range" in m:
+        vals["out_of_range"] = rd.choice(m["out_of_range"], "task.out_of_range", OUT_OF_RANGE)
+    return MotionOptions(**vals)
 
 
 @dataclass(frozen=True)
@@ -112,6 +262,18 @@ class EncoderConfig:
 
 
 @dataclass(frozen=True)
+class LoadCellConfig:
+    """The ``simulation.load_cell`` section (``None``: not set)."""
+
+    noise_std: float | None = None
+    bias: float | np.ndarray | None = None
+    cutoff_hz: float | None = None
+    resolution: float | None = None
+    seed: int | None = None
+    given: tuple[str, ...] = ()  # the keys the file sets (``null`` is a value)
+
+
+@dataclass(frozen=True)
 class SimulationConfig:
     """The ``simulation:`` section (``None``: not set)."""
 
@@ -120,6 +282,7 @@ class SimulationConfig:
     dt_plant: float | None = None
     integrator: str | None = None
     encoder: EncoderConfig = field(default_factory=EncoderConfig)
+    load_cell: LoadCellConfig = field(default_factory=LoadCellConfig)
 
 
 @dataclass(frozen=True)
@@ -133,16 +296,36 @@ class DisturbanceConfig:
 
 
 @dataclass(frozen=True)
+class FaultConfig:
+    """A fault scenario's settings: its time [s], its cable (name), and its size (the
+    glitch [rad], the bias [N], the overspeed factor [-]); ``None``: the default."""
+
+    time: float | None = None
+    cable: str | None = None
+    size: float | None = None
+
+
+#: The fault scenarios (:mod:`mbcdr_pin.sim.faults`) and the keys each one takes.
+FAULT_KEYS: Final = {"cable-break": ("time", "cable"), "encoder-freeze": ("time", "cable"),
+                     "encoder-glitch": ("time", "cable", "size"),
+                     "load-cell-bias": ("time", "cable", "size"),
+                     "motor-loss": ("time", "cable"), "e-stop": ("time",),
+                     "overspeed": ("size",)}
+
+
+@dataclass(frozen=True)
 class ScenarioConfig:
     """The ``scenarios:`` section: per-scenario settings (``None``: the defaults)."""
 
     convergence_offset: Mapping[str, float] | None = None
     disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
+    faults: Mapping[str, FaultConfig] = field(default_factory=dict)
 
 
 # --------------------------------------------------------------------------------------
-def parse_task(rd: Reader, raw: Any, base: Path) -> TaskConfig:
-    m = rd.mapping(raw, "task", ("type",), ("file", "period", "amplitude"))
+def parse_task(rd: Reader, raw: Any, base: Path, joints: Sequence[str] = ()) -> TaskConfig:
+    m = rd.mapping(raw, "task", ("type",), ("file", "period", "amplitude", *FILE_MOTION_KEYS,
+                                            *ANY_MOTION_KEYS))
     kind = rd.choice(m["type"], "task.type", TASK_TYPES)
     file = None
     if kind == "trajectory":
@@ -166,7 +349,8 @@ def parse_task(rd: Reader, raw: Any, base: Path) -> TaskConfig:
     if "amplitude" in m:
         hi = 0.5 if kind == "excursion" else 1.5
         amplitude = rd.number(m["amplitude"], "task.amplitude", lo=0.0, lo_open=True, hi=hi)
-    return TaskConfig(type=kind, file=file, period=period, amplitude=amplitude, explicit=True)
+    return TaskConfig(type=kind, file=file, period=period, amplitude=amplitude, explicit=True,
+                      motion=parse_motion(rd, m, kind, joints))
 
 
 def parse_floor(rd: Reader, raw: Any) -> float | str | None:
@@ -201,7 +385,7 @@ def parse_roles(rd: Reader, raw: Any, joints: Sequence[str]) -> Mapping[str, str
 
 def parse_controller(rd: Reader, raw: Any, m: int) -> ControllerConfig:
     keys = ("type", "switching", "law", "stretch_compensation", "objective",
-            *SMC_GAINS, *PD_GAINS)
+            *SMC_GAINS, *PD_GAINS, *SCALAR_SETTINGS)
     s = rd.mapping(raw, "controller", (), keys)
     choices = {"type": CONTROLLERS, "switching": SWITCHING, "law": LAWS,
                "objective": OBJECTIVES}
@@ -215,7 +399,16 @@ def parse_controller(rd: Reader, raw: Any, m: int) -> ControllerConfig:
         for k, (strict, hi, unit) in table.items():
             if k in s:
                 gains[k] = gain_vector(rd, s[k], m, f"controller.{k}", strict, hi, unit)
+    for k in SCALAR_SETTINGS:
+        if k in s:
+            gains[k] = setting_value(rd, s[k], f"controller.{k}", k)
     return ControllerConfig(gains=gains, **vals)
+
+
+def setting_value(rd: Reader, value: Any, key: str, name: str) -> np.ndarray:
+    """One scalar setting of :data:`SCALAR_SETTINGS` (a 0-d array, like the gains)."""
+    strict, hi, unit = SCALAR_SETTINGS[name]
+    return np.array(rd.number(value, key, lo=0.0, lo_open=strict, hi=hi, unit=unit))
 
 
 def gain_vector(rd: Reader, value: Any, m: int, key: str, strict: bool, hi: float,
@@ -243,9 +436,40 @@ def parse_encoder(rd: Reader, raw: Any, key: str = "simulation.encoder") -> Enco
                          given=tuple(s))
 
 
-def parse_simulation(rd: Reader, raw: Any) -> SimulationConfig:
+#: Load cells: the largest noise, bias and reading step accepted [N].
+LOAD_CELL_MAX_N: Final = 1e4
+
+
+def parse_load_cell(rd: Reader, raw: Any, m: int,
+                    key: str = "simulation.load_cell") -> LoadCellConfig:
+    """One load cell per cable: noise [N], bias [N] (one number or one per cable),
+    bandwidth [Hz] (``null``: none), resolution [N] (``null``: ideal), seed."""
+    s = rd.mapping(raw, key, (), ("noise_std", "bias", "cutoff_hz", "resolution", "seed"))
+    vals: dict[str, Any] = {}
+    if "noise_std" in s:
+        vals["noise_std"] = rd.number(s["noise_std"], f"{key}.noise_std", lo=0.0,
+                                      hi=LOAD_CELL_MAX_N, unit="N")
+    if "bias" in s:
+        b = s["bias"]
+        if isinstance(b, Sequence) and not isinstance(b, str):
+            vals["bias"] = rd.vector(b, f"{key}.bias", m)
+            if np.any(np.abs(vals["bias"]) > LOAD_CELL_MAX_N):
+                raise rd.fail(f"must be within +-{LOAD_CELL_MAX_N:g} N", f"{key}.bias", b)
+        else:
+            vals["bias"] = rd.number(b, f"{key}.bias", lo=-LOAD_CELL_MAX_N,
+                                     hi=LOAD_CELL_MAX_N, unit="N")
+    for k, unit, hi in (("cutoff_hz", "Hz", CUTOFF_HZ_MAX), ("resolution", "N", LOAD_CELL_MAX_N)):
+        if s.get(k) is not None:
+            vals[k] = rd.positive(s[k], f"{key}.{k}", unit=unit, hi=hi)
+    if "seed" in s:
+        vals["seed"] = rd.integer(s["seed"], f"{key}.seed", lo=0, hi=2**63 - 1)
+    return LoadCellConfig(**vals, given=tuple(s))
+
+
+def parse_simulation(rd: Reader, raw: Any, m: int = 0) -> SimulationConfig:
     s = rd.mapping(raw, "simulation", (),
-                   ("duration", "dt_control", "dt_plant", "integrator", "encoder"))
+                   ("duration", "dt_control", "dt_plant", "integrator", "encoder",
+                    "load_cell"))
     vals: dict[str, Any] = {}
     if "duration" in s:
         vals["duration"] = rd.positive(s["duration"], "simulation.duration", unit="s",
@@ -257,11 +481,33 @@ def parse_simulation(rd: Reader, raw: Any) -> SimulationConfig:
         vals["integrator"] = rd.choice(s["integrator"], "simulation.integrator", INTEGRATORS)
     if "encoder" in s:
         vals["encoder"] = parse_encoder(rd, s["encoder"])
+    if "load_cell" in s:
+        vals["load_cell"] = parse_load_cell(rd, s["load_cell"], m)
     return SimulationConfig(**vals)
 
 
-def parse_scenarios(rd: Reader, raw: Any, joints: Sequence[str]) -> ScenarioConfig:
-    s = rd.mapping(raw, "scenarios", (), ("convergence", "disturbance"))
+def parse_scenarios(rd: Reader, raw: Any, joints: Sequence[str],
+                    cables: Sequence[str] = ()) -> ScenarioConfig:
+    s = rd.mapping(raw, "scenarios", (), ("convergence", "disturbance", *FAULT_KEYS))
+    faults: dict[str, FaultConfig] = {}
+    for kind, keys in FAULT_KEYS.items():
+        if kind not in s:
+            continue
+        key = f"scenarios.{kind}"
+        f = rd.mapping(s[kind], key, (), keys)
+        cable = None
+        if "cable" in f:
+            cable = rd.string(f["cable"], f"{key}.cable")
+            if cables and cable not in cables:
+                raise rd.fail(f"not a cable (cables: {', '.join(cables)})", f"{key}.cable",
+                              cable)
+        size = None
+        if "size" in f:
+            size = rd.positive(f["size"], f"{key}.size", hi=10.0) if kind == "overspeed" \
+                else rd.number(f["size"], f"{key}.size", lo=-1e4, hi=1e4)
+        faults[kind] = FaultConfig(
+            time=rd.number(f["time"], f"{key}.time", lo=0.0, hi=DURATION_MAX, unit="s")
+            if "time" in f else None, cable=cable, size=size)
 
     def joint(value: Any, key: str) -> str:
         j = rd.string(value, key)
@@ -288,4 +534,4 @@ def parse_scenarios(rd: Reader, raw: Any, joints: Sequence[str]) -> ScenarioConf
             if "phase" in d else None,
             length=rd.positive(d["length"], f"{key}.length", unit="s", hi=3600.0)
             if "length" in d else None)
-    return ScenarioConfig(convergence_offset=offset, disturbance=dist)
+    return ScenarioConfig(convergence_offset=offset, disturbance=dist, faults=faults)

@@ -54,13 +54,12 @@ from abc import ABC, abstractmethod
 from typing import Any
 
 import numpy as np
-from scipy.signal import lfilter
 
 from ..exceptions import ConfigError
 from ..model.robot import CableRobot
 from ..model.winch import COULOMB_VELOCITY
 from ..tension import TensionSolver
-from .rate_filter import RateFilter
+from .rate_filter import RateFilter, filtered_rates
 
 __all__ = ["Controller"]
 
@@ -131,21 +130,23 @@ class Controller(ABC):
         self.solver = tension_solver if tension_solver is not None else TensionSolver(
             n, m, robot.t_min, robot.t_max, objective="mid_range", method="auto")
 
-        # Reference arrays, contiguous (views per tick cost ~0.1 us each).
-        self._W = np.ascontiguousarray(reference.W, dtype=float)
-        self._U = np.ascontiguousarray(reference.U, dtype=float)
-        self._q_ref = np.ascontiguousarray(reference.q, dtype=float)
+        # Reference arrays: the controller's own contiguous copies (a controller that
+        # re-plans may overwrite a window of them; views per tick cost ~0.1 us each).
+        self._W = np.array(reference.W, dtype=float, order="C")
+        self._U = np.array(reference.U, dtype=float, order="C")
+        self._q_ref = np.array(reference.q, dtype=float, order="C")
+        self._dq_ref = np.array(reference.dq, dtype=float, order="C")
+        self._ddq_ref = np.array(reference.ddq, dtype=float, order="C")
         self._inv_kr = 1.0 / (self.stiffness * self.r)
+        self._t = np.asarray(reference.t, dtype=float)
         self.T_plan, self.plan_status = self._plan_tensions()
-        t = np.asarray(reference.t, dtype=float)
-        if self.stretch_compensation and K >= 3:
-            dT = np.gradient(self.T_plan, t, axis=0, edge_order=2)
-            ddT = np.gradient(dT, t, axis=0, edge_order=2)
-        else:
-            dT = np.zeros((K, m))
-            ddT = np.zeros((K, m))
-        self._dq_d = np.ascontiguousarray(reference.dq - dT * self._inv_kr)
-        self._ddq_d = np.ascontiguousarray(reference.ddq - ddT * self._inv_kr)
+        self._dq_d = np.empty((K, m))
+        self._ddq_d = np.empty((K, m))
+        self._dT_plan = np.zeros((K, m))
+        self._compensated_rates(0, K)
+        #: the task's own winch reference (K, m) [rad], never re-planned: convergence is
+        #: measured against it, whatever a controller tracks
+        self.q_task = self._q_plan().copy()
 
         # Recorded buffers.
         self.tau = np.zeros(m)
@@ -173,18 +174,21 @@ class Controller(ABC):
         # q_d depends on the tick's T_d, which equals the planned T_d (same solver
         # settings, the solve is exact): so the filtered rate is computed here, once,
         # along the planned q_d, exactly as the filter would run tick by tick.
-        rf = RateFilter(self.m, dt, cutoff_hz)
-        q_plan = self._q_plan()
-        rates = np.empty((self.n_ticks, self.m))
-        rates[0] = self._dq_d[0]
-        if self.n_ticks > 1:
-            # rate_k = (1 - alpha) rate_{k-1} + alpha (q_k - q_{k-1}) / dt, vectorised
-            a = rf.alpha
-            v = np.diff(q_plan, axis=0) / rf.dt
-            rates[1:] = lfilter([a], [1.0, a - 1.0], v, axis=0,
-                                zi=((1.0 - a) * rates[0])[None, :])[0]
-        self._dq_d_est_plan = rates
-        self._rate_filter = rf
+        self._rate_filter = RateFilter(self.m, dt, cutoff_hz)
+        self._dq_d_est_plan = np.empty((self.n_ticks, self.m))
+        self._filter_plan_rates(0, self._dq_d[0])
+
+    def _filter_plan_rates(self, k0: int, rate0: np.ndarray) -> None:
+        """The matched filter's output along the planned q_d from tick k0 on, starting
+        from the rate rate0 at k0 (a re-planned reference starts from the state)."""
+        rf = self._rate_filter
+        if rf is None:
+            return                          # dq_d_est_plan is dq_d itself
+        if self.stretch_compensation:
+            q_plan = self._q_ref[k0:] - self.T_plan[k0:] * self._inv_kr
+        else:
+            q_plan = self._q_ref[k0:]
+        filtered_rates(q_plan, rate0, rf.alpha, rf.dt, self._dq_d_est_plan[k0:])
 
     # ----------------------------------------------------------------------------------
     def _plan_tensions(self) -> tuple[np.ndarray, np.ndarray]:
@@ -206,11 +210,41 @@ class Controller(ABC):
             return self._q_ref - self.T_plan * self._inv_kr
         return self._q_ref.copy()
 
+    def _compensated_rates(self, a: int, b: int) -> None:
+        r"""dq_d, ddq_d on ticks [a, b): the reference's winch rates minus the rates of
+        the stretch, :math:`\dot T_d / (k r)`, :math:`\ddot T_d / (k r)`, by
+        second-order differences of T_plan (``numpy.gradient``). The differences span
+        [a, b + 4), one-sided at a: a splice at a (a re-planned window) is not
+        differenced across, and inside the run the values equal a whole-run gradient."""
+        K = self.n_ticks
+        b = min(b, K)
+        hi = min(K, b + 4)
+        if not self.stretch_compensation or hi - a < 3:
+            self._dq_d[a:b] = self._dq_ref[a:b]
+            self._ddq_d[a:b] = self._ddq_ref[a:b]
+            return
+        t = self._t[a:hi]
+        dT = np.gradient(self.T_plan[a:hi], t, axis=0, edge_order=2)
+        ddT = np.gradient(dT, t, axis=0, edge_order=2)
+        n = b - a
+        self._dT_plan[a:b] = dT[:n]
+        self._dq_d[a:b] = self._dq_ref[a:b] - dT[:n] * self._inv_kr
+        self._ddq_d[a:b] = self._ddq_ref[a:b] - ddT[:n] * self._inv_kr
+
     def desired(self, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The planned winch reference at sample k: (q_d, dq_d, T_plan) (copies)."""
         q = self._q_ref[k] - (self.T_plan[k] * self._inv_kr if self.stretch_compensation
                               else 0.0)
         return np.array(q, dtype=float), self._dq_d[k].copy(), self.T_plan[k].copy()
+
+    def start(self, q_meas: np.ndarray, dq_est: np.ndarray,  # noqa: B027 (a hook)
+              T_meas: np.ndarray) -> None:
+        """The run begins: the first sensor readings (a controller that estimates the
+        state starts its estimate here). Default: nothing."""
+
+    def events(self) -> list[dict[str, Any]]:
+        """What the controller decided during the run (re-entries, ...), for the Result."""
+        return []
 
     def reset(self) -> None:
         """Forget the previous run: warm starts and buffers."""
@@ -246,8 +280,11 @@ class Controller(ABC):
         return out
 
     @abstractmethod
-    def tick(self, k: int, t: float, q_meas: np.ndarray, dq_est: np.ndarray) -> np.ndarray:
-        """The motor torque (m,) [N m] for tick k at time t from the encoder readings.
+    def tick(self, k: int, t: float, q_meas: np.ndarray, dq_est: np.ndarray,
+             T_meas: np.ndarray | None = None) -> np.ndarray:
+        """The motor torque (m,) [N m] for tick k at time t from the sensors' outputs:
+        the encoders' readings and rates, and the load cells' tensions (which the paper's
+        SMC and the PD do not use).
 
         Writes into and returns :attr:`tau` (overwritten by the next tick).
         """

@@ -66,7 +66,8 @@ class PDController(Controller):
         self.ddq_d, self.e, self._de = v[:m], v[m:2 * m], v[2 * m:3 * m]
         self._f, self.T_d = v[3 * m:4 * m], v[4 * m:]
 
-    def tick(self, k: int, t: float, q_meas: np.ndarray, dq_est: np.ndarray) -> np.ndarray:
+    def tick(self, k: int, t: float, q_meas: np.ndarray, dq_est: np.ndarray,
+             T_meas: np.ndarray | None = None) -> np.ndarray:
         """tau = I_m ddq_d + f(dq) - R T_d - kp e - kd de."""
         self._feedforward(k)
         np.subtract(q_meas, self.q_d, out=self.e)

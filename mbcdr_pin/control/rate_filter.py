@@ -9,7 +9,7 @@ import numpy as np
 
 from ..exceptions import ConfigError
 
-__all__ = ["RateFilter"]
+__all__ = ["RateFilter", "filtered_rates"]
 
 
 class RateFilter:
@@ -61,3 +61,19 @@ class RateFilter:
         np.multiply(v, self.alpha, out=v)
         np.add(self.rate, v, out=self.rate)                 # first-order low-pass
         return self.rate
+
+
+def filtered_rates(x: np.ndarray, rate0: np.ndarray, alpha: float, dt: float,
+                   out: np.ndarray) -> np.ndarray:
+    r"""What :class:`RateFilter` would output along the samples x (K, m), starting from
+    the rate rate0 at sample 0: :math:`\hat v_k = (1 - \alpha)\hat v_{k-1} +
+    \alpha (x_k - x_{k-1})/\Delta t`, vectorised (``scipy.signal.lfilter``). Writes
+    ``out`` (K, m) and returns it."""
+    from scipy.signal import lfilter
+
+    out[0] = rate0
+    if x.shape[0] > 1:
+        v = np.diff(x, axis=0) / dt
+        out[1:] = lfilter([alpha], [1.0, alpha - 1.0], v, axis=0,
+                          zi=((1.0 - alpha) * out[0])[None, :])[0]
+    return out

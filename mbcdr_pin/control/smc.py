@@ -136,9 +136,15 @@ class SlidingModeController(Controller):
         self.T_d = self._v_T
         self.ddq_d = self._v_ddq
 
-    def tick(self, k: int, t: float, q_meas: np.ndarray, dq_est: np.ndarray) -> np.ndarray:
+    def tick(self, k: int, t: float, q_meas: np.ndarray, dq_est: np.ndarray,
+             T_meas: np.ndarray | None = None) -> np.ndarray:
         """tau = I_m (ddq_d - lambda de - K sw(s) - beta s) + f(dq) - R T_d (eq. 28 corr.)."""
         self._feedforward(k)                                # T_d, q_d, dq_d, ddq_d
+        return self._law(q_meas, dq_est)
+
+    def _law(self, q_meas: np.ndarray, dq_est: np.ndarray) -> np.ndarray:
+        """The law of eq. (28) on the tick's q_d, dq_d_est and the vector's ddq_d and
+        tension slots (:attr:`_v_ddq`, :attr:`_v_T`)."""
         e, de, s, sw = self.e, self._v_de, self._v_s, self._v_sw
         np.subtract(q_meas, self.q_d, out=e)                # eq. (21)
         np.subtract(dq_est, self.dq_d_est, out=de)

@@ -201,6 +201,9 @@ class CableRobot:
             K[6 * j + 3:6 * j + 6, 3 * j:3 * j + 3] = -np.array(
                 [[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
         self._K = K
+        # the rows of K that give vec(A_j - B_j), and the sum of each cable's 3 squares
+        self._Kd = np.ascontiguousarray(K.reshape(m, 6, -1)[:, :3, :].reshape(3 * m, -1))
+        self._S = np.kron(np.eye(m), np.ones(3))
         self._iu = np.triu_indices(self.n_dof, 1)
         self._make_workspace()
         self._query: CableRobot | None = None
@@ -242,6 +245,7 @@ class CableRobot:
         self._rho2 = np.zeros(m)
         self._scale = np.zeros((m, n))
         self._ones3 = np.ones(3)
+        self._d = np.zeros(3 * m)
         # Views into data.oMf[...].translation: Pinocchio updates them in place, so one
         # np.concatenate gathers every attachment point.
         self._B_views = [self.data.oMf[f].translation for f in self._cable_frames]
@@ -347,6 +351,18 @@ class CableRobot:
         np.matmul(L, self._J, out=st.J_c)
         np.multiply(st.J_c, self._scale, out=st.J_c)
         return st
+
+    def update_lengths(self, theta: np.ndarray) -> np.ndarray:
+        """The cable lengths alone (eq. 2), without J_c: forward kinematics and the
+        attachment points. Returns the ``state.rho`` buffer; ``state.J_c`` is left as the
+        last :meth:`update` made it. Allocates nothing."""
+        pin.framesForwardKinematics(self.model, self.data, theta)
+        x = self._x
+        np.concatenate(self._B_views, out=x[:-1])
+        d = np.matmul(self._Kd, x, out=self._d)          # vec(A_j - B_j)
+        np.multiply(d, d, out=d)
+        np.matmul(self._S, d, out=self._rho2)
+        return np.sqrt(self._rho2, out=self.state.rho)
 
     # ----------------------------------------------------------------------------------
     # Plain API (copies). Each query runs on a private clone (:meth:`_q`): it never

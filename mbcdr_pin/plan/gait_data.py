@@ -33,3 +33,9 @@ GAIT_KEYPOINTS_DEG: Final = MappingProxyType({
     "ankle": ((0.00, 0.0), (0.08, -5.0), (0.31, 5.0), (0.45, 10.0), (0.62, -18.0),
               (0.75, -5.0), (0.87, 0.0)),
 })
+
+#: Half-width of the normative band drawn around the mean curves [deg]: approximate
+#: inter-subject standard deviations of the sagittal angles of healthy adults at free
+#: speed, taken as constant over the cycle (Winter 2009, normal gait data, where they
+#: range about 4-7 deg at the hip, 5-7 deg at the knee and 3-5 deg at the ankle).
+GAIT_BAND_SD_DEG: Final = MappingProxyType({"hip": 5.0, "knee": 6.0, "ankle": 4.0})

@@ -24,7 +24,7 @@ from .joint_trajectory import JointTrajectory
 if TYPE_CHECKING:
     from ..model.robot import CableRobot
 
-__all__ = ["Reference", "build_reference", "sampled_reference"]
+__all__ = ["Reference", "build_reference", "reference_from_samples", "sampled_reference"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -64,15 +64,8 @@ class Reference:
 def build_reference(robot: CableRobot, traj: JointTrajectory, t: np.ndarray) -> Reference:
     r"""Sample the reference in joint, cable and winch space at times t.
 
-    Per sample, one kinematics pass gives :math:`\rho` and :math:`J_c`, RNEA gives U, and
-    :math:`\dot J_c\dot\theta` comes from the classical accelerations of the attachment
-    points; then, exactly (no finite differences):
-
-    .. math::
-        \dot\rho_d = -J_c\dot\theta_d, \qquad
-        \ddot\rho_d = -J_c\ddot\theta_d - \dot J_c\dot\theta_d, \qquad
-        q_d = R^{-1}(\rho_d - \rho_0),\ \dot q_d = R^{-1}\dot\rho_d,\
-        \ddot q_d = R^{-1}\ddot\rho_d \quad \text{(eqs. 7-9)}.
+    The joint samples come from the trajectory (its exact derivatives); the rest is
+    :func:`reference_from_samples`.
 
     Args:
         robot: the cable robot (the builder works on its own clone).
@@ -86,10 +79,33 @@ def build_reference(robot: CableRobot, traj: JointTrajectory, t: np.ndarray) -> 
     if traj.n_dof != robot.n_dof:
         raise TrajectoryError(f"the trajectory has {traj.n_dof} joints, the robot "
                               f"{robot.n_dof}")
+    return reference_from_samples(robot, tt, *traj.evaluate(tt))
+
+
+def reference_from_samples(robot: CableRobot, t: np.ndarray, theta: np.ndarray,
+                           dtheta: np.ndarray, ddtheta: np.ndarray) -> Reference:
+    r"""The reference in cable and winch space from joint samples (K, n) and their rates.
+
+    Per sample, one kinematics pass gives :math:`\rho` and :math:`J_c`, RNEA gives U, and
+    :math:`\dot J_c\dot\theta` comes from the classical accelerations of the attachment
+    points; then, exactly (no finite differences):
+
+    .. math::
+        \dot\rho_d = -J_c\dot\theta_d, \qquad
+        \ddot\rho_d = -J_c\ddot\theta_d - \dot J_c\dot\theta_d, \qquad
+        q_d = R^{-1}(\rho_d - \rho_0),\ \dot q_d = R^{-1}\dot\rho_d,\
+        \ddot q_d = R^{-1}\ddot\rho_d \quad \text{(eqs. 7-9)}.
+
+    Runs on its own clone of the robot (a controller that re-plans calls it mid-run).
+    """
+    tt = np.atleast_1d(np.asarray(t, dtype=float))
     own = robot.clone()
     model, data = own.model, own.data
-    theta, dtheta, ddtheta = (np.ascontiguousarray(a) for a in traj.evaluate(tt))
+    theta, dtheta, ddtheta = (np.ascontiguousarray(a, dtype=float)
+                              for a in (theta, dtheta, ddtheta))
     K, n, m = tt.size, robot.n_dof, robot.n_cables
+    if theta.shape != (K, n) or dtheta.shape != (K, n) or ddtheta.shape != (K, n):
+        raise TrajectoryError(f"the joint samples must have shape ({K}, {n})")
     rho = np.empty((K, m))
     Jc = np.empty((K, m, n))
     jdot = np.empty((K, m))

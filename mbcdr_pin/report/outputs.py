@@ -141,4 +141,28 @@ def write_outputs(out_dir: str | Path, result: Result,
     paths = {"npz": result.save(out / "result.npz"), "csv": result.to_csv(out / "result.csv")}
     paths["summary"] = atomic_write_text(out / "summary.json",
                                          json.dumps(clean, indent=1, allow_nan=False) + "\n")
+    safety = result.meta.get("safety")
+    if safety is not None:
+        paths["events"] = atomic_write_text(out / "events.jsonl", events_jsonl(result))
     return paths
+
+
+#: The keys of every line of ``events.jsonl``, in order.
+EVENT_KEYS = ("t", "kind", "source", "detail", "state")
+
+
+def events_jsonl(result: Result) -> str:
+    """One JSON object per line: the injected faults (kind ``fault:<kind>``, state
+    ``running``) and the supervisor's events, in time order (:data:`EVENT_KEYS`)."""
+    safety = result.meta.get("safety") or {}
+    lines: list[dict[str, Any]] = []
+    for f in result.meta.get("faults") or []:
+        if f.get("injected_s") is None:
+            continue
+        what = f"{f['kind']}" + (f" of {f['cable']}" if f.get("cable") else "") + \
+            (f", size {f['size']:g}" if f.get("size") is not None else "")
+        lines.append({"t": float(f["injected_s"]), "kind": f"fault:{f['kind']}",
+                      "source": "fault injection", "detail": what, "state": "running"})
+    lines += [{k: e[k] for k in EVENT_KEYS} for e in safety.get("events") or []]
+    lines.sort(key=lambda e: e["t"])
+    return "".join(json.dumps(e, allow_nan=False) + "\n" for e in lines)

@@ -12,10 +12,23 @@ from typing import Final
 
 from ..config.sections import DisturbanceConfig
 
-__all__ = ["leg_convergence_offset", "leg_disturbance"]
+__all__ = ["LEG_CABLE_BREAK", "leg_cable_break", "leg_convergence_offset", "leg_disturbance"]
 
 #: The paper's convergence case: the leg starts this far off at the hip and the knee [rad].
 PAPER_OFFSET: Final = 0.05
+
+#: The worst cable break of the shipped leg on its gait: (cable, phase of the cycle; the
+#: break time is phase x period), found by ``benchmarks/worst_cable_break.py``. Search of
+#: 2026-12-15: the 4 cables x 20 breaks at 0.2 s + i/20 of the 2.5 s cycle (0.2 to
+#: 2.575 s), each run to 1.5 s after its break, ranked by the largest joint excursion
+#: beyond the range of motion, then the later stop, then the peak tension. Worst: the
+#: heel at 1.7 s (phase 0.68), the ankle 8.70 rad beyond its range by the run's end (it
+#: winds on, still swinging), not at rest (|dθ/dt| < 0.05 rad/s) 1.5 s after the break,
+#: peak tension 373.9 N after it (thigh_back, above t_max), tripped 2 ms after it. No
+#: break of the 80 came to rest; 61 left the range. The phase is the quotient 1.7 / 2.5:
+#: no float times 2.5 is 1.7 exactly, and its product (within an ulp) strikes at the
+#: 1.700 s tick, as the search's run did.
+LEG_CABLE_BREAK: tuple[str, float] | None = ("heel", 1.7 / 2.5)
 
 
 def leg_convergence_offset(roles: Mapping[str, str]) -> dict[str, float] | None:
@@ -29,4 +42,13 @@ def leg_disturbance(roles: Mapping[str, str]) -> DisturbanceConfig | None:
     """A 5 N m knee-flexion pulse of 0.2 s centred at 75 % of the cycle (mid-swing)."""
     if "knee" in roles:
         return DisturbanceConfig(joint=roles["knee"], torque=5.0, phase=0.75, length=0.2)
+    return None
+
+
+def leg_cable_break(roles: Mapping[str, str],
+                    cables: tuple[str, ...]) -> tuple[str, float] | None:
+    """The leg's worst cable break (cable, phase), when the roles are set and the cable
+    file has that cable; else None (the generic default applies)."""
+    if "hip" in roles and LEG_CABLE_BREAK is not None and LEG_CABLE_BREAK[0] in cables:
+        return LEG_CABLE_BREAK
     return None

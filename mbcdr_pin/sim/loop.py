@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import sys
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Final
 
@@ -37,10 +37,12 @@ from ..config import validators
 from ..control.base import Controller
 from ..exceptions import ConfigError
 from ..model.robot import CableRobot
+from ..safety.supervisor import Supervisor
+from .faults import Fault, inject
 from .plant import Plant
 from .recorder import Recorder
 from .result import SLACK_TENSION, Result
-from .sensors import Encoder
+from .sensors import Encoder, LoadCell
 
 __all__ = ["CONVERGENCE_TOL", "GUARD_EVERY", "TENSION_LIMIT_FACTOR", "DivergenceGuard",
            "simulate"]
@@ -133,8 +135,9 @@ def _check_reference(reference: Any, controller: Controller, K: int, dt_control:
 
 def simulate(robot: CableRobot, reference: Any, controller: Controller, plant: Plant, *,
              duration: float, dt_control: float = 1e-3, x0: np.ndarray | None = None,
-             encoder: Encoder | None = None, progress: bool = False,
-             meta: Mapping[str, Any] | None = None) -> Result:
+             encoder: Encoder | None = None, load_cell: LoadCell | None = None,
+             supervisor: Supervisor | None = None, faults: Sequence[Fault] = (),
+             progress: bool = False, meta: Mapping[str, Any] | None = None) -> Result:
     r"""Run the closed loop for ``duration`` seconds and record every controller tick.
 
     Args:
@@ -150,6 +153,13 @@ def simulate(robot: CableRobot, reference: Any, controller: Controller, plant: P
         encoder: the encoders (default: ideal, rate filter at its default cutoff). They
             start from the first reading and x0's winch rates, the run's declared
             initial condition.
+        load_cell: the load cells, one per cable (default: ideal). They start settled on
+            the plant's first tensions.
+        supervisor: the safety supervisor (:mod:`mbcdr_pin.safety`), or None. It checks
+            every tick within the tick's timing and may replace the controller's torque
+            by its reaction's.
+        faults: faults to inject (:mod:`mbcdr_pin.sim.faults`), each at the first tick at
+            or after its time, before the sensors read it.
         progress: show a tqdm progress bar on stderr.
         meta: extra metadata (scenario name, ...) merged into ``Result.meta``.
 
@@ -173,13 +183,22 @@ def simulate(robot: CableRobot, reference: Any, controller: Controller, plant: P
     if encoder.m != m:
         raise ConfigError(f"the encoder has {encoder.m} channels, the robot {m} cables",
                           key="encoder")
+    load_cell = load_cell if load_cell is not None else LoadCell(m)
+    if load_cell.m != m:
+        raise ConfigError(f"the load cells have {load_cell.m} channels, the robot {m} "
+                          "cables", key="load_cell")
 
-    rec = Recorder(K, n, m, end_effector=robot.end_effector is not None)
+    estimator = getattr(controller, "estimator", None)
+    rec = Recorder(K, n, m, end_effector=robot.end_effector is not None,
+                   estimate=estimator is not None)
     guard = DivergenceGuard(TENSION_LIMIT_FACTOR * np.asarray(robot.t_max, float))
     controller.match_rate_filter(dt_control, encoder.cutoff_hz)
     controller.reset()
+    pending = sorted(faults, key=lambda f: f.time)
+    injected: list[dict[str, Any]] = []
     plant.reset(x0, t0=float(ticks[0]))
     encoder.reset(plant.q, dt_control, dq0=x0[2 * n + m:])
+    load_cell.reset(plant.observe()[0], dt_control)
     bar = None
     if progress:
         from tqdm import tqdm
@@ -187,8 +206,11 @@ def simulate(robot: CableRobot, reference: Any, controller: Controller, plant: P
         bar = tqdm(total=K, file=sys.stderr, unit="tick", desc="simulate",
                    mininterval=0.25)
     clock = time.perf_counter_ns
+    cpu = time.thread_time_ns
     tick = controller.tick
     measure = encoder.measure
+    weigh = load_cell.measure
+    start = controller.start
     set_torque = plant.set_torque
     observe = plant.observe
     step = plant.step
@@ -197,14 +219,40 @@ def simulate(robot: CableRobot, reference: Any, controller: Controller, plant: P
     checked = 0
     done = K
     wall0 = time.perf_counter()
+    t0 = float(ticks[0])
     for k in range(K):
+        while pending and ticks[k] - t0 >= pending[0].time - 1e-9:
+            fault = pending.pop(0)
+            inject(fault, plant, encoder, load_cell, supervisor)
+            injected.append({**fault.describe(), "injected_s": float(ticks[k] - t0)})
         q_meas, dq_est = measure(plant.q)
+        T, B, ee = observe()                  # the plant's state at t_k (not the torque)
+        T_meas = weigh(T)
+        if k == 0:                            # the first readings (not timed)
+            if supervisor is not None:
+                supervisor.reset(q_meas, dq_est, T_meas, plant.tau)
+            start(q_meas, dq_est, T_meas)
         c0 = clock()
-        tau = tick(k, float(ticks[k]), q_meas, dq_est)
-        rec.tick_ns[k] = clock() - c0
+        if supervisor is None:
+            tau = tick(k, float(ticks[k]), q_meas, dq_est, T_meas)
+            rec.tick_ns[k] = clock() - c0
+            source: Any = controller
+        else:
+            # the overrun monitor reads the tick's CPU time: on a shared machine the wall
+            # clock also counts the time the process waits for a core
+            p0 = cpu()
+            if supervisor.state == 0:           # running: the controller is in charge
+                tau = tick(k, float(ticks[k]), q_meas, dq_est, T_meas)
+            c1 = clock()
+            tau = supervisor.check(k, float(ticks[k] - t0), q_meas, dq_est, T_meas, tau,
+                                   plant.tau, cpu() - p0)
+            c2 = clock()
+            rec.tick_ns[k] = c2 - c0
+            rec.supervisor_ns[k] = c2 - c1
+            rec.safety[k] = supervisor.state
+            source = controller if supervisor.reaction is None else supervisor.reaction
         tau_sat = set_torque(tau)
-        T, B, ee = observe()
-        record(k, z, q_meas, tau_sat, T, controller, B, ee)
+        record(k, z, q_meas, tau_sat, T, source, B, ee, T_meas, k)
         rec.status[k] = controller.status
         if k + 1 - checked >= GUARD_EVERY or k + 1 == K:
             if guard.check(rec, checked, k + 1):
@@ -224,6 +272,14 @@ def simulate(robot: CableRobot, reference: Any, controller: Controller, plant: P
     arrays = rec.arrays(done, ticks, reference)
     info = _metadata(robot, controller, plant, encoder, x0, duration, dt_control, rec, done,
                      wall)
+    info["load_cell"] = load_cell.describe()
+    info["controller_events"] = controller.events()
+    info["faults"] = injected + [{**f.describe(), "injected_s": None} for f in pending]
+    if supervisor is not None:
+        info["safety"] = supervisor.describe()
+        running = rec.supervisor_ns[:max(done, 1)][rec.safety[:max(done, 1)] == 0]
+        info["supervisor_us_median"] = float(np.median(running)) / 1e3 if running.size \
+            else None
     if guard.index is not None:
         info.update({"diverged": True, "diverged_at_s": float(ticks[guard.index] - ticks[0]),
                      "divergence": guard.cause})

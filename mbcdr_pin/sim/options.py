@@ -22,7 +22,7 @@ if TYPE_CHECKING:
     from ..model.robot import CableRobot
     from .scenarios import Scenario
 
-__all__ = ["EncoderOptions", "RunOptions", "merge_options"]
+__all__ = ["EncoderOptions", "LoadCellOptions", "RunOptions", "merge_options"]
 
 
 @dataclass(frozen=True)
@@ -41,28 +41,66 @@ class EncoderOptions:
 
 
 @dataclass(frozen=True)
+class LoadCellOptions:
+    """Load-cell settings (:class:`~mbcdr_pin.sim.sensors.LoadCell`): noise [N], bias [N]
+    (one number or one per cable), bandwidth [Hz] (None: none), resolution [N] (None:
+    ideal), seed. The defaults are ideal cells."""
+
+    noise_std: float = 0.0
+    bias: float | np.ndarray = 0.0
+    cutoff_hz: float | None = None
+    resolution: float | None = None
+    seed: int = 0
+
+    def as_kwargs(self) -> dict[str, Any]:
+        return {"noise_std": self.noise_std,
+                "bias": np.asarray(self.bias).tolist(),
+                "cutoff_hz": self.cutoff_hz, "resolution": self.resolution, "seed": self.seed}
+
+
+@dataclass(frozen=True)
+class FaultOptions:
+    """A fault scenario's overrides from the command line: time [s], cable (name), size
+    (glitch [rad], bias [N], overspeed factor [-]); None: the cable file's or the
+    default (:mod:`mbcdr_pin.sim.fault_presets`)."""
+
+    time: float | None = None
+    cable: str | None = None
+    size: float | None = None
+
+    def as_kwargs(self) -> dict[str, Any]:
+        return {"time": self.time, "cable": self.cable, "size": self.size}
+
+
+@dataclass(frozen=True)
 class RunOptions:
     """Everything that decides a run, once merged (:func:`merge_options`).
 
     Attributes:
         scenario: the preset's name.
-        controller: ``smc`` or ``pd``.
-        compare: also run the other controller.
+        controller: one of :data:`~mbcdr_pin.config.sections.CONTROLLERS`.
+        compare: also run the controller's baseline
+            (:data:`~mbcdr_pin.config.sections.BASELINE`).
         duration: simulated time [s]; ``None``: the preset's (cycles of the task).
         dt_control, dt_plant: controller period and plant step [s].
         integrator: ``verlet``, ``rk4`` or ``euler``.
         switching, law, stretch_compensation, objective: the controller's settings.
         gains: gain overrides by YAML key (``lambda``, ``K``, ``beta``, ``phi``, ``kp``,
-            ``kd``), each an (m,) array; the others come from the model's rule
-            (:func:`~mbcdr_pin.control.gains.model_gains`).
+            ``kd``, each an (m,) array, and the scalar settings of
+            :data:`~mbcdr_pin.config.sections.SCALAR_SETTINGS`); the others come from the
+            model's rule (:func:`~mbcdr_pin.control.gains.model_gains`).
         encoder: the encoder settings.
+        load_cell: the load-cell settings.
+        safety: run the supervisor (:mod:`mbcdr_pin.safety`); the cable file's
+            ``safety.enabled`` can also turn it off.
+        fault: a fault scenario's overrides.
         force: run even when the pre-run check finds the reference infeasible.
         progress: a progress bar on stderr.
         sources: where each non-default field came from (``cli``, ``yaml``, ``preset``).
     """
 
     scenario: str = "nominal"
-    controller: str = "smc"
+    controller: str = "smc-reentry"
     compare: bool = False
     duration: float | None = None
     dt_control: float = 1e-3
@@ -74,6 +112,9 @@ class RunOptions:
     objective: str = "mid_range"
     gains: Mapping[str, np.ndarray] = field(default_factory=dict)
     encoder: EncoderOptions = field(default_factory=EncoderOptions)
+    load_cell: LoadCellOptions = field(default_factory=LoadCellOptions)
+    safety: bool = True
+    fault: FaultOptions = field(default_factory=FaultOptions)
     force: bool = False
     progress: bool = False
     sources: Mapping[str, str] = field(default_factory=dict)
@@ -89,7 +130,7 @@ class RunOptions:
             v = getattr(self, f.name)
             if f.name == "gains":
                 v = {k: np.asarray(g).tolist() for k, g in v.items()}
-            elif f.name == "encoder":
+            elif f.name in ("encoder", "load_cell", "fault"):
                 v = v.as_kwargs()
             elif f.name == "sources":
                 v = dict(v)
@@ -100,7 +141,7 @@ class RunOptions:
 #: Command-line keys (``mbcdr run`` options) that set a field directly.
 _CLI_FIELDS = ("scenario", "controller", "compare", "duration", "switching", "objective",
                "force", "progress", "dt_control", "dt_plant", "integrator", "law",
-               "stretch_compensation")
+               "stretch_compensation", "safety")
 
 
 def merge_options(robot: CableRobot, scenario: Scenario | str = "nominal",
@@ -124,7 +165,7 @@ def merge_options(robot: CableRobot, scenario: Scenario | str = "nominal",
 
     sc = resolve_scenario(scenario)
     cli = {k: v for k, v in (cli or {}).items() if v is not None}
-    unknown = sorted(set(cli) - set(_CLI_FIELDS) - {"gains", "encoder"})
+    unknown = sorted(set(cli) - set(_CLI_FIELDS) - {"gains", "encoder", "fault"})
     if unknown:
         raise ConfigError(f"unknown run option '{unknown[0]}'", key=unknown[0])
     rd = Reader(None)
@@ -149,7 +190,7 @@ def merge_options(robot: CableRobot, scenario: Scenario | str = "nominal",
     pick("dt_control", ys.dt_control)
     pick("dt_plant", ys.dt_plant)
     pick("integrator", ys.integrator)
-    for flag in ("compare", "force", "progress"):
+    for flag in ("compare", "force", "progress", "safety"):
         if flag in cli:
             values[flag] = validators.boolean(cli[flag], f"--{flag}")
     # validate what came from the command line / Python (the YAML is validated already)
@@ -172,28 +213,35 @@ def merge_options(robot: CableRobot, scenario: Scenario | str = "nominal",
     # gains: YAML first, then the command line over it; a gain of the controller that does
     # not run is refused (it would be silently ignored), unless both run (compare)
     m = robot.n_cables
-    chosen = values.get("controller", "smc")
+    chosen = values.get("controller", RunOptions.controller)
+    used = set(sections.GAINS[chosen])
+    if values.get("compare", False):
+        used |= set(sections.GAINS[sections.BASELINE[chosen]])
     gains: dict[str, np.ndarray] = dict(yc.gains)
-    if not values.get("compare", False):
-        for k in gains:
-            if k not in sections.GAINS[chosen]:
-                raise ConfigError(f"is a gain of the other controller; this run uses "
-                                  f"{chosen} (set controller.type, or run with --compare)",
-                                  file=cfg.file, key=f"controller.{k}",
-                                  value=np.asarray(gains[k]).tolist())
+    for k in gains:
+        if k not in used:
+            users = [c for c, table in sections.GAINS.items() if k in table]
+            raise ConfigError(f"is a setting of {' and '.join(users)}; this run uses "
+                              f"{chosen} (set controller.type, or run with --compare)",
+                              file=cfg.file, key=f"controller.{k}",
+                              value=np.asarray(gains[k]).tolist())
     cli_gains = cli.get("gains") or {}
     if not isinstance(cli_gains, Mapping):
         raise ConfigError("expected a mapping of gains", key="gains", value=cli_gains)
     for k, v in cli_gains.items():
-        owner = next((c for c, table in sections.GAINS.items() if k in table), None)
-        if owner is None:
-            raise ConfigError("unknown gain (gains: lambda, K, beta, phi for smc; kp, kd "
-                              "for pd)", key=f"--{k}", value=v)
-        if owner != chosen and not values.get("compare", False):
-            raise ConfigError(f"is a gain of the {owner} controller, not of the chosen "
-                              f"{chosen} (add --compare to run both)", key=f"--{k}", value=v)
-        strict, hi, unit = sections.GAINS[owner][k]
-        gains[k] = sections.gain_vector(rd, v, m, f"--{k}", strict, hi, unit)
+        users = [c for c, table in sections.GAINS.items() if k in table]
+        if not users:
+            raise ConfigError("unknown gain (gains: lambda, K, beta, phi for smc and "
+                              "smc-reentry; kp, kd for pd and ctc)", key=f"--{k}", value=v)
+        if k not in used:
+            raise ConfigError(f"is a gain of {' and '.join(users)}, not of the chosen "
+                              f"{chosen} (add --compare to run its baseline too)",
+                              key=f"--{k}", value=v)
+        if k in sections.SCALAR_SETTINGS:
+            gains[k] = sections.setting_value(rd, v, f"--{k}", k)
+        else:
+            strict, hi, unit = sections.GAINS[users[0]][k]
+            gains[k] = sections.gain_vector(rd, v, m, f"--{k}", strict, hi, unit)
         sources[f"gains.{k}"] = "cli"
     values["gains"] = gains
 
@@ -209,8 +257,51 @@ def merge_options(robot: CableRobot, scenario: Scenario | str = "nominal",
         for k in parsed.given:
             enc[k] = getattr(parsed, k)
     values["encoder"] = EncoderOptions(**enc)
+    # load cells: defaults < preset < YAML, key by key
+    cells: dict[str, Any] = LoadCellOptions().as_kwargs()
+    cells.update(sc.load_cell)
+    yl = ys.load_cell
+    for k in yl.given:
+        cells[k] = getattr(yl, k)
+    values["load_cell"] = LoadCellOptions(**cells)
+    values["fault"] = _fault_options(rd, robot, sc, cli.get("fault") or {})
     values["sources"] = sources
     return RunOptions(**values)
+
+
+def _fault_options(rd: Reader, robot: CableRobot, sc: Scenario,
+                   given: Mapping[str, Any]) -> FaultOptions:
+    """The command line's fault overrides, validated; refused off a fault scenario."""
+    given = {k: v for k, v in given.items() if v is not None}
+    if not given:
+        return FaultOptions()
+    unknown = sorted(set(given) - {"time", "cable", "size"})
+    if unknown:
+        raise ConfigError(f"unknown fault option '{unknown[0]}'", key=unknown[0])
+    if sc.fault is None:
+        key = f"--fault-{sorted(given)[0]}"
+        raise ConfigError("applies to a fault scenario only (cable-break, encoder-freeze, "
+                          "encoder-glitch, load-cell-bias, motor-loss, e-stop, overspeed)",
+                          key=key, value=given[sorted(given)[0]])
+    allowed = sections.FAULT_KEYS[sc.fault]
+    for k in given:
+        if k not in allowed:
+            raise ConfigError(f"does not apply to {sc.fault} (it takes "
+                              f"{', '.join('--fault-' + a for a in allowed)})",
+                              key=f"--fault-{k}", value=given[k])
+    time = rd.number(given["time"], "--fault-time", lo=0.0, hi=sections.DURATION_MAX,
+                     unit="s") if "time" in given else None
+    cable = None
+    if "cable" in given:
+        cable = rd.string(given["cable"], "--fault-cable")
+        if cable not in robot.cable_names:
+            raise ConfigError(f"not a cable (cables: {', '.join(robot.cable_names)})",
+                              key="--fault-cable", value=cable)
+    size = None
+    if "size" in given:
+        size = rd.positive(given["size"], "--fault-size", hi=10.0) if sc.fault == "overspeed" \
+            else rd.number(given["size"], "--fault-size", lo=-1e4, hi=1e4)
+    return FaultOptions(time=time, cable=cable, size=size)
 
 
 def with_options(options: RunOptions, **changes: Any) -> RunOptions:

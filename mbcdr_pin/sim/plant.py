@@ -72,9 +72,31 @@ The default step, 0.5 ms, and the integrator were chosen by measuring the energy
 the figures are in the README ("Modelling choices"). Verlet meets the 1e-4 budget at a
 quarter of the cost of RK4. With the paper's eq. (10) sign the same runs blow up.
 
-The derivative evaluates the m-vector parts (cable law, winch law) on plain Python
-floats: for small m that is faster than a dozen numpy calls on m-vectors. Its only
-allocations are those small lists and ABA's result.
+Hot path: two kernels, one physics
+---------------------------------
+Each evaluation is one Pinocchio kinematics pass (``computeJointJacobians``), one pass
+over the cables (geometry, the one-way law, the winch law and :math:`U = J_c^T T`) and one
+ABA. The pass over the cables has two forms, chosen by ``kernel``:
+
+* ``"reference"``: :meth:`~mbcdr_pin.model.robot.CableRobot.update` forms rho and J_c
+  with numpy, the laws run on plain floats; the form the physics tests were written
+  against, and the one that runs without Numba;
+* ``"numba"``: the fused pass of :mod:`mbcdr_pin.sim.plant_kernel`, which never forms
+  J_c, and the Verlet half steps, compiled by Numba (the optional ``fast`` extra).
+
+``"auto"`` (the default) takes ``"numba"`` when Numba is installed, else
+``"reference"``. The two agree to rounding (``tests/test_plant_kernels.py`` compares
+them over runs to 1e-12); ``bench_loop.py`` and ``bench_plant_vs_mujoco.py`` time them.
+The compiled kernel reads the joint placements through one strided view of Pinocchio's
+``data.oMi`` (checked when the plant is built; without it the reference kernel runs).
+
+Faults
+------
+:meth:`Plant.set_cable_broken` makes a cable carry no tension from then on (its k and c
+become 0 inside the plant; the elastic energy of a broken cable is 0), and
+:meth:`Plant.set_motor_enabled` makes a winch's motor give no torque (the winch keeps its
+inertia, its friction and its cable). Both cost nothing on the hot path: the first
+changes the constants, the second one flag in :meth:`Plant.set_torque`.
 
 Stability: the step must resolve the stiffest cable-winch and cable-link modes;
 :func:`mbcdr_pin.analysis.stability.plant_stability` checks it before a run.
@@ -93,8 +115,12 @@ from ..config.sections import INTEGRATORS
 from ..exceptions import ConfigError
 from ..model.robot import CableRobot
 from ..model.winch import COULOMB_VELOCITY
+from . import plant_kernel
 
-__all__ = ["INTEGRATORS", "Plant", "PlantState", "static_pretension"]
+__all__ = ["INTEGRATORS", "KERNELS", "Plant", "PlantState", "static_pretension"]
+
+#: The forms of the hot path (module docs), fastest first; ``"auto"`` picks one.
+KERNELS = ("numba", "reference")
 
 
 @dataclass(frozen=True)
@@ -127,6 +153,35 @@ def _per_cable(value, default: np.ndarray, key: str) -> np.ndarray:
     return arr
 
 
+def _frozen(flags: np.ndarray, j: int | None = None, value: bool = False) -> np.ndarray:
+    """A read-only copy of ``flags``, with ``flags[j] = value`` when j is given."""
+    out = flags.copy()
+    if j is not None:
+        out[j] = value
+    out.flags.writeable = False
+    return out
+
+
+def _strided(views: list[np.ndarray]) -> np.ndarray | None:
+    """One read-only array over same-shaped views that lie at equal steps in one buffer
+    (Pinocchio's aligned vector of SE3 ``data.oMi``), or ``None`` when they do not.
+    ``out[i]`` is ``views[i]``'s memory, not a copy: it follows every update Pinocchio
+    makes in place."""
+    first = views[0]
+    if any(v.shape != first.shape or v.strides != first.strides or v.dtype != first.dtype
+           for v in views):
+        return None
+    addr = [v.__array_interface__["data"][0] for v in views]
+    step = addr[1] - addr[0] if len(views) > 1 else first.itemsize * first.size
+    if step <= 0 or any(b - a != step for a, b in zip(addr, addr[1:])):
+        return None
+    out = np.lib.stride_tricks.as_strided(first, (len(views), *first.shape),
+                                          (step, *first.strides), writeable=False)
+    if any(not np.array_equal(out[i], v) for i, v in enumerate(views)):
+        return None
+    return out
+
+
 class Plant:
     r"""The chain, its m elastic cables and m winches, integrated at a fixed step.
 
@@ -145,18 +200,22 @@ class Plant:
         winch_law: ``"corrected"`` (default, :math:`I_m\ddot q = \tau - f + RT`) or
             ``"paper"`` (the printed eq. (10), :math:`I_m\ddot q = \tau - f - RT`; for the
             regression test only).
+        kernel: the form of the hot path, one of :data:`KERNELS` or ``"auto"`` (module
+            docs); the one in use is :attr:`kernel`. A named kernel that cannot run here
+            (``"numba"`` without Numba) is refused.
 
     The plant owns its state; :meth:`reset` sets it, :meth:`set_torque` sets the motor
     torque (saturated at ``±torque_max``, held until the next call) and :meth:`step`
     advances by ``dt``. The derivative allocates nothing it can reuse, and runs one
-    kinematics pass (``robot.update``) and one ABA per evaluation.
+    kinematics pass and one ABA per evaluation. :meth:`set_cable_broken` and
+    :meth:`set_motor_enabled` inject faults.
     """
 
     def __init__(self, robot: CableRobot, *, dt: float = 5e-4, integrator: str = "verlet",
                  tau_ext: Callable[[float], np.ndarray] | None = None,
                  stiffness=None, damping=None, coulomb=None, viscous=None,
                  coulomb_velocity: float = COULOMB_VELOCITY,
-                 winch_law: str = "corrected") -> None:
+                 winch_law: str = "corrected", kernel: str = "auto") -> None:
         if not (isinstance(dt, (int, float)) and np.isfinite(dt) and dt > 0):
             raise ConfigError("the plant step must be > 0 [s]", key="simulation.dt_plant",
                               value=dt)
@@ -169,6 +228,9 @@ class Plant:
         if not (coulomb_velocity > 0):
             raise ConfigError("must be > 0 [rad/s]", key="coulomb_velocity",
                               value=coulomb_velocity)
+        if kernel != "auto" and kernel not in KERNELS:
+            raise ConfigError(f"kernel must be 'auto' or one of {KERNELS}", key="kernel",
+                              value=kernel)
         self.robot = robot = robot.clone()   # the plant's own Pinocchio Data and buffers
         self.dt = float(dt)
         self.integrator = integrator
@@ -193,10 +255,17 @@ class Plant:
         self._inv_vs = 1.0 / self.coulomb_velocity
         self._inv_inertia = 1.0 / self.inertia
         self._neg_torque_max = -self.torque_max
+        # Faults (set_cable_broken, set_motor_enabled): the cable law runs with k_eff and
+        # c_eff, which are 0 for a broken cable; a disabled motor's torque is held at 0.
+        # ``broken`` and ``motor_enabled`` (m,) are read-only: the setters replace them.
+        self.broken = _frozen(np.zeros(m, dtype=bool))
+        self.motor_enabled = _frozen(np.ones(m, dtype=bool))
+        self._k_eff = self.k.copy()
+        self._c_eff = self.c.copy()
+        self._motor_off: np.ndarray | None = None     # indices of disabled motors
         # Plain-Python copies of the per-cable constants: for m ~ 4 a Python loop over
         # floats is faster than a dozen numpy calls on 4-vectors (bench_loop).
-        self._cab = list(zip(self.rho0.tolist(), self.r.tolist(), self.k.tolist(),
-                             self.c.tolist(), strict=True))
+        self._cab: list[tuple[float, float, float, float]] = []
         self._win = list(zip(self.r.tolist(), self.inertia.tolist(), self.coulomb.tolist(),
                              self.viscous.tolist(), strict=True))
 
@@ -226,8 +295,84 @@ class Plant:
         # Observation buffers.
         self._T_obs = np.zeros(m)
         # Pinocchio updates data.oMf[...].translation in place: keep the view.
-        self._ee = None if robot.end_effector is None else \
-            robot.data.oMf[robot.model.getFrameId(robot.end_effector)].translation
+        self._ee_frame = None if robot.end_effector is None else \
+            robot.model.getFrameId(robot.end_effector)
+        self._ee = None if self._ee_frame is None else \
+            robot.data.oMf[self._ee_frame].translation
+        self.kernel = self._choose_kernel(kernel)
+        self._set_cable_constants()
+        self._step_impl: Callable[[], None] = {
+            "verlet": self._step_verlet, "rk4": self._step_rk4, "euler": self._step_euler,
+        }[integrator]
+        self._accel: Callable[[np.ndarray, np.ndarray, float, np.ndarray], None] = \
+            self._accel_reference
+        if self.kernel == "numba":
+            self._accel = self._accel_numba
+            if integrator == "verlet":
+                self._step_impl = self._compiled_verlet_step()
+
+    # ----------------------------------------------------------------------------------
+    # The fast kernels' set-up (module docs, "Hot path")
+    # ----------------------------------------------------------------------------------
+    def _choose_kernel(self, kernel: str) -> str:
+        """Set up the requested kernel, or for ``"auto"`` the fastest that runs here."""
+        reasons = {}
+        for name in (KERNELS if kernel == "auto" else (kernel,)):
+            why = "" if name == "reference" else self._setup_fast(name)
+            if not why:
+                return name
+            reasons[name] = why
+        raise ConfigError(f"the {kernel} kernel cannot run here: {reasons[kernel]}",
+                          key="kernel", value=kernel)
+
+    def _setup_fast(self, name: str) -> str:
+        """Build the constants and views of the compiled kernel; '' when it runs here,
+        else the reason why not."""
+        robot, n, m = self.robot, self.n, self.m
+        model, data = robot.model, robot.data
+        nj = model.njoints
+        if any(model.joints[i].nv != 1 or model.joints[i].idx_v != i - 1
+               for i in range(1, nj)):
+            return "the chain's joints are not 1-DOF joints in kinematic order"
+        k = plant_kernel.compiled()
+        if k is None:
+            return plant_kernel.numba_status()
+        # data.oMi as one (njoints, 12) array: each rotation by columns, then translation
+        rot = [data.oMi[i].rotation for i in range(nj)]
+        X = _strided([np.lib.stride_tricks.as_strided(r_, (12,), (8,), writeable=False)
+                      for r_ in rot]) if all(r_.flags.f_contiguous for r_ in rot) else None
+        if X is None or any(
+                not np.array_equal(X[i, 9:], data.oMi[i].translation)
+                or not np.array_equal(X[i, :9].reshape(3, 3, order="F"), rot[i])
+                for i in range(nj)):
+            return "Pinocchio's joint placements are not one strided array"
+        self._nk = k
+        self._X = X
+        self._J_cols = robot._J                    # data.J (6, n), updated in place
+        pts = np.array([model.frames[f].placement.translation for f in robot._cable_frames],
+                       dtype=float).reshape(m, 3)
+        self._pts = pts
+        self._ci = np.concatenate([robot.cable_joints, robot.cable_joints - 1,
+                                   [model.parents[i] - 1 for i in range(1, nj)]]
+                                  ).astype(np.int64)
+        self._cf = np.zeros((m, len(plant_kernel.CF_COLUMNS)))
+        self._kout = np.zeros(4 * m + n)           # [B (m x 3), T (m), U (n)]
+        self._B = self._kout[:3 * m].reshape(m, 3)
+        self._work = np.zeros((2 * n, 6))
+        self._kout_obs = np.zeros(4 * m + n)       # observe()'s own outputs
+        self._B_obs = self._kout_obs[:3 * m].reshape(m, 3)
+        self._acc_obs = np.zeros(n + m)
+        return ""
+
+    def _set_cable_constants(self) -> None:
+        """The per-cable constants of the kernel in use, from k_eff and c_eff (in place:
+        the compiled step holds the arrays)."""
+        self._cab = list(zip(self.rho0.tolist(), self.r.tolist(), self._k_eff.tolist(),
+                             self._c_eff.tolist(), strict=True))
+        if self.kernel == "numba":
+            plant_kernel.pack_constants(self._pts, self.robot.anchors, self.rho0, self.r,
+                                        self._k_eff, self._c_eff, self.inertia, self.coulomb,
+                                        self.viscous, self._sign, self._inv_vs, out=self._cf)
 
     # ----------------------------------------------------------------------------------
     # State
@@ -290,6 +435,8 @@ class Plant:
         self._tau[:] = 0.0
         if tau is not None:
             np.clip(tau, -self.torque_max, self.torque_max, out=self._tau)
+        if self._motor_off is not None:
+            self._tau[self._motor_off] = 0.0
         self._tau_list = self._tau.tolist()
         self._accel(self.z[:self._np], self.z[self._np:], self.t, self._acc)
         self._fresh = True
@@ -297,13 +444,16 @@ class Plant:
     def set_torque(self, tau: np.ndarray) -> np.ndarray:
         """Hold the motor torque ``clip(tau, ±torque_max)`` until the next call.
 
-        Returns the saturated torque (a buffer). The cached winch acceleration of the
-        Verlet integrator is corrected exactly (it is affine in tau).
+        Returns the saturated torque (a buffer), 0 for a disabled motor
+        (:meth:`set_motor_enabled`). The cached winch acceleration of the Verlet
+        integrator is corrected exactly (it is affine in tau).
         """
         m, n = self.m, self.n
         new = self._tmp[:m]
         np.minimum(tau, self.torque_max, out=new)          # saturation (np.clip is slower)
         np.maximum(new, self._neg_torque_max, out=new)
+        if self._motor_off is not None:                    # set_motor_enabled
+            new[self._motor_off] = 0.0
         dtau = self._tmp2[:m]
         np.subtract(new, self._tau, out=dtau)
         np.copyto(self._tau, new)
@@ -326,9 +476,13 @@ class Plant:
             else:
                 out[j] = 0.0                                # slack: no damper push either
 
-    def _accel(self, P: np.ndarray, V: np.ndarray, t: float, out: np.ndarray) -> None:
+    def _accel_reference(self, P: np.ndarray, V: np.ndarray, t: float,
+                         out: np.ndarray) -> None:
         """Accelerations ``[ddtheta, ddq]`` at positions P = [theta, q], velocities
-        V = [dtheta, dq], time t, and the held torque. Fills ``self.T`` (eq. 18)."""
+        V = [dtheta, dq], time t, and the held torque. Fills ``self.T`` (eq. 18).
+
+        The reference kernel; :meth:`_accel_numba` computes the same
+        (``self._accel`` is the one in use)."""
         n = self.n
         th, dth = P[:n], V[:n]
         robot = self.robot
@@ -352,6 +506,21 @@ class Plant:
             acc[j] = (tau[j] - fs * math.tanh(v * ivs) - fv * v + sg * r * T[j]) / inertia
         out[n:] = acc
 
+    def _accel_numba(self, P: np.ndarray, V: np.ndarray, t: float, out: np.ndarray) -> None:
+        """:meth:`_accel_reference` with the compiled pass (``kernel="numba"``)."""
+        n, m = self.n, self.m
+        model, data = self.robot.model, self.robot.data
+        th = np.ascontiguousarray(P[:n])
+        pin.computeJointJacobians(model, data, th)
+        ko = self._kout
+        self._nk["cable_pass"](P, V, self._X, self._J_cols, self._tau, self._cf, self._ci,
+                               ko, out, self._work)
+        self.T[:] = ko[3 * m:4 * m]
+        U = ko[4 * m:]
+        if self.tau_ext is not None:
+            np.add(U, self.tau_ext(t), out=U)
+        out[:n] = pin.aba(model, data, th, np.ascontiguousarray(V[:n]), U)
+
     def derivative(self, x: np.ndarray, tau: np.ndarray | None = None,
                    t: float | None = None) -> np.ndarray:
         """dx/dt in the public layout, for a state x and a torque (saturated); for tests.
@@ -360,6 +529,8 @@ class Plant:
         """
         if tau is not None:
             np.clip(tau, -self.torque_max, self.torque_max, out=self._tau)
+            if self._motor_off is not None:
+                self._tau[self._motor_off] = 0.0
             self._tau_list = self._tau.tolist()
         self._fresh = False
         z = np.take(np.asarray(x, float), self._to_internal)
@@ -373,12 +544,7 @@ class Plant:
     # ----------------------------------------------------------------------------------
     def step(self) -> None:
         """Advance the state by ``dt`` with the held torque."""
-        if self.integrator == "verlet":
-            self._step_verlet()
-        elif self.integrator == "rk4":
-            self._step_rk4()
-        else:
-            self._step_euler()
+        self._step_impl()
 
     def _step_verlet(self) -> None:
         h = self.dt
@@ -394,6 +560,34 @@ class Plant:
         np.multiply(A, 0.5 * h, out=self._tmp)
         np.add(V, self._tmp, out=V)                       # v_{n+1}
         self._fresh = True                                # kinematics at x_{n+1}
+
+    def _compiled_verlet_step(self) -> Callable[[], None]:
+        """:meth:`_step_verlet` with the compiled kernels (the same operations), as a
+        closure over the plant's buffers (a closure's variables are cheaper to reach than
+        attributes)."""
+        k = self._nk
+        drift, cable_pass, kick = k["verlet_drift"], k["cable_pass"], k["verlet_kick"]
+        cjj, aba = pin.computeJointJacobians, pin.aba
+        model, data = self.robot.model, self.robot.data
+        n, m, h, npos = self.n, self.m, self.dt, self._np
+        z, acc, vp, tau = self.z, self._acc, self._vp, self._tau
+        P, th, vth = z[:npos], z[:n], vp[:n]
+        X, J, cf, ci, ko, work = self._X, self._J_cols, self._cf, self._ci, self._kout, \
+            self._work
+        T, U = ko[3 * m:4 * m], ko[4 * m:]
+        self.T = T                                 # the tensions of the last evaluation
+
+        def step() -> None:
+            drift(z, acc, h, vp)
+            self.t += h
+            cjj(model, data, th)
+            cable_pass(P, vp, X, J, tau, cf, ci, ko, acc, work)
+            if self.tau_ext is not None:
+                np.add(U, self.tau_ext(self.t), out=U)
+            kick(z, acc, aba(model, data, th, vth, U), h)
+            self._fresh = True
+
+        return step
 
     def _step_euler(self) -> None:
         h = self.dt
@@ -438,6 +632,50 @@ class Plant:
         self._acc[:] = k[3][npos:]
 
     # ----------------------------------------------------------------------------------
+    # Faults
+    # ----------------------------------------------------------------------------------
+    def _cable_index(self, j: int, what: str) -> int:
+        if isinstance(j, bool) or not isinstance(j, (int, np.integer)) or \
+                not 0 <= int(j) < self.m:
+            raise ConfigError(f"{what}: expected a cable index in [0, {self.m - 1}]",
+                              key="cable", value=j)
+        return int(j)
+
+    def set_cable_broken(self, j: int, broken: bool = True) -> None:
+        """Cable j carries no tension from now on (``broken=False`` mends it).
+
+        Inside the plant its k and c become 0, so the one-way law gives T_j = 0 whatever
+        the stretch, in every kernel, at no cost per step; its elastic energy is 0 in
+        :meth:`energy_terms` (the energy it held is released at the break). The cached
+        acceleration of the Verlet integrator is re-evaluated at the current state, so
+        the next step starts without the cable's force.
+        """
+        j = self._cable_index(j, "set_cable_broken")
+        self.broken = _frozen(self.broken, j, bool(broken))
+        self._k_eff[j] = 0.0 if broken else self.k[j]
+        self._c_eff[j] = 0.0 if broken else self.c[j]
+        self._set_cable_constants()
+        self._accel(self.z[:self._np], self.z[self._np:], self.t, self._acc)
+        self._fresh = True
+
+    def set_motor_enabled(self, j: int, enabled: bool) -> None:
+        r"""Winch j's motor gives torque (``enabled=True``) or none from now on.
+
+        A disabled motor's held torque is 0 at once and :meth:`set_torque` keeps it there
+        (one flag per call); the winch still has its inertia, its friction and its cable:
+        :math:`I_j\ddot q_j = -f(\dot q_j) + r_j T_j`. Enabling it again applies the next
+        :meth:`set_torque`; until then the held torque stays 0.
+        """
+        j = self._cable_index(j, "set_motor_enabled")
+        self.motor_enabled = _frozen(self.motor_enabled, j, bool(enabled))
+        off = np.flatnonzero(~self.motor_enabled)
+        self._motor_off = off if off.size else None
+        if not enabled and self._tau[j] != 0.0:
+            self._acc[self.n + j] -= self._tau[j] * self._inv_inertia[j]  # affine in tau
+            self._tau[j] = 0.0
+            self._tau_list = self._tau.tolist()
+
+    # ----------------------------------------------------------------------------------
     # Observation and energy
     # ----------------------------------------------------------------------------------
     def observe(self) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
@@ -454,12 +692,29 @@ class Plant:
         """
         n = self.n
         P, V = self.z[:self._np], self.z[self._np:]
+        if self.kernel != "reference":
+            return self._observe_fast(P, V)
         st = self.robot.state if self._fresh else self.robot.update(P[:n])
         np.matmul(st.J_c, V[:n], out=self._jd)
         T = self._T_list
         self._tensions(st.rho.tolist(), self._jd.tolist(), P[n:].tolist(), V[n:].tolist(), T)
         self._T_obs[:] = T
         return self._T_obs, st.B, self._ee
+
+    def _observe_fast(self, P: np.ndarray, V: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        model, data = self.robot.model, self.robot.data
+        m = self.m
+        if not self._fresh:
+            pin.computeJointJacobians(model, data, np.ascontiguousarray(P[:self.n]))
+            self._fresh = True
+        ko = self._kout_obs
+        self._nk["cable_pass"](P, V, self._X, self._J_cols, self._tau, self._cf, self._ci,
+                               ko, self._acc_obs, self._work)
+        self._T_obs[:] = ko[3 * m:4 * m]
+        if self._ee_frame is not None:
+            pin.updateFramePlacement(model, data, self._ee_frame)
+        return self._T_obs, self._B_obs, self._ee
 
     def tensions(self, x: np.ndarray) -> np.ndarray:
         """Cable tensions (m,) [N] at a public state x (a copy)."""
@@ -468,7 +723,7 @@ class Plant:
         st = self.robot.update(s.theta)
         stretch = st.rho - (self.rho0 + self.r * s.q)
         rate = -(st.J_c @ s.dtheta) - self.r * s.dq
-        T = np.maximum(self.k * stretch + self.c * rate, 0.0)
+        T = np.maximum(self._k_eff * stretch + self._c_eff * rate, 0.0)
         T[stretch <= 0.0] = 0.0
         return T
 
@@ -483,9 +738,11 @@ class Plant:
 
         ``chain_kinetic`` (:math:`\tfrac12\dot\theta^T M\dot\theta`), ``gravity`` (Pinocchio's
         potential energy with the model's gravity), ``elastic``
-        (:math:`\sum_{\delta_j>0}\tfrac12 k_j\delta_j^2`), ``winch_kinetic``
+        (:math:`\sum_{\delta_j>0}\tfrac12 k_j\delta_j^2` over the cables that are not
+        broken), ``winch_kinetic``
         (:math:`\tfrac12\sum I_j\dot q_j^2`) and, when a constant motor torque ``tau`` is
-        given, ``motor`` (:math:`-\tau^T q`, the potential of that conservative field).
+        given, ``motor`` (:math:`-\tau^T q`, the potential of that conservative field;
+        saturated, and 0 for a disabled motor, as :meth:`set_torque` holds it).
         """
         s = self.unpack(x)
         self._fresh = False
@@ -493,10 +750,13 @@ class Plant:
         kin = float(pin.computeKineticEnergy(model, data, s.theta, s.dtheta))
         pot = float(pin.computePotentialEnergy(model, data, s.theta))
         d = self.stretch(x)
-        elastic = float(0.5 * np.sum(self.k * np.where(d > 0.0, d, 0.0) ** 2))
+        elastic = float(0.5 * np.sum(self._k_eff * np.where(d > 0.0, d, 0.0) ** 2))
         wk = float(0.5 * np.sum(self.inertia * s.dq ** 2))
-        motor = 0.0 if tau is None else float(-np.dot(np.clip(tau, -self.torque_max,
-                                                              self.torque_max), s.q))
+        motor = 0.0
+        if tau is not None:
+            held = np.clip(tau, -self.torque_max, self.torque_max)
+            held[~self.motor_enabled] = 0.0
+            motor = float(-np.dot(held, s.q))
         return {"chain_kinetic": kin, "gravity": pot, "elastic": elastic,
                 "winch_kinetic": wk, "motor": motor}
 

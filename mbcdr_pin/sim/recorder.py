@@ -20,13 +20,17 @@ class Recorder:
     internally (``[theta, q, dtheta, dq]``); :meth:`view` names the columns.
     """
 
-    def __init__(self, K: int, n: int, m: int, *, end_effector: bool) -> None:
+    def __init__(self, K: int, n: int, m: int, *, end_effector: bool,
+                 estimate: bool = False) -> None:
         self.n, self.m, self.K = n, m, K
         self.end_effector = end_effector
-        widths = {"z": 2 * (n + m), "q_meas": m, "tau": m, "T": m, "T_d": m, "s": m,
-                  "e": m, "q_d": m, "dq_d": m, "attach": 3 * m}
+        self.estimate = estimate
+        widths = {"z": 2 * (n + m), "q_meas": m, "tau": m, "T": m, "T_meas": m, "T_d": m,
+                  "s": m, "e": m, "q_d": m, "dq_d": m, "q_task": m, "attach": 3 * m}
         if end_effector:
             widths["ee"] = 3
+        if estimate:
+            widths["theta_hat"] = 2 * n
         self._slices: dict[str, slice] = {}
         o = 0
         for name, w in widths.items():
@@ -39,7 +43,9 @@ class Recorder:
                              "dq": slice(z0 + 2 * n + m, z0 + 2 * (n + m))})
         self.rows = np.empty((K, o))
         self.status = np.zeros(K, dtype=np.int8)
+        self.safety = np.zeros(K, dtype=np.int8)
         self.tick_ns = np.zeros(K, dtype=np.int64)
+        self.supervisor_ns = np.zeros(K, dtype=np.int64)
         self._empty = np.empty(0)
 
     @property
@@ -51,13 +57,18 @@ class Recorder:
         return block[:, self._slices[name]]
 
     def record(self, k: int, z: np.ndarray, q_meas: np.ndarray, tau: np.ndarray,
-               T: np.ndarray, controller: Any, B: np.ndarray, ee: np.ndarray | None) -> None:
-        """Write tick k's row (no allocation besides numpy's concatenate of views)."""
-        parts: tuple[np.ndarray, ...] = (z, q_meas, tau, T, controller.T_d, controller.s,
-                                         controller.e, controller.q_d, controller.dq_d,
+               T: np.ndarray, controller: Any, B: np.ndarray, ee: np.ndarray | None,
+               T_meas: np.ndarray, k_ref: int) -> None:
+        """Write tick k's row (no allocation besides numpy's concatenate of views);
+        ``k_ref`` indexes the controller's task reference ``q_task``."""
+        parts: tuple[np.ndarray, ...] = (z, q_meas, tau, T, T_meas, controller.T_d,
+                                         controller.s, controller.e, controller.q_d,
+                                         controller.dq_d, controller.q_task[k_ref],
                                          B.reshape(-1))
         if self.end_effector:
             parts = (*parts, ee if ee is not None else self._empty)
+        if self.estimate:
+            parts = (*parts, controller.estimator.x)
         np.concatenate(parts, out=self.rows[k])
 
     def arrays(self, K: int, ticks: np.ndarray, reference: Any) -> dict[str, np.ndarray]:
@@ -76,15 +87,21 @@ class Recorder:
             "dq": col("dq"),
             "q_d": col("q_d"),
             "dq_d": col("dq_d"),
+            "q_task": col("q_task"),
             "q_meas": col("q_meas"),
             "tau": col("tau"),
             "T": col("T"),
+            "T_meas": col("T_meas"),
             "T_d": col("T_d"),
             "s": col("s"),
             "e": col("e"),
             "attach": col("attach").reshape(K, self.m, 3),
             "status": self.status[:K].copy(),
+            "safety_state": self.safety[:K].copy(),
         }
+        if self.estimate:
+            x_hat = col("theta_hat")
+            out["theta_hat"], out["dtheta_hat"] = x_hat[:, :self.n], x_hat[:, self.n:]
         if self.end_effector:
             out["ee"] = col("ee")
             ee_d = getattr(reference, "ee", None)

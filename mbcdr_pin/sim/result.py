@@ -32,24 +32,31 @@ FIELDS: dict[str, str] = {
     "dq": "K,m",          # winch rates, true [rad/s]
     "q_d": "K,m",         # desired winch angles [rad]
     "dq_d": "K,m",        # desired winch rates [rad/s]
+    "q_task": "K,m",      # the task's winch reference, never re-planned [rad]
     "q_meas": "K,m",      # winch angles as the encoders report them [rad]
     "tau": "K,m",         # motor torques after saturation [N m]
     "T": "K,m",           # actual cable tensions in the plant [N]
+    "T_meas": "K,m",      # cable tensions as the load cells report them [N]
     "T_d": "K,m",         # planned tensions (tension QP on the reference) [N]
     "s": "K,m",           # sliding variable s = de + lambda e [rad/s]
     "e": "K,m",           # winch-angle error e = q_meas - q_d [rad]
+    "theta_hat": "K,n",   # the controller's estimate of theta (estimating controllers)
+    "dtheta_hat": "K,n",  # the controller's estimate of dtheta (estimating controllers)
     "ee": "K,3",          # end-effector frame origin, actual [m] (with end_effector:)
     "ee_d": "K,3",        # end-effector frame origin, desired [m] (with end_effector:)
     "attach": "K,m,3",    # cable attachment points B_j in the world [m]
     "status": "K",        # tension solver status per tick: 0 optimal, 1 infeasible
+    "safety_state": "K",  # the supervisor's state (mbcdr_pin.safety.supervisor.STATES)
 }
 
 
 #: Units of the fields (joint units are for revolute joints; m for prismatic ones).
 UNITS: dict[str, str] = {
     "t": "s", "theta": "rad", "dtheta": "rad/s", "theta_d": "rad", "q": "rad", "dq": "rad/s",
-    "q_d": "rad", "dq_d": "rad/s", "q_meas": "rad", "tau": "N m", "T": "N", "T_d": "N",
+    "q_d": "rad", "dq_d": "rad/s", "q_task": "rad", "q_meas": "rad",
+    "T_meas": "N", "theta_hat": "rad", "dtheta_hat": "rad/s", "tau": "N m", "T": "N", "T_d": "N",
     "s": "rad/s", "e": "rad", "ee": "m", "ee_d": "m", "attach": "m", "status": "",
+    "safety_state": "",
 }
 
 

@@ -22,7 +22,8 @@ name               what it runs
                    start), 20 % of the peak reference torque of that joint, 0.2 s centred
                    at 75 % of the cycle.
 ``noise``          encoders of 4096 counts per revolution plus Gaussian noise of half a
-                   count, rate filter at 50 Hz; three cycles.
+                   count, rate filter at 50 Hz, load cells with Gaussian noise of 0.5 N;
+                   three cycles.
 =================  =====================================================================
 
 :func:`run_scenario` runs a preset with merged :class:`~mbcdr_pin.sim.options.RunOptions`
@@ -35,26 +36,34 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any, Final, NamedTuple
 
 import numpy as np
 
+from ..config.sections import CONTROLLERS, FaultConfig
 from ..control.base import Controller
+from ..control.ctc import ComputedTorqueController, default_ctc_gains
 from ..control.gains import model_gains
 from ..control.pd import PDController
 from ..control.smc import SlidingModeController
+from ..control.smc_reentry import ReentrySMC, default_joint_gains
 from ..exceptions import ConfigError
 from ..model.robot import CableRobot
+from ..plan.motion_prep import time_scaled
 from ..plan.reference import Reference, sampled_reference
 from ..plan.task import Task, task_trajectory
+from ..safety.settings import resolve_settings
+from ..safety.supervisor import Supervisor
 from ..tension import TensionSolver
+from .fault_presets import default_fault
+from .faults import DEFAULT_SIZE, Fault
 from .leg_presets import leg_convergence_offset, leg_disturbance
 from .loop import simulate
 from .options import RunOptions, merge_options
 from .plant import Plant, static_pretension
 from .result import Result
-from .sensors import Encoder
+from .sensors import Encoder, LoadCell
 
 if TYPE_CHECKING:
     from ..config.sections import DisturbanceConfig
@@ -78,10 +87,17 @@ class Checks:
         converge: the winch error must end below the convergence tolerance.
         transient_slack: slack is allowed before convergence (a run that starts off its
             reference, or is pushed off it); never after it.
+        fault: a fault scenario: the supervisor must trip within ``detect_within`` [s]
+            of the fault, the limb be at rest within ``rest_within`` [s] of it, no joint
+            beyond its range of motion and no tension above t_max after it. Any other
+            scenario fails on a protective stop.
     """
 
     converge: bool = True
     transient_slack: bool = False
+    fault: bool = False
+    detect_within: float = 0.01
+    rest_within: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -98,7 +114,10 @@ class Scenario:
             the controller's model is not.
         pulse: a joint torque pulse (:func:`disturbance_pulse`).
         encoder: Encoder settings of the preset (resolution, noise_std, cutoff_hz, seed).
+        load_cell: LoadCell settings of the preset (noise_std, bias, cutoff_hz,
+            resolution, seed).
         checks: what its runs must satisfy.
+        fault: the fault it injects (:mod:`mbcdr_pin.sim.faults`), or None.
     """
 
     name: str
@@ -109,7 +128,9 @@ class Scenario:
     mass_factors: tuple[float, ...] = (1.0,)
     pulse: bool = False
     encoder: Mapping[str, Any] = field(default_factory=dict)
+    load_cell: Mapping[str, Any] = field(default_factory=dict)
     checks: Checks = Checks()
+    fault: str | None = None
 
 
 SCENARIOS: dict[str, Scenario] = {s.name: s for s in (
@@ -122,11 +143,41 @@ SCENARIOS: dict[str, Scenario] = {s.name: s for s in (
              checks=Checks(converge=False)),
     Scenario("disturbance", "a joint torque pulse of 0.2 s in the first cycle", cycles=2.0,
              pulse=True, checks=Checks(converge=True, transient_slack=True)),
-    Scenario("noise", "encoders of 4096 counts/rev plus noise, rate filter at 50 Hz",
-             cycles=3.0, encoder={"resolution": 4096, "noise_std": 0.5 * 2.0 * math.pi / 4096,
-                                  "cutoff_hz": 50.0, "seed": 1},
+    Scenario("noise", "encoders of 4096 counts/rev plus noise, rate filter at 50 Hz; load "
+             "cells with 0.5 N of noise", cycles=3.0,
+             encoder={"resolution": 4096, "noise_std": 0.5 * 2.0 * math.pi / 4096,
+                      "cutoff_hz": 50.0, "seed": 1},
+             load_cell={"noise_std": 0.5, "seed": 2},
              checks=Checks(converge=False)),
+    Scenario("cable-break", "a cable breaks (by default the worst case of the task); the "
+             "supervisor stops the limb", fault="cable-break", cycles=1.0,
+             checks=Checks(converge=False, transient_slack=True, fault=True,
+                           detect_within=0.005)),
+    Scenario("encoder-freeze", "a winch encoder freezes", fault="encoder-freeze", cycles=1.0,
+             checks=Checks(converge=False, transient_slack=True, fault=True)),
+    Scenario("encoder-glitch", "a winch encoder loses counts: its reading jumps",
+             fault="encoder-glitch", cycles=1.0,
+             checks=Checks(converge=False, transient_slack=True, fault=True)),
+    Scenario("load-cell-bias", "a load cell reads 30 N too much", fault="load-cell-bias",
+             cycles=1.0,
+             checks=Checks(converge=False, transient_slack=True, fault=True,
+                           detect_within=0.05)),
+    Scenario("motor-loss", "a winch motor gives no torque", fault="motor-loss", cycles=1.0,
+             checks=Checks(converge=False, transient_slack=True, fault=True)),
+    Scenario("e-stop", "the emergency stop, half way through the first cycle",
+             fault="e-stop", cycles=1.0,
+             checks=Checks(converge=False, transient_slack=True, fault=True,
+                                          detect_within=0.002, rest_within=0.5)),
+    Scenario("overspeed", "the task played 1.6 times as fast as prescribed; two cycles",
+             fault="overspeed", cycles=2.0,
+             checks=Checks(converge=False, transient_slack=True, fault=True,
+                           detect_within=1.0)),
 )}
+
+#: A fault scenario runs this long after its fault [s].
+FAULT_TAIL: Final = 1.5
+#: A re-entry keeps its joint speeds under this share of the supervisor's limits [-].
+REENTRY_SPEED_SHARE: Final = 0.9
 
 
 class ScenarioRun(NamedTuple):
@@ -227,30 +278,46 @@ def disturbance_pulse(robot: CableRobot, reference: Reference, period: float) ->
 # --------------------------------------------------------------------------------------
 def make_controller(robot: CableRobot, reference: Reference, options: RunOptions,
                     kind: str | None = None) -> Controller:
-    """The ``smc`` or ``pd`` controller with the options' settings: the model's default
-    gains (:func:`~mbcdr_pin.control.gains.model_gains`) with the options' overrides."""
+    """The controller ``kind`` (default: the options') with the options' settings: the
+    model's default gains (:func:`~mbcdr_pin.control.gains.model_gains`,
+    :func:`~mbcdr_pin.control.smc_reentry.default_joint_gains`; CTC at the SMC surface's
+    rate) with the options' overrides."""
     kind = options.controller if kind is None else kind
     smc_gains, pd_gains = model_gains(robot, options.dt_control)
     solver = TensionSolver(robot.n_dof, robot.n_cables, robot.t_min, robot.t_max,
                            objective=options.objective, method="auto")
     comp = options.stretch_compensation
+    if kind not in CONTROLLERS:
+        raise ConfigError(f"must be one of {', '.join(CONTROLLERS)}", key="--controller",
+                          value=kind)
+    given = options.gains_for(kind)
     if kind == "smc":
-        return SlidingModeController(robot, reference,
-                                     smc_gains.with_values(options.gains_for("smc")),
+        return SlidingModeController(robot, reference, smc_gains.with_values(given),
                                      switching=options.switching, law=options.law,
                                      stretch_compensation=comp, tension_solver=solver)
-    if kind == "pd":
-        return PDController(robot, reference, pd_gains.with_values(options.gains_for("pd")),
-                            stretch_compensation=comp, tension_solver=solver)
-    raise ConfigError("must be 'smc' or 'pd'", key="--controller", value=kind)
+    if kind == "smc-reentry":
+        gains = smc_gains.with_values(given)
+        return ReentrySMC(robot, reference, gains,
+                          joint=default_joint_gains(robot, gains).with_values(given),
+                          switching=options.switching, stretch_compensation=comp,
+                          tension_solver=solver)
+    if kind == "ctc":
+        return ComputedTorqueController(robot, reference,
+                                        default_ctc_gains(smc_gains).with_values(given),
+                                        pd_gains.with_values(given),
+                                        stretch_compensation=comp, tension_solver=solver)
+    return PDController(robot, reference, pd_gains.with_values(given),
+                        stretch_compensation=comp, tension_solver=solver)
 
 
 def run_duration(options: RunOptions, task: Task) -> float:
-    """The simulated time [s]: the options', else the preset's duration or cycles."""
+    """The simulated time [s]: the options', else the preset's duration or cycles (the
+    task's ``repeat`` replaces the preset's cycles)."""
     if options.duration is not None:
         return float(options.duration)
     sc = resolve_scenario(options.scenario)
-    return float(sc.duration) if sc.duration is not None else sc.cycles * task.span
+    cycles = sc.cycles if task.repeat is None else task.repeat
+    return float(sc.duration) if sc.duration is not None else cycles * task.span
 
 
 def run_scenario(robot: CableRobot, options: RunOptions | str | None = None, *,
@@ -275,12 +342,40 @@ def run_scenario(robot: CableRobot, options: RunOptions | str | None = None, *,
     sc = resolve_scenario(options.scenario)
     task = task_trajectory(robot) if task is None else task
     dtc = options.dt_control
+    prescribed = task
+    fault = None
+    if sc.fault == "overspeed":
+        factor = options.fault.size or robot.config.scenarios.faults.get(
+            "overspeed", FaultConfig()).size or DEFAULT_SIZE["overspeed"]
+        task = replace(task, trajectory=time_scaled(task.trajectory, factor),
+                       speed=task.speed * factor)
+        fault = Fault("overspeed", 0.0, size=factor)
     duration = run_duration(options, task)
-    K = int(round(duration / dtc)) + 1
-    reference = sampled_reference(robot, task.trajectory, K, dtc)
+    K0 = int(round(duration / dtc)) + 1
+    reference = sampled_reference(robot, task.trajectory, K0, dtc)
     ctrl = make_controller(robot, reference, options, controller)
+    if sc.fault is not None and sc.fault != "overspeed":
+        fault = default_fault(robot, sc.fault, ctrl, task.span, dtc, time=options.fault.time,
+                              cable=options.fault.cable, size=options.fault.size)
+        if options.duration is None:
+            # the run: to the fault and FAULT_TAIL after it
+            duration = fault.time + FAULT_TAIL
+            K = int(round(duration / dtc)) + 1
+            if K > K0:
+                reference = sampled_reference(robot, task.trajectory, K, dtc)
+                ctrl = make_controller(robot, reference, options, controller)
+        elif fault.time > duration:
+            raise ConfigError(f"the fault at {fault.time:g} s is after the run's end "
+                              f"({duration:g} s)", key="--fault-time", value=fault.time)
     x0 = offset_start(robot, reference, options.objective) if sc.offset_start else None
     pulse = disturbance_pulse(robot, reference, task.span) if sc.pulse else None
+    settings = None
+    if options.safety and robot.config.safety.enabled:
+        ref_speed = np.abs(sampled_reference(
+            robot, prescribed.trajectory, int(round(prescribed.span / dtc)) + 1, dtc).dtheta)
+        settings = resolve_settings(robot, dt=dtc, task_speed=ref_speed.max(axis=0),
+                                    encoder_step=Encoder(robot.n_cables,
+                                                         **options.encoder.as_kwargs()).step)
     runs: list[ScenarioRun] = []
     for factor in sc.mass_factors:
         plant_robot = robot if factor == 1.0 else robot.scaled(factor)
@@ -289,7 +384,7 @@ def run_scenario(robot: CableRobot, options: RunOptions | str | None = None, *,
         label = sc.name if len(sc.mass_factors) == 1 else \
             f"mass{(factor - 1.0) * 100:+.0f}%"
         info: dict[str, Any] = {"scenario": sc.name, "run": label, "mass_factor": factor,
-                                "task": {"kind": task.kind, "source": task.source},
+                                "task": task.describe(),
                                 "period": task.span, "joint_kinds": list(robot.joint_kinds),
                                 "options": options.describe()}
         if pulse is not None:
@@ -299,9 +394,21 @@ def run_scenario(robot: CableRobot, options: RunOptions | str | None = None, *,
             info["offset"] = convergence_offset(robot)
         if meta:
             info.update(meta)
+        supervisor = None
+        if settings is not None:
+            smc_gains, pd_gains = model_gains(robot, dtc)
+            supervisor = Supervisor(robot, settings, ctrl, dtc, pd_gains,
+                                    float(np.min(smc_gains.lam)))
+            if isinstance(ctrl, ReentrySMC):       # a re-entry keeps under the limits
+                ctrl.speed_limit = REENTRY_SPEED_SHARE * settings.joint_speed
+        faults = [fault] if fault is not None and fault.kind != "overspeed" else []
         res = simulate(robot, reference, ctrl, plant, duration=duration, dt_control=dtc,
                        x0=x0, encoder=Encoder(robot.n_cables, **options.encoder.as_kwargs()),
+                       load_cell=LoadCell(robot.n_cables, **options.load_cell.as_kwargs()),
+                       supervisor=supervisor, faults=faults,
                        progress=options.progress, meta=info)
+        if fault is not None and fault.kind == "overspeed":
+            res.meta["faults"] = [{**fault.describe(), "injected_s": 0.0}]
         runs.append(ScenarioRun(label, res, sc.checks))
     return runs
 

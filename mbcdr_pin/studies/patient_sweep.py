@@ -19,6 +19,7 @@ cores; a distributed backend plugs in the same way (for example Dask's
 from __future__ import annotations
 
 import csv
+import functools
 import io
 import math
 import os
@@ -43,7 +44,10 @@ DEFAULT_SEXES: Final = ("female", "male")
 #: The CSV columns, in order.
 COLUMNS: Final = ("height_m", "mass_kg", "sex", "feasible", "worst_margin_n",
                   "interference_samples", "peak_tension_n", "convergence_time_s",
-                  "rms_error_theta_rad", "slack_events", "passed", "error")
+                  "rms_error_theta_rad", "slack_events", "passed", "error",
+                  # with design (mbcdr sweep --design, studies/patient_design.py)
+                  "designed_margin_n", "design_seconds", "designed_layout",
+                  "designed_passed", "design_note")
 
 
 @dataclass(frozen=True)
@@ -86,8 +90,16 @@ class SerialExecutor(Executor):
 
 
 def run_patient(patient: Patient, cables: str | None = None,
-                duration: float | None = None) -> dict[str, Any]:
-    """One row: check and closed loop for one patient (never raises on bad physics)."""
+                duration: float | None = None, design: bool = False,
+                design_dir: str | None = None,
+                design_time: float | None = None) -> dict[str, Any]:
+    """One row: check and closed loop for one patient (never raises on bad physics).
+
+    With ``design``, a patient who does not pass with the shared layout gets a layout of
+    their own, saved in ``design_dir`` (:func:`~mbcdr_pin.studies.patient_design.
+    design_patient`, at most ``design_time`` seconds of search), and the row's design
+    columns say whether it serves them, or why not.
+    """
     import numpy as np
 
     from ..analysis.tensionability import check_reference
@@ -122,7 +134,7 @@ def run_patient(patient: Patient, cables: str | None = None,
             if pre.refusals:
                 row["passed"] = False
                 row["error"] = "; ".join(pre.refusals)
-                return {k: row.get(k, "") for k in COLUMNS}
+                return _designed(row, patient, cables, duration, design, design_dir, design_time)
             (run,) = run_scenario(robot, pre.options or options, task=task)
             s = summarize(run.result)
             failures = failed_checks(s, run.checks)
@@ -145,6 +157,21 @@ def run_patient(patient: Patient, cables: str | None = None,
         row.setdefault("feasible", False)
         row["passed"] = False
         row["error"] = str(exc)
+    return _designed(row, patient, cables, duration, design, design_dir, design_time)
+
+
+def _designed(row: dict[str, Any], patient: Patient, cables: str | None,
+              duration: float | None, design: bool, design_dir: str | None,
+              design_time: float | None) -> dict[str, Any]:
+    """The row in COLUMNS order, with the design columns when ``design``."""
+    if design:
+        if row.get("passed") is True:
+            row["design_note"] = "not needed: the shared layout passes"
+        else:
+            from .patient_design import DESIGN_TIME, design_patient
+
+            row.update(design_patient(patient, cables, duration, design_dir or "designs",
+                                      DESIGN_TIME if design_time is None else design_time))
     return {k: row.get(k, "") for k in COLUMNS}
 
 
@@ -215,7 +242,9 @@ class SweepCSV:
 def sweep(patients: Iterable[Patient], *, cables: str | None = None,
           duration: float | None = None, executor: Executor | None = None,
           jobs: int | None = None, progress: bool = False,
-          on_row: Callable[[dict[str, Any]], None] | None = None) -> list[dict[str, Any]]:
+          on_row: Callable[[dict[str, Any]], None] | None = None, design: bool = False,
+          design_dir: str | Path | None = None,
+          design_time: float | None = None) -> list[dict[str, Any]]:
     """Run :func:`run_patient` for every patient; rows in the order of ``patients``.
 
     Args:
@@ -227,8 +256,12 @@ def sweep(patients: Iterable[Patient], *, cables: str | None = None,
         progress: a tqdm progress bar on stderr.
         on_row: called with each row as soon as its patient finishes (for example
             :meth:`SweepCSV.append`).
+        design, design_dir, design_time: design a layout for each patient who fails
+            with the shared one (see :func:`run_patient`).
     """
     patients = list(patients)
+    job = functools.partial(run_patient, design=design, design_time=design_time,
+                            design_dir=None if design_dir is None else str(design_dir))
     if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int)
                              or not 1 <= jobs <= 1024):
         raise ConfigError("must be an integer in [1, 1024]", key="--jobs", value=jobs)
@@ -236,12 +269,13 @@ def sweep(patients: Iterable[Patient], *, cables: str | None = None,
     if executor is None:
         workers = jobs or os.cpu_count() or 1
         if workers == 1 or len(patients) <= 1:
-            return _serial(patients, cables, duration, progress, on_row)
+            return _serial(patients, cables, duration, progress, on_row, job)
+        _preload()   # the workers fork from here: they inherit the imports (bench_sweep)
         executor = ProcessPoolExecutor(min(workers, len(patients)))
     pool: Executor = executor
     rows: list[dict[str, Any] | None] = [None] * len(patients)
     try:
-        futures = {pool.submit(run_patient, p, cables, duration): i
+        futures = {pool.submit(job, p, cables, duration): i
                    for i, p in enumerate(patients)}
         done: Iterable[Future] = as_completed(futures)
         if progress:
@@ -259,9 +293,24 @@ def sweep(patients: Iterable[Patient], *, cables: str | None = None,
     return [r for r in rows if r is not None]
 
 
+def _preload() -> None:
+    """Import what :func:`run_patient` needs, and load the plant's compiled kernel, in
+    this process: workers forked from it then start with them instead of each importing
+    the whole stack again (bench_sweep.py)."""
+    import importlib
+
+    for name in ("analysis.tensionability", "config.resources", "model.patient",
+                 "model.robot", "plan.reference", "plan.task", "report.metrics",
+                 "sim.options", "sim.preflight", "sim.scenarios"):
+        importlib.import_module(f"..{name}", __package__)
+    from ..sim import plant_kernel
+
+    plant_kernel.compiled()
+
+
 def _serial(patients: Sequence[Patient], cables: str | None, duration: float | None,
-            progress: bool, on_row: Callable[[dict[str, Any]], None] | None
-            ) -> list[dict[str, Any]]:
+            progress: bool, on_row: Callable[[dict[str, Any]], None] | None,
+            job: Callable[..., dict[str, Any]] = run_patient) -> list[dict[str, Any]]:
     """The sweep in this process, one patient after the other (each row handed on as
     soon as it is done; Ctrl-C stops between or inside patients)."""
     rows = []
@@ -271,7 +320,7 @@ def _serial(patients: Sequence[Patient], cables: str | None, duration: float | N
 
         items = tqdm(patients, desc="sweep", unit="patient")
     for p in items:
-        row = run_patient(p, cables, duration)
+        row = job(p, cables, duration)
         rows.append(row)
         if on_row is not None:
             on_row(row)

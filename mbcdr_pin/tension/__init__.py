@@ -4,12 +4,12 @@
 * :mod:`~mbcdr_pin.tension.closed_form`: exact solution for m − n = 1;
 * :mod:`~mbcdr_pin.tension.workspace`: the ProxSuite QP, built once, warm-started;
 * :mod:`~mbcdr_pin.tension.fallback`: exact fallbacks (least violation, active set);
-* :mod:`~mbcdr_pin.tension.margins`: force closure and the exact tension margin.
+* :mod:`~mbcdr_pin.tension.margins`: force closure and the exact tension margin (any m − n).
 """
 
 from .closed_form import nullspace_interval
 from .fallback import closest_admissible
-from .margins import force_closure, tension_margin_lp, tension_margins
+from .margins import force_closure, tension_margin_lp, tension_margins, vertex_margins
 from .solver import METHODS, OBJECTIVES, TensionResult, TensionSolver
 
 __all__ = [
@@ -22,4 +22,5 @@ __all__ = [
     "nullspace_interval",
     "tension_margin_lp",
     "tension_margins",
+    "vertex_margins",
 ]

@@ -9,12 +9,16 @@ QP status.
 
 from __future__ import annotations
 
+import itertools
+import math
+
 import numpy as np
 from scipy.optimize import linprog
 
 from .closed_form import RANK_TOL, line_svd
 
-__all__ = ["force_closure", "tension_margin_lp", "tension_margins"]
+__all__ = ["MAX_VERTEX_SETS", "force_closure", "tension_margin_lp", "tension_margins",
+           "vertex_margins"]
 
 
 def force_closure(W, tol: float = 1e-9) -> tuple[bool, np.ndarray]:
@@ -75,16 +79,32 @@ def tension_margins(W: np.ndarray, U: np.ndarray, t_min: np.ndarray,
                     t_max: np.ndarray) -> np.ndarray:
     r"""The tension margin of each sample (K,) [N], exactly; negative if infeasible.
 
+    Every solution of :math:`W T = U` is :math:`T = T_p + N\lambda` (N a basis of the
+    null space, r = m − n columns), and the margin is the largest
+    :math:`\delta` with :math:`\delta \le a_i + b_i\cdot\lambda` for the 2m lines
+    :math:`a = (T_p - t_{\min},\ t_{\max} - T_p)`, :math:`b = (N, -N)`:
+
+    * r = 1 (:func:`_pair_margins`): by LP duality the maximum of a concave
+      piecewise-linear function of one variable is the smallest crossing of a rising and
+      a falling line, an m × m minimum;
+    * r ≥ 2 with at most :data:`MAX_VERTEX_SETS` sets of r + 1 lines
+      (:func:`vertex_margins`): the maximum is at a vertex where r + 1 lines meet, and
+      every candidate vertex's λ gives a lower bound, so the largest is exact;
+    * otherwise (and for a rank-deficient W): one LP per sample (:func:`tension_margin_lp`).
+
     Args:
-        W: structure matrices (K, n, m), m − n = 1 for the closed form (else an LP per
-            sample, :func:`tension_margin_lp`).
+        W: structure matrices (K, n, m).
         U: joint torques (K, n) [N m].
         t_min, t_max: bounds (m,) [N].
     """
     W = np.asarray(W, float)
     U = np.asarray(U, float)
     K, n, m = W.shape
+    t_min = np.broadcast_to(np.asarray(t_min, float), (m,))
+    t_max = np.broadcast_to(np.asarray(t_max, float), (m,))
     if m - n != 1:
+        if m > n and math.comb(2 * m, m - n + 1) <= MAX_VERTEX_SETS:
+            return vertex_margins(W, U, t_min, t_max)
         return np.array([tension_margin_lp(W[k], U[k], t_min, t_max) for k in range(K)])
     # Null vector by cofactors: nu_j = (-1)^j det(W without column j).
     cols = [np.delete(np.arange(m), j) for j in range(m)]
@@ -95,22 +115,93 @@ def tension_margins(W: np.ndarray, U: np.ndarray, t_min: np.ndarray,
     # Minimum-norm particular solution T_p = W^T (W W^T)^-1 U.
     WWt = W @ W.transpose(0, 2, 1) + (~ok)[:, None, None] * np.eye(n)
     Tp = np.einsum("knm,kn->km", W, np.linalg.solve(WWt, U[..., None])[..., 0])
-    # Lines delta <= a + b lambda: (T_p + lam nu - t_min) and (t_max - T_p - lam nu).
-    a = np.concatenate([Tp - t_min, t_max - Tp], axis=1)  # (K, 2m)
-    b = np.concatenate([nu, -nu], axis=1)
-    bi, bl = b[:, :, None], b[:, None, :]
-    den = bi - bl
-    with np.errstate(divide="ignore", invalid="ignore"):
-        lam = np.where(np.abs(den) > 1e-15, (a[:, None, :] - a[:, :, None]) / den, 0.0)
-    lam = lam.reshape(K, -1)  # candidate maximisers: crossings of two lines
-    vals = np.min(a[:, None, :] + b[:, None, :] * lam[:, :, None], axis=2)
-    margin = np.max(vals, axis=1)
+    margin = _pair_margins(Tp, nu, t_min, t_max)
     if not np.all(ok):  # rank-deficient W: at most one solution, T_p, if consistent
         resid = np.linalg.norm(np.einsum("knm,km->kn", W, Tp) - U, axis=1)
         single = np.min(np.concatenate([Tp - t_min, t_max - Tp], axis=1), axis=1)
         margin = np.where(ok, margin, np.where(resid < 1e-9 * (1 + np.linalg.norm(U, axis=1)),
                                                single, -np.inf))
     return margin
+
+
+#: The vertex enumeration of :func:`vertex_margins` is used up to this many sets of
+#: r + 1 of the 2m lines (C(2m, r + 1)); beyond, one LP per sample.
+MAX_VERTEX_SETS = 1000
+
+
+def _pair_margins(Tp: np.ndarray, nu: np.ndarray, t_min: np.ndarray,
+                  t_max: np.ndarray) -> np.ndarray:
+    r"""The margin for one degree of redundancy, from T_p (..., m) and the unit null
+    vector nu (..., m) [N].
+
+    Each cable j gives one rising line :math:`\alpha_j + s_j\lambda` and one falling line
+    :math:`\beta_j - s_j\lambda` (:math:`s_j = |\nu_j|`; which of its two bounds rises
+    depends on the sign of :math:`\nu_j`). By LP duality,
+    :math:`\max_\lambda \min_i(\cdot)` is the smallest zero-slope convex combination of
+    a rising and a falling line, which is their crossing value
+    :math:`(\alpha_j s_l + \beta_l s_j)/(s_j + s_l)`.
+    """
+    lo, hi = Tp - t_min, t_max - Tp
+    pos = nu >= 0.0
+    alpha = np.where(pos, lo, hi)  # the rising line's value at lambda = 0
+    beta = np.where(pos, hi, lo)   # the falling line's
+    s = np.abs(nu)
+    sj, sl = s[..., :, None], s[..., None, :]
+    den = sj + sl
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cross = (alpha[..., :, None] * sl + beta[..., None, :] * sj) / den
+    # two lines of zero slope: no crossing, each line bounds the margin by its own value
+    flat = np.minimum(alpha[..., :, None], beta[..., None, :])
+    cross = np.where(den > 1e-300, cross, flat)
+    return cross.reshape(*cross.shape[:-2], -1).min(axis=-1)
+
+
+def vertex_margins(W: np.ndarray, U: np.ndarray, t_min: np.ndarray,
+                   t_max: np.ndarray, chunk_floats: int = 4_000_000) -> np.ndarray:
+    r"""The tension margin of each sample (K,) [N] for any redundancy r = m − n ≥ 1, by
+    enumerating the vertices of the LP of :func:`tension_margin_lp` in (λ, δ).
+
+    For every set S of r + 1 of the 2m lines, the point where they meet,
+    :math:`a_i + b_i\cdot\lambda = \delta` (i ∈ S), gives
+    :math:`g(\lambda_S) = \min_i (a_i + b_i\cdot\lambda_S) \le` margin; the optimum is one
+    of these vertices (the lines' slopes ±N have rank r, so the region has vertices),
+    hence the margin is the largest :math:`g(\lambda_S)`. Rank-deficient samples are
+    solved by the LP. Work is split into chunks of about ``chunk_floats`` numbers.
+    """
+    W = np.asarray(W, float)
+    U = np.asarray(U, float)
+    K, n, m = W.shape
+    r = m - n
+    u_, s, vt = np.linalg.svd(W, full_matrices=True)
+    full = s[:, -1] > RANK_TOL * np.maximum(s[:, 0], 1e-300)
+    s_safe = np.where(full[:, None], s, 1.0)
+    # T_p = V_n S^-1 U_^T U (minimum norm), N = the last r rows of V^T
+    coef = np.einsum("kni,kn->ki", u_, U) / s_safe
+    Tp = np.einsum("kin,ki->kn", vt[:, :n, :], coef)
+    N = vt[:, n:, :].transpose(0, 2, 1)  # (K, m, r)
+    a = np.concatenate([Tp - t_min, t_max - Tp], axis=1)  # (K, 2m)
+    b = np.concatenate([N, -N], axis=1)  # (K, 2m, r)
+    sets = np.array(list(itertools.combinations(range(2 * m), r + 1)))  # (C, r+1)
+    C = sets.shape[0]
+    out = np.empty(K)
+    step = max(1, chunk_floats // (C * (2 * m + (r + 1) ** 2)))
+    for k0 in range(0, K, step):
+        sl = slice(k0, min(K, k0 + step))
+        a_c, b_c = a[sl], b[sl]
+        # [b_i, -1] (lambda, delta) = -a_i for i in S
+        A = np.concatenate([b_c[:, sets, :], -np.ones((a_c.shape[0], C, r + 1, 1))],
+                           axis=3)
+        rhs = -a_c[:, sets]
+        det = np.linalg.det(A)
+        good = np.abs(det) > 1e-12
+        A = np.where(good[..., None, None], A, np.eye(r + 1))
+        z = np.linalg.solve(A, rhs[..., None])[..., 0]  # (k, C, r+1)
+        lam = z[..., :r]
+        g = np.min(a_c[:, None, :] + np.einsum("kir,kcr->kci", b_c, lam), axis=2)
+        out[sl] = np.max(np.where(good, g, -np.inf), axis=1)
+    for k in np.flatnonzero(~full):
+        out[k] = tension_margin_lp(W[k], U[k], t_min, t_max)
+    return out
 
 
 def tension_margin_lp(W: np.ndarray, U: np.ndarray, t_min: np.ndarray,

@@ -223,6 +223,21 @@ class TensionSolver:
         res.solve_time_s = time.perf_counter() - t0
         return res
 
+    def solve_into(self, W: np.ndarray, U: np.ndarray, out: np.ndarray) -> bool:
+        """:meth:`solve` for a controller's hot path: the same tensions, written into
+        ``out`` (m,); returns whether they are feasible (``status == "optimal"``). With
+        the closed form it builds no result object and reads no clock (about 1 us of a
+        5 us solve); any other case goes through :meth:`solve`."""
+        if self._use_closed_form:
+            assert self._cf is not None
+            r = self._cf.solve(W, U)
+            if r is not RANK_DEFICIENT and r is not INFEASIBLE:
+                out[:] = r[0]
+                return True
+        res = self.solve(W, U)
+        np.copyto(out, res.T)
+        return res.status == "optimal"
+
     # ------------------------------------------------------------------ QP path
     def _solve_qp(self, W: np.ndarray, U: np.ndarray) -> TensionResult:
         T, solved, iterations = self._qp.solve(W, U)

@@ -224,8 +224,10 @@ def serve(result_path: str | Path, *, port: int | None = None, loop: bool = True
           robot: CableRobot | None = None) -> None:
     """``mbcdr view``: serve the live meshcat viewer on 127.0.0.1 and play a result.
 
-    Prints the URL, plays the motion in real time (looped when ``loop``, otherwise once
-    and then holds the last frame) until Ctrl-C, then stops the server and returns.
+    Prints the URL (and the run's faults and supervisor states, if any), plays the motion
+    in real time (looped when ``loop``, otherwise once and then holds the last frame;
+    a broken cable drawn as in the static playback) until Ctrl-C, then stops the server
+    and returns.
 
     Raises:
         ResultError: the result file is missing or corrupt.
@@ -237,6 +239,8 @@ def serve(result_path: str | Path, *, port: int | None = None, loop: bool = True
         scene = PlaybackScene(live.vis, robot, result)
         scene.build()
         print(f"mbcdr view: open {live.web_url} in a browser (Ctrl-C to stop)", flush=True)
+        for line in scene.marks.lines():  # meshcat's page has no legend: the faults here
+            print(f"mbcdr view: {line}", flush=True)
         try:
             play_live(scene, loop=loop)
             while True:

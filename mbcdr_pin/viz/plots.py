@@ -15,6 +15,10 @@
 ``controller_comparison.png`` with ``compare``: error norms and torques of two controllers
 ============================  ===========================================================
 
+On every time axis, a run with a fault (:mod:`~mbcdr_pin.viz.fault_marks`) shades the
+fault window, from the first fault applied to the supervisor's stop (or to the end of the
+run), and draws the supervisor's trip as a dashed vertical line, both in the legend.
+
 Only the plotted lines are downsampled (:func:`downsample_minmax`, at most
 :data:`MAX_POINTS` points per line, keeping every bucket's minimum and maximum so that
 spikes stay visible); the saved data is untouched. Figures are drawn with Matplotlib's
@@ -36,6 +40,8 @@ from matplotlib.figure import Figure
 from ..exceptions import ResultError
 from ..files import atomic_path
 from ..sim.result import Result
+from .fault_marks import fault_marks
+from .figure_pool import Pending, fork_start, save_png
 
 #: Most points drawn per line.
 MAX_POINTS = 2000
@@ -45,6 +51,9 @@ FIGURE_NAMES = ("fig3_end_effector_path", "fig4_tensions", "fig5_torques", "fig6
 COMPARISON_NAME = "controller_comparison"
 _PLANNED = {"linestyle": "--", "linewidth": 1.2}
 _ACTUAL = {"linestyle": "-", "linewidth": 1.0}
+#: The fault window (shaded) and the supervisor's trip (a vertical line).
+_FAULT_SPAN: dict[str, Any] = {"color": "#8e44ad", "alpha": 0.13, "linewidth": 0}
+_TRIP_LINE: dict[str, Any] = {"color": "k", "linestyle": "--", "linewidth": 1.0}
 
 
 def downsample_minmax(x: np.ndarray, y: np.ndarray,
@@ -125,6 +134,24 @@ def _finish_time_axes(axes: Sequence[Axes], ylabel: str) -> None:
             ax.set_xlabel("time t [s]")
 
 
+def _mark_faults(axes: Sequence[Axes], result: Result | None) -> None:
+    """Shade the fault window of ``result`` and draw its supervisor's trip on each of
+    ``axes`` (time axes [s]), labelled for the legend; nothing for a run without."""
+    if result is None:
+        return
+    marks = fault_marks(result, states=False)
+    window = marks.window(float(np.asarray(result.arrays["t"])[-1]))
+    for ax in axes:
+        if window is not None:
+            until = f"to the stop at {marks.stop_s:.3f} s" if marks.stop_s is not None \
+                else "to the end (no stop)"
+            ax.axvspan(*window, label="fault: " + ", ".join(f.label for f in marks.faults)
+                       + f", {until}", **_FAULT_SPAN)
+        if marks.trip_s is not None:
+            ax.axvline(marks.trip_s, label=f"supervisor trip at {marks.trip_s:.3f} s",
+                       **_TRIP_LINE)
+
+
 def _label(meta: dict, fallback: str) -> str:
     ctrl = meta.get("controller")
     if isinstance(ctrl, dict):  # the simulator stores the controller's description
@@ -183,6 +210,7 @@ def fig_tensions(result: Result) -> Figure:
             ax.fill_between(t, 0, 1, where=infeasible, transform=ax.get_xaxis_transform(),
                             color="C1", alpha=0.15, linewidth=0, label="QP infeasible")
         ax.set_title(names[j])
+    _mark_faults(axes, result)
     _finish_time_axes(axes, "tension [N]")
     axes[0].legend(loc="best", fontsize="small")
     return fig
@@ -202,6 +230,7 @@ def fig_torques(result: Result) -> Figure:
         for v in np.unique(np.atleast_1d(np.asarray(limit, dtype=float))):
             ax.axhline(v, color="0.3", linestyle=":", linewidth=1.0)
             ax.axhline(-v, color="0.3", linestyle=":", linewidth=1.0)
+    _mark_faults([ax], result)
     ax.set_xlabel("time t [s]")
     ax.set_ylabel(r"motor torque $\tau$ [N m]")
     ax.grid(True, alpha=0.3)
@@ -211,13 +240,15 @@ def fig_torques(result: Result) -> Figure:
 
 
 def _tracking(t: np.ndarray, actual: np.ndarray, desired: np.ndarray, names: list[str],
-              title: str, ylabel: str, symbol: str) -> Figure:
-    """One panel per column: ``desired`` (dashed) against ``actual``."""
+              title: str, ylabel: str, symbol: str, result: Result | None = None) -> Figure:
+    """One panel per column: ``desired`` (dashed) against ``actual`` (and the faults of
+    ``result``)."""
     fig, axes = _panels(actual.shape[1], title)
     for i, ax in enumerate(axes):
         _line(ax, t, desired[:, i], label=f"desired ${symbol}_d$", color="C0", **_PLANNED)
         _line(ax, t, actual[:, i], label=f"actual ${symbol}$", color="C3", **_ACTUAL)
         ax.set_title(names[i])
+    _mark_faults(axes, result)
     _finish_time_axes(axes, ylabel)
     axes[0].legend(fontsize="small")
     return fig
@@ -228,7 +259,7 @@ def fig_winch_tracking(result: Result) -> Figure:
     a, meta = result.arrays, result.meta
     names = _names(meta, "cable_names", a["q"].shape[1], "winch ")
     return _tracking(a["t"], a["q"], a["q_d"], names, "Winch-angle tracking",
-                     "winch angle [rad]", "q")
+                     "winch angle [rad]", "q", result)
 
 
 def _winch_errors(a: dict[str, np.ndarray]) -> np.ndarray:
@@ -238,13 +269,15 @@ def _winch_errors(a: dict[str, np.ndarray]) -> np.ndarray:
 
 
 def _errors(t: np.ndarray, err: np.ndarray, names: list[str], ylabel: str,
-            title: str) -> Figure:
-    """All columns of ``err`` on one axis, with the zero line."""
+            title: str, result: Result | None = None) -> Figure:
+    """All columns of ``err`` on one axis, with the zero line (and the faults of
+    ``result``)."""
     fig = Figure(figsize=(10.0, 4.5), layout="constrained")
     ax = fig.subplots()
     for i in range(err.shape[1]):
         _line(ax, t, err[:, i], label=names[i], **_ACTUAL)
     ax.axhline(0.0, color="0.3", linewidth=0.8)
+    _mark_faults([ax], result)
     ax.set_xlabel("time t [s]")
     ax.set_ylabel(ylabel)
     ax.grid(True, alpha=0.3)
@@ -259,7 +292,7 @@ def fig_winch_errors(result: Result) -> Figure:
     e = _winch_errors(a)
     names = _names(meta, "cable_names", e.shape[1], "winch ")
     return _errors(a["t"], e, names, r"winch-angle error $e = q - q_d$ [rad]",
-                   "Winch-angle errors")
+                   "Winch-angle errors", result)
 
 
 def fig_joint_tracking(result: Result) -> Figure:
@@ -267,7 +300,7 @@ def fig_joint_tracking(result: Result) -> Figure:
     a, meta = result.arrays, result.meta
     names = _names(meta, "joint_names", a["theta"].shape[1], "joint ")
     return _tracking(a["t"], a["theta"], a["theta_d"], names, "Joint tracking",
-                     "joint angle [rad]", r"\theta")
+                     "joint angle [rad]", r"\theta", result)
 
 
 def fig_joint_errors(result: Result) -> Figure:
@@ -276,7 +309,7 @@ def fig_joint_errors(result: Result) -> Figure:
     err = a["theta"] - a["theta_d"]
     names = _names(meta, "joint_names", err.shape[1], "joint ")
     return _errors(a["t"], err, names, r"joint error $\theta - \theta_d$ [rad]",
-                   "Joint-angle errors")
+                   "Joint-angle errors", result)
 
 
 def fig_controller_comparison(result: Result, compare: Result) -> Figure:
@@ -300,6 +333,7 @@ def fig_controller_comparison(result: Result, compare: Result) -> Figure:
     ax_tau.set_ylabel(r"$\|\tau\|$ [N m]")
     ax_tau.set_xlabel("time t [s]")
     ax_tau.set_title("Motor torque norm")
+    _mark_faults([ax_err, ax_tau], result)
     for ax in (ax_err, ax_tau):
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize="small")
@@ -319,7 +353,8 @@ _FIGURES: dict[str, Callable[[Result], Figure]] = {
 
 
 def write_figures(result: Result | str | Path, out_dir: str | Path, *,
-                  compare: Result | str | Path | None = None) -> list[Path]:
+                  compare: Result | str | Path | None = None,
+                  workers: int | None = None) -> list[Path]:
     """Write the figures of ``result`` as PNG files in ``out_dir`` (created).
 
     Args:
@@ -327,11 +362,22 @@ def write_figures(result: Result | str | Path, out_dir: str | Path, *,
         out_dir: the folder, for example ``out/figures``.
         compare: another controller's Result on the same task (e.g. the PD baseline);
             adds ``controller_comparison.png``.
+        workers: processes that draw the figures (default: the CPUs available; 1 draws
+            them here; :func:`~mbcdr_pin.viz.figure_pool.fork_map`).
 
     Returns:
         The files written, in the order of :data:`FIGURE_NAMES` (then the comparison).
         A figure whose arrays the Result lacks is skipped with a warning.
     """
+    return start_figures(result, out_dir, compare=compare, workers=workers).wait()
+
+
+def start_figures(result: Result | str | Path, out_dir: str | Path, *,
+                  compare: Result | str | Path | None = None,
+                  workers: int | None = None) -> PendingFigures:
+    """:func:`write_figures`, started: forked workers draw while the caller goes on (with
+    the playback, say); :meth:`PendingFigures.wait` draws what is left, in this process
+    too, and returns the files."""
     result = result if isinstance(result, Result) else Result.load(result)
     if compare is not None and not isinstance(compare, Result):
         compare = Result.load(compare)
@@ -346,21 +392,67 @@ def write_figures(result: Result | str | Path, out_dir: str | Path, *,
         jobs.append((COMPARISON_NAME, lambda: fig_controller_comparison(result, compare)))
     if "ee" not in result.arrays:  # no end effector set: no path figure
         jobs = [(name, make) for name, make in jobs if name != "fig3_end_effector_path"]
-    written = []
+    task_meta = result.meta.get("task")
+    if isinstance(task_meta, dict) and task_meta.get("gait_roles"):
+        from .gait_figures import GAIT_CYCLE_NAME, fig_gait_cycle  # the leg's clinical view
+
+        jobs.append((GAIT_CYCLE_NAME, functools.partial(fig_gait_cycle, res)))
     tag = run_title(result.meta)
-    for name, make in jobs:
+
+    def draw(name: str, make: Callable[[], Figure]) -> Path | str:
+        """One figure written: its path, or why it was skipped."""
         try:
             fig = make()
         except KeyError as exc:
-            warnings.warn(f"{name}.png skipped: the result has no array {exc}", stacklevel=2)
-            continue
-        fig.text(0.995, 0.005, tag, ha="right", va="bottom", fontsize="x-small",
-                 color="0.35")
+            return f"{name}.png skipped: the result has no array {exc}"
+        _title_with_run(fig, tag)
         path = out / f"{name}.png"
         with atomic_path(path, suffix=".png") as tmp:
-            fig.savefig(tmp, dpi=DPI, format="png")
-        written.append(path)
-    return written
+            save_png(fig, tmp, DPI)          # savefig's pixels, one draw fewer
+        return path
+
+    # in parallel processes, the figures with most panels first (viz/figure_pool.py)
+    panels = {"fig4_tensions": 4, "fig6_winch_tracking": 4, "joint_tracking": 3}
+    order = sorted(range(len(jobs)), key=lambda i: -panels.get(jobs[i][0], 2))
+    return PendingFigures(fork_start([functools.partial(draw, *jobs[i]) for i in order],
+                                     workers=workers), order)
+
+
+class PendingFigures:
+    """Figures being drawn (:func:`start_figures`)."""
+
+    def __init__(self, pending: Pending[Path | str], order: list[int]) -> None:
+        self._pending = pending
+        self._order = order
+
+    def wait(self) -> list[Path]:
+        """The files written, in the order of :func:`write_figures`; a skipped figure is
+        a warning."""
+        done = dict(zip(self._order, self._pending.wait(), strict=True))
+        written: list[Path] = []
+        for i in range(len(done)):
+            answer = done[i]
+            if isinstance(answer, Path):
+                written.append(answer)
+            else:
+                warnings.warn(answer, stacklevel=3)
+        return written
+
+
+def _title_with_run(fig: Figure, tag: str) -> None:
+    """Put the run's line under the figure's title (the figure's own title, or the one
+    axis's title when the figure has none), so that every title names the run."""
+    if not tag:
+        return
+    sup = fig.get_suptitle()
+    if sup:
+        fig.suptitle(f"{sup}\n{tag}")
+        return
+    visible = [ax for ax in fig.axes if ax.get_visible()]
+    if len(visible) == 1 and visible[0].get_title():
+        visible[0].set_title(f"{visible[0].get_title()}\n{tag}", fontsize="medium")
+    else:
+        fig.suptitle(tag, fontsize="medium")
 
 
 def run_title(meta: dict) -> str:
@@ -372,7 +464,10 @@ def run_title(meta: dict) -> str:
     urdf = Path(str(meta["urdf"])).name if meta.get("urdf") else None
     source = Path(str(task.get("source"))).name if task.get("kind") == "trajectory" \
         else task.get("kind")
+    if source and task.get("speed") not in (None, 1.0):
+        source = f"{source} at speed x{float(task['speed']):g}"
     parts = [f"scenario {meta.get('run') or meta.get('scenario')}" if meta.get("scenario")
              else None, f"controller {ctrl}" if ctrl else None,
-             f"model {urdf}" if urdf else None, f"task {source}" if task else None]
+             f"{'patient' if task.get('gait_roles') else 'model'} {urdf}" if urdf else None,
+             f"task {source}" if task else None]
     return " | ".join(p for p in parts if p)

@@ -7,7 +7,10 @@ that carries the winches, a drum at each anchor :math:`A_j`, a thin cylinder per
 end-effector paths when the cable file sets ``end_effector``. Afterwards only transforms
 and properties change: the link poses, each cable's pose and length (a unit cylinder
 scaled along its axis), and its colour, which shows the *actual* tension :math:`T_j`
-(:func:`tension_colors`): blue at ``t_min``, red at ``t_max``, grey when slack.
+(:func:`tension_colors`): blue at ``t_min``, red at ``t_max``, grey when slack. A cable
+that broke (fault ``cable-break``, :mod:`~mbcdr_pin.viz.fault_marks`) is drawn from the
+frame it broke on thin (:data:`BROKEN_WIDTH` of its radius) and dark grey
+(:data:`BROKEN_RGB`): it carries no tension. meshcat draws no dashed meshes, hence thin.
 
 The scene is drawn in a *display frame*: the world turned so that up (against gravity)
 is +z and the plane of motion faces the camera, so that a y-up model stands as a z-up
@@ -41,11 +44,15 @@ from ..config.resources import default_cables, package_dirs
 from ..exceptions import ResultError
 from ..model.robot import CableRobot
 from ..sim.result import SLACK_TENSION, Result
+from .fault_marks import fault_marks
 
 #: Colours (RGB in [0, 1]) of the tension map: t_min, t_max, and slack.
 BLUE = (0.10, 0.35, 1.00)
 RED = (1.00, 0.10, 0.05)
 GREY = (0.62, 0.62, 0.62)
+#: A broken cable: dark grey, and this fraction of the cable's radius (thin).
+BROKEN_RGB = (0.30, 0.30, 0.30)
+BROKEN_WIDTH = 0.35
 #: Paths: desired (green) and actual (black) end-effector trajectories.
 DESIRED_PATH_RGB = (0.05, 0.65, 0.25)
 ACTUAL_PATH_RGB = (0.08, 0.08, 0.08)
@@ -274,6 +281,17 @@ class PlaybackScene:
         self.cable_names = names if len(names) == m else [f"cable_{j + 1}" for j in range(m)]
         self.paths = {key: np.asarray(arrays[key], dtype=float) @ Rd.T for key in ("ee_d", "ee")
                       if key in arrays and np.all(np.isfinite(arrays[key]))}
+        #: the faults and the supervisor's record (empty for a run without them)
+        self.marks = fault_marks(result)
+        #: each broken cable's index and the playback time it broke [s] (from the start)
+        self.broken: dict[int, float] = {}
+        for f in self.marks.faults:
+            if f.kind != "cable-break":
+                continue
+            j = self.cable_names.index(f.cable) if f.cable in self.cable_names \
+                else f.cable_index
+            if j is not None and 0 <= j < m:
+                self.broken.setdefault(j, f.t - float(t[0]))
 
         # The reduced visual geometry, matching the reduced kinematic model.
         geom = pin.buildGeomFromUrdf(robot.full_model, str(robot.urdf_path),
@@ -322,6 +340,11 @@ class PlaybackScene:
         T = np.where(np.isnan(fr.T), 0.0, fr.T)
         self._cable_rgb = tension_colors(T, self.t_min, self.t_max)
         assert self._cable_rgb.shape == (F, m, 3)
+        self._cable_width = np.ones((F, m))  # of CABLE_RADIUS
+        for j, t_break in self.broken.items():
+            after = fr.t >= t_break - 1e-9
+            self._cable_rgb[after, j] = BROKEN_RGB
+            self._cable_width[after, j] = BROKEN_WIDTH
 
     def _node(self, name: str) -> meshcat.Visualizer:
         return self.vis[name]
@@ -449,7 +472,8 @@ class PlaybackScene:
 
     def cable_transform(self, j: int, k: int) -> np.ndarray:
         T = np.eye(4)
-        T[:3, :3] = _quat_matrix(self._cable_quat[k, j]) * [1.0, self._cable_len[k, j], 1.0]
+        w = self._cable_width[k, j]
+        T[:3, :3] = _quat_matrix(self._cable_quat[k, j]) * [w, self._cable_len[k, j], w]
         T[:3, 3] = self._cable_mid[k, j]
         return T
 
@@ -491,7 +515,7 @@ class PlaybackScene:
             clip(name, {"position": ("vector3", pose[:, :3]),
                         "quaternion": ("quaternion", pose[:, 3:])})
         for j, name in enumerate(self.cable_names):
-            scale = np.ones((F, 3))
+            scale = np.repeat(self._cable_width[:, j, None], 3, axis=1)
             scale[:, 1] = self._cable_len[:, j]
             clip(f"cables/{name}", {"position": ("vector3", self._cable_mid[:, j]),
                                     "quaternion": ("quaternion", self._cable_quat[:, j]),

@@ -17,6 +17,7 @@ exists and then stays dead.
 from __future__ import annotations
 
 import base64
+import json
 import math
 import warnings
 from pathlib import Path
@@ -35,6 +36,7 @@ from ..sim.result import SLACK_TENSION, Result
 from .scene import (
     ACTUAL_PATH_RGB,
     BLUE,
+    BROKEN_RGB,
     DESIRED_PATH_RGB,
     GREY,
     RED,
@@ -185,16 +187,116 @@ def _overlay(result: Result, scene: PlaybackScene) -> str:
     if isinstance(ctrl, dict):  # the simulator stores the controller's description
         ctrl = ctrl.get("name")
     title = " / ".join(str(v) for v in (ctrl, meta.get("run") or meta.get("scenario")) if v)
+    task: dict = meta["task"] if isinstance(meta.get("task"), dict) else {}
+    what = " | ".join(p for p in (
+        Path(str(meta["urdf"])).name if meta.get("urdf") else "",
+        (Path(str(task["source"])).name if task.get("kind") == "trajectory" else
+         str(task.get("kind") or "")) + (f" at speed x{float(task['speed']):g}"
+                                         if task.get("speed") not in (None, 1.0) else ""))
+        if p)
+    t0 = float(np.asarray(result.arrays["t"], dtype=float)[0])
+    faults, fault_script = _fault_legend(scene, t0)
     return (
         '<div id="mbcdr-legend">'
         + (f"<b>{_escape(title)}</b><br>" if title else "")
+        + (f"{_escape(what)}<br>" if what else "")
         + 't = <span id="mbcdr-time">0.00</span> s<br>'
+        + faults
         + f'cable tension: {lo:g} N <span class="bar"></span> {hi:g} N, '
-        + f'<span style="color:{_css(GREY)}">&#9632;</span> slack (&lt; {SLACK_TENSION:g} N)<br>'
+        + f'<span style="color:{_css(GREY)}">&#9632;</span> slack (&lt; {SLACK_TENSION:g} N)'
+        + "".join(f', <span class="sw" style="background:{_css(BROKEN_RGB)}; height: 2px">'
+                  f'</span> {_escape(scene.cable_names[j])} broken at {t + t0:.3f} s '
+                  '(drawn thin and dark grey: no tension)' for j, t in scene.broken.items())
+        + "<br>"
         + 'end-effector path: '
         + f'<span class="sw" style="background:{_css(DESIRED_PATH_RGB)}"></span> '
         + f'desired <span class="sw" style="background:{_css(ACTUAL_PATH_RGB)}"></span> actual'
-        + "</div>")
+        + "</div>" + _cable_labels(scene.cable_names) + fault_script)
+
+
+#: The fault's colour in the legend (the text, once the fault is applied).
+_FAULT_CSS = "#c0392b"
+_FAULT_SCRIPT = """<script>
+(function () {
+  var data = @DATA@;
+  setInterval(function () {
+    if (typeof viewer === "undefined" || !viewer.animator) { return; }
+    var t = viewer.animator.time + 1e-9;
+    var state = document.getElementById("mbcdr-safety");
+    if (state && data.states.length) {
+      var now = data.states[0][1];
+      for (var i = 0; i < data.states.length && data.states[i][0] <= t; i++) {
+        now = data.states[i][1];
+      }
+      state.textContent = now;
+      state.style.color = now === "running" ? "#222" : "@RED@";
+    }
+    var faults = document.querySelectorAll(".mbcdr-fault");
+    for (var j = 0; j < faults.length; j++) {
+      var on = t >= parseFloat(faults[j].dataset.t);
+      faults[j].style.color = on ? "@RED@" : "#777";
+      faults[j].style.fontWeight = on ? "bold" : "normal";
+    }
+  }, 100);
+})();
+</script>""".replace("@RED@", _FAULT_CSS)
+
+
+def _fault_legend(scene: PlaybackScene, t0: float) -> tuple[str, str]:
+    """The legend's lines on the faults and the supervisor (HTML), and the script that
+    updates them with the playback's time: each fault's line turns red from its time on,
+    and the supervisor's state (``arrays["safety_state"]``) changes as it did. Empty for
+    a run without faults and supervisor. ``t0`` [s] is the Result's first time (the
+    playback's clock starts at 0)."""
+    marks = scene.marks
+    if marks.empty:
+        return "", ""
+    html = "".join(f'<span class="mbcdr-fault" data-t="{f.t - t0:.6f}" style="color: #777">'
+                   f"fault: {_escape(f.label)}</span><br>" for f in marks.faults)
+    trip = "" if marks.trip_s is None else \
+        f"trip at {marks.trip_s:.3f} s" + (f" ({_escape(marks.trip_reason)})"
+                                           if marks.trip_reason else "")
+    if marks.states:
+        html += (f'supervisor: <b id="mbcdr-safety">{_escape(marks.states[0][1])}</b>'
+                 + (f", {trip}" if trip else "") + "<br>"
+                 + "states: " + " &rarr; ".join(f"{_escape(state)} {t:.3f} s"
+                                                for t, state in marks.states) + "<br>")
+    elif trip:
+        html += f"supervisor {trip}<br>"
+    data = {"states": [[round(t - t0, 6), state] for t, state in marks.states]}
+    return html, _FAULT_SCRIPT.replace("@DATA@", json.dumps(data).replace("</", "<\\/"))
+
+
+#: Each cable's name, drawn beside its winch: an HTML label kept over the drum's
+#: projection on the screen (it follows the orbit and the zoom).
+_LABEL_STYLE = ("position: absolute; transform: translate(-50%, -150%); padding: 0 3px; "
+                "font-size: 11px; color: #222; background: rgba(255, 255, 255, 0.7); "
+                "border-radius: 3px; pointer-events: none; white-space: nowrap;")
+_LABEL_SCRIPT = """<script>
+setInterval(function () {
+  if (typeof viewer === "undefined" || !viewer.camera) { return; }
+  var pane = document.getElementById("meshcat-pane");
+  var w = pane.clientWidth, h = pane.clientHeight;
+  var labels = document.querySelectorAll(".mbcdr-cable");
+  for (var i = 0; i < labels.length; i++) {
+    var obj = viewer.scene_tree.find(["meshcat", "rig", labels[i].dataset.node]).object;
+    var p = obj.position.clone();
+    obj.getWorldPosition(p);
+    p.project(viewer.camera);
+    var hidden = p.z > 1;
+    labels[i].style.display = hidden ? "none" : "block";
+    labels[i].style.left = ((p.x + 1) / 2 * w) + "px";
+    labels[i].style.top = ((1 - p.y) / 2 * h) + "px";
+  }
+}, 50);
+</script>"""
+
+
+def _cable_labels(names: list[str]) -> str:
+    """The cables' labels and the script that keeps them beside the winches."""
+    return "".join(f'<div class="mbcdr-cable" data-node="winch_{_escape(n)}" '
+                   f'style="{_LABEL_STYLE}">{_escape(n)}</div>' for n in names) \
+        + _LABEL_SCRIPT
 
 
 def write_playback_html(result: Result | str | Path, path: str | Path, fps: float = 50.0, *,

@@ -1,0 +1,775 @@
+r"""Layout design: where the winches and the cuffs go, within a frame, for one motion.
+
+**The search space** is a :class:`~mbcdr_pin.config.frame.DesignFrame`: each cable's
+anchor on its rail (a point, a segment or a box, world axes, from a frame's origin at
+home) and its attachment in its range (``along`` a segment plus an offset box, or a point
+box, in the link frame). Every free coordinate is one parameter in [0, 1]; fixed items
+have none. Anchors are on their rails by construction.
+
+**One evaluation** takes P candidates at once and the motion's K samples at once
+(:meth:`DesignProblem.evaluate`): the link placements and masked joint Jacobians along the
+motion are computed once (:class:`DesignProblem` holds only arrays), and for every
+candidate and sample the attachment points :math:`B = R_k b + p_k`, the unit vectors
+:math:`u = (A - B)/\rho`, and :math:`W_{:,j} = J_k^T (u, B \times u)` (eqs. 13-17) are
+array operations; the margins come from
+:func:`~mbcdr_pin.tension.margins.tension_margins` over all P × K samples, and the
+distances from :func:`~mbcdr_pin.analysis.geometry.segment_distances` (batched).
+
+**The objective** is the worst-case tension margin over the samples (the largest δ
+such that tensions within [t_min + δ, t_max − δ] produce U, eq. 20). **The constraints**,
+each a violation ≥ 0 that is zero when met:
+
+===================  ====================================================================
+``interference``     a cable closer to a limb capsule's axis than its radius (less
+                     :data:`~mbcdr_pin.analysis.geometry.INTERFERENCE_TOL`; on its own
+                     link only beyond one radius from its cuff, as ``mbcdr check``); the
+                     mean over samples of the summed depths [m]
+``crossing``         two cables closer than ``cable_clearance`` (cables that share a fixed
+                     anchor or a fixed cuff are exempt); summed shortfalls [m]
+``anchor_clearance`` an anchor closer than ``anchor_clearance`` to a limb surface at any
+                     sample (its swept volume) [m]
+``floor``            an anchor lower than ``floor_clearance`` above the floor, where the
+                     cable file sets ``floor:`` [m]
+``keep_out``         an anchor inside a keep-out box (its depth) [m]
+``condition``        cond(W) above ``cond_max`` (mean of log(cond / cond_max), × 0.1 m)
+===================  ====================================================================
+
+The search is **feasibility first** (Deb's rule as a penalty): a candidate that meets
+every constraint scores its negated margin; any other scores a constant above every
+feasible score plus its total violation, so a feasible candidate always wins and, among
+infeasible ones, the least violation. The optimiser is SciPy's
+``differential_evolution`` (seeded, vectorised: the population is one evaluation; with
+``workers > 1`` the population is split into that many chunks, each evaluated
+vectorised in its own process), started from the base layout's place in the frame
+unless ``start=False``. A run stops at its time limit or when the population has
+converged. The optimum sits on its active constraints, so while searching every capsule
+radius and both clearances are widened by ``inflate`` (2 mm), and cond_max lowered by
+2 %, to keep the motion between the design's samples clear too; the result's figures
+are taken on finer verification samples (every 0.01 s, as ``mbcdr check``) without it,
+and a layout that fails there is searched again over both sample sets, from the last
+population. The result is the best, on the verification samples, of the search's
+layouts and the base layout (a feasible base layout is never made worse). The default frames are
+in :mod:`~mbcdr_pin.analysis.default_frame`.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from typing import Any, Final
+
+import numpy as np
+import pinocchio as pin
+
+from ..config.frame import AnchorRail, AttachmentRange, DesignFrame, KeepOut
+from ..exceptions import ConfigError, ModelError
+from ..model.robot import CableRobot
+from ..plan.reference import Reference
+from ..tension import tension_margins
+from .default_frame import default_frame, generic_frame
+from .geometry import (
+    INTERFERENCE_TOL,
+    floor_height,
+    limb_capsules,
+    segment_distances,
+    up_direction,
+)
+
+__all__ = ["CONSTRAINTS", "DesignProblem", "DesignResult", "Evaluation", "default_frame",
+           "design_layout", "generic_frame"]
+
+#: The constraints, in the order they are reported.
+CONSTRAINTS: Final = ("interference", "crossing", "anchor_clearance", "floor", "keep_out",
+                      "condition")
+#: Weight of the condition-number violation against the lengths [m per unit of log].
+_COND_WEIGHT: Final = 0.1
+#: While searching with a safety margin, cond_max is lowered by this fraction.
+_COND_MARGIN: Final = 0.02
+#: Margins below this [N] are clipped in the score (a rank-deficient sample is -inf).
+_MARGIN_FLOOR: Final = -1e4
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Worst-case margins and constraint violations of P candidates."""
+
+    margin: np.ndarray  # (P,) worst-case tension margin [N]
+    violations: dict[str, np.ndarray]  # constraint -> (P,) violation (0: met)
+    detail: dict[str, Any] | None = None  # per-sample arrays (``evaluate(detail=True)``)
+
+    @property
+    def total(self) -> np.ndarray:
+        return sum((v for v in self.violations.values()), np.zeros_like(self.margin))
+
+    def score(self) -> np.ndarray:
+        """To minimise: -margin when feasible, else a constant above that plus the
+        violation."""
+        worst = np.clip(np.nan_to_num(self.margin, nan=_MARGIN_FLOOR, neginf=_MARGIN_FLOOR),
+                        _MARGIN_FLOOR, None)
+        v = self.total
+        return np.where(v > 0.0, -_MARGIN_FLOOR + 1.0 + 100.0 * v, -worst)
+
+
+@dataclass
+class _Cable:
+    """One cable's place in the search: its rail, its attachment range, its parameters."""
+
+    name: str
+    link: str
+    joint: int  # the Pinocchio joint that carries the link
+    rail: AnchorRail
+    attach: AttachmentRange
+    anchor_slice: slice
+    attach_slice: slice
+
+
+@dataclass
+class DesignResult:
+    """The layout found, how it was found, and how good it is.
+
+    ``anchors`` are relative to each rail's ``relative_to`` frame (world when none);
+    ``attachments`` are the cable file's ``attachment`` entries.
+    """
+
+    x: np.ndarray
+    names: tuple[str, ...]
+    anchors: np.ndarray  # (m, 3) [m]
+    anchor_frames: tuple[str | None, ...]
+    attachments: list[dict[str, Any]]
+    margin: float  # worst-case tension margin on the design samples [N]
+    violations: dict[str, float]
+    feasible: bool
+    binding: str  # the binding constraint, in words ("" when feasible)
+    evaluations: int
+    seconds: float
+    seed: int
+    generations: int
+    samples: int
+    stopped: str  # why the search stopped
+    parameters: int
+    start_margin: float | None = None  # the base layout's margin, when it is in the frame
+    details: dict[str, Any] = field(default_factory=dict)
+
+    def anchor_entry(self, j: int) -> Any:
+        """Cable j's ``anchor`` entry of the cable file."""
+        point = [round(float(v), 6) + 0.0 for v in self.anchors[j]]
+        rel = self.anchor_frames[j]
+        return point if rel is None else {"relative_to": rel, "point": point}
+
+
+class DesignProblem:
+    """The design of one layout on one or more (robot, reference) cases (vectorised).
+
+    With several cases (patients of one frame), samples of every case are evaluated
+    together and the worst counts; the cases must share joints, cables and links.
+
+    Args:
+        cases: (robot, reference) pairs; the first robot's cables and bounds are used.
+        frame: what may move.
+        inflate: added to every capsule's radius, to the cable clearance and to the anchor
+            clearance [m] (and, when > 0, cond_max lowered by 2 %): a safety margin for the
+            samples between the design's samples (the optimum sits on its active
+            constraints).
+    """
+
+    def __init__(self, cases: Sequence[tuple[CableRobot, Reference]], frame: DesignFrame,
+                 *, inflate: float = 0.0) -> None:
+        if not cases:
+            raise ModelError("a design needs at least one (robot, reference) case")
+        robot = cases[0][0]
+        self.frame = frame
+        self.names = robot.cable_names
+        self.m, self.n = robot.n_cables, robot.n_dof
+        self.t_min = np.asarray(robot.t_min, float)
+        self.t_max = np.asarray(robot.t_max, float)
+        self.inflate = float(inflate)
+        # with a safety margin, cond_max is lowered too (2 %): it is active at optima
+        self._cond_factor = 1.0 - _COND_MARGIN if self.inflate > 0.0 else 1.0
+        model = robot.model
+        frame.check_names(self.names, [f.name for f in model.frames],
+                          [f.name for f in model.frames])
+        cables: list[_Cable] = []
+        offset = 0
+        var_names: list[str] = []
+        for cab in robot.config.cables:
+            cf = frame.cable(cab.name)
+            rail = cf.anchor if cf.anchor is not None else AnchorRail(
+                "point", np.asarray(cab.anchor.point, float),
+                np.asarray(cab.anchor.point, float), cab.anchor.relative_to)
+            att = cf.attachment if cf.attachment is not None else _base_attachment(cab)
+            link = att.link if att.link is not None else cab.attachment.link
+            if not model.existFrame(link):
+                raise ConfigError("unknown link or frame", file=frame.file,
+                                  key=f"cables[{cab.name}].attachment.link", value=link)
+            jid = int(model.frames[model.getFrameId(link)].parentJoint)
+            if jid == 0:
+                raise ConfigError("no driven joint moves this link", file=frame.file,
+                                  key=f"cables[{cab.name}].attachment.link", value=link)
+            na, nb = rail.n_params, att.n_params
+            a_sl, b_sl = slice(offset, offset + na), slice(offset + na, offset + na + nb)
+            offset += na + nb
+            axes = "xyz"
+            var_names += [f"{cab.name}.anchor" + ("" if rail.kind == "segment"
+                                                  else f".{axes[a]}") for a in rail.free_axes]
+            if att.moves_along:
+                var_names.append(f"{cab.name}.along")
+            var_names += [f"{cab.name}.{'offset' if att.kind == 'along' else 'point'}."
+                          f"{axes[a]}" for a in att.free_axes]
+            cables.append(_Cable(cab.name, link, jid, rail, att, a_sl, b_sl))
+        self.cables = cables
+        self.dim = offset
+        self.var_names = tuple(var_names)
+        self._exempt = _exempt_pairs(cables)
+        self._precompute(cases)
+
+    # ----------------------------------------------------------------------------------
+    def _precompute(self, cases: Sequence[tuple[CableRobot, Reference]]) -> None:
+        links = sorted({c.link for c in self.cables})
+        rel_names = sorted({c.rail.relative_to for c in self.cables if c.rail.relative_to}
+                           | {k.relative_to for k in self.frame.keep_out if k.relative_to})
+        R: dict[str, list[np.ndarray]] = {ln: [] for ln in links}
+        p: dict[str, list[np.ndarray]] = {ln: [] for ln in links}
+        J: dict[str, list[np.ndarray]] = {ln: [] for ln in links}
+        distal: dict[str, list[np.ndarray]] = {ln: [] for ln in links}
+        origin: dict[str, list[np.ndarray]] = {nm: [] for nm in rel_names}
+        w0s, w1s, floors, U, t, case_of = [], [], [], [], [], []
+        radii: np.ndarray | None = None
+        cap_joints: np.ndarray | None = None
+        self.capsule_names: tuple[str, ...] = ()
+        self.up = up_direction(cases[0][0])
+        for ic, (robot, ref) in enumerate(cases):
+            if robot.cable_names != self.names or robot.n_dof != self.n:
+                raise ModelError("every case of a design needs the same joints and cables")
+            model = robot.model
+            data = model.createData()  # this analysis's own data
+            K = ref.t.size
+            caps = limb_capsules(robot)
+            r_c = np.array([c.radius for c in caps])
+            j_c = np.array([c.joint for c in caps], dtype=int)
+            if radii is None:
+                radii, cap_joints = r_c, j_c
+                self.capsule_names = tuple(c.name for c in caps)
+            elif r_c.shape != radii.shape:
+                raise ModelError("every case of a design needs the same limb geometry")
+            else:
+                radii = np.maximum(radii, r_c)  # a common radius: the largest
+            fids = {ln: model.getFrameId(ln) for ln in links}
+            masks = {}
+            for ln, fid in fids.items():
+                jid = model.frames[fid].parentJoint
+                msk = np.zeros(self.n)
+                for k in model.supports[jid]:
+                    if k > 0:
+                        msk[model.joints[k].idx_v] = 1.0
+                masks[ln] = msk
+                try:
+                    d = robot.distal_point(ln)
+                except ModelError:
+                    d = np.full(3, np.nan)  # no 'along' on this link (checked below)
+                distal[ln].append(np.broadcast_to(d, (K, 3)))
+                R[ln].append(np.zeros((K, 3, 3)))
+                p[ln].append(np.zeros((K, 3)))
+                J[ln].append(np.zeros((K, 6, self.n)))
+            w0 = np.zeros((K, len(caps), 3))
+            w1 = np.zeros((K, len(caps), 3))
+            for k in range(K):
+                pin.computeJointJacobians(model, data, ref.theta[k])
+                pin.updateFramePlacements(model, data)
+                Jk = data.J.reshape(6, -1)  # eigenpy: 1-D when n = 1
+                for ln, fid in fids.items():
+                    M = data.oMf[fid]
+                    R[ln][-1][k] = M.rotation
+                    p[ln][-1][k] = M.translation
+                    J[ln][-1][k] = Jk * masks[ln]
+                for i, c in enumerate(caps):
+                    Mi = data.oMi[c.joint]
+                    w0[k, i] = Mi.act(c.p0)
+                    w1[k, i] = Mi.act(c.p1)
+            w0s.append(w0)
+            w1s.append(w1)
+            d0 = model.createData()
+            pin.framesForwardKinematics(model, d0, robot.home)
+            for nm in rel_names:
+                if not model.existFrame(nm):
+                    raise ConfigError("unknown frame or joint of the robot",
+                                      file=self.frame.file, key="relative_to", value=nm)
+                origin[nm].append(np.broadcast_to(
+                    d0.oMf[model.getFrameId(nm)].translation.copy(), (K, 3)))
+            fl = floor_height(robot, caps)
+            floors.append(np.full(K, np.nan if fl is None else fl))
+            U.append(np.asarray(ref.U, float))
+            t.append(np.asarray(ref.t, float))
+            case_of.append(np.full(K, ic))
+        self.R = {ln: np.concatenate(v) for ln, v in R.items()}
+        self.p = {ln: np.concatenate(v) for ln, v in p.items()}
+        self.J = {ln: np.concatenate(v) for ln, v in J.items()}
+        self.distal = {ln: np.concatenate(v) for ln, v in distal.items()}
+        self.origin = {nm: np.concatenate(v) for nm, v in origin.items()}
+        self.w0 = np.concatenate(w0s)
+        self.w1 = np.concatenate(w1s)
+        # each capsule's axis swept over every sample: a box (C, 3), for the broad phase
+        self.cap_lo = np.minimum(self.w0, self.w1).min(axis=0)
+        self.cap_hi = np.maximum(self.w0, self.w1).max(axis=0)
+        self.radius = np.zeros(0) if radii is None else radii
+        self.cap_joint = np.zeros(0, dtype=int) if cap_joints is None else cap_joints
+        self.floor = np.concatenate(floors)
+        self.U = np.concatenate(U)
+        self.t = np.concatenate(t)
+        self.case = np.concatenate(case_of)
+        self.K = self.t.size
+        for cab in self.cables:
+            if cab.attach.kind == "along" and np.isnan(self.distal[cab.link]).any():
+                raise ConfigError("'along' needs a link with a distal joint or frame",
+                                  file=self.frame.file,
+                                  key=f"cables[{cab.name}].attachment.link", value=cab.link)
+
+    # ----------------------------------------------------------------------------------
+    def decode(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                             np.ndarray]:
+        """Parameters X (P, dim) in [0, 1] to (anchors relative to their rails' frames
+        (P, m, 3), along (P, m) (NaN for points), offsets or points (P, m, 3) [m],
+        world anchors (P, K or 1, m, 3))."""
+        X = np.atleast_2d(np.asarray(X, float))
+        P = X.shape[0]
+        rel = np.zeros((P, self.m, 3))
+        along = np.full((P, self.m), np.nan)
+        local = np.zeros((P, self.m, 3))
+        world = np.zeros((P, self.K if self.origin else 1, self.m, 3))
+        for j, c in enumerate(self.cables):
+            rel[:, j] = c.rail.point(X[:, c.anchor_slice])
+            a = c.attach
+            xs = X[:, c.attach_slice]
+            i0 = 0
+            if a.moves_along:
+                along[:, j] = a.along_lo + xs[:, 0] * (a.along_hi - a.along_lo)
+                i0 = 1
+            elif a.kind == "along":
+                along[:, j] = a.along_lo
+            vec = np.broadcast_to(a.lo, (P, 3)).copy()
+            for i, ax in enumerate(a.free_axes):
+                vec[:, ax] = a.lo[ax] + xs[:, i0 + i] * (a.hi[ax] - a.lo[ax])
+            local[:, j] = vec
+            o = self.origin[c.rail.relative_to] if c.rail.relative_to else np.zeros((1, 3))
+            world[:, :, j] = rel[:, None, j] + o[None, :]
+        return rel, along, local, world
+
+    def _points(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """World anchors A and attachments B (P, K, m, 3), and W (P, K, n, m)."""
+        _, along, local, world = self.decode(X)
+        P = local.shape[0]
+        A = np.broadcast_to(world, (P, self.K, self.m, 3))
+        B = np.empty((P, self.K, self.m, 3))
+        W = np.empty((P, self.K, self.n, self.m))
+        for j, c in enumerate(self.cables):
+            if c.attach.kind == "along":
+                b = along[:, None, j, None] * self.distal[c.link][None] + local[:, None, j]
+                B[:, :, j] = np.einsum("kab,pkb->pka", self.R[c.link], b) + self.p[c.link]
+            else:
+                B[:, :, j] = np.einsum("kab,pb->pka", self.R[c.link], local[:, j]) \
+                    + self.p[c.link]
+            D = A[:, :, j] - B[:, :, j]
+            u = D / np.linalg.norm(D, axis=-1, keepdims=True)
+            L = np.concatenate([u, np.cross(B[:, :, j], u)], axis=-1)  # (P, K, 6)
+            W[:, :, :, j] = np.einsum("pka,kan->pkn", L, self.J[c.link])
+        return A, B, W
+
+    def evaluate(self, X: np.ndarray, *, detail: bool = False) -> Evaluation:
+        """Worst-case margins and violations of the candidates X (P, dim) in [0, 1].
+
+        With ``detail``, :attr:`Evaluation.detail` holds the per-sample arrays (margins
+        (P, K), cond(W), the depths per cable and capsule, per pair of cables, the world
+        anchors), for :meth:`explain`."""
+        A, B, W = self._points(X)
+        P, K, m = B.shape[0], self.K, self.m
+        Wf = W.reshape(P * K, self.n, m)
+        margins = tension_margins(Wf, np.broadcast_to(self.U, (P, K, self.n)).reshape(
+            P * K, self.n), self.t_min, self.t_max).reshape(P, K)
+        viol: dict[str, np.ndarray] = {}
+        # cable-limb interference
+        tol = INTERFERENCE_TOL
+        hit = np.zeros((P, K))
+        per_pair = np.zeros((P, K, m, len(self.radius))) if detail else None
+        for j, c in enumerate(self.cables):
+            Bj, Aj = B[:, :, j], A[:, :, j]
+            D = Aj - Bj
+            u = D / np.linalg.norm(D, axis=-1, keepdims=True)
+            # broad phase: the cable's box swept over the samples, per candidate
+            c_lo = np.minimum(Bj, Aj).min(axis=1)
+            c_hi = np.maximum(Bj, Aj).max(axis=1)
+            for i, r in enumerate(self.radius):
+                reach = r + self.inflate
+                near = np.all((c_lo <= self.cap_hi[i] + reach)
+                              & (c_hi >= self.cap_lo[i] - reach), axis=1)  # (P,)
+                if not near.any():
+                    continue  # no candidate's cable comes near this capsule
+                rows = np.flatnonzero(near)
+                Bn, An = Bj[rows], Aj[rows]
+                start = Bn + r * u[rows] if self.cap_joint[i] == c.joint else Bn
+                d = segment_distances(start, An, self.w0[:, i], self.w1[:, i])
+                depth = np.maximum(0.0, r + self.inflate - tol - d)
+                hit[rows] += depth
+                if per_pair is not None:
+                    per_pair[rows, :, j, i] = depth
+        viol["interference"] = hit.mean(axis=1)
+        # cable-cable crossing
+        clear = self.frame.cable_clearance + self.inflate if self.frame.cable_clearance > 0 \
+            else 0.0
+        cross = np.zeros((P, K))
+        per_cross = {}
+        for i in range(m):
+            for j in range(i + 1, m):
+                if (i, j) in self._exempt or clear <= 0.0:
+                    continue
+                d = segment_distances(B[:, :, i], A[:, :, i], B[:, :, j], A[:, :, j])
+                depth = np.maximum(0.0, clear - d)
+                cross += depth
+                if detail:
+                    per_cross[(i, j)] = depth
+        viol["crossing"] = cross.mean(axis=1)
+        # anchors: away from the limbs' swept volume, above the floor, out of keep-outs
+        ac = self.frame.anchor_clearance + self.inflate
+        near = np.zeros(P)
+        for i, r in enumerate(self.radius):
+            reach = r + ac
+            close = np.all((A <= self.cap_hi[i] + reach) & (A >= self.cap_lo[i] - reach),
+                           axis=-1).any(axis=(1, 2))  # broad phase, per candidate
+            if not close.any():
+                continue
+            rows = np.flatnonzero(close)
+            d = _point_segment(A[rows], self.w0[None, :, None, i], self.w1[None, :, None, i])
+            near[rows] += np.maximum(0.0, reach - d).max(axis=1).sum(axis=-1)
+        viol["anchor_clearance"] = near
+        if np.all(np.isnan(self.floor)):
+            viol["floor"] = np.zeros(P)
+        else:
+            h = A @ self.up  # (P, K, m)
+            lack = self.floor[None, :, None] + self.frame.floor_clearance - h
+            viol["floor"] = np.nan_to_num(np.maximum(0.0, lack), nan=0.0).max(axis=1).sum(-1)
+        keep = np.zeros(P)
+        for box in self.frame.keep_out:
+            o = self.origin[box.relative_to] if box.relative_to else np.zeros((1, 3))
+            keep += _box_depth(A - o[None, :, None], box).max(axis=1).sum(axis=-1)
+        viol["keep_out"] = keep
+        # condition number of W from the eigenvalues of W W^T
+        ev = np.linalg.eigvalsh(W @ W.transpose(0, 1, 3, 2))
+        cond = np.sqrt(np.maximum(ev[..., -1], 0.0) / np.maximum(ev[..., 0], 1e-300))
+        viol["condition"] = _COND_WEIGHT * np.maximum(
+            0.0, np.log(cond / (self.frame.cond_max * self._cond_factor))).mean(axis=1)
+        return Evaluation(margin=margins.min(axis=1), violations=viol, detail={
+            "margin": margins, "cond": cond, "interference": per_pair,
+            "crossing": per_cross, "anchors": A} if detail else None)
+
+    def score(self, X: np.ndarray) -> np.ndarray:
+        """The objective to minimise, for candidates X (P, dim)."""
+        return self.evaluate(X).score()
+
+    # ----------------------------------------------------------------------------------
+    def start(self, robot: CableRobot) -> np.ndarray:
+        """The base layout's parameters: each anchor's and cuff's nearest place in the
+        frame."""
+        x = np.zeros(self.dim)
+        for c, cab in zip(self.cables, robot.config.cables, strict=True):
+            base = np.asarray(cab.anchor.point, float)
+            if cab.anchor.relative_to != c.rail.relative_to:
+                base = robot.anchors[list(robot.cable_names).index(c.name)] - (
+                    self.origin[c.rail.relative_to][0] if c.rail.relative_to else 0.0)
+            x[c.anchor_slice] = c.rail.parameters_of(base)
+            a = c.attach
+            xs = []
+            if a.kind == "along":
+                b_al = cab.attachment.along
+                off = cab.attachment.offset
+                if b_al is None:  # a point attachment on an 'along' range: project
+                    d = self.distal[c.link][0]
+                    pt = np.asarray(cab.attachment.point, float)
+                    b_al = float(np.clip(pt @ d / (d @ d), 0.0, 1.0))
+                    off = pt - b_al * d
+                if a.moves_along:
+                    xs.append(np.clip((b_al - a.along_lo) / (a.along_hi - a.along_lo), 0, 1))
+                vec = np.asarray(off, float)
+            else:
+                pnt = cab.attachment.point
+                vec = np.asarray(pnt, float) if pnt is not None else (
+                    cab.attachment.along * self.distal[c.link][0] + cab.attachment.offset)
+            for ax in a.free_axes:
+                xs.append(np.clip((vec[ax] - a.lo[ax]) / (a.hi[ax] - a.lo[ax]), 0, 1))
+            x[c.attach_slice] = np.asarray(xs, float)
+        return x
+
+    def explain(self, x: np.ndarray) -> tuple[str, dict[str, Any]]:
+        """The binding constraint of candidate x in words, and its figures."""
+        ev = self.evaluate(x[None, :], detail=True)
+        v = ev.detail
+        assert v is not None
+        figures: dict[str, Any] = {k: float(ev.violations[k][0]) for k in CONSTRAINTS}
+        margin = v["margin"][0]
+        k = int(np.argmin(margin))
+        figures["worst_margin_n"] = float(margin[k])
+        figures["worst_t_s"] = float(self.t[k])
+        figures["max_condition"] = float(np.max(v["cond"][0]))
+        active = {c: figures[c] for c in CONSTRAINTS if figures[c] > 0.0}
+        if not active:
+            if margin[k] < 0.0:
+                return (f"tension margin (worst {margin[k]:.2f} N at t = {self.t[k]:.3f} s: "
+                        "the motion is not tensionable within the bounds)"), figures
+            return "", figures
+        worst = max(active, key=lambda c: active[c])
+        return self._words(worst, v, figures), figures
+
+    def _words(self, what: str, v: dict[str, Any], figures: dict[str, Any]) -> str:
+        if what == "interference":
+            per = v["interference"][0]  # (K, m, C)
+            j, i = (int(a) for a in np.unravel_index(np.argmax(per.sum(axis=0)),
+                                                     per.shape[1:]))
+            n_s = int(np.sum(per[:, j, i] > 0))
+            return (f"cable-limb interference (cable {self.names[j]} and "
+                    f"{self.capsule_names[i]}, {n_s} samples, up to "
+                    f"{1e3 * per[:, j, i].max():.1f} mm deep)")
+        if what == "crossing":
+            pairs = v["crossing"]
+            (i, j), depth = max(pairs.items(), key=lambda kv: float(kv[1][0].sum()))
+            n_s = int(np.sum(depth[0] > 0))
+            return (f"cable-cable crossing ({self.names[i]} and {self.names[j]} closer than "
+                    f"{1e3 * self.frame.cable_clearance:.0f} mm in {n_s} samples)")
+        if what == "condition":
+            return (f"condition number (cond(W) up to {figures['max_condition']:.3g} > "
+                    f"{self.frame.cond_max:g})")
+        A = v["anchors"][0]  # (K, m, 3)
+        if what == "floor":
+            low = self.floor[:, None] + self.frame.floor_clearance - A @ self.up
+            jf = int(np.argmax(np.nan_to_num(low, nan=-np.inf).max(axis=0)))
+            return (f"floor (the anchor of {self.names[jf]} is "
+                    f"{1e3 * float(np.nanmax(low[:, jf])):.0f} mm too low)")
+        if what == "keep_out":
+            return f"keep-out box (an anchor is {1e3 * figures['keep_out']:.0f} mm inside)"
+        return (f"anchor clearance (an anchor is {1e3 * figures['anchor_clearance']:.0f} mm "
+                f"too close to the limb's swept volume)")
+
+    def layout(self, x: np.ndarray) -> tuple[np.ndarray, list[dict[str, Any]]]:
+        """Anchors (relative to their rails' frames) and attachment entries of x."""
+        rel, along, local, _ = self.decode(x[None, :])
+        entries = []
+        for j, c in enumerate(self.cables):
+            vec = [round(float(v), 6) + 0.0 for v in local[0, j]]
+            if c.attach.kind == "along":
+                entries.append({"link": c.link, "along": round(float(along[0, j]), 6),
+                                "offset": vec})
+            else:
+                entries.append({"link": c.link, "point": vec})
+        return rel[0], entries
+
+
+def _base_attachment(cab: Any) -> AttachmentRange:
+    a = cab.attachment
+    if a.point is not None:
+        p = np.asarray(a.point, float)
+        return AttachmentRange("point", p, p.copy(), link=a.link)
+    off = np.asarray(a.offset, float)
+    return AttachmentRange("along", off, off.copy(), a.along, a.along, link=a.link)
+
+
+def _exempt_pairs(cables: Sequence[_Cable]) -> set[tuple[int, int]]:
+    """Pairs of cables that share a fixed anchor or a fixed cuff: they meet by design."""
+    out = set()
+    for i, ci in enumerate(cables):
+        for j in range(i + 1, len(cables)):
+            cj = cables[j]
+            same_anchor = (ci.rail.kind == cj.rail.kind == "point"
+                           and ci.rail.relative_to == cj.rail.relative_to
+                           and np.allclose(ci.rail.lo, cj.rail.lo, atol=1e-9))
+            ai, aj = ci.attach, cj.attach
+            same_cuff = (ci.link == cj.link and ai.n_params == aj.n_params == 0
+                         and ai.kind == aj.kind and abs(ai.along_lo - aj.along_lo) < 1e-12
+                         and np.allclose(ai.lo, aj.lo, atol=1e-9))
+            if same_anchor or same_cuff:
+                out.add((i, j))
+    return out
+
+
+def _point_segment(a: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
+    """Distances from points a to segments [q0, q1], broadcast (..., 3)."""
+    d = q1 - q0
+    s = np.clip(np.sum((a - q0) * d, -1) / np.maximum(np.sum(d * d, -1), 1e-300), 0.0, 1.0)
+    return np.linalg.norm(a - (q0 + s[..., None] * d), axis=-1)
+
+
+def _box_depth(a: np.ndarray, box: KeepOut) -> np.ndarray:
+    """How deep points a (..., 3) are inside the box (0 outside) [m]."""
+    depth = np.minimum(a - box.lo, box.hi - a).min(axis=-1)
+    return np.maximum(0.0, depth)
+
+
+# --------------------------------------------------------------------------------------
+# The search
+# --------------------------------------------------------------------------------------
+class _ChunkMap:
+    """A map-like for ``differential_evolution(workers=...)`` that evaluates the
+    population in ``n`` vectorised chunks, one per worker process."""
+
+    def __init__(self, problem: DesignProblem, n: int, state: dict[str, Any]) -> None:
+        self.n = n
+        self.state = state
+        self.pool = ProcessPoolExecutor(n, initializer=_init_worker, initargs=(problem,))
+
+    def __call__(self, func: Callable[[np.ndarray], float],
+                 iterable: Iterable[np.ndarray]) -> list[float]:
+        X = np.array(list(iterable))
+        self.state["nfev"] += len(X)
+        chunks = np.array_split(X, min(self.n, len(X)))
+        out = list(self.pool.map(_score_chunk, chunks))
+        return [float(v) for v in np.concatenate(out)]
+
+    def close(self) -> None:
+        self.pool.shutdown(wait=True, cancel_futures=True)
+
+
+_WORKER_PROBLEM: DesignProblem | None = None
+
+
+def _init_worker(problem: DesignProblem) -> None:
+    global _WORKER_PROBLEM
+    _WORKER_PROBLEM = problem
+
+
+def _score_chunk(X: np.ndarray) -> np.ndarray:
+    assert _WORKER_PROBLEM is not None
+    return _WORKER_PROBLEM.score(X)
+
+
+def design_layout(robot: CableRobot, reference: Reference,
+                  frame: DesignFrame | None = None, *,
+                  cases: Sequence[tuple[CableRobot, Reference]] = (),
+                  verify: Reference | None = None, seed: int = 0,
+                  time_limit: float = 60.0, maxiter: int = 10_000, popsize: int = 10,
+                  workers: int = 1, start: bool = True, inflate: float = 0.002,
+                  tol: float = 1e-4,
+                  progress: Callable[[int, float, bool], None] | None = None
+                  ) -> DesignResult:
+    """Search the frame for the layout with the largest worst-case tension margin.
+
+    Args:
+        robot: the robot (its cables' bounds, links and base layout).
+        reference: the motion's samples to design for (its theta and U).
+        frame: what may move (default :func:`default_frame`).
+        cases: more (robot, reference) pairs the same layout must serve (other
+            patients); the worst over all counts.
+        verify: finer samples of the motion (for example every 0.01 s, as ``mbcdr
+            check``): the result's figures are taken there, without ``inflate``; when the
+            layout found fails there, the search goes on over both sample sets, from it.
+        seed: the optimiser's seed: the search is deterministic for a given seed (when
+            the time limit is not reached).
+        time_limit: the search stops after this wall time [s].
+        maxiter: at most this many generations.
+        popsize: population size per parameter (SciPy's ``popsize``).
+        workers: processes that share each generation (1: vectorised in this process).
+        start: put the base layout's place in the frame into the first population.
+        inflate: added to the capsules' radii and to the cable and anchor clearances [m]
+            while searching (room for the samples between the design's samples; the
+            optimum sits on its active constraints).
+        tol: SciPy's relative convergence tolerance of the population's scores.
+        progress: called after each generation with (generation, best margin, feasible).
+
+    Returns:
+        the :class:`DesignResult` of the best candidate.
+    """
+    t0 = time.perf_counter()
+    if frame is None:
+        frame = default_frame(robot, reference)
+    others = list(cases)
+    problem = DesignProblem([(robot, reference), *others], frame, inflate=inflate)
+    x_start = problem.start(robot) if start and problem.dim else None
+    start_margin = None
+    if start:
+        start_margin = float(problem.evaluate(problem.start(robot)[None, :]).margin[0])
+    found = []
+    state: dict[str, Any] = {"gen": 0, "nfev": 0}
+    x, stopped, population = _search(problem, x_start, seed, t0 + time_limit, maxiter,
+                                     popsize, workers, tol, progress, state)
+    final = problem
+    if verify is not None:
+        final = DesignProblem([(robot, verify), *others], frame, inflate=0.0)
+        if not _feasible(final.evaluate(x[None, :])) and _feasible(
+                problem.evaluate(x[None, :])) and problem.dim:
+            # feasible on the design's samples only: go on over both sets, from the
+            # last population (x in it, and the base layout)
+            found.append(x)
+            both = DesignProblem([(robot, reference), (robot, verify), *others], frame,
+                                 inflate=2.0 * inflate)
+            init = population
+            if init is not None and x_start is not None:
+                init = np.vstack([init[:-1], x_start[None, :]])
+            x, again, _ = _search(both, x, seed + 1, max(t0 + time_limit,
+                                                  time.perf_counter() + 0.25 * time_limit),
+                                  maxiter, popsize, workers, tol, progress, state,
+                                  init=init)
+            stopped += f"; feasible on the design samples only, refined on both ({again})"
+    # the best of what was found, and of the base layout, by the final samples' score
+    pool = [x, *found, *([x_start] if x_start is not None else [])]
+    x = pool[int(np.argmin(final.evaluate(np.array(pool)).score()))]
+    ev = final.evaluate(x[None, :])
+    binding, figures = final.explain(x)
+    anchors, entries = final.layout(x)
+    violations = {k: float(ev.violations[k][0]) for k in CONSTRAINTS}
+    margin = float(ev.margin[0])
+    return DesignResult(
+        x=x, names=final.names, anchors=anchors,
+        anchor_frames=tuple(c.rail.relative_to for c in final.cables),
+        attachments=entries, margin=margin, violations=violations,
+        feasible=_feasible(ev), binding=binding, evaluations=int(state["nfev"]),
+        seconds=time.perf_counter() - t0, seed=seed, generations=int(state["gen"]),
+        samples=final.K, stopped=stopped, parameters=final.dim,
+        start_margin=start_margin, details=figures)
+
+
+def _feasible(ev: Evaluation) -> bool:
+    return bool(ev.total[0] <= 0.0 and ev.margin[0] >= 0.0)
+
+
+def _search(problem: DesignProblem, x0: np.ndarray | None, seed: int, deadline: float,
+            maxiter: int, popsize: int, workers: int, tol: float,
+            progress: Callable[[int, float, bool], None] | None,
+            state: dict[str, Any], init: np.ndarray | None = None
+            ) -> tuple[np.ndarray, str, np.ndarray | None]:
+    """SciPy's differential evolution on ``problem`` until ``deadline`` (perf_counter):
+    the best parameters, why it stopped, and the last population."""
+    from scipy.optimize import differential_evolution
+
+    if problem.dim == 0:
+        state["nfev"] += 1
+        return np.zeros(0), "nothing to move: every item of the frame is fixed", None
+
+    def objective(X: np.ndarray) -> np.ndarray | float:
+        if X.ndim == 1:
+            state["nfev"] += 1
+            return float(problem.score(X[None, :])[0])
+        state["nfev"] += X.shape[1]
+        return problem.score(X.T)  # vectorised: X is (dim, S)
+
+    def callback(intermediate_result: Any) -> bool:
+        state["gen"] += 1
+        if progress is not None:
+            f = float(intermediate_result.fun)
+            progress(state["gen"], -f, f <= -_MARGIN_FLOOR)
+        if time.perf_counter() > deadline:
+            why["stopped"] = "time limit"
+            return True
+        return False
+
+    gen0 = state["gen"]
+    why = {"stopped": "converged"}
+    chunk = _ChunkMap(problem, workers, state) if workers > 1 else None
+    try:
+        res = differential_evolution(
+            objective, [(0.0, 1.0)] * problem.dim, strategy="best1bin", maxiter=maxiter,
+            popsize=popsize, tol=tol, mutation=(0.5, 1.0), recombination=0.7,
+            rng=np.random.default_rng(seed), callback=callback, polish=False,
+            init="latinhypercube" if init is None else init, x0=x0, updating="deferred",
+            vectorized=chunk is None, workers=chunk if chunk is not None else 1)
+    finally:
+        if chunk is not None:
+            chunk.close()
+    if state["gen"] - gen0 >= maxiter and why["stopped"] == "converged":
+        why["stopped"] = f"maxiter ({maxiter})"
+    return np.asarray(res.x, float), why["stopped"], getattr(res, "population", None)

@@ -1,0 +1,101 @@
+"""``mbcdr design``: a cable layout for one patient (or model) and one motion, in a frame.
+
+Exit 0 with the margin when a layout meets every constraint of the frame and passes the
+check; 1 ("no feasible layout in this frame", the best margin and the binding
+constraint) when none does, the best one written all the same; 2 on bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..exceptions import ConfigError
+from .common import (
+    CheckFailed,
+    Command,
+    add_robot_args,
+    integer,
+    load_robot,
+    number,
+    progress,
+    resolve_task,
+)
+
+
+def register(command: Command) -> None:
+    """Add the command's parser."""
+    des = command(
+        "design", "a cable layout for this patient and motion: the largest worst-case "
+        "tension margin within a frame; exit 0 if feasible, 1 if not",
+        description="Search the frame (--frame; default: the base layout's search space) "
+        "for the anchors and attachments with the largest worst-case tension margin over "
+        "the motion, with no cable-limb interference, no cable-cable crossing, anchors on "
+        "their rails and above the floor (where floor: is set) and a condition-number "
+        "limit (SciPy's differential evolution, seeded). Writes a cable file (the base "
+        "file's sections kept) with a header saying how it was found, then checks it as "
+        "mbcdr check does.")
+    add_robot_args(des)
+    des.add_argument("--frame", help="frame.yaml: anchor rails, attachment ranges, fixed "
+                     "items, clearances (default: the base layout's search space; see the "
+                     "README)")
+    des.add_argument("-o", "--output", required=True, help="the cable file to write")
+    des.add_argument("--seed", type=integer(0, 2**32 - 1), default=0,
+                     help="the optimiser's seed (default 0)")
+    des.add_argument("--time-limit", type=number(0.0, 86400.0, open_lo=True, unit="s"),
+                     default=60.0, help="stop the search after this wall time [s] "
+                     "(default 60)")
+    des.add_argument("--samples", type=integer(4, 10_000), default=50,
+                     help="samples of the motion the search evaluates (default 50; the "
+                     "result is checked every 0.01 s, and searched again over both if it "
+                     "fails there)")
+    des.add_argument("--popsize", type=integer(4, 1000), default=10,
+                     help="population per parameter (default 10)")
+    des.add_argument("--workers", type=integer(1, 256), default=1,
+                     help="processes sharing each generation (default 1: vectorised in "
+                     "this process)")
+    des.add_argument("--from-scratch", action="store_true",
+                     help="do not seed the search with the base layout")
+    des.add_argument("--quiet", action="store_true", help="no progress lines (there are "
+                     "none when stderr is not a terminal)")
+    des.set_defaults(func=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    from ..config.frame import load_frame
+    from ..studies.layout_design import design_file, summary_lines
+
+    out = Path(args.output)
+    if not out.parent.resolve().is_dir():
+        raise ConfigError("directory does not exist", key="-o", value=str(out))
+    if out.is_dir():
+        raise ConfigError("is a directory: name the cable file to write", key="-o",
+                          value=str(out))
+    frame = load_frame(args.frame) if args.frame else None
+    robot = load_robot(args)
+    task = resolve_task(robot, args)
+    print(f"robot:  {robot.urdf_path}")
+    print(f"cables: {robot.config.file} (the base layout)")
+    print(f"task:   {task.kind} ({task.source})")
+
+    def report(gen: int, margin: float, feasible: bool) -> None:
+        if gen % 25 == 0:
+            state = f"best margin {margin:.2f} N" if feasible else "no feasible candidate yet"
+            print(f"  generation {gen}: {state}", file=sys.stderr, flush=True)
+
+    outcome = design_file(robot, task, out, frame=frame,
+                          trajectory=Path(args.trajectory).resolve() if args.trajectory
+                          else None, seed=args.seed, time_limit=args.time_limit,
+                          samples=args.samples, popsize=args.popsize, workers=args.workers,
+                          start=not args.from_scratch,
+                          progress=report if progress(args) else None)
+    for line in outcome.header[2:]:
+        print(line)
+    print("\n".join(summary_lines(outcome)))
+    print(outcome.report.table())
+    print(f"wrote {outcome.path}")
+    if not outcome.feasible:
+        raise CheckFailed(outcome.message)
+    print(f"layout: FEASIBLE, worst-case tension margin {outcome.margin:.2f} N")
+    return 0

@@ -1,0 +1,425 @@
+r"""The paper's sliding-mode control with an estimate of the chain, load-cell tensions,
+joint-space feedback through the tension QP, and a planned re-entry onto the reference.
+
+Four additions to :class:`~mbcdr_pin.control.smc.SlidingModeController`, each from what
+the sensors report (never from the plant's state):
+
+1. **Estimate** (:class:`~mbcdr_pin.estimation.ForwardKinematicsEstimator`):
+   :math:`\hat\theta, \hat{\dot\theta}` from the encoders, with the cable stretch from the
+   load cells, one quasi-Newton step per tick along the controller's own reference.
+2. **Re-entry** (:func:`~mbcdr_pin.plan.reentry.plan_reentry`): at the start, and whenever
+   :math:`\|\hat\theta - \theta_r\|` exceeds ``trigger`` (a disturbance), or on request
+   (:meth:`ReentrySMC.reenter`, after a pause), the controller re-plans its reference
+   from the estimated state: :math:`\theta_r = \theta_d + e(t)`, a quintic error decay of
+   the shortest duration whose planned tensions keep the margin. The window's joint,
+   cable and winch samples, planned tensions, stretch-compensated rates and matched
+   filter rates are spliced into the controller's own copies of the reference arrays;
+   the task's reference is untouched, and the metrics grade the run against it.
+3. **Joint feedback through the tension QP** (the stiffness and damping a stiff cable
+   robot lacks where its passive stiffness is low):
+
+   .. math::
+       U = U_r + K_\theta(\theta_r - \hat\theta) + D_\theta(\dot\theta_r - \hat{\dot\theta}),
+       \qquad W_r T_d = U,\ t_{\min} \le T_d \le t_{\max} \ \text{(eq. 20 corrected)},
+
+   :math:`K_\theta = \omega_\theta^2 M_0`, :math:`D_\theta = 2\zeta\omega_\theta M_0`
+   (:math:`M_0` the mass matrix at the reference's start), and the winch reference holds
+   those tensions: :math:`q_d = R^{-1}(\rho_r - \rho_0) - T_d/(k r)` (stretch
+   compensation, :mod:`mbcdr_pin.control.base`).
+4. **Load-cell feedforward**: the equivalent control cancels the tension the drum
+   actually feels, :math:`-R\,T_{meas}` instead of :math:`-R\,T_d` (eq. 28 corrected):
+   the winch loop then sees a double integrator, not the cable's tension error.
+
+The winch law itself is the paper's (:meth:`SlidingModeController._law`, same gains).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, replace
+from typing import Any, Final
+
+import numpy as np
+import pinocchio as pin
+
+from ..estimation.forward_kinematics import ForwardKinematicsEstimator
+from ..exceptions import ConfigError
+from ..model.robot import CableRobot
+from ..model.winch import COULOMB_VELOCITY
+from ..plan.reentry import Reentry, plan_reentry
+from ..plan.reference import reference_from_samples
+from ..tension import TensionSolver
+from .gains import SMCGains
+from .rate_filter import filtered_rates
+from .smc import SlidingModeController
+
+__all__ = ["START_TRIGGER", "JointGains", "ReentrySMC", "default_joint_gains"]
+
+#: At the start a re-entry is planned when the estimate is this far off [rad or m].
+START_TRIGGER: Final = 1e-3
+
+
+@dataclass(frozen=True)
+class JointGains:
+    r"""Joint-space feedback and re-entry settings (defaults: :func:`default_joint_gains`).
+
+    Attributes:
+        omega: :math:`\omega_\theta` [rad/s] of :math:`K_\theta = \omega^2 M_0`.
+        zeta: damping ratio of :math:`D_\theta = 2\zeta\omega M_0`.
+        margin: the tension margin a re-entry keeps [N].
+        d_min: the shortest re-entry [s].
+        accel_max: the largest acceleration a re-entry may add to the task's [rad/s² or
+            m/s²] (patient comfort).
+        trigger: re-plan when :math:`\|\hat\theta - \theta_r\|_2` exceeds it [rad or m].
+        min_interval: at least this long between two re-plans [s].
+    """
+
+    omega: float
+    zeta: float = 1.0
+    margin: float = 15.0
+    d_min: float = 0.1
+    accel_max: float = 100.0
+    trigger: float = 5e-3
+    min_interval: float = 0.05
+
+    #: YAML keys of the ``controller:`` section and the attribute each one sets.
+    KEYS = {"joint_omega": "omega", "joint_zeta": "zeta", "reentry_margin": "margin",
+            "reentry_min_duration": "d_min", "reentry_max_accel": "accel_max",
+            "reentry_trigger": "trigger",
+            "reentry_min_interval": "min_interval"}
+
+    def check(self) -> None:
+        for yk, name in self.KEYS.items():
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise ConfigError("must be finite and >= 0", key=f"controller.{yk}", value=v)
+        for yk, name in (("reentry_min_duration", "d_min"), ("reentry_max_accel", "accel_max")):
+            if not getattr(self, name) > 0:
+                raise ConfigError("must be > 0", key=f"controller.{yk}",
+                                  value=getattr(self, name))
+
+    def with_values(self, values: Mapping[str, Any]) -> JointGains:
+        """A copy with the settings named by their YAML keys replaced."""
+        return replace(self, **{a: float(values[k]) for k, a in self.KEYS.items()
+                                if k in values})
+
+    def as_dict(self) -> dict[str, float]:
+        return {yk: float(getattr(self, a)) for yk, a in self.KEYS.items()}
+
+
+def default_joint_gains(robot: CableRobot, gains: SMCGains) -> JointGains:
+    r"""The joint feedback and re-entry settings of ``robot`` under the SMC ``gains``.
+
+    * :math:`\omega_\theta = \min_j \lambda_j`: the joint loop as fast as the winch
+      surface it acts through (faster, the tension it commands outruns the winches and
+      rings; slower, it corrects less), critically damped (:math:`\zeta = 1`).
+    * The re-entry lasts at least :math:`4/\min\lambda` (the surface settles to 2 % in
+      four time constants: a transition shorter than that is not tracked, whatever the
+      tensions allow), adds at most 100 rad/s² (m/s²) to the task's accelerations (a
+      comfortable bound for a patient's limb), and keeps 5 % of the smallest tension range
+      :math:`t_{\max} - t_{\min}` as margin for the tracking error.
+    * A re-plan when the estimate is 5 mrad (5 mm) off the tracked reference, at most
+      every 50 ms.
+    """
+    lam = float(np.min(gains.lam))
+    span = float(np.min(np.asarray(robot.t_max, float) - np.asarray(robot.t_min, float)))
+    return JointGains(omega=lam, zeta=1.0, margin=0.05 * span, d_min=4.0 / lam)
+
+
+class ReentrySMC(SlidingModeController):
+    """The SMC with estimation, load cells, joint feedback and re-entry (module docs).
+
+    Args:
+        robot, reference, gains, switching, stretch_compensation, tension_solver,
+            coulomb_velocity: as :class:`SlidingModeController` (the corrected law).
+        joint: :class:`JointGains`.
+        estimator_iterations: the estimator's exact iterations when its quasi-Newton step
+            is long (:class:`~mbcdr_pin.estimation.ForwardKinematicsEstimator`).
+
+    Attributes:
+        estimator: the estimator (its ``x`` holds the last estimate).
+        reentries: the re-entries planned during the run.
+    """
+
+    name = "smc-reentry"
+    uses_load_cells = True
+
+    def __init__(self, robot: CableRobot, reference: Any, gains: SMCGains | None = None, *,
+                 joint: JointGains | None = None, switching: str = "sat",
+                 stretch_compensation: bool = True,
+                 tension_solver: TensionSolver | None = None,
+                 coulomb_velocity: float = COULOMB_VELOCITY,
+                 estimator_iterations: int = 3) -> None:
+        super().__init__(robot, reference, gains, switching=switching, law="corrected",
+                         stretch_compensation=stretch_compensation,
+                         tension_solver=tension_solver, coulomb_velocity=coulomb_velocity)
+        self.joint = joint if joint is not None else default_joint_gains(robot, self.gains)
+        self.joint.check()
+        n, m, K = self.n, self.m, self.n_ticks
+        t = np.asarray(reference.t, float)
+        self.dt = float(t[1] - t[0]) if K > 1 else 1e-3
+        self._t0 = float(t[0])
+        self._task = (np.asarray(reference.theta, float), np.asarray(reference.dtheta, float),
+                      np.asarray(reference.ddtheta, float))
+        # the tracked joint reference [theta_r, its rate through the estimator's filter]
+        # and J_c^+ along it
+        self._X_r = np.ascontiguousarray(np.hstack([self._task[0], self._task[1]]))
+        self._P = np.ascontiguousarray(np.linalg.pinv(self._W.transpose(0, 2, 1)))
+        own = robot.clone()
+        M0 = own.mass_matrix(self._task[0][0])
+        w, z = self.joint.omega, self.joint.zeta
+        self._G = np.ascontiguousarray(np.hstack([w * w * M0, 2.0 * z * w * M0]))
+        self._plan_robot = own
+        self._plan_data = own.model.createData()
+        self._plan_solver = TensionSolver(n, m, self.solver.t_min, self.solver.t_max,
+                                          objective=self.solver.objective,
+                                          method=self.solver.method)
+        self.estimator_iterations = int(estimator_iterations)
+        self.estimator = ForwardKinematicsEstimator(robot, self.dt, None,
+                                                    max_iter=self.estimator_iterations)
+        # our own T_d buffer: the law's tension slot holds the load cells' readings
+        self.T_d = np.zeros(m)
+        self._ex = np.zeros(2 * n)
+        self._dU = np.zeros(n)
+        self._trigger2 = self.joint.trigger ** 2
+        self._sat = self.switching == "sat"
+        self._C = np.zeros((K, 5 * m))
+        self._build_fused()
+        self._pack(0)
+        self._min_gap = max(1, int(round(self.joint.min_interval / self.dt)))
+        self._last_plan = -self._min_gap
+        self._request = False
+        self.reentries: list[Reentry] = []
+        #: the joint speeds a re-entry stays under (n,) (the supervisor sets 0.8 of its
+        #: limits), or None
+        self.speed_limit: np.ndarray | None = None
+        #: called with the first re-planned tick after each splice (the supervisor)
+        self.replan_listeners: list[Callable[[int], None]] = []
+        self._pristine: dict[str, np.ndarray] = {}
+
+    # ----------------------------------------------------------------------------------
+    _SPLICED = ("_W", "_U", "_q_ref", "_dq_ref", "_ddq_ref", "T_plan", "_dq_d", "_ddq_d",
+                "_X_r", "_P")
+
+    def match_rate_filter(self, dt: float, cutoff_hz: float | None) -> None:
+        super().match_rate_filter(dt, cutoff_hz)
+        self.estimator = ForwardKinematicsEstimator(self.robot, dt, cutoff_hz,
+                                                    max_iter=self.estimator_iterations)
+        self._filter_joint_rates(0, self._task[1][0])
+        self._build_fused()
+        self._pack(0)
+
+    def _filter_joint_rates(self, k0: int, rate0: np.ndarray) -> None:
+        """The estimator's rate filter along theta_r from tick k0 on, from rate0 at k0:
+        the joint rate error is then the filter applied to the true one (no lag bias,
+        as :meth:`Controller.match_rate_filter` does for the winches)."""
+        n = self.n
+        filtered_rates(self._X_r[k0:, :n], rate0, self.estimator.alpha, self.dt,
+                       self._X_r[k0:, n:])
+
+    def reset(self) -> None:
+        super().reset()
+        if not self._pristine:
+            self._pristine = {a: getattr(self, a).copy() for a in self._SPLICED}
+        else:                                 # undo the last run's splices
+            for a, v in self._pristine.items():
+                np.copyto(getattr(self, a), v)
+            self._filter_plan_rates(0, self._dq_d[0])
+            self._filter_joint_rates(0, self._task[1][0])
+            self._pack(0)
+        self.reentries = []
+        self._B[:] = 0.0
+        self._last_plan = -self._min_gap
+        self._request = False
+
+    def start(self, q_meas: np.ndarray, dq_est: np.ndarray, T_meas: np.ndarray) -> None:
+        """Find the posture from the first readings; re-enter if it is off the task."""
+        self.estimator.initialise(q_meas, dq_est, T_meas, self._task[0][0])
+        e = self._X_r[0, :self.n] - self.estimator.theta
+        if float(e @ e) > START_TRIGGER ** 2:
+            self._replan(0, T_meas, dq_est)
+
+    def reenter(self) -> None:
+        """Re-plan at the next tick (after a pause: the state is wherever it stopped)."""
+        self._request = True
+
+    def events(self) -> list[dict[str, Any]]:
+        return [{"kind": "reentry", **r.describe()} for r in self.reentries]
+
+    # ----------------------------------------------------------------------------------
+    def _desired(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The task's joint reference at tick times (nearest tick, held past the end)."""
+        k = np.clip(np.rint((np.asarray(t, float) - self._t0) / self.dt).astype(int), 0,
+                    self.n_ticks - 1)
+        return self._task[0][k], self._task[1][k], self._task[2][k]
+
+    def _replan(self, k: int, T_meas: np.ndarray, dq_est: np.ndarray) -> None:
+        """Plan a re-entry from the estimate at tick k and splice it in (module docs)."""
+        n = self.n
+        est = self.estimator
+        th0, dth0 = est.theta.copy(), est.dtheta.copy()
+        own, data = self._plan_robot, self._plan_data
+        # the acceleration the measured tensions give, M^-1 (J_c^T T - N) (eqs. 12, 16)
+        Jc = own.update(th0).J_c
+        ddth0 = pin.aba(own.model, data, th0, dth0, Jc.T @ T_meas)
+        t0 = self._t0 + k * self.dt
+        plan = plan_reentry(own, self._desired, t0, th0, dth0, ddth0,
+                            margin=self.joint.margin, d_min=self.joint.d_min, dt=self.dt,
+                            accel_max=self.joint.accel_max, speed_max=self.speed_limit)
+        self.reentries.append(plan)
+        self._last_plan = k
+        steps = int(round(plan.duration / self.dt))
+        k1 = min(self.n_ticks, k + steps + 1)
+        t = self._t0 + np.arange(k, k1) * self.dt
+        th_d, dth_d, ddth_d = self._desired(t)
+        e, de, dde = plan.offset(t)
+        ref = reference_from_samples(own, t, th_d + e, dth_d + de, ddth_d + dde)
+        self._W[k:k1] = ref.W
+        self._U[k:k1] = ref.U
+        self._q_ref[k:k1] = ref.q
+        self._dq_ref[k:k1] = ref.dq
+        self._ddq_ref[k:k1] = ref.ddq
+        self._X_r[k:k1, :n] = ref.theta
+        self._filter_joint_rates(k, dth0)
+        self._P[k:k1] = np.linalg.pinv(ref.W.transpose(0, 2, 1))
+        solver = self._plan_solver
+        solver.reset()
+        for i in range(k1 - k):
+            res = solver.solve(ref.W[i], ref.U[i])
+            self.T_plan[k + i] = res.T
+            self.plan_status[k + i] = 0 if res.status == "optimal" else 1
+        self._compensated_rates(k, k1)
+        self._filter_plan_rates(k, dq_est)
+        self._pack(k)
+        for listener in self.replan_listeners:
+            listener(k)
+
+    # ----------------------------------------------------------------------------------
+    def tick(self, k: int, t: float, q_meas: np.ndarray, dq_est: np.ndarray,
+             T_meas: np.ndarray | None = None) -> np.ndarray:
+        """Estimate, re-plan if off, joint feedback through the QP, then the SMC law."""
+        if T_meas is None:
+            raise ConfigError("this controller needs the load cells' readings",
+                              key="controller", value=self.name)
+        return self._tick(k, q_meas, dq_est, T_meas)
+
+    def _make_tick(self) -> Callable[[int, np.ndarray, np.ndarray, np.ndarray], np.ndarray]:
+        """:meth:`tick`'s body as a closure over the buffers (an attribute lookup costs
+        about 40 ns; the tick has about forty). Rebuilt whenever a buffer is replaced
+        (:meth:`_build_fused`); the arrays a re-plan changes are changed in place."""
+        n = self.n
+        est_update = self.estimator.update
+        X_r, P, ex, G, dU, U_r, W_r = self._X_r, self._P, self._ex, self._G, self._dU, \
+            self._U, self._W
+        eth = ex[:n]
+        solve_into = self.solver.solve_into
+        T_d, C, B_prev, z, L, B = self.T_d, self._C, self._B_prev, self._z, self._L, self._B
+        sw, th, A, B_law, tau, s = self._B_sw, self._B_th, self._A, self._B_law, self.tau, \
+            self.s
+        sat, trigger2 = self._sat, self._trigger2
+        sub, matmul, add, concat = np.subtract, np.matmul, np.add, np.concatenate
+        minimum, maximum, sign, tanh = np.minimum, np.maximum, np.sign, np.tanh
+
+        def tick(k: int, q_meas: np.ndarray, dq_est: np.ndarray,
+                 T_meas: np.ndarray) -> np.ndarray:
+            x = est_update(q_meas, dq_est, T_meas, P[k])
+            sub(X_r[k], x, out=ex)
+            if self._request or (eth.dot(eth) > trigger2
+                                 and k - self._last_plan >= self._min_gap):
+                self._request = False
+                self._replan(k, T_meas, dq_est)
+                sub(X_r[k], x, out=ex)
+            matmul(G, ex, out=dU)
+            add(dU, U_r[k], out=dU)                             # U_r + K e + D de
+            self.status = 0 if solve_into(W_r[k], dU, T_d) else 1   # eq. (20), corrected
+            concat((q_meas, dq_est, T_meas, T_d, C[k], B_prev), out=z)
+            matmul(L, z, out=B)                                 # every linear term (docs)
+            if sat:
+                minimum(sw, 1.0, out=sw)                        # sat(s / phi)
+                maximum(sw, -1.0, out=sw)
+            else:
+                sign(s, out=sw)                                 # eq. (27)
+            tanh(th, out=th)                                    # eq. (11), smoothed sign
+            return matmul(A, B_law, out=tau)                    # eqs. (25), (28), -R T_meas
+
+        return tick
+
+    # ----------------------------------------------------------------------------------
+    def _build_fused(self) -> None:
+        r"""The matrix L of the tick's linear part: with
+        :math:`z = [q, \hat{\dot q}, T_{meas}, T_d, q_{ref,k}, T_{plan,k}/(kr),
+        \hat{\dot q}_{d,k}, \ddot q_{d,k}, \dot q_{d,k}, \delta_{k-1}, v_{k-1}]`,
+        :math:`L z` gives the law's vector :math:`[\ddot q_d, \dot e, s/\varphi, s,
+        \dot q/v_s, \dot q, T_{meas}]` and :math:`[e, q_d, \dot q_d, \hat{\dot q}_d,
+        \delta_k, v_k]`, where :math:`\delta = (T_{plan} - T_d)/(kr)` is the joint
+        feedback's share of :math:`q_d` (:math:`q_d = q_{ref} - T_d/(kr)`) and
+        :math:`v_k = (1-\alpha) v_{k-1} + (\alpha/\Delta t)(\delta_k - \delta_{k-1})`
+        its rate through the encoders' filter, added to the planned
+        :math:`\hat{\dot q}_d` (the winches follow the feedback without the surface's
+        lag :math:`1/\lambda`)."""
+        m = self.m
+        a = self.estimator.alpha
+        g = a / self.dt
+        ikr = self._inv_kr
+        lam = self._lam
+        iphi = self._inv_phi
+        Q, DQ, TM, TD, QR, TP, PE, DDQ, DQD, DP, VP = range(11)          # z blocks
+        ddq, de, sw, s_, th, dq, T, e, qd, dqd, dqe, dn, vn = range(13)   # output blocks
+        L = np.zeros((13 * m, 11 * m))
+        eye = np.ones(m)
+
+        def put(row: int, col: int, coef: np.ndarray | float) -> None:
+            blk = L[row * m:(row + 1) * m, col * m:(col + 1) * m]
+            blk[np.diag_indices(m)] += np.broadcast_to(coef, (m,))
+
+        put(ddq, DDQ, eye)
+        put(th, DQ, eye * self._inv_vs)
+        put(dq, DQ, eye)
+        put(T, TM, eye)
+        put(dqd, DQD, eye)
+        # delta_k = Tp/(kr) - T_d/(kr);  v_k = (1-a) v + g (delta_k - delta_{k-1})
+        put(dn, TP, eye)
+        put(dn, TD, -ikr)
+        for row, c in ((vn, 1.0), (dqe, 1.0)):
+            put(row, VP, c * (1.0 - a))
+            put(row, TP, c * g)
+            put(row, TD, -c * g * ikr)
+            put(row, DP, -c * g)
+        put(dqe, PE, eye)                                   # dq_d_est = pe + v_k
+        # e = q - q_ref + T_d/(kr);  q_d = q_ref - T_d/(kr)
+        put(e, Q, eye)
+        put(e, QR, -eye)
+        put(e, TD, ikr)
+        put(qd, QR, eye)
+        put(qd, TD, -ikr)
+        # de = dq_est - dq_d_est;  s = de + lambda e;  s / phi
+        L[de * m:(de + 1) * m] = -L[dqe * m:(dqe + 1) * m]
+        put(de, DQ, eye)
+        L[s_ * m:(s_ + 1) * m] = L[de * m:(de + 1) * m] + lam[:, None] * L[e * m:(e + 1) * m]
+        L[sw * m:(sw + 1) * m] = iphi[:, None] * L[s_ * m:(s_ + 1) * m]
+        self._L = L
+        self._z = np.zeros(11 * m)
+        B = self._B = np.zeros(13 * m)
+        self._B_law = B[:7 * m]
+        self._B_sw, self._B_th = B[sw * m:(sw + 1) * m], B[th * m:(th + 1) * m]
+        self._B_prev = B[dn * m:]
+        self.ddq_d = B[:m]
+        self.s = B[s_ * m:(s_ + 1) * m]
+        self.e = B[e * m:(e + 1) * m]
+        self.q_d = B[qd * m:(qd + 1) * m]
+        self.dq_d = B[dqd * m:(dqd + 1) * m]
+        self.dq_d_est = B[dqe * m:(dqe + 1) * m]
+        self._tick = self._make_tick()
+
+    def _pack(self, k0: int = 0) -> None:
+        """The per-tick inputs of L from tick k0 on, in one row per tick."""
+        self._C[k0:] = np.hstack([self._q_ref[k0:], self.T_plan[k0:] * self._inv_kr,
+                                  self._dq_d_est_plan[k0:], self._ddq_d[k0:],
+                                  self._dq_d[k0:]])
+
+    def describe(self) -> dict[str, Any]:
+        d = super().describe()
+        d.update({"joint": self.joint.as_dict(), "estimator": self.estimator.describe(),
+                  "load_cell_feedforward": True})
+        return d

@@ -1,0 +1,511 @@
+r"""The safety supervisor: monitors every controller tick, and a state machine of stops.
+
+**Monitors** (thresholds: :mod:`mbcdr_pin.safety.settings`), on the sensors' outputs and
+the estimate only:
+
+==================  =================================================================
+monitor             trips when, for longer than its hold time
+==================  =================================================================
+``tension``         a load cell reads outside [t_min − δ, t_max + δ]
+``rom``             a joint's estimate leaves the patient's range of motion
+``joint_speed``     a joint's estimated speed exceeds its limit
+``winch_speed``     a winch's estimated speed exceeds its limit
+``torque``          a commanded motor torque is at ±torque_max (saturated)
+``encoder_jump``    a reading moves farther in one tick than the commanded rate explains
+``encoder_frozen``  a winch's estimated rate is ``frozen_rate`` off its commanded rate
+                    through the encoders' filter (a reading that stopped while its
+                    winch is driven)
+``residual``        the forward kinematics' residual (the length mismatch no posture
+                    explains, :math:`Z^T(\rho(\hat\theta^-) - \rho^\star)` with Z a basis of
+                    the null space of W) exceeds ``residual``: an encoder or a load cell
+                    disagrees with the others
+``winch_model``     a load cell disagrees with its winch's equation (eq. 10),
+                    :math:`T = (I_m\ddot q - \tau + f(\dot q))/r`, filtered: the cell,
+                    the motor or the encoder of that winch is wrong
+``e_stop``          the external emergency stop
+``overrun``         a tick took longer than ``overrun`` (``warn``: an event only)
+==================  =================================================================
+
+Every monitor is a set of linear inequalities on one vector of the tick's readings,
+:math:`y = S z \ge 0` (one matrix product); only a violated row costs more.
+
+**States** (``state_code`` is recorded every tick):
+
+``running`` (0) → on a trip or an e-stop → ``protective_stop`` (1, the trip's tick) →
+``safe_hold`` (2) when the cables still usable hold the limb at rest with a margin,
+else ``controlled_descent`` (3) → ``stopped`` (4) once every joint is slower than
+``rest_speed`` for 50 ms (the reaction keeps holding, or keeps opposing motion).
+The reactions are :class:`~mbcdr_pin.safety.reactions.StopController`'s. A cable whose
+own monitor tripped (tension, encoder, winch model, torque) is left out of the
+reaction; the others trip with every cable kept.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Final
+
+import numpy as np
+import pinocchio as pin
+
+from ..estimation import ForwardKinematicsEstimator
+from .reactions import StopController
+
+if TYPE_CHECKING:
+    from ..control.base import Controller
+    from ..control.gains import PDGains
+    from ..model.robot import CableRobot
+    from .settings import SafetySettings
+
+__all__ = ["REST_HOLD", "STATES", "Monitor", "Supervisor"]
+
+#: The states and their codes.
+STATES: Final = ("running", "protective_stop", "safe_hold", "controlled_descent", "stopped")
+RUNNING, PROTECTIVE_STOP, SAFE_HOLD, DESCENT, STOPPED = range(5)
+#: At rest once every joint has been slower than the rest speed this long [s].
+REST_HOLD: Final = 0.05
+#: Monitors that name the cable at fault (it is left out of the reaction).
+_CABLE_FAULTS: Final = ("tension", "encoder_jump", "encoder_frozen", "winch_model")
+
+
+@dataclass(frozen=True)
+class Monitor:
+    """One row block of S: its name, the channel names of its rows, its hold [ticks]."""
+
+    name: str
+    rows: slice
+    channels: tuple[str, ...]
+    hold: int
+
+
+class Supervisor:
+    """Monitors and state machine (module docs).
+
+    Args:
+        robot: the controller's model.
+        settings: the thresholds.
+        controller: the controller it watches (its estimate, reference rate and
+            reference; a controller without an estimator gets one of the supervisor's).
+        dt: the control period [s].
+        winch: the reactions' winch PD gains.
+        omega: the reactions' joint rate [rad/s].
+    """
+
+    def __init__(self, robot: CableRobot, settings: SafetySettings, controller: Controller,
+                 dt: float, winch: PDGains, omega: float) -> None:
+        self.robot = robot
+        self.settings = settings
+        self.controller = controller
+        self.dt = float(dt)
+        n, m = robot.n_dof, robot.n_cables
+        self.n, self.m, self.p = n, m, m - n
+        self._own_estimator = getattr(controller, "estimator", None) is None
+        self._P = getattr(controller, "_P", None)
+        if self._P is None:
+            self._P = np.ascontiguousarray(np.linalg.pinv(controller._W.transpose(0, 2, 1)))
+        self._build_monitors()
+        self.events: list[dict[str, Any]] = []
+        self.state = RUNNING
+        self.usable = np.ones(m, dtype=bool)
+        self.bad_encoder = np.zeros(m, dtype=bool)
+        self.bad_cell = np.zeros(m, dtype=bool)
+        self.trip_time: float | None = None
+        self.stop_time: float | None = None
+        self.reaction: StopController | None = None
+        self._winch, self._omega = winch, float(omega)
+        self._e_stop = False
+        listeners = getattr(controller, "replan_listeners", None)
+        if listeners is not None:
+            listeners[:] = [self.refresh]          # one supervisor per controller
+
+    # ----------------------------------------------------------------------------------
+    @property
+    def estimator(self) -> ForwardKinematicsEstimator:
+        est = getattr(self.controller, "estimator", None)
+        return est if est is not None else self._estimator
+
+    def _build_monitors(self) -> None:
+        s, robot = self.settings, self.robot
+        n, m, p = self.n, self.m, self.p
+        w = robot.winch
+        joints, cables = list(robot.joint_names), list(robot.cable_names)
+        # z = [T, q, dq, x_hat (2n), r (p), tau_cmd, tau_prev, q_prev, dq_prev, elc_prev,
+        #      dq_d, 1]
+        names = ("T", "q", "dq", "x", "r", "tau", "tau_prev", "q_prev", "dq_prev", "elc",
+                 "dq_d", "one")
+        sizes = (m, m, m, 2 * n, p, m, m, m, m, m, m, 1)
+        zs: dict[str, slice] = {}
+        o = 0
+        for name, size in zip(names, sizes, strict=True):
+            zs[name] = slice(o, o + size)
+            o += size
+        self._zs, nz = zs, o
+        rows: list[np.ndarray] = []
+        monitors: list[Monitor] = []
+        ticks = {k: max(1, int(math.ceil(v / self.dt - 1e-9))) for k, v in s.holds.items()}
+
+        def block(name: str, coef: dict[str, Any], const: np.ndarray, channels: list[str],
+                  hold: int) -> None:
+            size = const.size
+            B = np.zeros((size, nz))
+            for zname, c in coef.items():
+                sl = zs[zname]
+                if np.ndim(c) == 2:
+                    B[:, sl] = c
+                else:
+                    B[np.arange(size), np.arange(sl.start, sl.start + size)] = c
+            B[:, zs["one"].start] = const
+            start = sum(r.shape[0] for r in rows)
+            rows.append(B)
+            monitors.append(Monitor(name, slice(start, start + size), tuple(channels), hold))
+
+        eye_m = np.ones(m)
+        # the reading's change beyond what the commanded rate explains over the tick
+        step = self.dt * eye_m
+        block("encoder_jump", {"q": -eye_m, "q_prev": eye_m, "dq_d": step}, s.encoder_jump,
+              cables, ticks["encoder_jump"])
+        block("encoder_jump", {"q": eye_m, "q_prev": -eye_m, "dq_d": -step}, s.encoder_jump,
+              cables, ticks["encoder_jump"])
+        fr = np.full(m, s.frozen_rate)
+        block("encoder_frozen", {"dq": -eye_m, "dq_d": eye_m}, fr, cables,
+              ticks["encoder_frozen"])
+        block("encoder_frozen", {"dq": eye_m, "dq_d": -eye_m}, fr, cables,
+              ticks["encoder_frozen"])
+        # the winch model, filtered: e_k = (1 - b) e_{k-1} + b (T_w - T), with
+        # T_w = (I (dq - dq_prev)/dt - tau_prev + F_v dq) / r   (eq. 10, Coulomb left out)
+        b = 1.0 - math.exp(-2.0 * math.pi * s.winch_model_hz * self.dt)
+        I_m, r, Fv = np.asarray(w.inertia, float), np.asarray(w.r, float), \
+            np.asarray(w.viscous, float)
+        e_coef = {"elc": (1.0 - b) * eye_m, "dq": b * (I_m / self.dt + Fv) / r,
+                  "dq_prev": -b * I_m / self.dt / r, "tau_prev": -b / r, "T": -b * eye_m}
+        wm = np.full(m, s.winch_model)
+        block("winch_model", {k: -v for k, v in e_coef.items()}, wm, cables,
+              ticks["winch_model"])
+        block("winch_model", e_coef, wm, cables, ticks["winch_model"])
+        block("tension", {"T": eye_m}, -s.t_low, cables, ticks["tension"])
+        block("tension", {"T": -eye_m}, s.t_high, cables, ticks["tension"])
+        if p:
+            res = np.full(p, s.residual)
+            ch = [f"null direction {i}" for i in range(p)]
+            block("residual", {"r": -np.ones(p)}, res, ch, ticks["residual"])
+            block("residual", {"r": np.ones(p)}, res, ch, ticks["residual"])
+        sel_th = np.hstack([np.eye(n), np.zeros((n, n))])
+        sel_dth = np.hstack([np.zeros((n, n)), np.eye(n)])
+        block("rom", {"x": sel_th}, -s.rom_lower, joints, ticks["rom"])
+        block("rom", {"x": -sel_th}, s.rom_upper, joints, ticks["rom"])
+        block("joint_speed", {"x": -sel_dth}, s.joint_speed, joints, ticks["joint_speed"])
+        block("joint_speed", {"x": sel_dth}, s.joint_speed, joints, ticks["joint_speed"])
+        block("winch_speed", {"dq": -eye_m}, s.winch_speed, cables, ticks["winch_speed"])
+        block("winch_speed", {"dq": eye_m}, s.winch_speed, cables, ticks["winch_speed"])
+        tmax = np.asarray(w.torque_max, float) * (1.0 - 1e-9)
+        block("torque", {"tau": -eye_m}, tmax, cables, ticks["torque"])
+        block("torque", {"tau": eye_m}, tmax, cables, ticks["torque"])
+        self._n_check = sum(r.shape[0] for r in rows)
+        # the state carried to the next tick: tau_prev <- tau applied, q_prev <- q,
+        # dq_prev <- dq, elc <- e_k (a pass-through block after the checks)
+        carry = np.zeros((4 * m, nz))
+        for i, src in enumerate(("q", "dq")):                   # q_prev, dq_prev
+            carry[(i + 1) * m:(i + 2) * m, zs[src]] = np.eye(m)
+        for zname, c in e_coef.items():
+            carry[3 * m:, zs[zname]] += np.diag(c)
+        self._S = np.ascontiguousarray(np.vstack(rows + [carry]))
+        self.monitors = monitors
+        self._z = np.zeros(nz)
+        self._z[-1] = 1.0
+        self._one = np.ones(1)
+        self._y = np.zeros(self._S.shape[0])
+        self._y_check = self._y[:self._n_check]
+        carry_out = self._y[self._n_check:]
+        self._carry = carry_out                       # [tau (filled by the loop), q, dq, e]
+        self._r = np.zeros(p)
+        self._counters: dict[tuple[int, int], int] = {}
+        self._row_owner = np.zeros(self._n_check, dtype=int)
+        for i, mon in enumerate(monitors):
+            self._row_owner[mon.rows] = i
+
+    # ----------------------------------------------------------------------------------
+    def reset(self, q0: np.ndarray, dq0: np.ndarray, T0: np.ndarray,
+              tau0: np.ndarray) -> None:
+        """Start a run from the first readings and the torque the plant holds."""
+        self.events = []
+        self.state = RUNNING
+        self.usable = np.ones(self.m, dtype=bool)
+        self.bad_encoder = np.zeros(self.m, dtype=bool)
+        self.bad_cell = np.zeros(self.m, dtype=bool)
+        self.trip_time = self.stop_time = None
+        self.reaction = None
+        self._e_stop = False
+        self._counters.clear()
+        self._rest_ticks = 0
+        c = self._carry
+        m = self.m
+        c[:m] = tau0
+        c[m:2 * m] = q0
+        c[2 * m:3 * m] = dq0
+        c[3 * m:] = 0.0
+        self._first = True
+        self._last_overrun = -math.inf
+        if self._own_estimator:
+            k0 = 0
+            self._estimator = ForwardKinematicsEstimator(self.robot, self.dt,
+                                                         self.controller_cutoff())
+            self._estimator.initialise(q0, dq0, T0, self.controller.reference.theta[k0])
+        self.Z = self._null_basis()
+        self._check = self._make_check()
+
+    def controller_cutoff(self) -> float | None:
+        rf = getattr(self.controller, "_rate_filter", None)
+        return None if rf is None else rf.cutoff_hz
+
+    def _null_basis(self) -> np.ndarray:
+        """Z (K, p, m): an orthonormal basis of the null space of the controller's W."""
+        W = self.controller._W
+        _, _, vh = np.linalg.svd(W, full_matrices=True)
+        return np.ascontiguousarray(vh[:, self.n:, :])
+
+    def refresh(self, k0: int) -> None:
+        """The controller re-planned its reference from tick k0: the bases follow."""
+        W = self.controller._W[k0:]
+        _, _, vh = np.linalg.svd(W, full_matrices=True)
+        self.Z[k0:] = vh[:, self.n:, :]
+
+    def e_stop(self) -> None:
+        """The external emergency stop (from the next check on)."""
+        self._e_stop = True
+
+    @property
+    def state_name(self) -> str:
+        return STATES[self.state]
+
+    # ----------------------------------------------------------------------------------
+    def check(self, k: int, t: float, q_meas: np.ndarray, dq_est: np.ndarray,
+              T_meas: np.ndarray, tau: np.ndarray, tau_applied: np.ndarray,
+              tick_ns: int) -> np.ndarray:
+        """One tick: the monitors, then the torque to apply (the controller's, or the
+        reaction's once a monitor tripped).
+
+        Args:
+            k, t: the tick and its time [s].
+            q_meas, dq_est, T_meas: the sensors' outputs.
+            tau: the controller's torque of this tick.
+            tau_applied: the torque the plant applied over the last interval.
+            tick_ns: the controller's compute time of this tick [ns].
+        """
+        return self._check(k, t, q_meas, dq_est, T_meas, tau, tau_applied, tick_ns)
+
+    def _make_check(self) -> Callable[..., np.ndarray]:
+        """:meth:`check`'s body as a closure over the buffers (the budget is a few
+        microseconds, and an attribute lookup costs about 40 ns)."""
+        est = self.estimator
+        own, Z, f, r, x = self._own_estimator, self.Z, est._f, self._r, est.x
+        P = self._P
+        assert P is not None
+        est_update = est.update
+        c, carry_tau, z, y, S, one = self._carry, self._carry[:self.m], self._z, self._y, \
+            self._S, self._one
+        y_check, dq_ref = self._y_check, self.controller.dq_d_est
+        p, overrun_ns = self.p, self.settings.overrun * 1e9
+        concat, matmul, copyto = np.concatenate, np.matmul, np.copyto
+        react, violations = self._react, self._violations
+
+        def check(k: int, t: float, q_meas: np.ndarray, dq_est: np.ndarray,
+                  T_meas: np.ndarray, tau: np.ndarray, tau_applied: np.ndarray,
+                  tick_ns: int) -> np.ndarray:
+            if self.state:                                # not running: the reaction
+                return react(k, t, q_meas, dq_est, T_meas)
+            if own:
+                est_update(q_meas, dq_est, T_meas, P[k])
+            copyto(carry_tau, tau_applied)
+            if p:
+                matmul(Z[k], f, out=r)
+            concat((T_meas, q_meas, dq_est, x, r, tau, c, dq_ref, one), out=z)
+            matmul(S, z, out=y)                           # every monitor (module docs)
+            if self._first:              # no previous tick: no jump, no winch model yet
+                self._first = False
+                c[3 * self.m:] = 0.0
+                return tau
+            if self._e_stop:
+                return self._trip(k, t, "e_stop", "input", "the emergency stop was pressed",
+                                  q_meas, dq_est, T_meas)
+            if tick_ns > overrun_ns:
+                self._overrun(k, t, tick_ns)
+                if self.state:
+                    return react(k, t, q_meas, dq_est, T_meas)
+            if y_check.min() >= 0.0:
+                if self._counters:
+                    self._counters.clear()
+                return tau
+            return violations(k, t, q_meas, dq_est, T_meas, tau)
+
+        return check
+
+    def _overrun(self, k: int, t: float, tick_ns: int) -> None:
+        s = self.settings
+        if t - self._last_overrun >= 1.0 or s.overrun_action == "stop":   # one a second
+            self._last_overrun = t
+            self._event(t, "overrun", "controller", f"tick took {tick_ns / 1e3:.0f} us of "
+                        f"CPU (limit {s.overrun * 1e6:.0f} us)")
+        if s.overrun_action == "stop":
+            zs = self._zs
+            self._trip(k, t, "overrun", "controller", "tick overrun", self._z[zs["q"]],
+                       self._z[zs["dq"]], self._z[zs["T"]])
+
+    def _violations(self, k: int, t: float, q_meas: np.ndarray, dq_est: np.ndarray,
+                    T_meas: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        bad = np.flatnonzero(self._y_check < 0.0)
+        seen = set()
+        for row in bad.tolist():
+            i = int(self._row_owner[row])
+            mon = self.monitors[i]
+            ch = (row - mon.rows.start) % len(mon.channels)
+            key = (i, ch)
+            seen.add(key)
+            count = self._counters.get(key, 0) + 1
+            self._counters[key] = count
+            if count >= mon.hold:
+                detail = self._detail(mon, ch, row)
+                return self._trip(k, t, mon.name, mon.channels[ch], detail, q_meas, dq_est,
+                                  T_meas, cable=ch if mon.name in _CABLE_FAULTS else None)
+        for key in [k_ for k_ in self._counters if k_ not in seen]:
+            del self._counters[key]
+        return tau
+
+    def _detail(self, mon: Monitor, ch: int, row: int) -> str:
+        z, zs, s = self._z, self._zs, self.settings
+        name = mon.name
+        if name == "tension":
+            T = z[zs["T"]][ch]
+            return f"load cell reads {T:.1f} N, outside [{s.t_low[ch]:.1f}, " \
+                   f"{s.t_high[ch]:.1f}] N"
+        if name == "rom":
+            th = z[zs["x"]][ch]
+            return f"estimate {th:.4f}, outside [{s.rom_lower[ch]:.4f}, " \
+                   f"{s.rom_upper[ch]:.4f}]"
+        if name == "joint_speed":
+            v = z[zs["x"]][self.n + ch]
+            return f"speed {v:.3f}, limit {s.joint_speed[ch]:.3f}"
+        if name == "winch_speed":
+            return f"winch speed {z[zs['dq']][ch]:.2f} rad/s, limit {s.winch_speed[ch]:.2f}"
+        if name == "torque":
+            return f"torque {z[zs['tau']][ch]:.3f} N m saturated"
+        if name == "encoder_jump":
+            dq = z[zs["q"]][ch] - z[zs["q_prev"]][ch]
+            return f"reading moved {dq:.4g} rad in one tick (limit {s.encoder_jump[ch]:.4g})"
+        if name == "encoder_frozen":
+            d = z[zs["dq"]][ch] - z[zs["dq_d"]][ch]
+            return f"rate {d:+.3f} rad/s off the commanded (limit {s.frozen_rate:g}): frozen"
+        if name == "residual":
+            return f"forward-kinematics residual {z[zs['r']][ch]:.3g} m (limit " \
+                   f"{s.residual:g}): an encoder or a load cell disagrees"
+        if name == "winch_model":
+            e = self._carry[3 * self.m + ch]
+            return f"load cell {e:+.1f} N off the winch model (filtered; band " \
+                   f"{s.winch_model:g} N): its cell, motor or encoder is wrong"
+        return name
+
+    # ----------------------------------------------------------------------------------
+    def _event(self, t: float, kind: str, source: str, detail: str) -> None:
+        self.events.append({"t": float(t), "kind": kind, "source": source, "detail": detail,
+                            "state": STATES[self.state]})
+
+    def _trip(self, k: int, t: float, kind: str, source: str, detail: str,
+              q_meas: np.ndarray, dq_est: np.ndarray, T_meas: np.ndarray,
+              cable: int | None = None) -> np.ndarray:
+        self.state = PROTECTIVE_STOP
+        self.trip_time = float(t)
+        self._event(t, kind, source, detail)
+        # a trip of a monitor that names no channel (a jump of the estimate, a residual)
+        # blames the encoder whose own check is violated the most now, relative to its
+        # threshold (one fault at a time): a frozen encoder first shows as a jump of the
+        # estimate. The winch-model check is not used to blame: the other winches'
+        # models go wrong with the estimate.
+        monitor = kind
+        if cable is None:
+            y = self._y_check
+            worst = 0.0
+            for mon in self.monitors:
+                if mon.name not in ("encoder_jump", "encoder_frozen"):
+                    continue
+                const = self._S[mon.rows, -1]
+                rel = -y[mon.rows] / np.maximum(np.abs(const), 1e-12)
+                i = int(np.argmax(rel))
+                if rel[i] > worst:
+                    worst, cable, monitor = float(rel[i]), i % len(mon.channels), mon.name
+            if cable is not None:
+                self._event(t, "blame", self.robot.cable_names[cable],
+                            f"its {monitor.replace('_', ' ')} check disagrees the most")
+        if cable is not None:
+            self._classify(monitor, cable, dq_est)
+        for j in np.flatnonzero(~self.usable | self.bad_encoder | self.bad_cell).tolist():
+            self.estimator.ignore(j)
+        est = self.estimator
+        x = est.x
+        n = self.n
+        th, dth = x[:n].copy(), x[n:].copy()
+        own = self.robot
+        # the acceleration the trusted tensions give, M^-1 (J_c^T T - N) (eqs. 12, 16)
+        T = np.where(self.usable, T_meas, 0.0)
+        ddth = pin.aba(own.model, own.model.createData(), th, dth,
+                       own.cable_jacobian(th).T @ T)
+        self.reaction = StopController(own, self.settings, self.dt, self._winch,
+                                       self._omega, est, self.controller.coulomb_velocity)
+        self.reaction.q_task = self.controller.q_task
+        mode = self.reaction.engage(k, self.usable, th, dth, ddth, q_meas,
+                                    self.bad_encoder, self.bad_cell)
+        self.state = SAFE_HOLD if mode == "hold" else DESCENT
+        names = self.robot.cable_names
+        out = [c for c, u in zip(names, self.usable, strict=True) if not u]
+        enc = [c for c, b in zip(names, self.bad_encoder, strict=True) if b]
+        cell = [c for c, b in zip(names, self.bad_cell, strict=True) if b]
+        self._event(t, "state", "supervisor",
+                    f"{'stop and hold' if mode == 'hold' else 'controlled descent'}"
+                    f"{' without ' + ', '.join(out) if out else ''}"
+                    f"{'; by torque, without the encoder of ' + ', '.join(enc) if enc else ''}"
+                    f"{'; without the load cell of ' + ', '.join(cell) if cell else ''}")
+        return self.reaction.tick(k, q_meas, dq_est, T_meas)
+
+    def _classify(self, monitor: str, j: int, dq_est: np.ndarray) -> None:
+        """What failed on channel j, from the monitor that names it: a cable that cannot
+        pull any more (broken, or its motor lost: left out of the reaction), or a sensor
+        that cannot be trusted (the winch still pulls, without it)."""
+        if monitor == "tension":
+            self.usable[j] = False            # reads no tension: broken (or a dead cell)
+        elif monitor == "encoder_jump":
+            self.bad_encoder[j] = True
+        elif monitor == "encoder_frozen":
+            commanded = abs(float(self.controller.dq_d_est[j]))
+            if abs(float(dq_est[j])) < 0.5 * commanded:
+                self.bad_encoder[j] = True    # the reading stopped: a frozen encoder
+            else:
+                self.usable[j] = False        # the winch runs away: motor lost, or broken
+        elif monitor == "winch_model":
+            self.bad_cell[j] = True
+
+    def _react(self, k: int, t: float, q_meas: np.ndarray, dq_est: np.ndarray,
+               T_meas: np.ndarray) -> np.ndarray:
+        assert self.reaction is not None
+        tau = self.reaction.tick(k, q_meas, dq_est, T_meas)
+        if self.state != STOPPED:
+            dth = self.estimator.dtheta
+            if float(np.max(np.abs(dth))) < self.settings.rest_speed:
+                self._rest_ticks += 1
+                if self._rest_ticks * self.dt >= REST_HOLD:
+                    self.state = STOPPED
+                    self.stop_time = float(t)
+                    self._event(t, "state", "supervisor",
+                                f"at rest: every joint slower than "
+                                f"{self.settings.rest_speed:g} for {REST_HOLD * 1e3:.0f} ms")
+            else:
+                self._rest_ticks = 0
+        return tau
+
+    def describe(self) -> dict[str, Any]:
+        return {"settings": self.settings.describe(), "events": list(self.events),
+                "trip_time_s": self.trip_time, "stop_time_s": self.stop_time,
+                "final_state": STATES[self.state],
+                "usable": self.usable.tolist(), "bad_encoder": self.bad_encoder.tolist(),
+                "bad_load_cell": self.bad_cell.tolist(),
+                "reaction": None if self.reaction is None else self.reaction.describe(),
+                "own_estimator": self._own_estimator}

@@ -1,0 +1,248 @@
+r"""The plant's compiled hot path: the cables' geometry and laws in one pass (Numba).
+
+:mod:`mbcdr_pin.sim.plant` evaluates, at every step, the cable lengths and rates, the
+one-way cable law, the winch law and the generalized force :math:`U = J_c^T T`. Its
+reference kernel does that with a dozen numpy calls on m-vectors through
+:meth:`~mbcdr_pin.model.robot.CableRobot.update`. :func:`cable_pass` does the same
+mathematics in one loop over the cables, without forming :math:`J_c`:
+
+* the spatial velocity of each body, at the world origin, from the joint Jacobian
+  columns :math:`S_k = (v_k, \omega_k)` of ``data.J``, down the tree:
+  :math:`\mathcal V_i = \mathcal V_{\lambda(i)} + S_i\dot\theta_i`;
+* for cable j on body i, :math:`B_j = R_i p_j + t_i` (``data.oMi``), :math:`\rho_j =
+  \|A_j - B_j\|` (eq. 2), :math:`u_j = (A_j - B_j)/\rho_j` and the Pluecker line
+  :math:`L_j = (u_j, B_j\times u_j)`, so that :math:`(J_c\dot\theta)_j = L_j\cdot
+  \mathcal V_i` (eqs. 13-17);
+* the plant's one-way law (stretch :math:`\delta_j = \rho_j - \rho_{0j} - r_j q_j`,
+  :math:`T_j = \max(0, k_j\delta_j - c_j((J_c\dot\theta)_j + r_j\dot q_j))` while
+  :math:`\delta_j > 0`, else 0) and the winch law
+  :math:`I_j\ddot q_j = \tau_j - F_{s,j}\tanh(\dot q_j/v_s) - F_{v,j}\dot q_j
+  + s\,r_j T_j` (s = +1, the corrected eq. 10; -1 for the printed one);
+* the cable wrenches :math:`T_j L_j` summed up the tree,
+  :math:`\mathcal F_i = \sum_{j\,\text{on}\,i} T_j L_j + \sum_{c\,\text{child of}\,i}
+  \mathcal F_c`, and :math:`U_i = S_i\cdot\mathcal F_i`, which is :math:`(J_c^T T)_i`
+  (eq. 16) because cable j acts on exactly the joints that support its body.
+
+:func:`verlet_drift` and :func:`verlet_kick` are the two halves of the plant's velocity
+Verlet step, with the reference's operations in the reference's order. The plant calls
+them with Pinocchio's ``computeJointJacobians`` and ``aba`` in between.
+
+The kernels need Numba (the optional ``fast`` extra); :func:`compiled` compiles them
+once per process (Numba caches the machine code on disk, so later processes only load
+it). They agree with the reference kernel to rounding (``tests/test_plant_kernels.py``).
+Arguments are packed into few arrays, because Numba's dispatcher pays for every array
+argument on every call (:func:`pack_constants` documents the layout).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from typing import Any
+
+import numpy as np
+
+__all__ = ["CF_COLUMNS", "compiled", "numba_status", "pack_constants", "cable_pass",
+           "verlet_drift", "verlet_kick"]
+
+#: Columns of the per-cable float constants ``cf`` (m, 16).
+CF_COLUMNS = ("px", "py", "pz", "ax", "ay", "az", "rho0", "r", "k", "c", "inertia",
+              "coulomb", "viscous", "sign", "inv_vs", "unused")
+
+
+def pack_constants(pts: np.ndarray, anchors: np.ndarray, rho0: np.ndarray, r: np.ndarray,
+                   k: np.ndarray, c: np.ndarray, inertia: np.ndarray, coulomb: np.ndarray,
+                   viscous: np.ndarray, sign: float, inv_vs: float, out: np.ndarray | None = None
+                   ) -> np.ndarray:
+    """The float constants of :func:`cable_pass`, one row per cable (:data:`CF_COLUMNS`):
+    the attachment point p_j in its joint's frame [m], the anchor A_j [m], rho0 [m],
+    r [m/rad], k [N/m], c [N s/m], I [kg m^2], F_s [N m], F_v [N m s/rad], the sign of
+    R T in the winch law and 1 / v_s [s/rad]. Written into ``out`` when given (the
+    plant's compiled step holds that array)."""
+    m = len(rho0)
+    cf = np.zeros((m, len(CF_COLUMNS))) if out is None else out
+    cf[:, 0:3] = pts
+    cf[:, 3:6] = anchors
+    for col, v in zip(range(6, 13), (rho0, r, k, c, inertia, coulomb, viscous),
+                      strict=True):
+        cf[:, col] = v
+    cf[:, 13] = sign
+    cf[:, 14] = inv_vs
+    return cf
+
+
+# --------------------------------------------------------------------------------------
+# The kernels (plain Python that Numba compiles; they also run, slowly, uncompiled)
+# --------------------------------------------------------------------------------------
+def cable_pass(P, V, X, J, tau, cf, ci, out, acc, work):
+    """One evaluation at positions P = [theta, q] and velocities V = [dtheta, dq].
+
+    Args:
+        P, V: (n + m,).
+        X: (njoints, 12), the joint placements ``data.oMi``: the rotation by columns,
+            then the translation (one strided view of Pinocchio's array).
+        J: (6, n), ``data.J`` after ``computeJointJacobians``.
+        tau: (m,) the motor torques [N m].
+        cf: (m, 16) the float constants (:func:`pack_constants`).
+        ci: (2m + n,) int: each cable's joint, each cable's velocity index, and each
+            joint's parent velocity index (-1 for the root).
+        out: (3m + m + n,) written: B (m, 3) by rows [m], T (m,) [N], U = J_c^T T (n,)
+            [N m].
+        acc: written from index n on: the winch accelerations ``acc[n + j]``
+            [rad/s^2].
+        work: (2n, 6) work space (body velocities, then wrenches).
+    """
+    n = J.shape[1]
+    m = tau.shape[0]
+    ot = 3 * m                       # T in out
+    ou = 4 * m                       # U in out
+    for i in range(n):
+        w = V[i]
+        p = ci[2 * m + i]
+        for a in range(6):
+            base = work[p, a] if p >= 0 else 0.0
+            work[i, a] = base + J[a, i] * w
+            work[n + i, a] = 0.0
+    for j in range(m):
+        jid = ci[j]
+        px = cf[j, 0]
+        py = cf[j, 1]
+        pz = cf[j, 2]
+        bx = X[jid, 0] * px + X[jid, 3] * py + X[jid, 6] * pz + X[jid, 9]
+        by = X[jid, 1] * px + X[jid, 4] * py + X[jid, 7] * pz + X[jid, 10]
+        bz = X[jid, 2] * px + X[jid, 5] * py + X[jid, 8] * pz + X[jid, 11]
+        out[3 * j] = bx
+        out[3 * j + 1] = by
+        out[3 * j + 2] = bz
+        dx = cf[j, 3] - bx
+        dy = cf[j, 4] - by
+        dz = cf[j, 5] - bz
+        rho = math.sqrt(dx * dx + dy * dy + dz * dz)        # eq. (2)
+        r = cf[j, 7]
+        d = rho - cf[j, 6] - r * P[n + j]                  # stretch
+        dq = V[n + j]
+        t = 0.0
+        if d > 0.0:
+            inv = 1.0 / rho
+            ux = dx * inv
+            uy = dy * inv
+            uz = dz * inv
+            mx = by * uz - bz * uy                          # B x u
+            my = bz * ux - bx * uz
+            mz = bx * uy - by * ux
+            i = ci[m + j]
+            jd = (ux * work[i, 0] + uy * work[i, 1] + uz * work[i, 2]
+                  + mx * work[i, 3] + my * work[i, 4] + mz * work[i, 5])  # (J_c dth)_j
+            t = cf[j, 8] * d - cf[j, 9] * (jd + r * dq)    # k d + c d', d' = -J dth - r dq
+            if t > 0.0:                                     # a cable only pulls
+                f = n + i
+                work[f, 0] += t * ux
+                work[f, 1] += t * uy
+                work[f, 2] += t * uz
+                work[f, 3] += t * mx
+                work[f, 4] += t * my
+                work[f, 5] += t * mz
+            else:
+                t = 0.0
+        out[ot + j] = t
+        # eqs. (10) (sign: mbcdr_pin.sim.plant) and (11) with the smoothed sign
+        acc[n + j] = (tau[j] - cf[j, 11] * math.tanh(dq * cf[j, 14]) - cf[j, 12] * dq
+                      + cf[j, 13] * r * t) / cf[j, 10]
+    for i in range(n - 1, -1, -1):
+        f = n + i
+        s = 0.0
+        for a in range(6):
+            s += J[a, i] * work[f, a]
+        out[ou + i] = s                                     # eq. (16)
+        p = ci[2 * m + i]
+        if p >= 0:
+            for a in range(6):
+                work[n + p, a] += work[f, a]
+
+
+def verlet_drift(z, acc, h, vp):
+    """The first half of a velocity-Verlet step on z = [P, V]: v += h/2 a, x += h v, and
+    the predicted velocity vp = v + h/2 a (the reference's operations)."""
+    npos = acc.shape[0]
+    hh = 0.5 * h
+    for i in range(npos):
+        half = acc[i] * hh
+        v = z[npos + i] + half
+        z[npos + i] = v
+        z[i] = z[i] + v * h
+        vp[i] = v + half
+
+
+def verlet_kick(z, acc, ddth, h):
+    """The second half: a[:n] = ddtheta (a[n:] is already there), v += h/2 a."""
+    npos = acc.shape[0]
+    hh = 0.5 * h
+    for i in range(ddth.shape[0]):
+        acc[i] = ddth[i]
+    for i in range(npos):
+        z[npos + i] = z[npos + i] + acc[i] * hh
+
+
+# --------------------------------------------------------------------------------------
+# Compilation
+# --------------------------------------------------------------------------------------
+_KERNELS = {"cable_pass": cable_pass, "verlet_drift": verlet_drift,
+            "verlet_kick": verlet_kick}
+_COMPILED: dict[str, Any] | None = None
+_STATUS = "not tried"
+
+
+def compiled() -> dict[str, Any] | None:
+    """The kernels compiled by Numba, by name, or ``None`` when Numba is not installed
+    or cannot compile them (:func:`numba_status` says why). Compiled once per process."""
+    global _COMPILED, _STATUS
+    if _COMPILED is not None or _STATUS != "not tried":
+        return _COMPILED
+    try:
+        import numba
+    except ImportError:
+        _STATUS = 'Numba is not installed (pip install "mbcdr-pin[fast]")'
+        return None
+    try:
+        out = _compile(numba, cache=True)
+    except Exception:  # noqa: BLE001 - e.g. no writable cache: compile in memory
+        try:
+            out = _compile(numba, cache=False)
+        except Exception as exc:  # noqa: BLE001
+            _STATUS = f"Numba could not compile the plant's kernels: {exc}"[:300]
+            warnings.warn(f"{_STATUS}; the plant uses its reference kernel", stacklevel=2)
+            return None
+    _COMPILED = out
+    _STATUS = f"Numba {numba.__version__}"
+    return _COMPILED
+
+
+def _compile(numba: Any, *, cache: bool) -> dict[str, Any]:
+    out = {name: numba.njit(cache=cache, nogil=True)(f) for name, f in _KERNELS.items()}
+    _warm_up(out)
+    return out
+
+
+def _warm_up(k: dict[str, Any]) -> None:
+    """Compile for the argument types the plant passes, and check that the kernels run
+    (a two-cable pendulum-like chain: the result is checked in the plant's tests)."""
+    n, m = 1, 2
+    z, acc, vp = np.zeros(2 * (n + m)), np.zeros(n + m), np.zeros(n + m)
+    k["verlet_drift"](z, acc, 1e-3, vp)
+    ddth = np.zeros(4)[:n]
+    k["verlet_kick"](z, acc, ddth, 1e-3)
+    k["verlet_kick"](z, acc, np.zeros(n), 1e-3)
+    base = np.zeros((2, 12))
+    X = np.lib.stride_tricks.as_strided(base, (2, 12), base.strides, writeable=False)
+    J = np.asfortranarray(np.zeros((6, 2)))[:, :n]
+    ci = np.array([1, 1, 0, 0, -1], dtype=np.int64)
+    cf = pack_constants(np.zeros((m, 3)), np.ones((m, 3)), np.ones(m), np.ones(m),
+                        np.ones(m), np.ones(m), np.ones(m), np.ones(m), np.ones(m), 1.0, 10.0)
+    out = np.zeros(4 * m + n)
+    k["cable_pass"](z[:n + m], z[n + m:], X, J, np.zeros(m), cf, ci, out, acc,
+                    np.zeros((2 * n, 6)))
+
+
+def numba_status() -> str:
+    """Why :func:`compiled` returned what it did (``"not tried"`` before the first call)."""
+    return _STATUS

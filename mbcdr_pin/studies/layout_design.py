@@ -1,0 +1,170 @@
+"""One designed layout, written and checked: what ``mbcdr design`` and ``mbcdr sweep
+--design`` run.
+
+:func:`design_file` samples the task (:data:`DESIGN_SAMPLES` samples per span for the
+search, every :data:`CHECK_DT` for the verification, as ``mbcdr check``), runs
+:func:`~mbcdr_pin.analysis.design.design_layout` in the frame, writes the cable file
+(:func:`~mbcdr_pin.config.layout_file.write_layout`, the base file's sections kept, a
+header saying how the layout was found), and checks the written file independently:
+:func:`~mbcdr_pin.analysis.tensionability.check_reference` on the robot read back from
+it (coal's distances, the exact margin). The outcome is feasible when the design meets
+every constraint of the frame on the verification samples and the written file passes
+the check.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Final
+
+import numpy as np
+
+from .. import __version__
+from ..analysis.design import DesignResult, default_frame, design_layout
+from ..analysis.tensionability import CheckReport, check_reference
+from ..config.frame import DesignFrame
+from ..config.layout_file import layout_text, write_layout
+from ..config.schema import parse_config
+from ..config.yamlio import load_yaml, loads_yaml
+from ..model.robot import CableRobot
+from ..plan.reference import build_reference
+from ..plan.task import Task
+
+__all__ = ["CHECK_DT", "DESIGN_SAMPLES", "NO_FEASIBLE", "DesignOutcome", "design_file",
+           "summary_lines"]
+
+#: Samples of the task's span the search evaluates.
+DESIGN_SAMPLES: Final = 50
+#: The verification's sample step [s] (``mbcdr check``'s default).
+CHECK_DT: Final = 0.01
+#: At most this many verification samples.
+MAX_CHECK_SAMPLES: Final = 5000
+
+NO_FEASIBLE: Final = "no feasible layout in this frame"
+
+
+@dataclass(frozen=True)
+class DesignOutcome:
+    """A designed layout, where it was written, and its check."""
+
+    result: DesignResult
+    path: Path
+    report: CheckReport
+    feasible: bool
+    message: str  # "" when feasible, else "no feasible layout in this frame: ..."
+    header: tuple[str, ...]
+
+    @property
+    def margin(self) -> float:
+        """The written layout's worst-case tension margin over the check's samples [N]."""
+        return float(np.min(self.report.margin))
+
+
+def design_file(robot: CableRobot, task: Task, out: str | Path, *,
+                frame: DesignFrame | None = None, template: str | Path | None = None,
+                trajectory: Path | None = None, seed: int = 0, time_limit: float = 60.0,
+                samples: int = DESIGN_SAMPLES, popsize: int = 10, workers: int = 1,
+                start: bool = True, maxiter: int = 10_000,
+                progress: Callable[[int, float, bool], None] | None = None
+                ) -> DesignOutcome:
+    """Design a layout for ``robot`` and ``task`` in ``frame``, write it to ``out``.
+
+    Args:
+        robot: the patient or model with its base layout (its cable file is the
+            template unless ``template`` is given).
+        task: the motion.
+        out: the cable file to write.
+        frame: what may move (default :func:`~mbcdr_pin.analysis.design.default_frame`).
+        template: the base cable file whose sections are kept (default the robot's).
+        trajectory: the motion file, written into the new file's ``task:``.
+        seed, time_limit, popsize, workers, start, maxiter: see
+            :func:`~mbcdr_pin.analysis.design.design_layout`.
+        samples: samples of the task's span for the search.
+    """
+    span = task.span
+    t_design = np.linspace(0.0, span, samples, endpoint=False) if span > 0 else np.zeros(1)
+    n_check = min(MAX_CHECK_SAMPLES, int(math.ceil(span / CHECK_DT))) if span > 0 else 1
+    t_check = np.arange(n_check) * (span / n_check if span > 0 else 0.0)
+    ref = build_reference(robot, task.trajectory, t_design)
+    fine = build_reference(robot, task.trajectory, t_check)
+    if frame is None:
+        frame = default_frame(robot, ref)
+    res = design_layout(robot, ref, frame, verify=fine, seed=seed, time_limit=time_limit,
+                        popsize=popsize, workers=workers, start=start, maxiter=maxiter,
+                        progress=progress)
+    template_path = Path(template) if template is not None else robot.config.file
+    if template_path is None:
+        raise ValueError("a design needs the base cable file (template)")
+    raw = load_yaml(template_path)
+    if trajectory is None and robot.config.task.type == "trajectory":
+        trajectory = robot.config.task.file
+    entries = [{"anchor": res.anchor_entry(j), "attachment": res.attachments[j]}
+               for j in range(len(res.names))]
+    out = Path(out).resolve()
+    text = layout_text(raw, entries, (), folder=out.parent, robot=robot.urdf_path,
+                       trajectory=trajectory)
+    # the layout as the file will give it, read back through the cable file's parser
+    written = CableRobot.from_config(parse_config(loads_yaml(text, out), out,
+                                                  base=out.parent))
+    report = check_reference(written, build_reference(written, task.trajectory, t_check))
+    feasible = res.feasible and report.ok
+    message = ""
+    if not feasible:
+        binding = res.binding or _check_binding(report)
+        message = (f"{NO_FEASIBLE}: best worst-case margin {res.margin:.2f} N; binding "
+                   f"constraint: {binding}")
+    header = _header(robot, task, frame, res, report)
+    write_layout(out, raw, entries, header, robot=robot.urdf_path, trajectory=trajectory)
+    return DesignOutcome(result=res, path=out, report=report, feasible=feasible,
+                         message=message, header=tuple(header))
+
+
+def _check_binding(report: CheckReport) -> str:
+    s = report.summary()
+    if s["interference_samples"]:
+        return f"cable-limb interference in {s['interference_samples']} samples (mbcdr check)"
+    if report.below_floor:
+        return f"anchors below the floor: {', '.join(report.below_floor)}"
+    return f"tension margin ({s['worst_margin_n']:.2f} N at t = {s['worst_t_s']:.3f} s)"
+
+
+def _header(robot: CableRobot, task: Task, frame: DesignFrame, res: DesignResult,
+            report: CheckReport) -> list[str]:
+    lines = [f"Cable layout designed by mbcdr design (mbcdr-pin {__version__}).",
+             f"robot: {robot.urdf_path.name}; task: {task.kind} ({task.source})",
+             f"frame: {frame.source}",
+             f"search: SciPy differential evolution, seed {res.seed}, {res.evaluations} "
+             f"evaluations, {res.generations} generations, {res.seconds:.1f} s, "
+             f"{res.parameters} parameters; stopped: {res.stopped}",
+             "objective: the worst-case tension margin; constraints: no cable-limb "
+             f"interference, cables {1e3 * frame.cable_clearance:.0f} mm apart, anchors on "
+             f"their rails, {1e3 * frame.anchor_clearance:.0f} mm from the limbs, "
+             f"{1e3 * frame.floor_clearance:.0f} mm above the floor (where set), out of "
+             f"{len(frame.keep_out)} keep-out boxes, cond(W) <= {frame.cond_max:g}"]
+    s = report.summary()
+    figures = (f"worst-case tension margin {s['worst_margin_n']:.2f} N over "
+               f"{s['samples']} samples of the task (every {CHECK_DT:g} s), max cond(W) "
+               f"{s['max_condition']:.1f}, interference in {s['interference_samples']} "
+               "samples")
+    if res.feasible and report.ok:
+        lines.append(f"result: FEASIBLE; {figures}")
+    else:
+        lines.append(f"result: NO FEASIBLE LAYOUT IN THIS FRAME (the best found is written); "
+                     f"{figures}; binding constraint: {res.binding or _check_binding(report)}")
+    return lines
+
+
+def summary_lines(outcome: DesignOutcome) -> list[str]:
+    """What ``mbcdr design`` prints about a layout: one line per cable."""
+    res = outcome.result
+    lines = []
+    for j, name in enumerate(res.names):
+        a = res.anchor_entry(j)
+        where = (f"{a['point']} from {a['relative_to']}" if isinstance(a, dict)
+                 else f"{a} (world)")
+        lines.append(f"  {name:<14s} anchor {where}; attachment {res.attachments[j]}")
+    return lines
+
