@@ -102,7 +102,7 @@ def _once(mode: str, tmp: Path) -> tuple[float, float, float]:
     return wall, float(info["figures_s"]), float(info["waited_s"])
 
 
-def _in_process(result_npz: Path, out: Path, rounds: int) -> dict[str, dict[str, float]]:
+def _in_process(result_file: Path, out: Path, rounds: int) -> dict[str, dict[str, float]]:
     """write_figures on one result, three ways, in alternation: [s]."""
     import matplotlib
 
@@ -110,7 +110,7 @@ def _in_process(result_npz: Path, out: Path, rounds: int) -> dict[str, dict[str,
     from mbcdr_pin.sim.result import Result
     from mbcdr_pin.viz import plots
 
-    result = Result.load(result_npz)
+    result = Result.load(result_file)
     one_draw = plots.save_png
 
     def savefig(fig, path, dpi):
@@ -147,8 +147,8 @@ def main(argv: list[str]) -> None:
                 walls[mode].append(wall)
                 figs[mode].append(fig)
                 waits[mode].append(wait)
-        result_npz = tmp / "out-after" / "result.npz"
-        in_process = _in_process(result_npz, tmp / "figures", max(3, 2 * rounds))
+        result_file = tmp / "out-after" / "result.h5"
+        in_process = _in_process(result_file, tmp / "figures", max(3, 2 * rounds))
     base = median(walls["no_figures"])
     result: dict[str, object] = {"rounds": rounds, "cpus": os.cpu_count(),
                                  "load_average_before": [round(v, 2) for v in load_before]}

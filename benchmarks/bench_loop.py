@@ -9,6 +9,8 @@ Prints one JSON object:
   (:func:`~mbcdr_pin.sim.scenarios.make_controller` with the merged options: the model's
   default gains). ``smc_tick_us_median``: the paper's SMC, timed in the same run, and
   ``tick_ratio_to_smc``.
+* ``closed_form_solve_us``: the closed-form tension solve alone, and
+  ``smc_tick_ratio_to_solve`` (issue 14: the SMC's tick within 2x of it).
 * ``supervisor_us_median_in_loop``: the safety supervisor's check per tick while running
   (issue 12: at most 5 us beyond the controller's tick), timed inside the nominal run.
 * ``controller_tick_us_median_in_loop``: the same, timed inside the nominal run.
@@ -77,6 +79,15 @@ def main() -> None:
     ref = build_reference(robot, task.trajectory, np.arange(K) * DT)
     tick_us = {kind: _tick_us(robot, ref, options, kind, K, DT)
                for kind in (options.controller, "smc")}
+    # the one call a tick cannot avoid: the closed-form tension solve, same instances
+    solver = make_controller(robot, ref, options, "smc").solver
+    k_solve = [0]
+
+    def solve() -> None:
+        k = k_solve[0] = (k_solve[0] + 1) % K
+        solver.solve(ref.W[k], ref.U[k])
+
+    solve_us = median_us(solve, number=2000)
 
     plant = Plant(robot, dt=options.dt_plant, integrator=options.integrator)
     q0, dq0, T0 = make_controller(robot, ref, options, "smc").desired(0)  # the plan at t = 0
@@ -104,6 +115,9 @@ def main() -> None:
         "supervisor_us_median_in_loop": summary.get("supervisor_us_median"),
         "target_supervisor_us": 5.0,
         "tick_ratio_to_smc": tick_us[options.controller] / tick_us["smc"],
+        "closed_form_solve_us": solve_us,
+        "smc_tick_ratio_to_solve": tick_us["smc"] / solve_us,
+        "target_smc_tick_ratio_to_solve": 2.0,
         "target_controller_tick_us": 25.0,
         "plant_kernel": plant.kernel,
         "plant_step_us": step_us,

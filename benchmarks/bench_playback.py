@@ -4,9 +4,9 @@ Prints one JSON object: the seconds to write ``playback.html`` for 10 s sampled 
 and played at 50 frames/s (the first run, which includes imports and loading the URDF,
 and the median of 3 runs), its size in MB, and the seconds to write the figures. Target:
 a few seconds and at most about 10 MB. The motion is the fabricated gait of
-``tests/viz_fixtures.py``; pass a saved result ``.npz`` to time that one instead::
+``tests/viz_fixtures.py``; pass a saved result file (``.h5`` or ``.npz``) to time that one instead::
 
-    python benchmarks/bench_playback.py [out/result.npz]
+    python benchmarks/bench_playback.py [out/result.h5]
 """
 
 from __future__ import annotations

@@ -58,13 +58,13 @@ def main() -> None:
     summary = summarize(run.result)
     summary["checks_failed"] = failed_checks(summary, run.checks)
     out = Path(args.out)
-    write_outputs(out, run.result, summary)
+    write_outputs(out, run.result, summary, csv_every=1)
     write_figures(run.result, out / "figures")
     write_playback_html(run.result, out / "playback.html", robot=robot)
     for key in ("rms_error_theta_rad", "ee_rms_error_m", "tension_min_n", "tension_max_n",
                 "slack_events", "realtime_factor", "checks_failed"):
         print(f"{key:24s} {summary.get(key)}")
-    print(f"wrote {out}/: result.npz, result.csv, summary.json, figures/, playback.html")
+    print(f"wrote {out}/: result.h5, result.csv, summary.json, figures/, playback.html")
 
 
 if __name__ == "__main__":

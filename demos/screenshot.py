@@ -2,14 +2,15 @@
 
 Usage::
 
-    python demos/screenshot.py out/result.npz docs/playback.png --tensions docs/fig_tensions.png
+    python demos/screenshot.py out/result.h5 docs/playback.png --tensions docs/fig_tensions.png
     python demos/screenshot.py --fabricated docs/playback.png --tensions docs/fig_tensions.png
     python demos/screenshot.py out/playback.html docs/playback.png     # an existing page
 
-It writes the playback HTML (for a ``.npz``), opens it from ``file://`` in Debian's
-headless Chromium through selenium and the system chromedriver (``/usr/bin/chromium``,
-``/usr/bin/chromedriver``: ``apt-get install chromium chromium-driver``; nothing is
-downloaded), waits for the animation to reach ``--at`` seconds, and saves the window.
+It writes the playback HTML (for a result file, ``.h5`` or ``.npz``), opens it from
+``file://`` in Debian's headless Chromium through selenium and the system chromedriver
+(``/usr/bin/chromium``, ``/usr/bin/chromedriver``: ``apt-get install chromium
+chromium-driver``; nothing is downloaded), waits for the animation to reach ``--at``
+seconds, and saves the window.
 """
 
 from __future__ import annotations
@@ -83,7 +84,7 @@ def capture(html: Path, png: Path, *, at: float = 2.3, size: tuple[int, int] = (
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("source", nargs="?", help="a result .npz or a playback .html")
+    p.add_argument("source", nargs="?", help="a result file (.h5 or .npz) or a playback .html")
     p.add_argument("png", help="the screenshot to write, e.g. docs/playback.png")
     p.add_argument("--fabricated", action="store_true",
                    help="use a made-up gait of the default leg instead of a saved run")
@@ -108,7 +109,7 @@ def main(argv: list[str] | None = None) -> int:
     elif args.source and not args.source.endswith(".html"):
         result = Result.load(args.source)
     elif not args.source:
-        p.error("give a result .npz, a playback .html, or --fabricated")
+        p.error("give a result file (.h5, .npz), a playback .html, or --fabricated")
     with tempfile.TemporaryDirectory(prefix="mbcdr-shot-") as tmp:
         if result is None:
             html = Path(args.source)
@@ -119,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
     print(args.png)
     if args.tensions:
         if result is None:
-            p.error("--tensions needs a result .npz or --fabricated")
+            p.error("--tensions needs a result file or --fabricated")
         import matplotlib
 
         matplotlib.use("Agg")

@@ -12,7 +12,7 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
-__all__ = ["atomic_path", "atomic_write_text"]
+__all__ = ["atomic_path", "atomic_write_text", "publish"]
 
 
 def _read_umask() -> int:
@@ -41,13 +41,18 @@ def atomic_path(path: str | Path, suffix: str = "") -> Iterator[Path]:
     tmp_path = Path(tmp)
     try:
         yield tmp_path
-        # mkstemp makes the file private (0600); the result gets the permissions any
-        # new file would (0666 less the umask), as a user expects of an output
-        os.chmod(tmp_path, 0o666 & ~_UMASK)
-        os.replace(tmp_path, path)
+        publish(tmp_path, path)
     finally:
         if tmp_path.exists():
             tmp_path.unlink()
+
+
+def publish(tmp: str | Path, path: str | Path) -> None:
+    """Rename a finished temporary file (made by ``tempfile.mkstemp`` beside ``path``)
+    into place. mkstemp makes the file private (0600); the result gets the permissions
+    any new file would (0666 less the umask), as a user expects of an output."""
+    os.chmod(tmp, 0o666 & ~_UMASK)
+    os.replace(tmp, path)
 
 
 def atomic_write_text(path: str | Path, text: str) -> Path:

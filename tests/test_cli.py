@@ -21,10 +21,10 @@ def run_cli(capsys, *args: str) -> tuple[int, str, str]:
 
 def test_run_writes_every_output(tmp_path, capsys):
     out = tmp_path / "out"
-    code, stdout, err = run_cli(capsys, "run", "--duration", "0.3", "--quiet", "--out",
-                                str(out))
+    code, stdout, err = run_cli(capsys, "run", "--duration", "0.3", "--quiet", "--csv",
+                                "--out", str(out))
     assert code == 0, err
-    for name in ("result.npz", "result.csv", "summary.json", "playback.html"):
+    for name in ("result.h5", "result.csv", "summary.json", "playback.html"):
         assert (out / name).is_file(), name
     figures = sorted(p.name for p in (out / "figures").glob("*.png"))
     assert "fig4_tensions.png" in figures and "joint_errors.png" in figures
@@ -43,6 +43,16 @@ def test_run_writes_every_output(tmp_path, capsys):
     assert listed == on_disk - {"manifest.json"}
 
 
+def test_run_every_n_exports_every_nth_tick(tmp_path, capsys):
+    out = tmp_path / "out"
+    code, _, err = run_cli(capsys, "run", "--duration", "0.2", "--quiet", "--every", "10",
+                           "--no-playback", "--no-figures", "--out", str(out))
+    assert code == 0, err
+    header, *rows = (out / "result.csv").read_text().splitlines()
+    t = [float(r.split(",")[header.split(",").index("t[s]")]) for r in rows]
+    assert t == pytest.approx([0.01 * i for i in range(21)], abs=1e-9)   # 201 ticks
+
+
 def test_run_compare_writes_both_controllers(tmp_path, capsys):
     out = tmp_path / "cmp"
     code, stdout, err = run_cli(capsys, "run", "--duration", "0.2", "--quiet", "--compare",
@@ -58,6 +68,7 @@ def test_run_compare_writes_both_controllers(tmp_path, capsys):
     (["run", "--scenario", "nope"], "--scenario"),
     (["run", "--duration", "-1"], "--duration"),
     (["run", "--lambda", "1,2"], "--lambda"),
+    (["run", "--every", "0"], "--every"),
     (["run", "--K", "-5"], "--K"),
     (["run", "--urdf", "missing.urdf"], "missing.urdf"),
     (["run", "--trajectory", str(FIXTURES / "traj_joint_nan.csv")], "row"),

@@ -57,7 +57,7 @@ def test_check_on_normal_mot_needs_no_option(capsys):
 def test_run_on_normal_mot_tracks_without_slack(tmp_path, capsys):
     out = tmp_path / "out"
     code, stdout, err = run_cli(capsys, "run", "--trajectory", NORMAL_MOT, "--no-playback",
-                                "--quiet", "--out", out)
+                                "--csv", "--quiet", "--out", out)
     assert code == 0, err
     s = json.loads((out / "summary.json").read_text())
     assert s["slack_events"] == 0 and s["infeasible_ticks"] == 0 and not s["diverged"]

@@ -7,7 +7,7 @@ and checks the exit-status policy of ``mbcdr --help``:
 * a non-zero status prints exactly one line on stderr, which names the cause (the file,
   the key, the value, the flag), and no traceback;
 * nothing written holds a NaN: ``summary.json`` values are finite or null and it says
-  ``"diverged"``, ``result.csv`` and ``result.npz`` are finite, every JSON written is
+  ``"diverged"``, ``result.h5``, ``result.csv`` and ``result.npz`` are finite, every JSON written is
   strict JSON;
 * the time bound is the subprocess timeout (no wall-clock assertion).
 
@@ -48,6 +48,7 @@ import yaml
 from conftest import FIXTURES, ROOT
 
 from mbcdr_pin.config import load_yaml
+from mbcdr_pin.sim.result import Result
 
 CABLES = ROOT / "cables.yaml"
 URDF = ROOT / "urdf" / "lower_limb.urdf"
@@ -291,15 +292,13 @@ def _csv_rows(path: Path) -> list[dict[str, str]]:
 
 def _late_start_run_samples(d: Path, res: subprocess.CompletedProcess[str]) -> None:
     """run saw the file's samples, rebased: theta_d(0) is the first row, and it moves."""
-    rows = _csv_rows(d / "out" / "result.csv")
-    first = [float(rows[0][f"theta_d_{j}[rad]"]) for j in ("hip", "knee", "ankle")]
-    assert first == pytest.approx([0.1, 0.2, 0.0], abs=1e-9)
-    last = float(rows[-1]["theta_d_hip[rad]"])
-    assert abs(last - 0.1) > 1e-3, "the reference holds the file's first knot"
+    theta_d = Result.load(d / "out" / "result.h5").theta_d
+    assert theta_d[0] == pytest.approx([0.1, 0.2, 0.0], abs=1e-9)
+    assert abs(theta_d[-1, 0] - 0.1) > 1e-3, "the reference holds the file's first knot"
 
 
 def _forced_outputs(d: Path, res: subprocess.CompletedProcess[str]) -> None:
-    for name in ("result.npz", "result.csv", "summary.json", "manifest.json"):
+    for name in ("result.h5", "summary.json", "manifest.json"):
         assert (d / "out" / name).is_file(), f"--force: {name} not written"
 
 
@@ -828,6 +827,12 @@ def assert_nothing_nan_written(folder: Path) -> None:
             _finite_csv(path, all_numeric=True)
         elif path.name == "sweep.csv":
             _finite_csv(path, all_numeric=False)
+        elif path.suffix == ".h5":
+            res = Result.load(path)
+            for k in res.arrays:
+                a = res.arrays[k]
+                if a.dtype.kind in "fc":
+                    assert np.all(np.isfinite(a)), f"{path}: {k} holds NaN or inf"
         elif path.name == "result.npz":
             with np.load(path, allow_pickle=False) as z:
                 for k in z.files:

@@ -211,12 +211,12 @@ def test_paper_law_diverges_on_the_leg(robot):
 def test_write_outputs(robot, tmp_path):
     (r,) = run(robot, "nominal", duration=0.2)
     assert set(FIELDS) <= set(r.result.arrays)  # the leg sets end_effector: ee is there
-    paths = write_outputs(tmp_path / "out", r.result, r.summary)
+    paths = write_outputs(tmp_path / "out", r.result, r.summary, csv_every=1)
     summary = json.loads(paths["summary"].read_text())
     assert list(summary) == [k for k in SUMMARY_KEYS if k in summary]   # in METRICS' order
     assert set(SUMMARY_KEYS) - CONDITIONAL_KEYS <= set(summary)
     assert {"reentries", "ee_rms_error_m"} <= set(summary)    # smc-reentry, end effector
-    back = Result.load(paths["npz"])
+    back = Result.load(paths["h5"])
     np.testing.assert_array_equal(back.theta, r.result.theta)
     assert back.meta["scenario"] == "nominal"
     assert back.meta["joint_names"] == ["hip", "knee", "ankle"]

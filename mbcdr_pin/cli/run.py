@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 from typing import Any
 
 from ..exceptions import RefusedError
@@ -13,6 +14,7 @@ from .common import (
     Command,
     add_robot_args,
     floats,
+    integer,
     load_robot,
     number,
     progress,
@@ -23,8 +25,8 @@ from .common import (
 
 def register(command: Command) -> None:
     """Add the command's parser."""
-    run = command("run", "the main job: closed loop, writes result, figures, playback and "
-                  "summary to --out")
+    run = command("run", "the main job: closed loop, writes the result file (result.h5), "
+                  "figures, playback and summary to --out")
     add_robot_args(run)
     run.add_argument("--scenario", default="nominal",
                      help="nominal | convergence | mass-mismatch | disturbance | noise, or "
@@ -70,6 +72,12 @@ def register(command: Command) -> None:
                      "earlier run's files there are replaced")
     run.add_argument("--no-playback", action="store_true", help="skip out/playback.html")
     run.add_argument("--no-figures", action="store_true", help="skip out/figures/*.png")
+    run.add_argument("--csv", action="store_true",
+                     help="also export out/result.csv, one row per tick (the result file "
+                     "out/result.h5 holds every array; see --every)")
+    run.add_argument("--every", type=integer(1, 10**9), metavar="N",
+                     help="the CSV keeps every N-th tick (samples 0, N, 2N, ...; implies "
+                     "--csv)")
     run.add_argument("--quiet", action="store_true",
                      help="no progress bar (there is none when stderr is not a terminal)")
     run.set_defaults(func=main)
@@ -80,11 +88,11 @@ def main(args: argparse.Namespace) -> int:
 
     from ..config.sections import BASELINE
     from ..report.metrics import failed_checks, summarize
-    from ..report.outputs import OutputDir, write_outputs
+    from ..report.outputs import RESULT_FILE, OutputDir, write_outputs
     from ..report.provenance import provenance
     from ..sim.options import merge_options
     from ..sim.preflight import preflight
-    from ..sim.scenarios import run_scenario
+    from ..sim.scenarios import resolve_scenario, run_scenario
 
     robot = load_robot(args)
     if not args.no_playback:
@@ -106,7 +114,7 @@ def main(args: argparse.Namespace) -> int:
         "duration": args.duration, "switching": args.switching, "force": args.force or None,
         "progress": progress(args), "gains": gains, "safety": False if args.no_safety else None,
         "fault": {"time": args.fault_time, "cable": args.fault_cable, "size": args.fault_size}})
-    pre = preflight(robot, options, task)
+    pre = preflight(robot, options, task, streamed=True)
     if pre.refusals:
         raise RefusedError("; ".join(pre.refusals))
     for note in pre.notes:
@@ -118,16 +126,26 @@ def main(args: argparse.Namespace) -> int:
               f"estimated {pre.memory_bytes / 2**20:.0f} MB and about {pre.seconds:.0f} s "
               "of simulation")
     out = OutputDir(args.out).prepare()
+    single = len(resolve_scenario(options.scenario).mass_factors) == 1
+    csv_every = args.every if args.every is not None else (1 if args.csv else None)
+
+    def folder(label: str) -> Path:
+        """A run's folder: --out itself, or its label's (one folder per plant)."""
+        return out.path if single else out.path / label
+
+    # every run streams its ticks to its result file as it goes (constant memory)
+    other = BASELINE[options.controller]
     with np.errstate(all="ignore"):  # divergence is detected and reported, not warned
-        runs = run_scenario(robot, options, task=task)
-        other = BASELINE[options.controller]
-        compare = run_scenario(robot, options, task=task, controller=other) \
+        runs = run_scenario(robot, options, task=task,
+                            record_to=lambda label: folder(label) / RESULT_FILE)
+        compare = run_scenario(robot, options, task=task, controller=other,
+                               record_to=lambda label: folder(label) / other / RESULT_FILE) \
             if options.compare else None
     columns = []
     failures: list[str] = []
     flat: dict[str, Any] = {}
     for i, r in enumerate(runs):
-        target = out.path if len(runs) == 1 else out.path / r.label
+        target = folder(r.label)
         figures = None
         if not args.no_figures:  # drawn by forked workers while the outputs are written
             from ..viz.plots import start_figures
@@ -144,7 +162,7 @@ def main(args: argparse.Namespace) -> int:
                 failures += [f"{label}: {f}" for f in summary["checks_failed"]]
                 out.add(write_outputs(where, run.result, {
                     **summary, "provenance": provenance(run.result, getattr(
-                        args, "argv", sys.argv[1:]))}).values())
+                        args, "argv", sys.argv[1:]))}, csv_every=csv_every).values())
                 columns.append((label, summary))
                 flat.update({f"{label}.{k}": v for k, v in summary.items()} if len(runs) > 1 or
                             compare else {})

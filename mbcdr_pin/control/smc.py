@@ -127,40 +127,101 @@ class SlidingModeController(Controller):
         A[:, 5 * m:6 * m] = np.diag(self.viscous)               # + F_v dq       (eq. 11)
         A[:, 6 * m:] = -np.diag(self.r)                         # - R T_d
         self._A = A
-        self._v = np.zeros(7 * m)
+        # the vector of A, and after it the recorded e, q_d, dq_d: one buffer that one
+        # product fills (:meth:`_build_linear`)
+        self._v = np.zeros(11 * m)
         v = self._v
         self._v_ddq, self._v_de, self._v_sw = v[:m], v[m:2 * m], v[2 * m:3 * m]
         self._v_s, self._v_tanh, self._v_dq = v[3 * m:4 * m], v[4 * m:5 * m], v[5 * m:6 * m]
-        self._v_T = v[6 * m:]
+        self._v_T = v[6 * m:7 * m]
+        self._v_law = v[:7 * m]
         self.s = self._v_s                    # the recorded s is the law's s
-        self.T_d = self._v_T
+        self.T_d = np.zeros(m)                # the tick's solve writes here
         self.ddq_d = self._v_ddq
+        self.e, self.q_d, self.dq_d = v[7 * m:8 * m], v[8 * m:9 * m], v[9 * m:10 * m]
+        self.dq_d_est = v[10 * m:]
+        self._z_law = np.zeros(7 * m)
+        self._C_law = np.zeros((self.n_ticks, 4 * m))
+        self._build_linear()
+        self._pack_ticks()
+
+    def _build_linear(self) -> None:
+        r"""The matrix L of the tick's linear part: with :math:`z = [q, \hat{\dot q}, T_d,
+        q_{ref,k}, \hat{\dot q}_{d,k}, \ddot q_{d,k}, \dot q_{d,k}]`, :math:`L z` is the
+        law's vector :math:`[\ddot q_d, \dot e, s/\varphi, s, \dot q/v_s, \dot q, T_d]`
+        and the recorded :math:`[e, q_d, \dot q_d, \hat{\dot q}_d]`, with :math:`q_d = q_{ref} -
+        T_d/(k r)` (stretch compensation, :mod:`mbcdr_pin.control.base`; without it
+        :math:`q_d = q_{ref}`, eq. 7), :math:`e = q - q_d` (eq. 21),
+        :math:`\dot e = \hat{\dot q} - \hat{\dot q}_d`, :math:`s = \dot e + \lambda e`
+        (eq. 23)."""
+        m = self.m
+        Q, DQ, TD, QR, DQE, DDQ, DQD = range(7)
+        ddq, de, sw, s_, th, dq, T, e, qd, dqd, dqe = range(11)
+        L = np.zeros((11 * m, 7 * m))
+        c = self._inv_kr if self.stretch_compensation else np.zeros(m)
+
+        def put(row: int, col: int, coef: np.ndarray | float) -> None:
+            blk = L[row * m:(row + 1) * m, col * m:(col + 1) * m]
+            blk[np.diag_indices(m)] += np.broadcast_to(coef, (m,))
+
+        one = np.ones(m)
+        put(ddq, DDQ, one)
+        put(de, DQ, one)
+        put(de, DQE, -one)
+        put(e, Q, one)
+        put(e, QR, -one)
+        put(e, TD, c)
+        put(qd, QR, one)
+        put(qd, TD, -c)
+        put(dqd, DQD, one)
+        put(dqe, DQE, one)
+        L[s_ * m:(s_ + 1) * m] = L[de * m:(de + 1) * m] + self._lam[:, None] * L[e * m:(e + 1) * m]
+        L[sw * m:(sw + 1) * m] = self._inv_phi[:, None] * L[s_ * m:(s_ + 1) * m]
+        put(th, DQ, one * self._inv_vs)
+        put(dq, DQ, one)
+        put(T, TD, one)
+        self._L_law = L
+        self._tick = self._make_law_tick()
+
+    def _pack_ticks(self) -> None:
+        """The per-tick inputs of L, one row per tick."""
+        self._C_law[:] = np.hstack([self._q_ref, self._dq_d_est_plan, self._ddq_d,
+                                    self._dq_d])
+
+    def match_rate_filter(self, dt: float, cutoff_hz: float | None) -> None:
+        super().match_rate_filter(dt, cutoff_hz)
+        self._pack_ticks()
+
+    def _make_law_tick(self) -> Any:
+        """The tick as a closure over its buffers (an attribute lookup costs ~40 ns)."""
+        solve_into, W, U, C = self.solver.solve_into, self._W, self._U, self._C_law
+        T_d, z, L, v, A, tau = self.T_d, self._z_law, self._L_law, self._v, self._A, self.tau
+        sw, th, s, law = self._v_sw, self._v_tanh, self._v_s, self._v_law
+        sat = self.switching == "sat"
+        concat, matmul = np.concatenate, np.matmul
+        minimum, maximum, sign, tanh = np.minimum, np.maximum, np.sign, np.tanh
+
+        def tick(k: int, q_meas: np.ndarray, dq_est: np.ndarray) -> np.ndarray:
+            self.status = 0 if solve_into(W[k], U[k], T_d) else 1   # eq. (20), corrected
+            concat((q_meas, dq_est, T_d, C[k]), out=z)
+            matmul(L, z, out=v)                             # eqs. (21), (23), the ff
+            if sat:
+                minimum(sw, 1.0, out=sw)                    # item 8 of the corrections
+                maximum(sw, -1.0, out=sw)
+            else:
+                sign(s, out=sw)                             # eq. (27), sign(0) = 0
+            tanh(th, out=th)                                # eq. (11), smoothed sign
+            return matmul(A, law, out=tau)                  # eqs. (25), (26), (28), (32)
+
+        return tick
 
     def tick(self, k: int, t: float, q_meas: np.ndarray, dq_est: np.ndarray,
              T_meas: np.ndarray | None = None) -> np.ndarray:
-        """tau = I_m (ddq_d - lambda de - K sw(s) - beta s) + f(dq) - R T_d (eq. 28 corr.)."""
-        self._feedforward(k)                                # T_d, q_d, dq_d, ddq_d
-        return self._law(q_meas, dq_est)
+        """tau = I_m (ddq_d - lambda de - K sw(s) - beta s) + f(dq) - R T_d (eq. 28 corr.).
 
-    def _law(self, q_meas: np.ndarray, dq_est: np.ndarray) -> np.ndarray:
-        """The law of eq. (28) on the tick's q_d, dq_d_est and the vector's ddq_d and
-        tension slots (:attr:`_v_ddq`, :attr:`_v_T`)."""
-        e, de, s, sw = self.e, self._v_de, self._v_s, self._v_sw
-        np.subtract(q_meas, self.q_d, out=e)                # eq. (21)
-        np.subtract(dq_est, self.dq_d_est, out=de)
-        np.multiply(e, self._lam, out=s)
-        np.add(s, de, out=s)                                # eq. (23)
-        if self.switching == "sat":
-            np.multiply(s, self._inv_phi, out=sw)
-            np.minimum(sw, 1.0, out=sw)                     # item 8 of the corrections: sat(s/phi)
-            np.maximum(sw, -1.0, out=sw)
-        else:
-            np.sign(s, out=sw)                              # eq. (27), sign(0) = 0
-        th = self._v_tanh                                   # eq. (11), smoothed sign
-        np.multiply(dq_est, self._inv_vs, out=th)
-        np.tanh(th, out=th)
-        np.copyto(self._v_dq, dq_est)
-        return np.matmul(self._A, self._v, out=self.tau)    # eqs. (25), (26), (28), (32)
+        One tension solve, then one product gives every linear term (:meth:`_build_linear`)
+        and a second the torque."""
+        return self._tick(k, q_meas, dq_est)
 
     def describe(self) -> dict[str, Any]:
         d = super().describe()

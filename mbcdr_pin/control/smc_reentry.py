@@ -30,7 +30,7 @@ the sensors report (never from the plant's state):
    actually feels, :math:`-R\,T_{meas}` instead of :math:`-R\,T_d` (eq. 28 corrected):
    the winch loop then sees a double integrator, not the cable's tension error.
 
-The winch law itself is the paper's (:meth:`SlidingModeController._law`, same gains).
+The winch law itself is the paper's (:class:`SlidingModeController`'s, same gains).
 """
 
 from __future__ import annotations

@@ -14,13 +14,13 @@ convergence. A non-finite error never counts as converged; a run that diverged r
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from typing import Any, Final
 
 import numpy as np
 
 from ..sim.loop import CONVERGENCE_TOL
-from ..sim.result import SLACK_TENSION, Result
+from ..sim.result import SLACK_TENSION, Block, Result
 from ..sim.scenarios import Checks
 
 __all__ = ["CONDITIONAL_KEYS", "METRICS", "SUMMARY_KEYS", "Checks", "convergence_index",
@@ -107,7 +107,8 @@ METRICS: Final = {
     "first_infeasible_s": "time of the first infeasible tick [s]",
     "torque_max_nm": "max |tau| after saturation [N m]",
     "chattering_nm_per_s": "total variation of the motor torques per second [N m/s]",
-    "controller_tick_us_median": "median wall time of one controller tick [us]",
+    "controller_tick_us_median": "median wall time of one controller tick, the "
+                                 "supervisor's check included [us]",
     "realtime_factor": "simulated time over the loop's wall time",
 }
 SUMMARY_KEYS: Final = tuple(METRICS)
@@ -140,61 +141,107 @@ def _json(x: Any) -> Any:
     return x if math.isfinite(x) else None
 
 
-def summarize(result: Result) -> dict[str, Any]:
-    """Flat, JSON-ready numbers of one run (keys and definitions: :data:`METRICS`)."""
-    a, meta = result.arrays, result.meta
-    t = a["t"]
-    cables = list(meta.get("cable_names") or [f"cable {j}" for j in range(a["T"].shape[1])])
+def summarize(result: Result, *, block_rows: int | None = None) -> dict[str, Any]:
+    """Flat, JSON-ready numbers of one run (keys and definitions: :data:`METRICS`).
+
+    Every reduction runs block by block over the Result's rows (:meth:`~mbcdr_pin.sim.
+    result.Result.blocks`; ``block_rows`` rows at a time, default the Result's own
+    blocks: a result file's chunks, or every row of arrays held in memory), in a few
+    passes: the memory is a block's, whatever the run's length, and the numbers do not
+    depend on the blocks (to rounding in the sums; the differences use the rows either
+    side of a block)."""
+    meta = result.meta
+    K = result.n_samples
+    arrays = result.arrays
+    blocks = _Blocks(result, block_rows)
+    m = result.shape("T")[1]
+    cables = list(meta.get("cable_names") or [f"cable {j}" for j in range(m)])
     tol = float(meta.get("convergence_tol_rad", CONVERGENCE_TOL))
-    eq = a["q"] - (a["q_task"] if "q_task" in a else a["q_d"])   # the task's reference
-    eth_all = a["theta"] - a["theta_d"]
-    eq_inf = np.max(np.abs(eq), axis=1) if t.size else np.zeros(0)
-    eth_inf = np.max(np.abs(eth_all), axis=1) if t.size else np.zeros(0)
-    i0 = convergence_index(eq_inf, tol) if t.size else None
-    j0 = convergence_index(eth_inf, tol) if t.size else None
-    w0, w1 = steady_window(t, meta.get("period"))
-    steady = slice(w0, w1)
-    sl = slice(i0, None) if i0 is not None and i0 <= w0 else steady
-    T = a["T"]
-    slack = np.any(T < float(meta.get("slack_tension_n", SLACK_TENSION)), axis=1)
-    t_max = np.broadcast_to(np.asarray(meta.get("t_max", np.inf), float), T.shape[1:])
-    over = np.any(T > t_max * (1.0 + 1e-9), axis=1)
-    infeasible = np.asarray(a["status"]) != 0
-    tau = a["tau"]
-    span = float(t[-1] - t[0]) if t.size else 0.0
+    q_ref = "q_task" if "q_task" in arrays else "q_d"   # the task's reference
+    slack_n = float(meta.get("slack_tension_n", SLACK_TENSION))
+    t_max = np.broadcast_to(np.asarray(meta.get("t_max", np.inf), float), (m,))
+    safety = meta.get("safety") or {}
+    settings = safety.get("settings") or {}
+    faults = [f for f in meta.get("faults") or [] if f.get("injected_s") is not None]
+    overspeed = bool(safety) and bool(faults) and faults[0]["kind"] == "overspeed" \
+        and "joint_speed" in settings
+    speed = np.asarray(settings.get("joint_speed", np.inf), float)
 
-    def rms(x: np.ndarray) -> float:
-        return float(np.sqrt(np.mean(x * x))) if x.size else float("nan")
+    # pass 1: per-tick conditions and whole-run extremes
+    p = _Pass1()
+    for blk in blocks(["t", "q", q_ref, "theta", "theta_d", "T", "status", "tau",
+                       "dtheta"], halo_lo=1):
+        a = blk.start
+        t, T, tau = blk.core("t"), blk.core("T"), blk.data["tau"]
+        eq_inf = _row_max_abs(blk.core("q") - blk.core(q_ref))
+        eth_inf = _row_max_abs(blk.core("theta") - blk.core("theta_d"))
+        p.last_above_q = _last(~(eq_inf < tol), a, p.last_above_q)
+        p.last_above_th = _last(~(eth_inf < tol), a, p.last_above_th)
+        slack = np.any(T < slack_n, axis=1)
+        over = np.any(T > t_max * (1.0 + 1e-9), axis=1)
+        infeasible = np.asarray(blk.core("status")) != 0
+        p.slack += int(np.count_nonzero(slack))
+        p.over += int(np.count_nonzero(over))
+        p.infeasible += int(np.count_nonzero(infeasible))
+        if p.first_slack is None and slack.any():
+            k = int(np.argmax(slack))
+            p.first_slack = (float(t[k]), cables[int(np.argmin(T[k]))])
+        if p.first_over is None and over.any():
+            k = int(np.argmax(over))
+            p.first_over = cables[int(np.argmax(T[k] - t_max))]
+        if p.first_infeasible is None and infeasible.any():
+            p.first_infeasible = float(t[int(np.argmax(infeasible))])
+        if T.size:
+            p.T_min = min(p.T_min, float(T.min()))
+            p.T_max = max(p.T_max, float(T.max()))
+        core_tau = blk.core("tau")
+        if core_tau.size:
+            p.tau_max = max(p.tau_max, float(np.max(np.abs(core_tau))))
+        p.variation += float(np.sum(np.abs(np.diff(tau, axis=0))))  # rows lo .. stop
+        if overspeed and p.first_overspeed is None:
+            fast = np.any(np.abs(blk.core("dtheta")) > speed, axis=1)
+            if fast.any():
+                p.first_overspeed = float(t[int(np.argmax(fast))])
+    t_first = float(result.read("t", 0, 1)[0]) if K else 0.0
+    t_last = float(result.read("t", K - 1, K)[0]) if K else 0.0
+    i0 = _converged(p.last_above_q, K) if K else None
+    j0 = _converged(p.last_above_th, K) if K else None
+    w0, w1 = _steady(blocks, K, t_first, t_last, meta.get("period"))
+    sl0 = i0 if i0 is not None and i0 <= w0 else w0
 
-    def amax(x: np.ndarray) -> float:
-        return float(np.max(np.abs(x))) if x.size else float("nan")
-
-    def first(mask: np.ndarray) -> tuple[float | None, int | None]:
-        k = np.flatnonzero(mask)
-        return (None, None) if k.size == 0 else (float(t[k[0]]), int(k[0]))
-
-    t_slack, k_slack = first(slack)
-    _, k_over = first(over)
-    t_inf, _ = first(infeasible)
+    # pass 2: the errors after convergence and over the steady-state window
+    after, steady = _Sums(), _Sums()
+    has_ee = "ee" in arrays and "ee_d" in arrays
+    for blk in blocks(["q", q_ref, "theta", "theta_d", "ee", "ee_d"], start=min(sl0, w0)):
+        eq = blk.core("q") - blk.core(q_ref)
+        eth = blk.core("theta") - blk.core("theta_d")
+        dee = np.linalg.norm(blk.core("ee") - blk.core("ee_d"), axis=1) if has_ee else None
+        for sums, k0 in ((after, sl0), (steady, w0)):
+            c = slice(max(0, k0 - blk.start), None)
+            sums.add("q", eq[c])
+            sums.add("theta", eth[c])
+            if dee is not None:
+                sums.add("ee", dee[c])
+    span = t_last - t_first
     out: dict[str, Any] = {
         "diverged": bool(meta.get("diverged", False)),
         "diverged_at_s": meta.get("diverged_at_s"),
-        "convergence_time_s": None if i0 is None else float(t[i0] - t[0]),
-        "convergence_time_joint_s": None if j0 is None else float(t[j0] - t[0]),
-        "rms_error_q_rad": rms(eq[sl]),
-        "max_error_q_rad": amax(eq[sl]),
-        "rms_error_theta_rad": rms(eth_all[sl]),
-        "max_error_theta_rad": amax(eth_all[sl]),
+        "convergence_time_s": None if i0 is None else _time(result, i0) - t_first,
+        "convergence_time_joint_s": None if j0 is None else _time(result, j0) - t_first,
+        "rms_error_q_rad": after.rms("q"),
+        "max_error_q_rad": after.amax("q"),
+        "rms_error_theta_rad": after.rms("theta"),
+        "max_error_theta_rad": after.amax("theta"),
     }
-    if "ee" in a and "ee_d" in a:
-        out["ee_rms_error_m"] = rms(np.linalg.norm(a["ee"][sl] - a["ee_d"][sl], axis=1))
+    if has_ee:
+        out["ee_rms_error_m"] = after.rms("ee")
     out.update({
-        "steady_window_s": [float(t[w0]), float(t[w1 - 1])] if w1 > w0 else None,
-        "steady_rms_error_theta_rad": rms(eth_all[steady]),
-        "steady_max_error_theta_rad": amax(eth_all[steady]),
-        "steady_rms_error_q_rad": rms(eq[steady]),
+        "steady_window_s": [_time(result, w0), _time(result, w1 - 1)] if w1 > w0 else None,
+        "steady_rms_error_theta_rad": steady.rms("theta"),
+        "steady_max_error_theta_rad": steady.amax("theta"),
+        "steady_rms_error_q_rad": steady.rms("q"),
     })
-    out.update(_transient(a, meta, eth_inf, eq_inf, j0, tol))
+    out.update(_transient(result, blocks, p, j0, K))
     events = [e for e in meta.get("controller_events") or [] if e.get("kind") == "reentry"]
     if events or str((meta.get("controller") or {}).get("name", "")) == "smc-reentry":
         out["reentries"] = len(events)
@@ -204,23 +251,22 @@ def summarize(result: Result) -> dict[str, Any]:
         out["first_infeasible_reentry"] = None if bad is None else {
             "t0_s": bad["t0_s"], "margin_n": bad["margin_n"],
             "required_margin_n": bad["required_margin_n"]}
-    out.update(_safety(a, meta))
+    out.update(_safety(result, blocks, p, K, slack_n))
+    slack_after = p.slack if i0 is None or i0 == 0 else \
+        _count_slack(blocks, i0, K, slack_n)
     out.update({
-        "tension_min_n": float(T.min()) if T.size else float("nan"),
-        "tension_max_n": float(T.max()) if T.size else float("nan"),
-        "slack_events": int(np.count_nonzero(slack)),
-        "slack_events_after_convergence": int(np.count_nonzero(
-            slack[slice(0 if i0 is None else i0, None)])),
-        "first_slack_s": t_slack,
-        "first_slack_cable": None if k_slack is None else cables[int(np.argmin(T[k_slack]))],
-        "over_t_max_ticks": int(np.count_nonzero(over)),
-        "first_over_t_max_cable": None if k_over is None
-        else cables[int(np.argmax(T[k_over] - t_max))],
-        "infeasible_ticks": int(np.count_nonzero(infeasible)),
-        "first_infeasible_s": t_inf,
-        "torque_max_nm": amax(tau),
-        "chattering_nm_per_s": float(np.sum(np.abs(np.diff(tau, axis=0)))) / span
-        if span > 0 else 0.0,
+        "tension_min_n": p.T_min if K and m else float("nan"),
+        "tension_max_n": p.T_max if K and m else float("nan"),
+        "slack_events": p.slack,
+        "slack_events_after_convergence": slack_after,
+        "first_slack_s": None if p.first_slack is None else p.first_slack[0],
+        "first_slack_cable": None if p.first_slack is None else p.first_slack[1],
+        "over_t_max_ticks": p.over,
+        "first_over_t_max_cable": p.first_over,
+        "infeasible_ticks": p.infeasible,
+        "first_infeasible_s": p.first_infeasible,
+        "torque_max_nm": p.tau_max if K and result.shape("tau")[1] else float("nan"),
+        "chattering_nm_per_s": p.variation / span if span > 0 else 0.0,
         "controller_tick_us_median": float(meta.get("controller_tick_us_median",
                                                     float("nan"))),
         "realtime_factor": float(meta.get("realtime_factor", float("nan"))),
@@ -229,12 +275,144 @@ def summarize(result: Result) -> dict[str, Any]:
     return {k: _json(out[k]) for k in sorted(out, key=lambda k: order.get(k, len(order)))}
 
 
-def _safety(a: Mapping[str, np.ndarray], meta: Mapping[str, Any]) -> dict[str, Any]:
+# --------------------------------------------------------------------------------------
+# Block-wise reductions
+# --------------------------------------------------------------------------------------
+class _Blocks:
+    """Reads a Result's fields block by block (the fields it has of those asked for)."""
+
+    def __init__(self, result: Result, rows: int | None) -> None:
+        self.result = result
+        self.rows = rows
+
+    def __call__(self, names: list[str], start: int = 0, stop: int | None = None, *,
+                 halo_lo: int = 0, halo: int = 0) -> Iterator[Block]:
+        for blk in self.result.blocks(names, start, stop, size=self.rows,
+                                      halo=max(halo_lo, halo)):
+            if halo_lo > halo:     # trim the leading rows past the right halo
+                hi = min(self.result.n_samples, blk.stop + halo)
+                blk.data.update({k: v[:hi - blk.lo] for k, v in blk.data.items()})
+            yield blk
+
+
+class _Pass1:
+    """What the first pass over the rows finds."""
+
+    def __init__(self) -> None:
+        self.last_above_q: int | None = None
+        self.last_above_th: int | None = None
+        self.slack = self.over = self.infeasible = 0
+        self.first_slack: tuple[float, str] | None = None
+        self.first_over: str | None = None
+        self.first_infeasible: float | None = None
+        self.first_overspeed: float | None = None
+        self.T_min, self.T_max, self.tau_max = math.inf, -math.inf, -math.inf
+        self.variation = 0.0
+
+
+class _Sums:
+    """Sums of squares, counts and largest magnitudes, by name."""
+
+    def __init__(self) -> None:
+        self.sq: dict[str, float] = {}
+        self.n: dict[str, int] = {}
+        self.max: dict[str, float] = {}
+
+    def add(self, name: str, x: np.ndarray) -> None:
+        self.sq[name] = self.sq.get(name, 0.0) + float(np.sum(x * x))
+        self.n[name] = self.n.get(name, 0) + int(x.size)
+        if x.size:
+            self.max[name] = max(self.max.get(name, -math.inf), float(np.max(np.abs(x))))
+
+    def rms(self, name: str) -> float:
+        n = self.n.get(name, 0)
+        return math.sqrt(self.sq[name] / n) if n else float("nan")
+
+    def amax(self, name: str) -> float:
+        return self.max.get(name, float("nan"))
+
+
+def _row_max_abs(x: np.ndarray) -> np.ndarray:
+    return np.max(np.abs(x), axis=1) if x.shape[0] and x.shape[1] else np.zeros(x.shape[0])
+
+
+def _last(mask: np.ndarray, offset: int, last: int | None) -> int | None:
+    """The last True of ``mask`` (rows from ``offset``), else ``last``."""
+    idx = np.flatnonzero(mask)
+    return offset + int(idx[-1]) if idx.size else last
+
+
+def _converged(last_above: int | None, K: int, start: int = 0) -> int | None:
+    """:func:`convergence_index` of rows [start, K) from the last row above the
+    tolerance (an absolute index): 0 if none is above, None if the last row is."""
+    if last_above is None or last_above < start:
+        return 0
+    if last_above == K - 1:
+        return None
+    return last_above + 1 - start
+
+
+def _time(result: Result, k: int) -> float:
+    return float(result.read("t", k, k + 1)[0])
+
+
+def _search(blocks: _Blocks, values: list[float]) -> list[int]:
+    """``numpy.searchsorted(t, values)`` (left) on the rows' times, block by block."""
+    out: list[int | None] = [None] * len(values)
+    for blk in blocks(["t"]):
+        t = blk.core("t")
+        for i, v in enumerate(values):
+            if out[i] is None and t.size and t[-1] >= v:
+                out[i] = blk.start + int(np.searchsorted(t, v))
+        if all(o is not None for o in out):
+            break
+    K = blocks.result.n_samples
+    return [K if o is None else o for o in out]
+
+
+def _steady(blocks: _Blocks, K: int, t_first: float, t_last: float,
+            period: Any) -> tuple[int, int]:
+    """:func:`steady_window` of the rows, block by block."""
+    if K == 0:
+        return 0, 0
+    span = t_last - t_first
+    p = float(period) if isinstance(period, (int, float)) and period and period > 0 else None
+    start = t_last - p if p is not None and span >= 2.0 * p else t_first + 0.5 * span
+    return _search(blocks, [start - 1e-9])[0], K
+
+
+def _count_slack(blocks: _Blocks, start: int, stop: int, slack_n: float) -> int:
+    n = 0
+    for blk in blocks(["T"], start, stop):
+        n += int(np.count_nonzero(np.any(blk.core("T") < slack_n, axis=1)))
+    return n
+
+
+def _gradient(f: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """d f / d t along axis 0 (``numpy.gradient(f, t, axis=0)``'s central differences for
+    uneven spacing inside, one-sided ones at the ends), with one formula whatever the
+    spacing, so that a row's value depends only on its neighbours."""
+    out = np.empty(f.shape, dtype=float)
+    dx = np.diff(t)
+    out[0] = (f[1] - f[0]) / dx[0]
+    out[-1] = (f[-1] - f[-2]) / dx[-1]
+    if f.shape[0] > 2:
+        shape = (-1,) + (1,) * (f.ndim - 1)
+        dx1, dx2 = dx[:-1].reshape(shape), dx[1:].reshape(shape)
+        a = -dx2 / (dx1 * (dx1 + dx2))
+        b = (dx2 - dx1) / (dx1 * dx2)
+        c = dx1 / (dx2 * (dx1 + dx2))
+        out[1:-1] = a * f[:-2] + b * f[1:-1] + c * f[2:]
+    return out
+
+
+def _safety(result: Result, blocks: _Blocks, p: _Pass1, K: int,
+            slack_n: float) -> dict[str, Any]:
     """The supervisor's figures (:data:`METRICS`), from the true state and its events."""
+    meta = result.meta
     safety = meta.get("safety")
     if not safety:
         return {}
-    t = a["t"]
     faults = [f for f in meta.get("faults") or [] if f.get("injected_s") is not None]
     trip = safety.get("trip_time_s")
     out: dict[str, Any] = {"final_state": safety.get("final_state"),
@@ -252,37 +430,42 @@ def _safety(a: Mapping[str, np.ndarray], meta: Mapping[str, Any]) -> dict[str, A
         if f["kind"] == "overspeed" and "joint_speed" in settings:
             # the fault is the whole motion: it strikes when a joint first runs faster
             # than its limit (the true speed)
-            over = np.flatnonzero(np.any(np.abs(a["dtheta"]) > np.asarray(
-                settings["joint_speed"], float), axis=1))
-            t0 = float(t[over[0]]) if over.size else (None if trip is None else float(trip))
+            t0 = p.first_overspeed if p.first_overspeed is not None else \
+                (None if trip is None else float(trip))
         out["fault_time_s"] = t0
         out["fault"] = {"kind": f["kind"], "cable": f.get("cable"), "size": f.get("size")}
         out["detection_latency_s"] = None if trip is None or t0 is None else \
             max(0.0, float(trip) - t0)
     elif trip is not None:
         t0 = float(trip)
-    if t0 is None or not t.size:
+    if t0 is None or K == 0:
         return out
-    k0 = int(np.searchsorted(t, t0 - 1e-9))
+    k0 = _search(blocks, [t0 - 1e-9])[0]
     s = settings
-    n = a["theta"].shape[1]
+    n = result.shape("theta")[1]
     lo = np.asarray(s.get("rom_lower", np.full(n, -np.inf)), float)
     hi = np.asarray(s.get("rom_upper", np.full(n, np.inf)), float)
-    th = a["theta"][k0:]
-    out["max_joint_excursion_beyond_rom_rad"] = float(max(0.0, float(np.max(
-        np.maximum(lo - th, th - hi))))) if th.size else 0.0
-    out["tension_max_after_fault_n"] = float(np.max(a["T"][k0:])) if th.size else None
-    slack = np.any(a["T"][:k0] < float(meta.get("slack_tension_n", SLACK_TENSION)), axis=1)
-    out["slack_events_before_fault"] = int(np.count_nonzero(slack))
     rest = float(s.get("rest_speed", 0.05))
-    moving = np.max(np.abs(a["dtheta"][k0:]), axis=1) >= rest
-    idx = np.flatnonzero(moving)
-    if idx.size == 0:
+    beyond, T_after = -math.inf, -math.inf
+    last_moving: int | None = None
+    for blk in blocks(["theta", "T", "dtheta"], k0, K):
+        th, T = blk.core("theta"), blk.core("T")
+        if th.size:
+            beyond = max(beyond, float(np.max(np.maximum(lo - th, th - hi))))
+        if T.size:
+            T_after = max(T_after, float(np.max(T)))
+        moving = np.max(np.abs(blk.core("dtheta")), axis=1) >= rest
+        last_moving = _last(moving, blk.start, last_moving)
+    after = K > k0
+    out["max_joint_excursion_beyond_rom_rad"] = max(0.0, beyond) if after else 0.0
+    out["tension_max_after_fault_n"] = T_after if after else None
+    out["slack_events_before_fault"] = _count_slack(blocks, 0, k0, slack_n)
+    if last_moving is None:
         out["stop_time_s"] = 0.0
-    elif idx[-1] == moving.size - 1:
+    elif last_moving == K - 1:
         out["stop_time_s"] = None
     else:
-        out["stop_time_s"] = float(t[k0 + idx[-1] + 1]) - t0
+        out["stop_time_s"] = _time(result, last_moving + 1) - t0
     return out
 
 
@@ -298,36 +481,49 @@ def steady_window(t: np.ndarray, period: Any) -> tuple[int, int]:
     return int(np.searchsorted(t, start - 1e-9)), K
 
 
-def _transient(a: Mapping[str, np.ndarray], meta: Mapping[str, Any], eth_inf: np.ndarray,
-               eq_inf: np.ndarray, j0: int | None, tol: float) -> dict[str, Any]:
+def _transient(result: Result, blocks: _Blocks, p: _Pass1, j0: int | None,
+               K: int) -> dict[str, Any]:
     """The transient window, its per-joint peaks, and the recovery after a pulse."""
-    t = a["t"]
+    meta = result.meta
     out: dict[str, Any] = {}
     pulse = meta.get("pulse")
-    k_start, k_end = 0, (t.size if j0 is None else j0)
+    k_start, k_end = 0, (K if j0 is None else j0)
     if pulse:
-        ks = int(np.searchsorted(t, float(pulse["start_s"]) - 1e-9))
-        ke = int(np.searchsorted(t, float(pulse["end_s"]) - 1e-9))
-        r_th = convergence_index(eth_inf[ke:], tol) if ke < t.size else None
-        r_q = convergence_index(eq_inf[ke:], tol) if ke < t.size else None
-        t_end = float(t[min(ke, t.size - 1)])
-        out["recovery_time_s"] = None if r_th is None else float(t[ke + r_th]) - t_end
-        out["recovery_time_winch_s"] = None if r_q is None else float(t[ke + r_q]) - t_end
-        k_start, k_end = ks, (t.size if r_th is None else ke + r_th)
-    if k_end - k_start < 3 or t.size < 3:
+        ks, ke = _search(blocks, [float(pulse["start_s"]) - 1e-9,
+                                  float(pulse["end_s"]) - 1e-9])
+        r_th = _converged(p.last_above_th, K, ke) if ke < K else None
+        r_q = _converged(p.last_above_q, K, ke) if ke < K else None
+        t_end = _time(result, min(ke, K - 1))
+        out["recovery_time_s"] = None if r_th is None else _time(result, ke + r_th) - t_end
+        out["recovery_time_winch_s"] = None if r_q is None else \
+            _time(result, ke + r_q) - t_end
+        k_start, k_end = ks, (K if r_th is None else ke + r_th)
+    if k_end - k_start < 3 or K < 3:
         out.update({"transient_window_s": None, "peak_accel_rad_s2": None,
                     "peak_jerk_rad_s3": None, "peak_accel_reference_rad_s2": None})
         return out
-    acc = np.gradient(a["dtheta"], t, axis=0)
-    jerk = np.gradient(acc, t, axis=0)
-    w = slice(k_start, k_end)
-    out["transient_window_s"] = [float(t[k_start]), float(t[k_end - 1])]
-    out["peak_accel_rad_s2"] = [_json(v) for v in np.max(np.abs(acc[w]), axis=0)]
-    out["peak_jerk_rad_s3"] = [_json(v) for v in np.max(np.abs(jerk[w]), axis=0)]
-    if "theta_d" in a and a["theta_d"].shape == a["theta"].shape:
-        acc_d = np.gradient(np.gradient(a["theta_d"], t, axis=0), t, axis=0)
-        out["peak_accel_reference_rad_s2"] = [_json(v) for v in
-                                              np.max(np.abs(acc_d[w]), axis=0)]
+    with_ref = "theta_d" in result.arrays and \
+        result.shape("theta_d") == result.shape("theta")
+    n = result.shape("theta")[1]
+    peak = {"acc": np.full(n, -np.inf), "jerk": np.full(n, -np.inf),
+            "acc_d": np.full(n, -np.inf)}
+    # the jerk of a row uses the rates two rows either side: a halo of 2 keeps every
+    # row's differences those of the whole run
+    for blk in blocks(["t", "dtheta", "theta_d"], k_start, k_end, halo=2):
+        t = blk.data["t"]
+        core = slice(blk.start - blk.lo, blk.stop - blk.lo)
+        acc = _gradient(blk.data["dtheta"], t)
+        peak["acc"] = np.maximum(peak["acc"], np.max(np.abs(acc[core]), axis=0))
+        peak["jerk"] = np.maximum(peak["jerk"],
+                                  np.max(np.abs(_gradient(acc, t)[core]), axis=0))
+        if with_ref:
+            acc_d = _gradient(_gradient(blk.data["theta_d"], t), t)
+            peak["acc_d"] = np.maximum(peak["acc_d"], np.max(np.abs(acc_d[core]), axis=0))
+    out["transient_window_s"] = [_time(result, k_start), _time(result, k_end - 1)]
+    out["peak_accel_rad_s2"] = [_json(v) for v in peak["acc"]]
+    out["peak_jerk_rad_s3"] = [_json(v) for v in peak["jerk"]]
+    if with_ref:
+        out["peak_accel_reference_rad_s2"] = [_json(v) for v in peak["acc_d"]]
     return out
 
 

@@ -7,7 +7,10 @@ Policy (``mbcdr run --out DIR``):
   that no stale figure or playback is left beside the new result. Files that mbcdr did
   not write are never removed: a folder that holds any such file is refused, with
   status 2.
-* Every file is written to a temporary name in its folder and renamed into place.
+* Every file is written to a temporary name in its folder and renamed into place; the
+  result file (``result.h5``) grows under its temporary name while the run goes on. An
+  interrupted run's leftover temporary result files (``.result.h5.*``) are removed by
+  the next run in the folder.
 * ``manifest.json`` is written last; it lists every file of the run (relative paths,
   sizes) and the package version. A folder without it is an interrupted run.
 """
@@ -25,11 +28,15 @@ from ..files import atomic_write_text
 from ..sim.result import Result
 from .metrics import summarize
 
-__all__ = ["MANIFEST", "OutputDir", "write_outputs"]
+__all__ = ["MANIFEST", "RESULT_FILE", "OutputDir", "write_outputs"]
 
 MANIFEST: Final = "manifest.json"
-#: Names the first release wrote without a manifest (removed as stale).
-_LEGACY: Final = ("result.npz", "result.csv", "summary.json", "playback.html", "figures")
+#: The result file of a run, in its folder (:mod:`mbcdr_pin.sim.result_file`).
+RESULT_FILE: Final = "result.h5"
+#: Names the first release wrote without a manifest, and the result file a run that was
+#: interrupted before its manifest leaves (removed as stale).
+_LEGACY: Final = ("result.npz", "result.csv", "summary.json", "playback.html", "figures",
+                  RESULT_FILE)
 
 
 class OutputDir:
@@ -68,6 +75,8 @@ class OutputDir:
             raise RefusedError(f"--out {out} holds files that mbcdr did not write (e.g. "
                                f"{foreign[0]}); choose an empty or new folder")
         for p in sorted(mine, key=lambda q: len(q.parts), reverse=True):
+            _remove(p, out)
+        for p in out.rglob(f".{RESULT_FILE}.*"):   # an interrupted run's temporary file
             _remove(p, out)
         _prune_empty(out)
         return self
@@ -118,27 +127,38 @@ def _remove(p: Path, root: Path) -> None:
 
 
 def write_outputs(out_dir: str | Path, result: Result,
-                  summary: Mapping[str, Any] | None = None) -> dict[str, Path]:
-    """Write ``result.npz``, ``result.csv`` and ``summary.json`` into ``out_dir``.
+                  summary: Mapping[str, Any] | None = None, *,
+                  csv_every: int | None = None) -> dict[str, Path]:
+    """Write ``result.h5``, ``summary.json`` (and ``events.jsonl`` with a supervisor, and
+    ``result.csv`` when asked) into ``out_dir``.
 
-    Each file is written atomically. The folder policy (stale files, the manifest) is
-    :class:`OutputDir`'s, which the command line applies around this call.
+    Each file is written atomically. A Result streamed to ``out_dir/result.h5`` already
+    (:func:`~mbcdr_pin.sim.loop.simulate` with ``record_to``) is not written again. The
+    folder policy (stale files, the manifest) is :class:`OutputDir`'s, which the command
+    line applies around this call.
 
     Args:
         out_dir: the directory (created if needed).
         result: the run.
         summary: its summary (default: :func:`~mbcdr_pin.report.metrics.summarize` of
             the result). NaN and infinity are written as null.
+        csv_every: also export ``result.csv`` with every ``csv_every``-th sample
+            (:meth:`~mbcdr_pin.sim.result.Result.to_csv`); None: no CSV.
 
     Returns:
-        The paths written, by kind (``npz``, ``csv``, ``summary``).
+        The paths written, by kind (``h5``, ``csv``, ``summary``, ``events``).
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     summary = dict(summarize(result) if summary is None else summary)
     clean = {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
              for k, v in summary.items()}
-    paths = {"npz": result.save(out / "result.npz"), "csv": result.to_csv(out / "result.csv")}
+    store = out / RESULT_FILE
+    streamed = result.path is not None and store.exists() and \
+        result.path.resolve() == store.resolve()
+    paths = {"h5": store if streamed else result.save(store)}
+    if csv_every is not None:
+        paths["csv"] = result.to_csv(out / "result.csv", every=csv_every)
     paths["summary"] = atomic_write_text(out / "summary.json",
                                          json.dumps(clean, indent=1, allow_nan=False) + "\n")
     safety = result.meta.get("safety")

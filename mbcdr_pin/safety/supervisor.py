@@ -303,11 +303,11 @@ class Supervisor:
         P = self._P
         assert P is not None
         est_update = est.update
-        c, carry_tau, z, y, S, one = self._carry, self._carry[:self.m], self._z, self._y, \
+        c, c_rest, z, y, S, one = self._carry, self._carry[self.m:], self._z, self._y, \
             self._S, self._one
         y_check, dq_ref = self._y_check, self.controller.dq_d_est
         p, overrun_ns = self.p, self.settings.overrun * 1e9
-        concat, matmul, copyto = np.concatenate, np.matmul, np.copyto
+        concat, matmul = np.concatenate, np.matmul
         react, violations = self._react, self._violations
 
         def check(k: int, t: float, q_meas: np.ndarray, dq_est: np.ndarray,
@@ -317,10 +317,10 @@ class Supervisor:
                 return react(k, t, q_meas, dq_est, T_meas)
             if own:
                 est_update(q_meas, dq_est, T_meas, P[k])
-            copyto(carry_tau, tau_applied)
             if p:
                 matmul(Z[k], f, out=r)
-            concat((T_meas, q_meas, dq_est, x, r, tau, c, dq_ref, one), out=z)
+            concat((T_meas, q_meas, dq_est, x, r, tau, tau_applied, c_rest, dq_ref, one),
+                   out=z)
             matmul(S, z, out=y)                           # every monitor (module docs)
             if self._first:              # no previous tick: no jump, no winch model yet
                 self._first = False

@@ -14,10 +14,15 @@ r"""The closed loop: a fixed-step plant, a sampled controller, the encoders, a R
 4. the tick is recorded (:class:`~mbcdr_pin.sim.recorder.Recorder`): the state, the
    plant's exact tensions, the attachment points and the end effector at :math:`t_k`,
    with what the controller computed from them;
-5. every :data:`GUARD_EVERY` ticks the :class:`DivergenceGuard` looks at the rows just
-   recorded: a non-finite value, a tension beyond :data:`TENSION_LIMIT_FACTOR` × t_max
-   or a speed beyond a physical bound stops the run. The result then ends at the last
-   sound tick and says ``diverged: true`` with the time.
+5. every :data:`GUARD_EVERY` ticks, and whenever the recorder's buffer is full, the
+   :class:`DivergenceGuard` looks at the rows just recorded: a non-finite value, a
+   tension beyond :data:`TENSION_LIMIT_FACTOR` × t_max or a speed beyond a physical
+   bound stops the run. The result then ends at the last sound tick and says
+   ``diverged: true`` with the time;
+6. a full buffer (:data:`~mbcdr_pin.sim.result_file.CHUNK_ROWS` ticks) is flushed, once
+   checked: to memory, or with ``record_to`` appended to the result file
+   (:mod:`mbcdr_pin.sim.result_file`), so that a run of any length holds one buffer of
+   rows.
 
 This module holds only the loop; the metrics (:mod:`mbcdr_pin.report.metrics`) and the
 output files (:mod:`mbcdr_pin.report.outputs`) sit above it.
@@ -29,6 +34,7 @@ import sys
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Final
 
 import numpy as np
@@ -42,6 +48,7 @@ from .faults import Fault, inject
 from .plant import Plant
 from .recorder import Recorder
 from .result import SLACK_TENSION, Result
+from .result_file import CHUNK_ROWS, FileSink, MemorySink, ResultSink
 from .sensors import Encoder, LoadCell
 
 __all__ = ["CONVERGENCE_TOL", "GUARD_EVERY", "TENSION_LIMIT_FACTOR", "DivergenceGuard",
@@ -78,8 +85,9 @@ class DivergenceGuard:
     cause: str = ""
 
     def check(self, rec: Recorder, start: int, stop: int) -> bool:
-        """Rows [start, stop) of ``rec``: True (and ``index``, ``cause`` set) if bad."""
-        block = rec.rows[start:stop]
+        """Ticks [start, stop) of ``rec`` (still in its buffer): True (and ``index``,
+        ``cause`` set) if bad."""
+        block = rec.block(start, stop)
         T = rec.view(block, "T")
         dth = rec.view(block, "dtheta")
         dq = rec.view(block, "dq")
@@ -137,7 +145,8 @@ def simulate(robot: CableRobot, reference: Any, controller: Controller, plant: P
              duration: float, dt_control: float = 1e-3, x0: np.ndarray | None = None,
              encoder: Encoder | None = None, load_cell: LoadCell | None = None,
              supervisor: Supervisor | None = None, faults: Sequence[Fault] = (),
-             progress: bool = False, meta: Mapping[str, Any] | None = None) -> Result:
+             progress: bool = False, meta: Mapping[str, Any] | None = None,
+             record_to: str | Path | None = None, chunk_rows: int = CHUNK_ROWS) -> Result:
     r"""Run the closed loop for ``duration`` seconds and record every controller tick.
 
     Args:
@@ -162,6 +171,12 @@ def simulate(robot: CableRobot, reference: Any, controller: Controller, plant: P
             or after its time, before the sensors read it.
         progress: show a tqdm progress bar on stderr.
         meta: extra metadata (scenario name, ...) merged into ``Result.meta``.
+        record_to: None (default): the Result is held in memory. A path: the ticks are
+            streamed to this HDF5 result file (:mod:`mbcdr_pin.sim.result_file`) as the
+            run goes, under a temporary name renamed into place at the end (an
+            exception, Ctrl-C included, removes it), and the Result reads the file
+            lazily.
+        chunk_rows: the recorder's buffer [ticks], also the file's chunk length.
 
     Returns:
         A :class:`~mbcdr_pin.sim.result.Result` with the fields of
@@ -189,8 +204,27 @@ def simulate(robot: CableRobot, reference: Any, controller: Controller, plant: P
                           "cables", key="load_cell")
 
     estimator = getattr(controller, "estimator", None)
-    rec = Recorder(K, n, m, end_effector=robot.end_effector is not None,
-                   estimate=estimator is not None)
+    labels = {"joint_names": list(robot.joint_names), "cable_names": list(robot.cable_names)}
+    sink: ResultSink = MemorySink() if record_to is None else \
+        FileSink(record_to, chunk_rows, labels=labels)
+    try:
+        return _run(robot, reference, controller, plant, K, ticks, nsub, x0, encoder,
+                    load_cell, supervisor, faults, progress, meta, duration, dt_control,
+                    Recorder(K, n, m, end_effector=robot.end_effector is not None,
+                             estimate=estimator is not None, ticks=ticks,
+                             reference=reference, sink=sink, chunk_rows=chunk_rows))
+    except BaseException:
+        sink.discard()
+        raise
+
+
+def _run(robot: CableRobot, reference: Any, controller: Controller, plant: Plant, K: int,
+         ticks: np.ndarray, nsub: int, x0: np.ndarray, encoder: Encoder, load_cell: LoadCell,
+         supervisor: Supervisor | None, faults: Sequence[Fault], progress: bool,
+         meta: Mapping[str, Any] | None, duration: float, dt_control: float,
+         rec: Recorder) -> Result:
+    """The loop of :func:`simulate` (arguments checked), recording into ``rec``."""
+    n, m = robot.n_dof, robot.n_cables
     guard = DivergenceGuard(TENSION_LIMIT_FACTOR * np.asarray(robot.t_max, float))
     controller.match_rate_filter(dt_control, encoder.cutoff_hz)
     controller.reset()
@@ -221,6 +255,7 @@ def simulate(robot: CableRobot, reference: Any, controller: Controller, plant: P
     wall0 = time.perf_counter()
     t0 = float(ticks[0])
     for k in range(K):
+        i = k - rec.offset                    # the tick's row in the recorder's buffer
         while pending and ticks[k] - t0 >= pending[0].time - 1e-9:
             fault = pending.pop(0)
             inject(fault, plant, encoder, load_cell, supervisor)
@@ -235,7 +270,7 @@ def simulate(robot: CableRobot, reference: Any, controller: Controller, plant: P
         c0 = clock()
         if supervisor is None:
             tau = tick(k, float(ticks[k]), q_meas, dq_est, T_meas)
-            rec.tick_ns[k] = clock() - c0
+            rec.tick_ns[i] = clock() - c0
             source: Any = controller
         else:
             # the overrun monitor reads the tick's CPU time: on a shared machine the wall
@@ -247,18 +282,21 @@ def simulate(robot: CableRobot, reference: Any, controller: Controller, plant: P
             tau = supervisor.check(k, float(ticks[k] - t0), q_meas, dq_est, T_meas, tau,
                                    plant.tau, cpu() - p0)
             c2 = clock()
-            rec.tick_ns[k] = c2 - c0
-            rec.supervisor_ns[k] = c2 - c1
-            rec.safety[k] = supervisor.state
+            rec.tick_ns[i] = c2 - c0
+            rec.supervisor_ns[i] = c2 - c1
+            rec.safety[i] = supervisor.state
             source = controller if supervisor.reaction is None else supervisor.reaction
         tau_sat = set_torque(tau)
         record(k, z, q_meas, tau_sat, T, source, B, ee, T_meas, k)
-        rec.status[k] = controller.status
-        if k + 1 - checked >= GUARD_EVERY or k + 1 == K:
+        rec.status[i] = controller.status
+        full = rec.full(k)
+        if k + 1 - checked >= GUARD_EVERY or k + 1 == K or full:
             if guard.check(rec, checked, k + 1):
                 done = guard.index if guard.index is not None else k
                 break
             checked = k + 1
+        if full and k + 1 < K:               # checked: hand the buffer to the sink
+            rec.flush(k + 1)
         if k + 1 < K:
             for _ in range(nsub):
                 step()
@@ -269,15 +307,21 @@ def simulate(robot: CableRobot, reference: Any, controller: Controller, plant: P
         bar.update(max(0, done - bar.n))
         bar.close()
 
-    arrays = rec.arrays(done, ticks, reference)
-    info = _metadata(robot, controller, plant, encoder, x0, duration, dt_control, rec, done,
-                     wall)
+    rec.flush(done)
+    sink = rec.sink
+    tick_ns = sink.column("tick_ns")
+    info = _metadata(robot, controller, plant, encoder, x0, duration, dt_control,
+                     tick_ns if tick_ns.size else rec.tick_ns[:1], done, wall)
     info["load_cell"] = load_cell.describe()
     info["controller_events"] = controller.events()
     info["faults"] = injected + [{**f.describe(), "injected_s": None} for f in pending]
     if supervisor is not None:
         info["safety"] = supervisor.describe()
-        running = rec.supervisor_ns[:max(done, 1)][rec.safety[:max(done, 1)] == 0]
+        sup_ns, state = sink.column("supervisor_ns"), sink.column("safety_state")
+        if not sup_ns.size:
+            sup_ns, state = rec.supervisor_ns[:1], rec.safety[:1]
+        running = sup_ns[state == 0]
+        del sup_ns, state
         info["supervisor_us_median"] = float(np.median(running)) / 1e3 if running.size \
             else None
     if guard.index is not None:
@@ -285,14 +329,13 @@ def simulate(robot: CableRobot, reference: Any, controller: Controller, plant: P
                      "divergence": guard.cause})
     if meta:
         info.update(meta)
-    return Result(arrays=arrays, meta=info)
+    return Result(arrays=sink.finish(info), meta=info)
 
 
 def _metadata(robot: CableRobot, controller: Controller, plant: Plant, encoder: Encoder,
-              x0: np.ndarray, duration: float, dt_control: float, rec: Recorder, done: int,
-              wall: float) -> dict[str, Any]:
+              x0: np.ndarray, duration: float, dt_control: float, tick_ns: np.ndarray,
+              done: int, wall: float) -> dict[str, Any]:
     sim_time = done * dt_control
-    tick_ns = rec.tick_ns[:max(done, 1)]
     return {
         "scenario": None,
         "joint_names": list(robot.joint_names),

@@ -8,9 +8,10 @@
    set in the cable file or on the command line that is not stable is refused, naming
    the largest stable ``dt_plant``; the default step (0.5 ms) is replaced, with a note,
    by the largest stable step that divides ``dt_control``.
-3. **Memory and time**: the arrays the run will hold, estimated before allocating. A run
-   that would need more than :data:`MEMORY_FRACTION` of the available memory is refused,
-   with the estimate.
+3. **Memory and time**: the arrays the run will hold, estimated before allocating (a run
+   streamed to its result file holds one buffer of recorded rows, but still the whole
+   run's sampled reference and the controller's plan). A run that would need more than
+   :data:`MEMORY_FRACTION` of the available memory is refused, with the estimate.
 """
 
 from __future__ import annotations
@@ -82,24 +83,30 @@ def available_memory() -> int:
         return 8 << 30
 
 
-def run_memory(robot: CableRobot, ticks: int) -> int:
+def run_memory(robot: CableRobot, ticks: int, *, streamed: bool = False) -> int:
     """Bytes the run holds: recorder rows, the sampled reference, the controller's plan
-    and the Result's copies (8-byte floats, with a margin for numpy's temporaries)."""
+    and the Result's copies (8-byte floats, with a margin for numpy's temporaries). A
+    ``streamed`` run (``record_to``) holds one buffer of rows and no copies."""
+    from .result_file import CHUNK_ROWS
+
     n, m = robot.n_dof, robot.n_cables
     recorder = 2 * (n + m) + 11 * m + 3
     reference = 4 * n + 9 * m + n * m + 4
     controller = n * m + n + 8 * m
     result = recorder + 2 * n
-    return int(1.5 * 8 * ticks * (recorder + reference + controller + result))
+    rows = 2 * min(ticks, CHUNK_ROWS) * (recorder + result) if streamed \
+        else ticks * (recorder + result)
+    return int(1.5 * 8 * (ticks * (reference + controller) + rows))
 
 
 def preflight(robot: CableRobot, options: RunOptions, task: Task, *,
-              tension: bool = True) -> Preflight:
-    """Run the checks of the module docs for a run of ``task`` with ``options``."""
+              tension: bool = True, streamed: bool = False) -> Preflight:
+    """Run the checks of the module docs for a run of ``task`` with ``options``
+    (``streamed``: its ticks go to a result file, :func:`run_memory`)."""
     duration = run_duration(options, task)
     ticks = int(round(duration / options.dt_control)) + 1
     nsub = max(1, int(round(options.dt_control / options.dt_plant)))
-    memory = run_memory(robot, ticks)
+    memory = run_memory(robot, ticks, streamed=streamed)
     seconds = ticks * (TICK_COST_S + nsub * STEP_COST_S)
     refusals: list[str] = []
     budget = MEMORY_FRACTION * available_memory()

@@ -1,7 +1,14 @@
-"""The recorder of a run: one preallocated row per controller tick.
+"""The recorder of a run: a bounded buffer of rows, one per controller tick, flushed in
+blocks to a sink.
 
-Each tick's values are gathered into its row with one ``numpy.concatenate``; the arrays
-of the :class:`~mbcdr_pin.sim.result.Result` are cut from the rows at the end.
+Each tick's values are gathered into its row with one ``numpy.concatenate``. The buffer
+holds at most ``chunk_rows`` rows (:data:`~mbcdr_pin.sim.result_file.CHUNK_ROWS` by
+default), whatever the run's length: when it is full, :meth:`Recorder.flush` cuts the
+Result's fields from its rows and hands them to the sink
+(:class:`~mbcdr_pin.sim.result_file.MemorySink` keeps them,
+:class:`~mbcdr_pin.sim.result_file.FileSink` appends them to the result file), and the
+buffer starts over. Ticks keep their absolute index k; row ``k - offset`` of the buffer
+holds tick k.
 """
 
 from __future__ import annotations
@@ -10,21 +17,42 @@ from typing import Any
 
 import numpy as np
 
+from .result_file import CHUNK_ROWS, MemorySink, ResultSink
+
 __all__ = ["Recorder"]
 
 
 class Recorder:
-    """K rows for n joints and m cables.
+    """The rows of a run of K ticks for n joints and m cables, at most ``chunk_rows`` of
+    them in memory at once.
 
     The public state of a row is ``[theta, dtheta, q, dq]`` as the plant holds it
     internally (``[theta, q, dtheta, dq]``); :meth:`view` names the columns.
+
+    Args:
+        K: the run's ticks.
+        n, m: joints and cables.
+        end_effector: record the end effector (3 columns).
+        estimate: record the controller's estimate (2 n columns).
+        ticks: the ticks' times (K,) [s] (default: 0, 1, 2, ...).
+        reference: the reference the desired joint angles and end effector come from
+            (``theta``, ``ee``); default: no ``theta_d`` or ``ee_d``.
+        sink: where the blocks go (default: a new :class:`MemorySink`).
+        chunk_rows: the buffer's length [rows].
     """
 
     def __init__(self, K: int, n: int, m: int, *, end_effector: bool,
-                 estimate: bool = False) -> None:
+                 estimate: bool = False, ticks: np.ndarray | None = None,
+                 reference: Any = None, sink: ResultSink | None = None,
+                 chunk_rows: int = CHUNK_ROWS) -> None:
+        if chunk_rows < 1:
+            raise ValueError(f"chunk_rows must be >= 1, got {chunk_rows}")
         self.n, self.m, self.K = n, m, K
         self.end_effector = end_effector
         self.estimate = estimate
+        self.ticks = np.arange(K, dtype=float) if ticks is None else np.asarray(ticks, float)
+        self.reference = reference
+        self.sink: ResultSink = MemorySink() if sink is None else sink
         widths = {"z": 2 * (n + m), "q_meas": m, "tau": m, "T": m, "T_meas": m, "T_d": m,
                   "s": m, "e": m, "q_d": m, "dq_d": m, "q_task": m, "attach": 3 * m}
         if end_effector:
@@ -41,11 +69,17 @@ class Recorder:
         self._slices.update({"theta": slice(z0, z0 + n), "q": slice(z0 + n, z0 + n + m),
                              "dtheta": slice(z0 + n + m, z0 + 2 * n + m),
                              "dq": slice(z0 + 2 * n + m, z0 + 2 * (n + m))})
-        self.rows = np.empty((K, o))
-        self.status = np.zeros(K, dtype=np.int8)
-        self.safety = np.zeros(K, dtype=np.int8)
-        self.tick_ns = np.zeros(K, dtype=np.int64)
-        self.supervisor_ns = np.zeros(K, dtype=np.int64)
+        rows = max(1, min(K, int(chunk_rows)))
+        self.capacity = rows
+        self.rows = np.empty((rows, o))
+        self.status = np.zeros(rows, dtype=np.int8)
+        self.safety = np.zeros(rows, dtype=np.int8)
+        self.tick_ns = np.zeros(rows, dtype=np.int64)
+        self.supervisor_ns = np.zeros(rows, dtype=np.int64)
+        #: the absolute tick of buffer row 0
+        self.offset = 0
+        #: the most rows the buffer ever held (it never exceeds ``capacity``)
+        self.peak_rows = 0
         self._empty = np.empty(0)
 
     @property
@@ -56,11 +90,20 @@ class Recorder:
         """The columns of ``name`` in a block of rows (a view)."""
         return block[:, self._slices[name]]
 
+    def block(self, start: int, stop: int) -> np.ndarray:
+        """The buffered rows of ticks [start, stop) (a view; they must still be held)."""
+        a, b = start - self.offset, stop - self.offset
+        if a < 0 or b > self.capacity:
+            raise IndexError(f"ticks [{start}, {stop}) are not in the buffer "
+                             f"[{self.offset}, {self.offset + self.capacity})")
+        return self.rows[a:b]
+
     def record(self, k: int, z: np.ndarray, q_meas: np.ndarray, tau: np.ndarray,
                T: np.ndarray, controller: Any, B: np.ndarray, ee: np.ndarray | None,
                T_meas: np.ndarray, k_ref: int) -> None:
         """Write tick k's row (no allocation besides numpy's concatenate of views);
-        ``k_ref`` indexes the controller's task reference ``q_task``."""
+        ``k_ref`` indexes the controller's task reference ``q_task``. Tick k must be in
+        the buffer (:meth:`full` tells when to :meth:`flush`)."""
         parts: tuple[np.ndarray, ...] = (z, q_meas, tau, T, T_meas, controller.T_d,
                                          controller.s, controller.e, controller.q_d,
                                          controller.dq_d, controller.q_task[k_ref],
@@ -69,20 +112,39 @@ class Recorder:
             parts = (*parts, ee if ee is not None else self._empty)
         if self.estimate:
             parts = (*parts, controller.estimator.x)
-        np.concatenate(parts, out=self.rows[k])
+        np.concatenate(parts, out=self.rows[k - self.offset])
 
-    def arrays(self, K: int, ticks: np.ndarray, reference: Any) -> dict[str, np.ndarray]:
-        """The Result's arrays of the first K ticks (copies)."""
-        rows = self.rows[:K]
+    def full(self, k: int) -> bool:
+        """Tick k filled the buffer's last row."""
+        return k + 1 - self.offset >= self.capacity
+
+    def flush(self, stop: int) -> None:
+        """Hand ticks [offset, stop) to the sink and empty the buffer (rows of ticks at or
+        after ``stop`` are dropped: a run that diverged ends at its last sound tick)."""
+        stop = max(stop, self.offset)
+        self.peak_rows = max(self.peak_rows, stop - self.offset)
+        self.sink.append(self.fields(self.offset, stop))
+        self.offset = stop
+
+    def fields(self, start: int, stop: int) -> dict[str, np.ndarray]:
+        """The Result's fields of buffered ticks [start, stop) (copies), with the
+        per-tick timings ``tick_ns`` and ``supervisor_ns``."""
+        a, b = start - self.offset, stop - self.offset
+        rows = self.rows[a:b]
+        K = b - a
 
         def col(name: str) -> np.ndarray:
             return rows[:, self._slices[name]].copy()
 
+        ref = self.reference
         out = {
-            "t": ticks[:K] - ticks[0],
+            "t": self.ticks[start:stop] - self.ticks[0],
             "theta": col("theta"),
             "dtheta": col("dtheta"),
-            "theta_d": np.array(reference.theta[:K], dtype=float),
+        }
+        if ref is not None:
+            out["theta_d"] = np.array(ref.theta[start:stop], dtype=float)
+        out.update({
             "q": col("q"),
             "dq": col("dq"),
             "q_d": col("q_d"),
@@ -96,15 +158,17 @@ class Recorder:
             "s": col("s"),
             "e": col("e"),
             "attach": col("attach").reshape(K, self.m, 3),
-            "status": self.status[:K].copy(),
-            "safety_state": self.safety[:K].copy(),
-        }
+            "status": self.status[a:b].copy(),
+            "safety_state": self.safety[a:b].copy(),
+        })
         if self.estimate:
             x_hat = col("theta_hat")
             out["theta_hat"], out["dtheta_hat"] = x_hat[:, :self.n], x_hat[:, self.n:]
         if self.end_effector:
             out["ee"] = col("ee")
-            ee_d = getattr(reference, "ee", None)
-            out["ee_d"] = (np.array(ee_d[:K], dtype=float) if ee_d is not None
+            ee_d = getattr(ref, "ee", None)
+            out["ee_d"] = (np.array(ee_d[start:stop], dtype=float) if ee_d is not None
                            else np.full((K, 3), np.nan))
+        out["tick_ns"] = self.tick_ns[a:b].copy()
+        out["supervisor_ns"] = self.supervisor_ns[a:b].copy()
         return out

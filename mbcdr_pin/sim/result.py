@@ -1,7 +1,16 @@
-"""The result of a closed-loop run: arrays over time, saved as ``.npz`` and ``.csv``.
+"""The result of a closed-loop run: arrays over time, kept in a ``.h5`` result file.
 
 A :class:`Result` is the only thing the plots and the viewer read: they never re-run the
-physics. Arrays are sampled at the controller ticks.
+physics. Arrays are sampled at the controller ticks. They are held in memory (a dict,
+from :func:`~mbcdr_pin.sim.loop.simulate` without ``record_to``) or read from a result
+file when asked for (:class:`~mbcdr_pin.sim.result_file.FileArrays`, from
+:meth:`Result.load` or a streamed run). Code that must stay within a fixed memory on a
+long run reads rows by blocks (:meth:`Result.blocks`, :meth:`Result.read`,
+:meth:`Result.take`); ``result.arrays[name]`` reads one field whole.
+
+Files: ``.h5`` (:mod:`mbcdr_pin.sim.result_file`, written by :meth:`Result.save` and by a
+streamed run) is the store; the ``.npz`` of earlier releases is still read, and still
+written when asked for by name; ``.csv`` is an export (:meth:`Result.to_csv`).
 """
 
 from __future__ import annotations
@@ -9,14 +18,16 @@ from __future__ import annotations
 import json
 import re
 import zipfile
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from ..exceptions import ResultError
 from ..files import atomic_path
+from .result_file import meta_json
 
 #: A tick counts as slack when any actual tension is below this [N]; the metrics and
 #: the playback's grey cables share it.
@@ -60,18 +71,35 @@ UNITS: dict[str, str] = {
 }
 
 
+class Block(NamedTuple):
+    """Rows [start, stop) of a Result, read with up to ``halo`` rows either side.
+
+    ``data[name]`` holds rows [lo, lo + len) of each field asked for; ``core(name)`` is
+    the part [start, stop)."""
+
+    start: int
+    stop: int
+    lo: int
+    data: dict[str, np.ndarray]
+
+    def core(self, name: str) -> np.ndarray:
+        return self.data[name][self.start - self.lo:self.stop - self.lo]
+
+
 @dataclass
 class Result:
     """Arrays over time plus metadata (names, bounds, anchors, files, summary).
 
     Attributes:
-        arrays: the fields of :data:`FIELDS` (missing ones may be absent).
+        arrays: the fields of :data:`FIELDS` (missing ones may be absent): a dict held in
+            memory, or a result file's :class:`~mbcdr_pin.sim.result_file.FileArrays`,
+            which reads a field when it is asked for.
         meta: JSON-serialisable metadata: ``joint_names``, ``cable_names``, ``t_min``,
             ``t_max``, ``anchors`` (m x 3), ``urdf``, ``cables``, ``controller``,
             ``scenario``, ``dt_control``, ``dt_plant``, ...
     """
 
-    arrays: dict[str, np.ndarray]
+    arrays: Mapping[str, np.ndarray]
     meta: dict[str, Any] = field(default_factory=dict)
 
     def __getattr__(self, name: str) -> np.ndarray:
@@ -81,30 +109,124 @@ class Result:
         raise AttributeError(name)
 
     @property
+    def path(self) -> Path | None:
+        """The result file the arrays are read from (None: held in memory)."""
+        return getattr(self.arrays, "path", None)
+
+    def shape(self, name: str) -> tuple[int, ...]:
+        """A field's shape, without reading it from a file."""
+        shape = getattr(self.arrays, "shape", None)
+        return tuple(shape(name)) if callable(shape) else tuple(np.shape(self.arrays[name]))
+
+    @property
     def n_samples(self) -> int:
-        return int(self.arrays["t"].shape[0])
+        return int(self.shape("t")[0])
 
     @property
     def duration(self) -> float:
-        t = self.arrays["t"]
-        return float(t[-1] - t[0]) if t.size else 0.0
+        K = self.n_samples
+        if K == 0:
+            return 0.0
+        t = self.read("t", 0, 1), self.read("t", K - 1, K)
+        return float(t[1][0] - t[0][0])
+
+    # ----------------------------------------------------------------------------------
+    def read(self, name: str, start: int = 0, stop: int | None = None,
+             step: int = 1) -> np.ndarray:
+        """Rows [start, stop) of one field, every ``step``-th (reads only those rows of
+        a file's chunks)."""
+        K = self.shape(name)[0]
+        stop = K if stop is None else min(stop, K)
+        reader = getattr(self.arrays, "read", None)
+        if callable(reader):
+            return np.asarray(reader(name, start, stop, step))
+        return np.asarray(self.arrays[name][start:stop:step])
+
+    def block_rows(self) -> int:
+        """The natural block of :meth:`blocks` [rows]: a file's chunk length, or every row
+        for arrays held in memory."""
+        rows = getattr(self.arrays, "chunk_rows", None)
+        return int(rows) if rows else max(1, self.n_samples)
+
+    def blocks(self, names: Sequence[str], start: int = 0, stop: int | None = None, *,
+               size: int | None = None, halo: int = 0) -> Iterator[Block]:
+        """Rows [start, stop) of the fields ``names`` in blocks of ``size`` rows (default
+        :meth:`block_rows`), each read with ``halo`` rows either side (clipped to the
+        run): memory bounded by the block, whatever the run's length."""
+        K = self.n_samples
+        stop = K if stop is None else min(max(stop, 0), K)
+        start = min(max(start, 0), stop)
+        size = self.block_rows() if size is None else max(1, int(size))
+        names = [nm for nm in names if nm in self.arrays]
+        opener = getattr(self.arrays, "open", None)
+        handle = opener() if callable(opener) else None
+        try:
+            for a in range(start, stop, size):
+                b = min(stop, a + size)
+                lo, hi = max(0, a - halo), min(K, b + halo)
+                if handle is not None:
+                    data = {nm: np.asarray(handle[nm][lo:hi]) for nm in names}
+                else:
+                    data = {nm: np.asarray(self.arrays[nm][lo:hi]) for nm in names}
+                yield Block(a, b, lo, data)
+        finally:
+            if handle is not None:
+                handle.close()
+
+    def take(self, name: str, index: np.ndarray) -> np.ndarray:
+        """The rows of one field at the sorted sample indices ``index`` (reads a file
+        block by block: memory bounded by a block and the rows taken)."""
+        index = np.asarray(index, dtype=int)
+        if self.path is None:
+            return np.asarray(self.arrays[name])[index]
+        out = np.empty((index.size, *self.shape(name)[1:]),
+                       dtype=self.read(name, 0, 1).dtype)
+        for blk in self.blocks([name]):
+            sel = (index >= blk.start) & (index < blk.stop)
+            if sel.any():
+                out[sel] = blk.core(name)[index[sel] - blk.start]
+        return out
 
     # ----------------------------------------------------------------------------------
     def save(self, path: str | Path) -> Path:
-        """Write ``.npz`` (arrays plus metadata as JSON), atomically."""
+        """Write the result file, atomically: ``.h5`` (:mod:`~mbcdr_pin.sim.
+        result_file`, chunk by chunk), or ``.npz`` (every array plus the metadata as
+        JSON, the earlier format) when the name ends so."""
         path = Path(path)
-        meta = json.dumps(self.meta, allow_nan=False, default=_json_default)
-        with atomic_path(path, suffix=".npz") as tmp:
-            arrays: dict[str, Any] = {"__meta__": np.array(meta), **self.arrays}
-            np.savez_compressed(tmp, **arrays)
+        if path.suffix == ".npz":
+            meta = meta_json(self.meta)
+            with atomic_path(path, suffix=".npz") as tmp:
+                arrays: dict[str, Any] = {"__meta__": np.array(meta),
+                                          **{k: self.arrays[k] for k in self.arrays}}
+                np.savez_compressed(tmp, **arrays)
+            return path
+        from .result_file import FileSink
+
+        sink = FileSink(path, labels=self.meta)
+        try:
+            for blk in self.blocks(list(self.arrays), size=sink.chunk_rows):
+                sink.append(blk.data)
+            sink.finish(self.meta)
+        except BaseException:
+            sink.discard()
+            raise
         return path
 
     @classmethod
     def load(cls, path: str | Path) -> Result:
-        """Read a ``.npz`` written by :meth:`save`; a bad file raises ResultError."""
+        """Read a result file: ``.h5`` lazily (each array when it is asked for), or a
+        ``.npz`` of earlier releases whole; a bad file raises ResultError."""
         path = Path(path)
         if not path.is_file():
             raise ResultError("result file not found", file=path)
+        if path.suffix != ".npz" and _is_hdf5(path):
+            from .result_file import FileArrays
+
+            lazy = FileArrays(path)
+            for key in ("t", "theta"):
+                if key not in lazy:
+                    raise ResultError(f"missing array '{key}'", file=path)
+            return cls(arrays=lazy, meta=lazy.meta)
         try:
             with np.load(path, allow_pickle=False) as z:
                 arrays = {k: z[k] for k in z.files if k != "__meta__"}
@@ -124,12 +246,14 @@ class Result:
         return cls(arrays=arrays, meta=meta)
 
     def to_csv(self, path: str | Path, every: int = 1) -> Path:
-        """Write one row per sample (every ``every``-th), one column per scalar.
+        """Write one row per sample (samples 0, every, 2 every, ...), one column per
+        scalar.
 
         Columns are named ``<field>_<joint or cable or axis>[<unit>]``, for example
         ``theta_hip[rad]``, ``T_toe[N]``, ``ee_x[m]``; names are cut to letters, digits,
         ``_`` and ``-``, so that no name can break the CSV. 3-D arrays (the attachment
-        points) stay in the ``.npz`` only. Written atomically.
+        points) stay in the result file only. Written atomically, block by block (memory
+        bounded by a block, whatever the run's length).
         """
         if isinstance(every, bool) or not isinstance(every, int) or every < 1:
             raise ResultError(f"every must be an integer >= 1, got {every!r}")
@@ -138,15 +262,15 @@ class Result:
         cables = [_label(v) for v in self.meta.get("cable_names") or []]
         kinds = self.meta.get("joint_kinds") or []
         cols: list[str] = []
-        data: list[np.ndarray] = []
-        for name, arr in self.arrays.items():
+        names: list[str] = []
+        for name in self.arrays:
             shape = FIELDS.get(name, "")
             unit = UNITS.get(name, "")
-            if arr.ndim == 1:
+            dims = self.shape(name)
+            if len(dims) == 1:
                 cols.append(f"{_label(name)}[{unit}]" if unit else _label(name))
-                data.append(arr[::every, None])
-            elif arr.ndim == 2:
-                k = arr.shape[1]
+            elif len(dims) == 2:
+                k = dims[1]
                 if shape.endswith("n") and k == len(joints):
                     labels = joints
                     units = [_joint_unit(unit, kinds[i] if i < len(kinds) else "revolute")
@@ -157,12 +281,28 @@ class Result:
                     units = [unit] * k
                 cols += [f"{_label(name)}_{lab}[{u}]" if u else f"{_label(name)}_{lab}"
                          for lab, u in zip(labels, units, strict=True)]
-                data.append(arr[::every])
-        table = np.hstack(data) if data else np.zeros((0, 0))
-        with atomic_path(path, suffix=".csv") as tmp:
-            np.savetxt(tmp, table, delimiter=",", header=",".join(cols), comments="",
-                       fmt="%.9g")
+            else:
+                continue
+            names.append(name)
+        # blocks of a whole number of `every` rows, so that the kept samples are
+        # 0, every, 2 every, ... across blocks
+        size = max(every, self.block_rows() // every * every) if self.path is not None \
+            else max(1, self.n_samples)
+        with atomic_path(path, suffix=".csv") as tmp, \
+                open(tmp, "w", encoding="ascii", newline="") as fh:
+            fh.write(",".join(cols) + "\n")
+            for blk in self.blocks(names, size=size):
+                parts = [blk.data[nm][::every].reshape(-1, 1) if blk.data[nm].ndim == 1
+                         else blk.data[nm][::every] for nm in names]
+                if parts and parts[0].shape[0]:
+                    np.savetxt(fh, np.hstack(parts), delimiter=",", fmt="%.9g")
         return path
+
+
+def _is_hdf5(path: Path) -> bool:
+    """The file starts with HDF5's signature."""
+    with open(path, "rb") as fh:
+        return fh.read(8) == b"\x89HDF\r\n\x1a\n"
 
 
 def _label(text: Any) -> str:
@@ -174,11 +314,3 @@ def _joint_unit(unit: str, kind: str) -> str:
     """A joint column's unit: rad-based for revolute joints, m-based for prismatic."""
     return unit.replace("rad", "m") if kind == "prismatic" else unit
 
-
-def _json_default(value: Any) -> Any:
-    """JSON for numpy scalars and arrays in the metadata."""
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, np.generic):
-        return value.item()
-    raise TypeError(f"not JSON serialisable: {type(value).__name__}")

@@ -37,6 +37,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 from typing import TYPE_CHECKING, Any, Final, NamedTuple
 
 import numpy as np
@@ -322,7 +323,9 @@ def run_duration(options: RunOptions, task: Task) -> float:
 
 def run_scenario(robot: CableRobot, options: RunOptions | str | None = None, *,
                  task: Task | None = None, controller: str | None = None,
-                 meta: Mapping[str, Any] | None = None) -> list[ScenarioRun]:
+                 meta: Mapping[str, Any] | None = None,
+                 record_to: Callable[[str], str | Path] | None = None,
+                 chunk_rows: int | None = None) -> list[ScenarioRun]:
     """Run a scenario preset on ``robot``.
 
     Args:
@@ -333,6 +336,12 @@ def run_scenario(robot: CableRobot, options: RunOptions | str | None = None, *,
             task_trajectory`).
         controller: run this controller instead of the options' (for ``--compare``).
         meta: extra metadata for every Result.
+        record_to: the result file of each run, from its label (``nominal``,
+            ``mass+20%``, ...): the run streams its ticks there
+            (:func:`~mbcdr_pin.sim.loop.simulate`'s ``record_to``) and its Result reads
+            the file. None (default): every Result is held in memory.
+        chunk_rows: the recorder's buffer and the file's chunk length [ticks] (default
+            :data:`~mbcdr_pin.sim.result_file.CHUNK_ROWS`).
 
     Returns:
         One :class:`ScenarioRun` per run (two for ``mass-mismatch``).
@@ -392,6 +401,8 @@ def run_scenario(robot: CableRobot, options: RunOptions | str | None = None, *,
                              "start_s": pulse.start, "end_s": pulse.end}
         if x0 is not None:
             info["offset"] = convergence_offset(robot)
+        if fault is not None and fault.kind == "overspeed":
+            info["faults"] = [{**fault.describe(), "injected_s": 0.0}]
         if meta:
             info.update(meta)
         supervisor = None
@@ -406,9 +417,9 @@ def run_scenario(robot: CableRobot, options: RunOptions | str | None = None, *,
                        x0=x0, encoder=Encoder(robot.n_cables, **options.encoder.as_kwargs()),
                        load_cell=LoadCell(robot.n_cables, **options.load_cell.as_kwargs()),
                        supervisor=supervisor, faults=faults,
-                       progress=options.progress, meta=info)
-        if fault is not None and fault.kind == "overspeed":
-            res.meta["faults"] = [{**fault.describe(), "injected_s": 0.0}]
+                       progress=options.progress, meta=info,
+                       record_to=None if record_to is None else record_to(label),
+                       **({} if chunk_rows is None else {"chunk_rows": chunk_rows}))
         runs.append(ScenarioRun(label, res, sc.checks))
     return runs
 

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import functools
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -262,7 +262,7 @@ def fig_winch_tracking(result: Result) -> Figure:
                      "winch angle [rad]", "q", result)
 
 
-def _winch_errors(a: dict[str, np.ndarray]) -> np.ndarray:
+def _winch_errors(a: Mapping[str, np.ndarray]) -> np.ndarray:
     if "e" in a:
         return a["e"]
     return a["q_meas" if "q_meas" in a else "q"] - a["q_d"]

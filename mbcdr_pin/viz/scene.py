@@ -65,6 +65,7 @@ DRUM_RADIUS = 0.035  # [m]
 DRUM_LENGTH = 0.05  # [m]
 POST_SIZE = 0.03  # [m], square section of the frame's bars
 PATH_WIDTH = 0.006  # [m], width of the ribbons that draw the end-effector paths
+PATH_POINTS = 2000  # points of a path's ribbon at most
 CAMERA_FOV = 35.0  # [deg], vertical field of view
 VIEW_ASPECT = 1.25  # width / height the camera framing assumes (1000 x 800)
 # --------------------------------------------------------------------------------------
@@ -237,31 +238,32 @@ class PlaybackScene:
         arrays, meta = result.arrays, result.meta
         if "theta" not in arrays or "t" not in arrays:
             raise ResultError("the playback needs the arrays 't' and 'theta'")
-        theta_all = np.asarray(arrays["theta"], dtype=float)
-        if theta_all.ndim != 2 or theta_all.shape[1] != robot.n_dof:
-            raise ResultError(f"'theta' has shape {theta_all.shape}, the robot has "
+        shape = result.shape("theta")
+        if len(shape) != 2 or shape[1] != robot.n_dof:
+            raise ResultError(f"'theta' has shape {shape}, the robot has "
                               f"{robot.n_dof} joints")
-        idx = frame_indices(arrays["t"], fps)
-        theta = theta_all[idx]
+        t = np.asarray(arrays["t"], dtype=float)
+        idx = frame_indices(t, fps)
+        # only the frames' rows are read (a long run's file is not loaded whole)
+        theta = np.asarray(result.take("theta", idx), dtype=float)
         # The cables as recorded (anchors, attachments, names, bounds): the robot's cable
         # file may have changed since the run; only its URDF (the leg) is needed.
         recorded = "anchors" in meta and "attach" in arrays
         if recorded:
             anchors = np.asarray(meta["anchors"], dtype=float).reshape(-1, 3)
-            attach = np.asarray(arrays["attach"], dtype=float)[idx]
+            attach = np.asarray(result.take("attach", idx), dtype=float)
         else:
             anchors = robot.anchors.copy()
-            attach = (np.asarray(arrays["attach"], dtype=float)[idx] if "attach" in arrays
+            attach = (np.asarray(result.take("attach", idx), dtype=float) if "attach" in arrays
                       else np.stack([robot.attachment_points(th) for th in theta]))
         m = anchors.shape[0]
         if attach.ndim != 3 or attach.shape[1:] != (m, 3):
             raise ResultError(f"'attach' has shape {attach.shape[1:]} per sample, "
                               f"expected ({m}, 3)")
-        T = (np.asarray(arrays["T"], dtype=float)[idx] if "T" in arrays
+        T = (np.asarray(result.take("T", idx), dtype=float) if "T" in arrays
              else np.full((idx.size, m), np.nan))
         if T.shape != (idx.size, m):
             raise ResultError(f"'T' has {T.shape[1]} cables, expected {m}")
-        t = np.asarray(arrays["t"], dtype=float)
         # everything is drawn in the display frame (module docs)
         Rd = display_rotation(robot, np.vstack([anchors, attach.reshape(-1, 3)]))
         self.display = pin.SE3(Rd, np.zeros(3))
@@ -279,8 +281,14 @@ class PlaybackScene:
             self.t_max[np.isnan(self.t_max)] = float(finite.max()) if finite.size else 1.0
         names = list(meta.get("cable_names") or (robot.cable_names if same else []))
         self.cable_names = names if len(names) == m else [f"cable_{j + 1}" for j in range(m)]
-        self.paths = {key: np.asarray(arrays[key], dtype=float) @ Rd.T for key in ("ee_d", "ee")
-                      if key in arrays and np.all(np.isfinite(arrays[key]))}
+        # the paths at the points their ribbons draw (PATH_POINTS at most)
+        keep = _path_indices(t.size, PATH_POINTS)
+        self.paths = {}
+        for key in ("ee_d", "ee"):
+            if key in arrays:
+                P = np.asarray(result.take(key, keep), dtype=float)
+                if np.all(np.isfinite(P)):
+                    self.paths[key] = P @ Rd.T
         #: the faults and the supervisor's record (empty for a run without them)
         self.marks = fault_marks(result)
         #: each broken cable's index and the playback time it broke [s] (from the start)
@@ -418,7 +426,7 @@ class PlaybackScene:
         for key, rgb in (("ee_d", DESIRED_PATH_RGB), ("ee", ACTUAL_PATH_RGB)):
             if key not in self.paths:
                 continue
-            pts = _decimate_path(self.paths[key], 2000)
+            pts = self.paths[key]                 # decimated when read
             geometry = _ribbon(pts[:, [0, 2]], y - (0.002 if key == "ee" else 0.0),
                                PATH_WIDTH)
             if geometry is not None:
@@ -493,6 +501,11 @@ class PlaybackScene:
             if mask[j]:
                 node.set_property("color", [*map(float, self._cable_rgb[k, j]), 1.0])
 
+    @property
+    def n_links(self) -> int:
+        """The link geometries the animation moves (after :meth:`build`)."""
+        return len(self._leg_paths)
+
     # ---------------------------------------------------------------- recorded animation
     def animation(self) -> Animation:
         """A meshcat Animation of the whole motion: one key per frame, at ``fps``."""
@@ -544,12 +557,12 @@ def _local_box_corners(go: pin.GeometryObject) -> np.ndarray:
                      for z in (lo[2], hi[2])])
 
 
-def _decimate_path(P: np.ndarray, max_points: int) -> np.ndarray:
-    step = max(1, int(math.ceil(P.shape[0] / max_points)))
-    out = P[::step]
-    if (P.shape[0] - 1) % step:
-        out = np.vstack([out, P[-1:]])
-    return out
+def _path_indices(K: int, max_points: int) -> np.ndarray:
+    """The samples a path of K points is drawn with: every step-th, at most
+    ``max_points`` of them, and the last."""
+    step = max(1, int(math.ceil(K / max_points)))
+    idx = np.arange(0, K, step)
+    return np.r_[idx, K - 1] if K and (K - 1) % step else idx
 
 
 def _ribbon(xz: np.ndarray, y: float, width: float) -> mg.TriangularMeshGeometry | None:

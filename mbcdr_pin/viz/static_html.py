@@ -47,10 +47,22 @@ from .scene import (
     robot_for_result,
 )
 
-__all__ = ["MAX_FRAMES", "SceneRecorder", "animation_summary", "write_playback_html"]
+__all__ = ["ANIMATION_BYTES", "MAX_FRAMES", "SceneRecorder", "animation_summary",
+           "frame_bytes", "write_playback_html"]
 
-#: Frames recorded at most in a static playback (about 1 kB each).
+#: Frames recorded at most in a static playback (about 1 kB each on the shipped leg).
 MAX_FRAMES = 8000
+#: The animation's share of the page at most [B] (frames times :func:`frame_bytes`); the
+#: rest is meshcat's viewer (0.85 MB) and the robot's meshes.
+ANIMATION_BYTES = 10 * 2**20
+
+
+def frame_bytes(links: int, cables: int) -> int:
+    """An upper estimate of one frame's bytes in the page: per key of each track about
+    20 bytes of msgpack framing plus 5 per single-precision value, base64 (4/3). A link
+    has a position and a quaternion (7 values), a cable also a scale and a colour (13)."""
+    tracks, values = 2 * links + 4 * cables, 7 * links + 13 * cables
+    return int(math.ceil(4.0 / 3.0 * (20 * tracks + 5 * values)))
 
 
 class SceneRecorder:
@@ -180,7 +192,7 @@ var mbcdrCommands = [
 _PAGE = _PAGE.replace("{blue}", _css(BLUE)).replace("{red}", _css(RED))
 
 
-def _overlay(result: Result, scene: PlaybackScene) -> str:
+def _overlay(result: Result, scene: PlaybackScene, note: str = "") -> str:
     meta = result.meta
     lo, hi = float(np.min(scene.t_min)), float(np.max(scene.t_max))
     ctrl = meta.get("controller")
@@ -201,6 +213,7 @@ def _overlay(result: Result, scene: PlaybackScene) -> str:
         + (f"<b>{_escape(title)}</b><br>" if title else "")
         + (f"{_escape(what)}<br>" if what else "")
         + 't = <span id="mbcdr-time">0.00</span> s<br>'
+        + (f"{_escape(note)}<br>" if note else "")
         + faults
         + f'cable tension: {lo:g} N <span class="bar"></span> {hi:g} N, '
         + f'<span style="color:{_css(GREY)}">&#9632;</span> slack (&lt; {SLACK_TENSION:g} N)'
@@ -316,30 +329,57 @@ def write_playback_html(result: Result | str | Path, path: str | Path, fps: floa
             ``meta['cables']``).
         loop: repeat the animation forever (otherwise it plays once, and meshcat then
             resets it to the first frame).
-        max_frames: the most frames recorded (about 1 kB each); a longer run is
-            recorded at a lower frame rate, with a warning, still at real speed. ``None``
-            for no limit.
+        max_frames: the most frames recorded (about 1 kB each on the shipped leg); a
+            longer run is recorded at a lower frame rate, with a warning and a line in
+            the legend ("every 225th tick of 1800 s"), still at real speed. ``None`` for
+            no limit. The frames are also kept within :data:`ANIMATION_BYTES`
+            (:func:`frame_bytes`), so that a long run's page stays within about 12 MB
+            on a robot like the leg.
 
     Returns:
         The path written.
     """
     result = _as_result(result)
     robot = robot_for_result(result) if robot is None else robot
-    if max_frames is not None and result.duration * fps + 1 > max_frames:
-        slower = (max_frames - 1) / result.duration
-        warnings.warn(f"{result.duration:g} s at {fps:g} frames/s is more than {max_frames} "
-                      f"frames: the playback is recorded at {slower:.3g} frames/s",
-                      stacklevel=2)
-        fps = slower
+    asked, duration = fps, result.duration
+
+    def cap(limit: int | None) -> float:
+        if limit is None or duration * asked + 1 <= limit:
+            return asked
+        return max(limit - 1, 1) / duration
+
+    fps = cap(max_frames)
     recorder = SceneRecorder()
     vis = meshcat.Visualizer(window=recorder)
     scene = PlaybackScene(vis, robot, result, fps=fps)
     scene.build()
+    budget = ANIMATION_BYTES // frame_bytes(scene.n_links, len(scene.cable_names))
+    if max_frames is None or budget < max_frames:
+        if scene.frames.n_frames > budget:   # a robot of many links and cables: fewer
+            fps = min(fps, cap(budget))
+            recorder = SceneRecorder()
+            vis = meshcat.Visualizer(window=recorder)
+            scene = PlaybackScene(vis, robot, result, fps=fps)
+            scene.build()
+    note = ""
+    if fps < asked:
+        ticks = max(1, result.n_samples - 1) / max(1, scene.frames.n_frames - 1)
+        note = (f"{scene.frames.n_frames} frames at {fps:.3g} frames/s: every "
+                f"{_ordinal(round(ticks))} tick of {duration:g} s")
+        warnings.warn(f"{duration:g} s at {asked:g} frames/s is more than "
+                      f"{scene.frames.n_frames} frames: the playback is recorded at "
+                      f"{fps:.3g} frames/s ({note})", stacklevel=2)
     vis.set_animation(scene.animation(), play=True, repetitions=math.inf if loop else 1)
     recorder.title = f"mbcdr playback: {Path(path).stem}"
-    recorder.overlay = _overlay(result, scene)
+    recorder.overlay = _overlay(result, scene, note)
     html = vis.static_html()
     return atomic_write_text(path, html)
+
+
+def _ordinal(k: int) -> str:
+    """1st, 2nd, 3rd, 4th, ..., 11th, 12th, 13th, 21st, ..."""
+    suffix = "th" if 10 <= k % 100 <= 20 else {1: "st", 2: "nd", 3: "rd"}.get(k % 10, "th")
+    return f"{k}{suffix}"
 
 
 def animation_summary(html: str) -> dict[str, Any]:
