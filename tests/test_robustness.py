@@ -982,9 +982,17 @@ def test_out_interrupted_sweep_keeps_rows_and_resumes(tmp_path: Path, jobs: str)
     args = ["sweep", "--heights", ",".join(HEIGHTS), "--masses", "70", "--sexes", "male",
             "--duration", "0.2", "--jobs", jobs, "--quiet", "--out", "D"]
     csv_path = tmp_path / "D" / "sweep.csv"
-    proc = subprocess.Popen([sys.executable, "-m", "mbcdr_pin.cli", *args],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            encoding="utf-8", errors="replace", cwd=tmp_path, env=_env())
+    # Ctrl-C as from a terminal: a shell that starts the suite in the background leaves
+    # SIGINT ignored, and a child would inherit that (a Python handler is reset to the
+    # default on exec, an ignored signal stays ignored)
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        proc = subprocess.Popen([sys.executable, "-m", "mbcdr_pin.cli", *args],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                encoding="utf-8", errors="replace", cwd=tmp_path,
+                                env=_env())
+    finally:
+        signal.signal(signal.SIGINT, before)
     try:
         deadline = time.monotonic() + TIMEOUT  # the poll's bound; communicate's below
         seen: list[dict[str, str]] = []
