@@ -126,12 +126,7 @@ def convergence_index(err_inf: np.ndarray, tol: float = CONVERGENCE_TOL) -> int 
 
     NaN is never below ``tol``: a non-finite error never counts as converged.
     """
-    above = np.flatnonzero(~(err_inf < tol))
-    if above.size == 0:
-        return 0
-    if above[-1] == err_inf.size - 1:
-        return None
-    return int(above[-1] + 1)
+    return _converged(_last(~(np.asarray(err_inf) < tol), 0, None), int(np.size(err_inf)))
 
 
 def _json(x: Any) -> Any:
@@ -375,10 +370,15 @@ def _steady(blocks: _Blocks, K: int, t_first: float, t_last: float,
     """:func:`steady_window` of the rows, block by block."""
     if K == 0:
         return 0, 0
+    return _search(blocks, [_steady_start(t_first, t_last, period) - 1e-9])[0], K
+
+
+def _steady_start(t_first: float, t_last: float, period: Any) -> float:
+    """The steady-state window's start time: one task period before the end when the run
+    lasts at least two, else half way."""
     span = t_last - t_first
     p = float(period) if isinstance(period, (int, float)) and period and period > 0 else None
-    start = t_last - p if p is not None and span >= 2.0 * p else t_first + 0.5 * span
-    return _search(blocks, [start - 1e-9])[0], K
+    return t_last - p if p is not None and span >= 2.0 * p else t_first + 0.5 * span
 
 
 def _count_slack(blocks: _Blocks, start: int, stop: int, slack_n: float) -> int:
@@ -475,9 +475,7 @@ def steady_window(t: np.ndarray, period: Any) -> tuple[int, int]:
     K = int(t.size)
     if K == 0:
         return 0, 0
-    span = float(t[-1] - t[0])
-    p = float(period) if isinstance(period, (int, float)) and period and period > 0 else None
-    start = t[-1] - p if p is not None and span >= 2.0 * p else t[0] + 0.5 * span
+    start = _steady_start(float(t[0]), float(t[-1]), period)
     return int(np.searchsorted(t, start - 1e-9)), K
 
 

@@ -35,7 +35,7 @@ from ..exceptions import ResultError
 from ..files import publish
 
 __all__ = ["CHUNK_ROWS", "FORMAT", "VERSION", "FileArrays", "FileSink", "MemorySink",
-           "ResultSink", "meta_json", "write_result_file"]
+           "ResultSink", "meta_json"]
 
 #: The format's name in the file's ``format`` attribute.
 FORMAT: Final = "mbcdr-pin result"
@@ -208,21 +208,6 @@ class FileSink:
             self.tmp.unlink(missing_ok=True)
 
 
-def write_result_file(path: str | Path, arrays: Mapping[str, np.ndarray],
-                      meta: Mapping[str, Any], chunk_rows: int = CHUNK_ROWS) -> Path:
-    """Write arrays held in memory as a result file, chunk by chunk, atomically."""
-    sink = FileSink(path, chunk_rows, labels=meta)
-    try:
-        n = int(np.shape(arrays["t"])[0]) if "t" in arrays else 0
-        for a in range(0, n, chunk_rows):
-            sink.append({k: np.asarray(v)[a:a + chunk_rows] for k, v in arrays.items()})
-        sink.finish(meta)
-    except BaseException:
-        sink.discard()
-        raise
-    return Path(path)
-
-
 class FileArrays(Mapping[str, np.ndarray]):
     """The fields of a result file, read when asked for: ``arrays["theta"]`` reads that
     dataset whole; :meth:`read` reads rows [start, stop). Nothing stays open between
@@ -241,7 +226,6 @@ class FileArrays(Mapping[str, np.ndarray]):
                                 if isinstance(ds, h5py.Dataset)}
                 self._chunks = {k: (ds.chunks or (max(1, ds.shape[0]),))[0]
                                 for k, ds in f.items() if isinstance(ds, h5py.Dataset)}
-                self.timing = {k: tuple(ds.shape) for k, ds in f.get("timing", {}).items()}
         except ResultError:
             raise
         except (OSError, KeyError, ValueError, TypeError) as exc:
@@ -290,10 +274,3 @@ class FileArrays(Mapping[str, np.ndarray]):
             return np.asarray(handle[name][start:stop:step])
         with self.open() as f:
             return np.asarray(f[name][start:stop:step])
-
-    def read_timing(self, name: str) -> np.ndarray:
-        """A per-tick timing of ``/timing`` whole (int64 [ns]); empty if absent."""
-        if name not in self.timing:
-            return np.zeros(0, dtype=np.int64)
-        with self.open() as f:
-            return np.asarray(f["timing"][name][()])
