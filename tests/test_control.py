@@ -438,7 +438,7 @@ def test_feedforward_tensions_and_stretch_compensation(stiff):
     qd = np.array(qd)
     # dq_d is the time derivative of the compensated q_d (central differences agree)
     fd = (qd[2:] - qd[:-2]) / (2 * DT)
-    np.testing.assert_allclose(ctrl._dq_d[1:-1], fd, atol=1e-3)
+    np.testing.assert_allclose(ctrl.table("_dq_d", 1, ref.t.size - 1), fd, atol=1e-3)
     off = SlidingModeController(robot, ref, stretch_compensation=False)
     off.tick(5, 5 * DT, ref.q[5], ref.dq[5])
     np.testing.assert_allclose(off.q_d, ref.q[5])

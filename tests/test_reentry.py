@@ -193,12 +193,13 @@ def test_reentry_starts_on_the_state_and_reaches_the_task():
     ctrl.reset()
     ctrl.start(a["q_meas"][0], np.zeros(robot.n_cables), a["T_meas"][0])
     n = robot.n_dof
-    np.testing.assert_allclose(ctrl._X_r[0, :n], a["theta"][0], atol=1e-9)
+    X_r = ctrl.table("_X_r", 0, K)              # what the controller tracks, tick by tick
+    np.testing.assert_allclose(X_r[0, :n], a["theta"][0], atol=1e-9)
     k_end = int(round(ev["duration_s"] / opts.dt_control))
-    np.testing.assert_allclose(ctrl._X_r[k_end + 1:, :n], ref.theta[k_end + 1:], atol=0)
+    np.testing.assert_allclose(X_r[k_end + 1:, :n], ref.take("theta", k_end + 1, K), atol=0)
     # and the next run of the same controller starts from the task again
     ctrl.reset()
-    np.testing.assert_array_equal(ctrl._X_r[:, :n], ref.theta)
+    np.testing.assert_array_equal(ctrl.table("_X_r", 0, K)[:, :n], ref.take("theta", 0, K))
 
 
 def test_default_joint_gains_follow_the_winch_surface():
@@ -243,11 +244,12 @@ def test_ctc_tensions_produce_the_computed_torque(name):
     rng = np.random.default_rng(1)
     q = np.array([ctrl.desired(k)[0] for k in range(400)]) + 1e-4 * rng.normal(
         size=(400, robot.n_cables))
-    ctrl.start(q[0], np.zeros(robot.n_cables), ctrl.T_plan[0])
+    T_plan = ctrl.table("T_plan", 0, 400)
+    ctrl.start(q[0], np.zeros(robot.n_cables), T_plan[0])
     data = robot.model.createData()
     checked = 0
     for k in range(1, 400):
-        ctrl.tick(k, k * 1e-3, q[k], np.zeros(robot.n_cables), ctrl.T_plan[k])
+        ctrl.tick(k, k * 1e-3, q[k], np.zeros(robot.n_cables), T_plan[k])
         if ctrl.status != 0 or k % 40:
             continue
         th, dth = ctrl.estimator.theta.copy(), ctrl.estimator.dtheta.copy()

@@ -111,11 +111,10 @@ def test_the_recorder_holds_one_chunk_whatever_the_run():
 
     class Ctl:
         T_d = s = e = q_d = dq_d = np.zeros(m)
-        q_task = np.zeros((K, m))
 
     for k in range(K):
         rec.record(k, z + k, np.zeros(m), np.zeros(m), np.zeros(m), Ctl,
-                   np.zeros((m, 3)), None, np.zeros(m), k)
+                   np.zeros((m, 3)), None, np.zeros(m), np.zeros(m))
         if rec.full(k):
             rec.flush(k + 1)
     rec.flush(K)

@@ -28,7 +28,7 @@ The base class owns the feedforward that all of them share (eqs. 7-9, 20, 28):
       \ddot q_d = R^{-1}(\ddot\rho_d - \ddot T_d / k).
 
   :math:`q_d` uses the tick's own :math:`T_d`. Its rates use :math:`\dot T_d,
-  \ddot T_d` of the tensions planned once along the whole reference (the same solver
+  \ddot T_d` of the tensions planned once along the reference (the same solver
   settings) by second-order central differences (``numpy.gradient``) at the reference's
   sample times. A spline through a QP solution would ring at the active-set changes,
   where :math:`\dot T_d` jumps. The rates matter: on the sliding surface a rate error
@@ -40,6 +40,20 @@ The base class owns the feedforward that all of them share (eqs. 7-9, 20, 28):
   holds it with :math:`-R T_d`). The friction :math:`f` is the model of eq. (11) with
   the smoothed sign that the plant uses (``coulomb_velocity``), evaluated at the
   estimated rate.
+
+**Plan tables.** Everything a tick reads is precomputed in tables with one row per
+reference row (:data:`Controller._TABLES`, and each subclass's). A *cyclic* reference
+(:func:`~mbcdr_pin.plan.reference.sampled_reference` of a periodic task) holds one period
+of P rows, so a session of any length costs one period of plan: tick k reads row
+``k mod P``, and the stretch rates are differenced across the period's ends. What is not
+periodic lives in one *window* of rows after the period: ticks [a, b) read rows
+P .. P + b - a - 1 (:meth:`Controller.row`). :meth:`Controller.reset` opens it at tick 0
+for the matched filters' start (the filters start from the reference's rate, then settle
+on their periodic output: :func:`~mbcdr_pin.control.rate_filter.settle_ticks`); a
+controller that re-plans (:class:`~mbcdr_pin.control.smc_reentry.ReentrySMC`) opens it
+at the re-plan, with the re-planned rows and then the task's until its filters have
+settled back. A reference that is not cyclic has one row per tick (P = K) and the same
+window.
 
 Subclasses implement :meth:`Controller.tick`. It writes into and returns one
 preallocated torque array, and allocates nothing of its own; the tension solver returns
@@ -59,7 +73,7 @@ from ..exceptions import ConfigError
 from ..model.robot import CableRobot
 from ..model.winch import COULOMB_VELOCITY
 from ..tension import TensionSolver
-from .rate_filter import RateFilter, filtered_rates
+from .rate_filter import RateFilter, filtered_rates, settle_ticks
 
 __all__ = ["Controller"]
 
@@ -72,7 +86,7 @@ class Controller(ABC):
     Args:
         robot: the controller's model of the robot (nominal masses, winches, cables).
         reference: a :class:`~mbcdr_pin.plan.reference.Reference` sampled at the controller
-            ticks: sample k is used at tick k.
+            ticks: sample k is used at tick k (row ``k mod P`` of a cyclic one).
         stretch_compensation: build q_d from :math:`\\rho_d - T_d/k` (module docs).
         tension_solver: the solver of eq. (20) (default: ``mid_range``, ``auto``, i.e. the
             exact closed form when m - n = 1, with the robot's bounds).
@@ -89,9 +103,12 @@ class Controller(ABC):
         dq_d_est: the reference rate the error rate is formed with: ``dq_d``, or after
             :meth:`match_rate_filter` the encoders' filter applied to q_d.
         status: 0 when the tick's tension QP was feasible, 1 when not.
-        T_plan: the tensions planned once along the whole reference (K, m) [N] (for the
-            rates of the stretch compensation and for :meth:`desired`).
-        plan_status: 0 or 1 per reference sample for T_plan (K,).
+        T_plan: the tensions planned once along the reference, a plan table (rows, m)
+            [N] (for the rates of the stretch compensation and for :meth:`desired`; read
+            ticks with :meth:`table`).
+        plan_status: 0 or 1 per row of T_plan.
+        n_ticks: the ticks the reference stands for (K).
+        period: P, the reference's rows (one period when it is cyclic, else K).
     """
 
     name = "controller"
@@ -103,11 +120,13 @@ class Controller(ABC):
             if not hasattr(reference, f):
                 raise ConfigError(f"the reference has no '{f}' array", key="reference")
         n, m = robot.n_dof, robot.n_cables
-        K = int(np.asarray(reference.t).size)
-        if K < 1:
+        R = int(np.asarray(reference.t).size)            # the rows it holds
+        cyclic = getattr(reference, "n_ticks", None)
+        K = R if cyclic is None else int(cyclic)          # the ticks it stands for
+        if R < 1 or K < 1:
             raise ConfigError("the reference is empty", key="reference")
-        shapes = {"q": (K, m), "dq": (K, m), "ddq": (K, m), "rho": (K, m), "U": (K, n),
-                  "W": (K, n, m)}
+        shapes = {"q": (R, m), "dq": (R, m), "ddq": (R, m), "rho": (R, m), "U": (R, n),
+                  "W": (R, n, m)}
         for f, shape in shapes.items():
             if np.shape(getattr(reference, f)) != shape:
                 raise ConfigError(f"reference.{f} must have shape {shape}", key="reference",
@@ -130,23 +149,32 @@ class Controller(ABC):
         self.solver = tension_solver if tension_solver is not None else TensionSolver(
             n, m, robot.t_min, robot.t_max, objective="mid_range", method="auto")
 
-        # Reference arrays: the controller's own contiguous copies (a controller that
-        # re-plans may overwrite a window of them; views per tick cost ~0.1 us each).
+        # The plan tables, one row per reference row (one period when the reference is
+        # cyclic), then the rows of the open window (module docs, "Plan tables").
+        self.cyclic = cyclic is not None
+        P = R
+        self.period = P
+        t = np.asarray(reference.t, dtype=float)
+        self._t0 = float(t[0])
+        self.dt = float(t[1] - t[0]) if t.size > 1 else 1e-3
         self._W = np.array(reference.W, dtype=float, order="C")
         self._U = np.array(reference.U, dtype=float, order="C")
         self._q_ref = np.array(reference.q, dtype=float, order="C")
         self._dq_ref = np.array(reference.dq, dtype=float, order="C")
         self._ddq_ref = np.array(reference.ddq, dtype=float, order="C")
         self._inv_kr = 1.0 / (self.stiffness * self.r)
-        self._t = np.asarray(reference.t, dtype=float)
         self.T_plan, self.plan_status = self._plan_tensions()
-        self._dq_d = np.empty((K, m))
-        self._ddq_d = np.empty((K, m))
-        self._dT_plan = np.zeros((K, m))
-        self._compensated_rates(0, K)
-        #: the task's own winch reference (K, m) [rad], never re-planned: convergence is
-        #: measured against it, whatever a controller tracks
-        self.q_task = self._q_plan().copy()
+        self._dq_d, self._ddq_d = self._compensated_rates(
+            np.arange(-4, P + 4) if self.cyclic else np.arange(P), self.T_plan, self._dq_ref,
+            self._ddq_ref, wrap=self.cyclic)
+        #: the task's own winch reference (P, m) [rad], never re-planned: convergence is
+        #: measured against it, whatever a controller tracks (:meth:`task_q`)
+        self.q_task = self._q_plan(self._q_ref, self.T_plan)
+        self._dq_d_est_plan = self._dq_d.copy()
+        self._rate_filter: RateFilter | None = None
+        #: the open window [a, b): ticks a..b-1 read rows P..P+b-a-1 of every table
+        self._win = [0, 0]
+        self._cap = 0
 
         # Recorded buffers.
         self.tau = np.zeros(m)
@@ -158,9 +186,97 @@ class Controller(ABC):
         self.ddq_d = np.zeros(m)
         self.status = 0
         self._tmp = np.zeros(m)
-        self._rate_filter: RateFilter | None = None
-        self._dq_d_est_plan = self._dq_d
         self.dq_d_est = np.zeros(m)        # the reference rate the error rate uses
+
+    # ----------------------------------------------------------------------------------
+    # Plan tables
+    # ----------------------------------------------------------------------------------
+    #: the per-tick tables; subclasses add theirs
+    _TABLES: tuple[str, ...] = ("_W", "_U", "_q_ref", "_dq_ref", "_ddq_ref", "T_plan",
+                                "plan_status", "_dq_d", "_ddq_d", "_dq_d_est_plan")
+
+    def row(self, k: int) -> int:
+        """The table row of tick k (module docs, "Plan tables")."""
+        a, b = self._win
+        return k - a + self.period if a <= k < b else k % self.period
+
+    def rows(self, start: int, stop: int) -> np.ndarray:
+        """The table rows of ticks [start, stop) (an integer array)."""
+        k = np.arange(start, stop)
+        a, b = self._win
+        return np.where((k >= a) & (k < b), k - a + self.period, k % self.period)
+
+    def table(self, name: str, start: int, stop: int) -> np.ndarray:
+        """Ticks [start, stop) of the plan table ``name`` (``"T_plan"``, ``"_dq_d"``,
+        ...) as the controller reads them now (a copy)."""
+        return getattr(self, name)[self.rows(start, stop)]
+
+    def task_q(self, k: int) -> np.ndarray:
+        """The task's winch reference at tick k (a view of :attr:`q_task`)."""
+        return self.q_task[k % self.period]
+
+    def _settle_ticks(self) -> int:
+        """Ticks after which a matched filter started anywhere agrees with its periodic
+        steady state to below 2^-60 of the start's difference."""
+        rf = self._rate_filter
+        return 1 if rf is None else settle_ticks(rf.alpha)
+
+    def _window_capacity(self) -> int:
+        """The window rows a run is likely to need (more are allocated on demand)."""
+        return self._settle_ticks() + 8
+
+    def _reserve(self, cap: int) -> None:
+        """Room for a window of ``cap`` rows in every table (reallocates when needed)."""
+        if cap <= self._cap:
+            return
+        P = self.period
+        for name in self._TABLES:
+            old = getattr(self, name)
+            new = np.zeros((P + cap, *old.shape[1:]), dtype=old.dtype)
+            new[:P] = old[:P]
+            setattr(self, name, new)
+        self._cap = cap
+        self._tables_changed()
+
+    def _tables_changed(self) -> None:  # noqa: B027 (a hook)
+        """The tables were reallocated: rebuild whatever holds them (a tick closure)."""
+
+    def _open_window(self, a: int, k1: int | None = None,
+                     splice: dict[str, np.ndarray] | None = None,
+                     rates0: dict[str, np.ndarray] | None = None) -> None:
+        """Open the window of ticks [a, b): rows [a, k1) from ``splice`` (re-planned
+        rows of some tables), the task's rows after, and the rates that follow (the
+        stretch rates by differences one-sided at a, the matched filters started at a
+        from ``rates0``) until they agree with the task's (:meth:`_settle_ticks`)."""
+        K, P = self.n_ticks, self.period
+        if a >= K:
+            return
+        k1 = a if k1 is None else k1
+        b = min(K, k1 + self._settle_ticks() + 4)
+        ticks = np.arange(a, min(K, b + 4))
+        base = ticks % P
+        win = {name: getattr(self, name)[:P][base] for name in self._TABLES}
+        for name, v in (splice or {}).items():
+            win[name][:k1 - a] = v
+        self._window_rates(win, ticks, rates0 or {})
+        n = b - a
+        self._reserve(n)
+        for name in self._TABLES:
+            getattr(self, name)[P:P + n] = win[name][:n]
+        self._win[0], self._win[1] = a, b
+
+    def _window_rates(self, win: dict[str, np.ndarray], ticks: np.ndarray,
+                      rates0: dict[str, np.ndarray]) -> None:
+        """The rates of a window from its tables (subclasses add theirs, then pack)."""
+        win["_dq_d"], win["_ddq_d"] = self._compensated_rates(
+            ticks, win["T_plan"], win["_dq_ref"], win["_ddq_ref"], wrap=False)
+        rf = self._rate_filter
+        if rf is None:
+            win["_dq_d_est_plan"] = win["_dq_d"].copy()
+        else:
+            q_plan = self._q_plan(win["_q_ref"], win["T_plan"])
+            filtered_rates(q_plan, rates0.get("winch", win["_dq_d"][0]), rf.alpha, rf.dt,
+                           win["_dq_d_est_plan"])
 
     def match_rate_filter(self, dt: float, cutoff_hz: float | None) -> None:
         r"""Run the encoders' rate filter on q_d too (:class:`~mbcdr_pin.control.
@@ -169,73 +285,78 @@ class Controller(ABC):
         Then the error rate is :math:`\hat{\dot q} - \hat{\dot q}_d`, the encoders' filter
         applied to :math:`\dot e`: delayed, but without the bias :math:`\ddot q_d\,
         t_{lag}` that comparing a filtered rate with the exact :math:`\dot q_d` leaves.
-        :func:`~mbcdr_pin.sim.loop.simulate` calls it with the encoder's settings.
+        :func:`~mbcdr_pin.sim.loop.simulate` calls it with the encoder's settings; the
+        start-up of the filter is in the window :meth:`reset` opens.
         """
         # q_d depends on the tick's T_d, which equals the planned T_d (same solver
         # settings, the solve is exact): so the filtered rate is computed here, once,
         # along the planned q_d, exactly as the filter would run tick by tick.
         self._rate_filter = RateFilter(self.m, dt, cutoff_hz)
-        self._dq_d_est_plan = np.empty((self.n_ticks, self.m))
-        self._filter_plan_rates(0, self._dq_d[0])
+        P = self.period
+        q_plan = self._q_plan(self._q_ref[:P], self.T_plan[:P])
+        self._dq_d_est_plan[:P] = self._filtered_table(q_plan, self._dq_d[0],
+                                                       self._rate_filter.alpha)
 
-    def _filter_plan_rates(self, k0: int, rate0: np.ndarray) -> None:
-        """The matched filter's output along the planned q_d from tick k0 on, starting
-        from the rate rate0 at k0 (a re-planned reference starts from the state)."""
-        rf = self._rate_filter
-        if rf is None:
-            return                          # dq_d_est_plan is dq_d itself
-        if self.stretch_compensation:
-            q_plan = self._q_ref[k0:] - self.T_plan[k0:] * self._inv_kr
-        else:
-            q_plan = self._q_ref[k0:]
-        filtered_rates(q_plan, rate0, rf.alpha, rf.dt, self._dq_d_est_plan[k0:])
+    def _filtered_table(self, x: np.ndarray, rate0: np.ndarray, alpha: float) -> np.ndarray:
+        """A matched filter's output along the table rows x (P, ...): from rate0 at row 0,
+        or for a cyclic reference its periodic steady state (the filter run over enough
+        periods before for its start to be forgotten)."""
+        P = x.shape[0]
+        if not self.cyclic:
+            return filtered_rates(x, rate0, alpha, self.dt, np.empty_like(x))
+        lead = settle_ticks(alpha) + 1
+        idx = np.arange(-lead, P) % P
+        out = filtered_rates(x[idx], rate0, alpha, self.dt, np.empty((idx.size, *x.shape[1:])))
+        return out[lead:]
 
     # ----------------------------------------------------------------------------------
     def _plan_tensions(self) -> tuple[np.ndarray, np.ndarray]:
-        """T_d along the whole reference (a separate solver with the same settings)."""
+        """T_d along the reference's rows (a separate solver with the same settings)."""
         s = self.solver
         plan = TensionSolver(self.n, self.m, s.t_min, s.t_max, objective=s.objective,
                              method=s.method)
-        T = np.empty((self.n_ticks, self.m))
-        status = np.zeros(self.n_ticks, dtype=np.int8)
-        for k in range(self.n_ticks):
+        P = self._W.shape[0]
+        T = np.empty((P, self.m))
+        status = np.zeros(P, dtype=np.int8)
+        for k in range(P):
             res = plan.solve(self._W[k], self._U[k])
             T[k] = res.T
             status[k] = 0 if res.status == "optimal" else 1
         return T, status
 
-    def _q_plan(self) -> np.ndarray:
-        """q_d along the whole reference with the planned tensions (K, m) [rad]."""
+    def _q_plan(self, q_ref: np.ndarray, T_plan: np.ndarray) -> np.ndarray:
+        """q_d with the planned tensions (rows, m) [rad]."""
         if self.stretch_compensation:
-            return self._q_ref - self.T_plan * self._inv_kr
-        return self._q_ref.copy()
+            return q_ref - T_plan * self._inv_kr
+        return q_ref.copy()
 
-    def _compensated_rates(self, a: int, b: int) -> None:
-        r"""dq_d, ddq_d on ticks [a, b): the reference's winch rates minus the rates of
+    def _compensated_rates(self, ticks: np.ndarray, T: np.ndarray, dq_ref: np.ndarray,
+                           ddq_ref: np.ndarray, *, wrap: bool) -> tuple[np.ndarray, np.ndarray]:
+        r"""dq_d, ddq_d at the rows of T: the reference's winch rates minus the rates of
         the stretch, :math:`\dot T_d / (k r)`, :math:`\ddot T_d / (k r)`, by
-        second-order differences of T_plan (``numpy.gradient``). The differences span
-        [a, b + 4), one-sided at a: a splice at a (a re-planned window) is not
-        differenced across, and inside the run the values equal a whole-run gradient."""
-        K = self.n_ticks
-        b = min(b, K)
-        hi = min(K, b + 4)
-        if not self.stretch_compensation or hi - a < 3:
-            self._dq_d[a:b] = self._dq_ref[a:b]
-            self._ddq_d[a:b] = self._ddq_ref[a:b]
-            return
-        t = self._t[a:hi]
-        dT = np.gradient(self.T_plan[a:hi], t, axis=0, edge_order=2)
-        ddT = np.gradient(dT, t, axis=0, edge_order=2)
-        n = b - a
-        self._dT_plan[a:b] = dT[:n]
-        self._dq_d[a:b] = self._dq_ref[a:b] - dT[:n] * self._inv_kr
-        self._ddq_d[a:b] = self._ddq_ref[a:b] - ddT[:n] * self._inv_kr
+        second-order differences of T_plan (``numpy.gradient``) at the tick times.
+
+        ``wrap``: T is one period, differenced across its ends (``ticks`` runs from -4
+        to P + 4); else the differences are one-sided at the first row (a splice is not
+        differenced across) and at the last."""
+        rows = dq_ref.shape[0]
+        if not self.stretch_compensation or rows < 3:
+            return dq_ref.copy(), ddq_ref.copy()
+        # the ticks are evenly spaced (simulate checks it): the spacing as one number, so
+        # that a window and the table it overlays use the same formula
+        Tw = T[ticks % rows] if wrap else T
+        dT = np.gradient(Tw, self.dt, axis=0, edge_order=2)
+        ddT = np.gradient(dT, self.dt, axis=0, edge_order=2)
+        if wrap:
+            dT, ddT = dT[4:4 + rows], ddT[4:4 + rows]
+        return dq_ref - dT * self._inv_kr, ddq_ref - ddT * self._inv_kr
 
     def desired(self, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The planned winch reference at sample k: (q_d, dq_d, T_plan) (copies)."""
-        q = self._q_ref[k] - (self.T_plan[k] * self._inv_kr if self.stretch_compensation
+        """The planned winch reference at tick k: (q_d, dq_d, T_plan) (copies)."""
+        j = self.row(k)
+        q = self._q_ref[j] - (self.T_plan[j] * self._inv_kr if self.stretch_compensation
                               else 0.0)
-        return np.array(q, dtype=float), self._dq_d[k].copy(), self.T_plan[k].copy()
+        return np.array(q, dtype=float), self._dq_d[j].copy(), self.T_plan[j].copy()
 
     def start(self, q_meas: np.ndarray, dq_est: np.ndarray,  # noqa: B027 (a hook)
               T_meas: np.ndarray) -> None:
@@ -247,7 +368,10 @@ class Controller(ABC):
         return []
 
     def reset(self) -> None:
-        """Forget the previous run: warm starts and buffers."""
+        """Forget the previous run: warm starts, buffers and re-plans; open the window of
+        the filters' start-up at tick 0."""
+        self._reserve(self._window_capacity())
+        self._open_window(0)
         self.solver.reset()
         for b in (self.tau, self.e, self.s, self.T_d, self.q_d, self.dq_d, self.ddq_d):
             b[:] = 0.0
@@ -255,6 +379,7 @@ class Controller(ABC):
 
     def _feedforward(self, k: int) -> None:
         """Fill T_d (tension QP at tick k), q_d, dq_d, ddq_d and status."""
+        k = self.row(k)
         res = self.solver.solve(self._W[k], self._U[k])          # eq. (20), corrected
         T_d = self.T_d
         np.copyto(T_d, res.T)

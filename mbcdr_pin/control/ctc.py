@@ -52,7 +52,7 @@ from ..model.winch import COULOMB_VELOCITY
 from ..tension import TensionSolver
 from .base import Controller
 from .gains import PDGains, SMCGains
-from .rate_filter import filtered_rates
+from .rate_filter import filtered_rates, settle_ticks
 
 __all__ = ["CTCGains", "ComputedTorqueController", "default_ctc_gains"]
 
@@ -117,9 +117,7 @@ class ComputedTorqueController(Controller):
         winch.check(self.m)
         self.gains = gains
         self.winch_gains = winch
-        n, K = self.n, self.n_ticks
-        t = np.asarray(reference.t, float)
-        self.dt = float(t[1] - t[0]) if K > 1 else 1e-3
+        n = self.n
         self._theta_d = np.asarray(reference.theta, float)
         self._ddtheta_d = np.ascontiguousarray(reference.ddtheta, dtype=float)
         self._X_d = np.ascontiguousarray(np.hstack([reference.theta, reference.dtheta]))
@@ -134,12 +132,26 @@ class ComputedTorqueController(Controller):
         self._kdw = np.asarray(winch.kd, float)
         self._f = np.zeros(self.m)
 
+    _TABLES = (*Controller._TABLES, "_ddtheta_d", "_X_d", "_P")
+
     def match_rate_filter(self, dt: float, cutoff_hz: float | None) -> None:
         super().match_rate_filter(dt, cutoff_hz)
         self.estimator = ForwardKinematicsEstimator(self.robot, dt, cutoff_hz)
-        n = self.n
-        filtered_rates(self._X_d[:, :n], self._X_d[0, n:].copy(), self.estimator.alpha,
-                       dt, self._X_d[:, n:])
+        n, P = self.n, self.period
+        dtheta = np.asarray(self.reference.dtheta, float)
+        self._X_d[:P, n:] = self._filtered_table(self._theta_d, dtheta[0],
+                                                 self.estimator.alpha)
+
+    def _settle_ticks(self) -> int:
+        return max(super()._settle_ticks(), settle_ticks(self.estimator.alpha))
+
+    def _window_rates(self, win: dict[str, np.ndarray], ticks: np.ndarray,
+                      rates0: dict[str, np.ndarray]) -> None:
+        super()._window_rates(win, ticks, rates0)
+        n, X = self.n, win["_X_d"]
+        rate0 = np.asarray(self.reference.dtheta, float)[ticks[0] % self.period]
+        X[:, n:] = filtered_rates(X[:, :n], rate0, self.estimator.alpha, self.dt,
+                                  np.empty((X.shape[0], n)))
 
     def start(self, q_meas: np.ndarray, dq_est: np.ndarray, T_meas: np.ndarray) -> None:
         self.estimator.initialise(q_meas, dq_est, T_meas, self._theta_d[0])
@@ -151,6 +163,7 @@ class ComputedTorqueController(Controller):
             raise ConfigError("this controller needs the load cells' readings",
                               key="controller", value=self.name)
         n = self.n
+        k = self.row(k)
         x = self.estimator.update(q_meas, dq_est, T_meas, self._P[k])
         ex = np.subtract(self._X_d[k], x, out=self._ex)
         acc = self._acc

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..exceptions import ConfigError
 
-__all__ = ["RateFilter", "filtered_rates"]
+__all__ = ["RateFilter", "filtered_rates", "settle_ticks"]
 
 
 class RateFilter:
@@ -77,3 +77,12 @@ def filtered_rates(x: np.ndarray, rate0: np.ndarray, alpha: float, dt: float,
         out[1:] = lfilter([alpha], [1.0, alpha - 1.0], v, axis=0,
                           zi=((1.0 - alpha) * out[0])[None, :])[0]
     return out
+
+
+def settle_ticks(alpha: float) -> int:
+    r"""Samples after which the filter has forgotten its start: :math:`(1-\alpha)^L <
+    2^{-60}`, so two runs of it from different rates agree to below 2^-60 of their
+    difference (1 without a cutoff, :math:`\alpha = 1`)."""
+    if alpha >= 1.0:
+        return 1
+    return int(math.ceil(60.0 * math.log(2.0) / -math.log1p(-alpha))) + 1

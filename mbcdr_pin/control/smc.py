@@ -141,9 +141,8 @@ class SlidingModeController(Controller):
         self.e, self.q_d, self.dq_d = v[7 * m:8 * m], v[8 * m:9 * m], v[9 * m:10 * m]
         self.dq_d_est = v[10 * m:]
         self._z_law = np.zeros(7 * m)
-        self._C_law = np.zeros((self.n_ticks, 4 * m))
+        self._C_law = self._pack_law(self._q_ref, self._dq_d_est_plan, self._ddq_d, self._dq_d)
         self._build_linear()
-        self._pack_ticks()
 
     def _build_linear(self) -> None:
         r"""The matrix L of the tick's linear part: with :math:`z = [q, \hat{\dot q}, T_d,
@@ -183,14 +182,28 @@ class SlidingModeController(Controller):
         self._L_law = L
         self._tick = self._make_law_tick()
 
-    def _pack_ticks(self) -> None:
-        """The per-tick inputs of L, one row per tick."""
-        self._C_law[:] = np.hstack([self._q_ref, self._dq_d_est_plan, self._ddq_d,
-                                    self._dq_d])
+    _TABLES = (*Controller._TABLES, "_C_law")
+
+    @staticmethod
+    def _pack_law(q_ref: np.ndarray, dq_d_est: np.ndarray, ddq_d: np.ndarray,
+              dq_d: np.ndarray) -> np.ndarray:
+        """The per-tick inputs of L, one row per table row."""
+        return np.hstack([q_ref, dq_d_est, ddq_d, dq_d])
 
     def match_rate_filter(self, dt: float, cutoff_hz: float | None) -> None:
         super().match_rate_filter(dt, cutoff_hz)
-        self._pack_ticks()
+        P = self.period
+        self._C_law[:P] = self._pack_law(self._q_ref[:P], self._dq_d_est_plan[:P],
+                                     self._ddq_d[:P], self._dq_d[:P])
+
+    def _window_rates(self, win: dict[str, np.ndarray], ticks: np.ndarray,
+                      rates0: dict[str, np.ndarray]) -> None:
+        super()._window_rates(win, ticks, rates0)
+        win["_C_law"] = self._pack_law(win["_q_ref"], win["_dq_d_est_plan"], win["_ddq_d"],
+                                   win["_dq_d"])
+
+    def _tables_changed(self) -> None:
+        self._tick = self._make_law_tick()
 
     def _make_law_tick(self) -> Any:
         """The tick as a closure over its buffers (an attribute lookup costs ~40 ns)."""
@@ -200,8 +213,11 @@ class SlidingModeController(Controller):
         sat = self.switching == "sat"
         concat, matmul = np.concatenate, np.matmul
         minimum, maximum, sign, tanh = np.minimum, np.maximum, np.sign, np.tanh
+        win, P = self._win, self.period
 
         def tick(k: int, q_meas: np.ndarray, dq_est: np.ndarray) -> np.ndarray:
+            a = win[0]
+            k = k - a + P if a <= k < win[1] else k % P     # the tick's row (self.row)
             self.status = 0 if solve_into(W[k], U[k], T_d) else 1   # eq. (20), corrected
             concat((q_meas, dq_est, T_d, C[k]), out=z)
             matmul(L, z, out=v)                             # eqs. (21), (23), the ff

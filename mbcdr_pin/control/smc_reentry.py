@@ -13,8 +13,9 @@ the sensors report (never from the plant's state):
    from the estimated state: :math:`\theta_r = \theta_d + e(t)`, a quintic error decay of
    the shortest duration whose planned tensions keep the margin. The window's joint,
    cable and winch samples, planned tensions, stretch-compensated rates and matched
-   filter rates are spliced into the controller's own copies of the reference arrays;
-   the task's reference is untouched, and the metrics grade the run against it.
+   filter rates go into the window of the controller's plan tables (the "Plan tables"
+   of :mod:`mbcdr_pin.control.base`), then the task's rows until the filters have
+   settled; the task's reference is untouched, and the metrics grade the run against it.
 3. **Joint feedback through the tension QP** (the stiffness and damping a stiff cable
    robot lacks where its passive stiffness is low):
 
@@ -47,11 +48,11 @@ from ..estimation.forward_kinematics import ForwardKinematicsEstimator
 from ..exceptions import ConfigError
 from ..model.robot import CableRobot
 from ..model.winch import COULOMB_VELOCITY
-from ..plan.reentry import Reentry, plan_reentry
+from ..plan.reentry import D_MAX, Reentry, plan_reentry
 from ..plan.reference import reference_from_samples
 from ..tension import TensionSolver
 from .gains import SMCGains
-from .rate_filter import filtered_rates
+from .rate_filter import filtered_rates, settle_ticks
 from .smc import SlidingModeController
 
 __all__ = ["START_TRIGGER", "JointGains", "ReentrySMC", "default_joint_gains"]
@@ -156,10 +157,8 @@ class ReentrySMC(SlidingModeController):
                          tension_solver=tension_solver, coulomb_velocity=coulomb_velocity)
         self.joint = joint if joint is not None else default_joint_gains(robot, self.gains)
         self.joint.check()
-        n, m, K = self.n, self.m, self.n_ticks
-        t = np.asarray(reference.t, float)
-        self.dt = float(t[1] - t[0]) if K > 1 else 1e-3
-        self._t0 = float(t[0])
+        n, m = self.n, self.m
+        # the task's joint reference, one row per reference row (never re-planned)
         self._task = (np.asarray(reference.theta, float), np.asarray(reference.dtheta, float),
                       np.asarray(reference.ddtheta, float))
         # the tracked joint reference [theta_r, its rate through the estimator's filter]
@@ -184,9 +183,9 @@ class ReentrySMC(SlidingModeController):
         self._dU = np.zeros(n)
         self._trigger2 = self.joint.trigger ** 2
         self._sat = self.switching == "sat"
-        self._C = np.zeros((K, 5 * m))
+        self._C = self._pack_fused(self._q_ref, self.T_plan, self._dq_d_est_plan,
+                                   self._ddq_d, self._dq_d)
         self._build_fused()
-        self._pack(0)
         self._min_gap = max(1, int(round(self.joint.min_interval / self.dt)))
         self._last_plan = -self._min_gap
         self._request = False
@@ -196,38 +195,48 @@ class ReentrySMC(SlidingModeController):
         self.speed_limit: np.ndarray | None = None
         #: called with the first re-planned tick after each splice (the supervisor)
         self.replan_listeners: list[Callable[[int], None]] = []
-        self._pristine: dict[str, np.ndarray] = {}
 
     # ----------------------------------------------------------------------------------
-    _SPLICED = ("_W", "_U", "_q_ref", "_dq_ref", "_ddq_ref", "T_plan", "_dq_d", "_ddq_d",
-                "_X_r", "_P")
+    _TABLES = (*SlidingModeController._TABLES, "_X_r", "_P", "_C")
 
     def match_rate_filter(self, dt: float, cutoff_hz: float | None) -> None:
         super().match_rate_filter(dt, cutoff_hz)
         self.estimator = ForwardKinematicsEstimator(self.robot, dt, cutoff_hz,
                                                     max_iter=self.estimator_iterations)
-        self._filter_joint_rates(0, self._task[1][0])
+        # the estimator's rate filter along theta_r: the joint rate error is then the
+        # filter applied to the true one (no lag bias, as Controller.match_rate_filter
+        # does for the winches)
+        n, P = self.n, self.period
+        self._X_r[:P, n:] = self._filtered_table(self._task[0], self._task[1][0],
+                                                 self.estimator.alpha)
         self._build_fused()
-        self._pack(0)
+        self._C[:P] = self._pack_fused(self._q_ref[:P], self.T_plan[:P],
+                                       self._dq_d_est_plan[:P], self._ddq_d[:P],
+                                       self._dq_d[:P])
 
-    def _filter_joint_rates(self, k0: int, rate0: np.ndarray) -> None:
-        """The estimator's rate filter along theta_r from tick k0 on, from rate0 at k0:
-        the joint rate error is then the filter applied to the true one (no lag bias,
-        as :meth:`Controller.match_rate_filter` does for the winches)."""
-        n = self.n
-        filtered_rates(self._X_r[k0:, :n], rate0, self.estimator.alpha, self.dt,
-                       self._X_r[k0:, n:])
+    def _settle_ticks(self) -> int:
+        return max(super()._settle_ticks(), settle_ticks(self.estimator.alpha))
+
+    def _window_capacity(self) -> int:
+        # the longest re-entry the planner tries, and the filters' settling after it
+        return super()._window_capacity() + int(math.ceil(D_MAX / self.dt)) + 2
+
+    def _window_rates(self, win: dict[str, np.ndarray], ticks: np.ndarray,
+                      rates0: dict[str, np.ndarray]) -> None:
+        super()._window_rates(win, ticks, rates0)
+        n, X = self.n, win["_X_r"]
+        rate0 = rates0.get("joint", self._task[1][ticks[0] % self.period])
+        X[:, n:] = filtered_rates(X[:, :n], rate0, self.estimator.alpha, self.dt,
+                                  np.empty((X.shape[0], n)))
+        win["_C"] = self._pack_fused(win["_q_ref"], win["T_plan"], win["_dq_d_est_plan"],
+                                     win["_ddq_d"], win["_dq_d"])
+
+    def _tables_changed(self) -> None:
+        super()._tables_changed()
+        self._tick = self._make_tick()
 
     def reset(self) -> None:
-        super().reset()
-        if not self._pristine:
-            self._pristine = {a: getattr(self, a).copy() for a in self._SPLICED}
-        else:                                 # undo the last run's splices
-            for a, v in self._pristine.items():
-                np.copyto(getattr(self, a), v)
-            self._filter_plan_rates(0, self._dq_d[0])
-            self._filter_joint_rates(0, self._task[1][0])
-            self._pack(0)
+        super().reset()                       # the window of a re-plan is closed
         self.reentries = []
         self._B[:] = 0.0
         self._last_plan = -self._min_gap
@@ -236,7 +245,7 @@ class ReentrySMC(SlidingModeController):
     def start(self, q_meas: np.ndarray, dq_est: np.ndarray, T_meas: np.ndarray) -> None:
         """Find the posture from the first readings; re-enter if it is off the task."""
         self.estimator.initialise(q_meas, dq_est, T_meas, self._task[0][0])
-        e = self._X_r[0, :self.n] - self.estimator.theta
+        e = self._X_r[self.row(0), :self.n] - self.estimator.theta
         if float(e @ e) > START_TRIGGER ** 2:
             self._replan(0, T_meas, dq_est)
 
@@ -251,12 +260,11 @@ class ReentrySMC(SlidingModeController):
     def _desired(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The task's joint reference at tick times (nearest tick, held past the end)."""
         k = np.clip(np.rint((np.asarray(t, float) - self._t0) / self.dt).astype(int), 0,
-                    self.n_ticks - 1)
+                    self.n_ticks - 1) % self.period
         return self._task[0][k], self._task[1][k], self._task[2][k]
 
     def _replan(self, k: int, T_meas: np.ndarray, dq_est: np.ndarray) -> None:
         """Plan a re-entry from the estimate at tick k and splice it in (module docs)."""
-        n = self.n
         est = self.estimator
         th0, dth0 = est.theta.copy(), est.dtheta.copy()
         own, data = self._plan_robot, self._plan_data
@@ -275,23 +283,21 @@ class ReentrySMC(SlidingModeController):
         th_d, dth_d, ddth_d = self._desired(t)
         e, de, dde = plan.offset(t)
         ref = reference_from_samples(own, t, th_d + e, dth_d + de, ddth_d + dde)
-        self._W[k:k1] = ref.W
-        self._U[k:k1] = ref.U
-        self._q_ref[k:k1] = ref.q
-        self._dq_ref[k:k1] = ref.dq
-        self._ddq_ref[k:k1] = ref.ddq
-        self._X_r[k:k1, :n] = ref.theta
-        self._filter_joint_rates(k, dth0)
-        self._P[k:k1] = np.linalg.pinv(ref.W.transpose(0, 2, 1))
         solver = self._plan_solver
         solver.reset()
+        T = np.empty((k1 - k, self.m))
+        status = np.zeros(k1 - k, dtype=np.int8)
         for i in range(k1 - k):
             res = solver.solve(ref.W[i], ref.U[i])
-            self.T_plan[k + i] = res.T
-            self.plan_status[k + i] = 0 if res.status == "optimal" else 1
-        self._compensated_rates(k, k1)
-        self._filter_plan_rates(k, dq_est)
-        self._pack(k)
+            T[i] = res.T
+            status[i] = 0 if res.status == "optimal" else 1
+        splice = {"_W": ref.W, "_U": ref.U, "_q_ref": ref.q, "_dq_ref": ref.dq,
+                  "_ddq_ref": ref.ddq, "T_plan": T, "plan_status": status,
+                  "_X_r": np.hstack([ref.theta, ref.dtheta]),
+                  "_P": np.linalg.pinv(ref.W.transpose(0, 2, 1))}
+        # the rates follow in the window: the stretch's from the splice, the matched
+        # filters' from the estimate's and the encoders' rates
+        self._open_window(k, k1, splice, {"winch": dq_est, "joint": dth0})
         for listener in self.replan_listeners:
             listener(k)
 
@@ -320,20 +326,30 @@ class ReentrySMC(SlidingModeController):
         sat, trigger2 = self._sat, self._trigger2
         sub, matmul, add, concat = np.subtract, np.matmul, np.add, np.concatenate
         minimum, maximum, sign, tanh = np.minimum, np.maximum, np.sign, np.tanh
+        win, R = self._win, self.period
 
         def tick(k: int, q_meas: np.ndarray, dq_est: np.ndarray,
                  T_meas: np.ndarray) -> np.ndarray:
-            x = est_update(q_meas, dq_est, T_meas, P[k])
-            sub(X_r[k], x, out=ex)
+            a = win[0]
+            j = k - a + R if a <= k < win[1] else k % R        # the tick's row (self.row)
+            x = est_update(q_meas, dq_est, T_meas, P[j])
+            sub(X_r[j], x, out=ex)
             if self._request or (eth.dot(eth) > trigger2
                                  and k - self._last_plan >= self._min_gap):
                 self._request = False
                 self._replan(k, T_meas, dq_est)
-                sub(X_r[k], x, out=ex)
+                # the re-plan opened a window (and may have reallocated the tables)
+                return self._finish(self.row(k), q_meas, dq_est, T_meas, x)
+            return finish(j, q_meas, dq_est, T_meas, x)
+
+        def finish(j: int, q_meas: np.ndarray, dq_est: np.ndarray, T_meas: np.ndarray,
+                   x: np.ndarray) -> np.ndarray:
+            """The tick after the estimate, at table row j."""
+            sub(X_r[j], x, out=ex)
             matmul(G, ex, out=dU)
-            add(dU, U_r[k], out=dU)                             # U_r + K e + D de
-            self.status = 0 if solve_into(W_r[k], dU, T_d) else 1   # eq. (20), corrected
-            concat((q_meas, dq_est, T_meas, T_d, C[k], B_prev), out=z)
+            add(dU, U_r[j], out=dU)                             # U_r + K e + D de
+            self.status = 0 if solve_into(W_r[j], dU, T_d) else 1   # eq. (20), corrected
+            concat((q_meas, dq_est, T_meas, T_d, C[j], B_prev), out=z)
             matmul(L, z, out=B)                                 # every linear term (docs)
             if sat:
                 minimum(sw, 1.0, out=sw)                        # sat(s / phi)
@@ -343,6 +359,7 @@ class ReentrySMC(SlidingModeController):
             tanh(th, out=th)                                    # eq. (11), smoothed sign
             return matmul(A, B_law, out=tau)                    # eqs. (25), (28), -R T_meas
 
+        self._finish = finish
         return tick
 
     # ----------------------------------------------------------------------------------
@@ -412,11 +429,10 @@ class ReentrySMC(SlidingModeController):
         self.dq_d_est = B[dqe * m:(dqe + 1) * m]
         self._tick = self._make_tick()
 
-    def _pack(self, k0: int = 0) -> None:
-        """The per-tick inputs of L from tick k0 on, in one row per tick."""
-        self._C[k0:] = np.hstack([self._q_ref[k0:], self.T_plan[k0:] * self._inv_kr,
-                                  self._dq_d_est_plan[k0:], self._ddq_d[k0:],
-                                  self._dq_d[k0:]])
+    def _pack_fused(self, q_ref: np.ndarray, T_plan: np.ndarray, dq_d_est: np.ndarray,
+                    ddq_d: np.ndarray, dq_d: np.ndarray) -> np.ndarray:
+        """The per-tick inputs of L, one row per table row."""
+        return np.hstack([q_ref, T_plan * self._inv_kr, dq_d_est, ddq_d, dq_d])
 
     def describe(self) -> dict[str, Any]:
         d = super().describe()

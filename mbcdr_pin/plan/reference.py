@@ -12,8 +12,8 @@ the inverse dynamics :math:`U = M\ddot\theta_d + N` (eq. 12) and :math:`W = J_c^
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
-from typing import TYPE_CHECKING
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
@@ -41,6 +41,12 @@ class Reference:
         W: the structure matrix J_cᵀ along the reference (K, n, m) [m/rad], eq. (16).
         ee: the desired position of the end-effector frame in the world (K, 3) [m], or
             ``None`` when the cable file sets no ``end_effector``.
+        n_ticks: ``None`` when the arrays hold every sample; else the reference is
+            *cyclic*: the arrays hold one period of P samples (``t`` their times) and
+            stand for ``n_ticks`` samples, sample k being row ``k mod P``
+            (:func:`sampled_reference` builds it for a periodic task, so that a long
+            session costs one period of memory). Index it with :meth:`index` and
+            :meth:`take`; ``len()`` is the number of samples it stands for.
     """
 
     t: np.ndarray
@@ -56,9 +62,31 @@ class Reference:
     U: np.ndarray
     W: np.ndarray
     ee: np.ndarray | None = None
+    n_ticks: int | None = None
 
     def __len__(self) -> int:
+        return int(self.t.size) if self.n_ticks is None else int(self.n_ticks)
+
+    @property
+    def rows(self) -> int:
+        """The samples the arrays hold (one period when cyclic)."""
         return int(self.t.size)
+
+    @property
+    def cyclic(self) -> bool:
+        """The arrays hold one period, repeated (``n_ticks``)."""
+        return self.n_ticks is not None
+
+    def index(self, k: Any) -> Any:
+        """The row of sample k (an int or an integer array)."""
+        return k % self.t.size if self.n_ticks is not None else k
+
+    def take(self, name: str, start: int, stop: int) -> np.ndarray:
+        """Samples [start, stop) of the field ``name`` (a copy)."""
+        a = getattr(self, name)
+        if self.n_ticks is None:
+            return np.array(a[start:stop], dtype=float)
+        return np.take(a, np.arange(start, stop) % self.t.size, axis=0)
 
 
 def build_reference(robot: CableRobot, traj: JointTrajectory, t: np.ndarray) -> Reference:
@@ -135,10 +163,12 @@ def sampled_reference(robot: CableRobot, traj: JointTrajectory, K: int,
                       dt: float) -> Reference:
     """The reference at the ticks ``t0 + k dt``, k = 0..K-1 (t0: the trajectory's start).
 
-    A periodic trajectory whose period is a whole number of ticks is built for one
-    period and repeated: the samples agree with a direct evaluation to rounding (about
-    1e-11 in the winch accelerations, from wrapping t into the cycle), and the set-up of
-    a three-cycle run is three times shorter. The returned times start at 0.
+    A periodic trajectory whose period is a whole number of ticks P < K is built for
+    one period and returned *cyclic* (:class:`Reference` ``n_ticks = K``): sample k is
+    row ``k mod P``. Its samples agree with a direct evaluation to rounding (about 1e-11
+    in the winch accelerations, from wrapping t into the cycle), its set-up is one
+    period's whatever the run's length, and so is its memory. The returned times start
+    at 0.
     """
     period = traj.period
     n_per = None if period is None else period / dt
@@ -147,19 +177,8 @@ def sampled_reference(robot: CableRobot, traj: JointTrajectory, K: int,
         return _with_times(ref, np.arange(K) * dt)
     n_per = int(round(n_per))
     one = build_reference(robot, traj, traj.t0 + np.arange(n_per) * dt)
-    reps = -(-K // n_per)
-    out: dict[str, np.ndarray | None] = {}
-    for f in fields(Reference):
-        a = getattr(one, f.name)
-        if f.name == "t":
-            out["t"] = np.arange(K) * dt
-        elif a is None:
-            out[f.name] = None
-        else:
-            out[f.name] = np.ascontiguousarray(np.concatenate([a] * reps, axis=0)[:K])
-    return Reference(**out)  # type: ignore[arg-type]
+    return replace(_with_times(one, np.arange(n_per) * dt), n_ticks=int(K))
 
 
 def _with_times(ref: Reference, t: np.ndarray) -> Reference:
-    return Reference(**{f.name: (t if f.name == "t" else getattr(ref, f.name))
-                        for f in fields(Reference)})
+    return replace(ref, t=t)

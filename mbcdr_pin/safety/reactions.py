@@ -105,7 +105,6 @@ class StopController:
         self.s = np.zeros(self.m)
         self.e = np.zeros(self.m)
         self.dq_d = np.zeros(self.m)
-        self.q_task: np.ndarray | None = None
 
     # ----------------------------------------------------------------------------------
     def can_hold(self, usable: np.ndarray, theta: np.ndarray) -> bool:

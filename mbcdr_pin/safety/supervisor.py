@@ -102,9 +102,9 @@ class Supervisor:
         n, m = robot.n_dof, robot.n_cables
         self.n, self.m, self.p = n, m, m - n
         self._own_estimator = getattr(controller, "estimator", None) is None
-        self._P = getattr(controller, "_P", None)
-        if self._P is None:
-            self._P = np.ascontiguousarray(np.linalg.pinv(controller._W.transpose(0, 2, 1)))
+        self._P: np.ndarray = np.zeros((0, 0, 0))
+        self.Z: np.ndarray = np.zeros((0, 0, 0))
+        self._follow_plan()
         self._build_monitors()
         self.events: list[dict[str, Any]] = []
         self.state = RUNNING
@@ -252,24 +252,43 @@ class Supervisor:
             self._estimator = ForwardKinematicsEstimator(self.robot, self.dt,
                                                          self.controller_cutoff())
             self._estimator.initialise(q0, dq0, T0, self.controller.reference.theta[k0])
-        self.Z = self._null_basis()
+        self._follow_plan()
         self._check = self._make_check()
+
+    def _follow_plan(self, window: bool = False) -> None:
+        """J_c^+ and the null-space bases Z at every row of the controller's plan tables
+        (:meth:`~mbcdr_pin.control.base.Controller.row`); ``window``: only at its window's
+        rows, when the tables kept their shape."""
+        c = self.controller
+        W = c._W
+        own_P = getattr(c, "_P", None)
+        if window and self.Z.shape[0] == W.shape[0] and (
+                own_P is not None or self._P.shape[0] == W.shape[0]):
+            rows = slice(c.period, None)
+            if own_P is None:
+                self._P[rows] = np.linalg.pinv(W[rows].transpose(0, 2, 1))
+            else:
+                self._P = own_P
+            self.Z[rows] = self._null_basis(W[rows])
+            return
+        self._P = own_P if own_P is not None else \
+            np.ascontiguousarray(np.linalg.pinv(W.transpose(0, 2, 1)))
+        self.Z = self._null_basis(W)
 
     def controller_cutoff(self) -> float | None:
         rf = getattr(self.controller, "_rate_filter", None)
         return None if rf is None else rf.cutoff_hz
 
-    def _null_basis(self) -> np.ndarray:
-        """Z (K, p, m): an orthonormal basis of the null space of the controller's W."""
-        W = self.controller._W
+    def _null_basis(self, W: np.ndarray) -> np.ndarray:
+        """Z (rows, p, m): an orthonormal basis of the null space of each W (rows, n, m)."""
         _, _, vh = np.linalg.svd(W, full_matrices=True)
         return np.ascontiguousarray(vh[:, self.n:, :])
 
     def refresh(self, k0: int) -> None:
-        """The controller re-planned its reference from tick k0: the bases follow."""
-        W = self.controller._W[k0:]
-        _, _, vh = np.linalg.svd(W, full_matrices=True)
-        self.Z[k0:] = vh[:, self.n:, :]
+        """The controller re-planned its reference from tick k0 (a window of its plan
+        tables): the bases follow."""
+        self._follow_plan(window=True)
+        self._check = self._make_check()
 
     def e_stop(self) -> None:
         """The external emergency stop (from the next check on)."""
@@ -301,7 +320,7 @@ class Supervisor:
         est = self.estimator
         own, Z, f, r, x = self._own_estimator, self.Z, est._f, self._r, est.x
         P = self._P
-        assert P is not None
+        win, R = self.controller._win, self.controller.period
         est_update = est.update
         c, c_rest, z, y, S, one = self._carry, self._carry[self.m:], self._z, self._y, \
             self._S, self._one
@@ -315,10 +334,12 @@ class Supervisor:
                   tick_ns: int) -> np.ndarray:
             if self.state:                                # not running: the reaction
                 return react(k, t, q_meas, dq_est, T_meas)
+            a = win[0]
+            j = k - a + R if a <= k < win[1] else k % R     # the plan's row (row(k))
             if own:
-                est_update(q_meas, dq_est, T_meas, P[k])
+                est_update(q_meas, dq_est, T_meas, P[j])
             if p:
-                matmul(Z[k], f, out=r)
+                matmul(Z[j], f, out=r)
             concat((T_meas, q_meas, dq_est, x, r, tau, tau_applied, c_rest, dq_ref, one),
                    out=z)
             matmul(S, z, out=y)                           # every monitor (module docs)
@@ -451,7 +472,6 @@ class Supervisor:
                        own.cable_jacobian(th).T @ T)
         self.reaction = StopController(own, self.settings, self.dt, self._winch,
                                        self._omega, est, self.controller.coulomb_velocity)
-        self.reaction.q_task = self.controller.q_task
         mode = self.reaction.engage(k, self.usable, th, dth, ddth, q_meas,
                                     self.bad_encoder, self.bad_cell)
         self.state = SAFE_HOLD if mode == "hold" else DESCENT

@@ -125,20 +125,24 @@ def _check_steps(duration: Any, dt_control: Any, plant: Plant) -> tuple[float, f
 
 
 def _check_reference(reference: Any, controller: Controller, K: int, dt_control: float,
-                     duration: float) -> np.ndarray:
+                     duration: float) -> float:
+    """The checks of the reference; returns its first tick's time t0 (tick k is at
+    t0 + k dt_control: no array of the ticks, a long session has millions)."""
     t_ref = np.asarray(reference.t, dtype=float)
-    if t_ref.size < K:
-        raise ConfigError(f"the reference has {t_ref.size} samples, the run needs {K} "
+    n_ref = len(reference) if hasattr(reference, "__len__") else t_ref.size
+    if n_ref < K:
+        raise ConfigError(f"the reference has {n_ref} samples, the run needs {K} "
                           f"({duration:g} s at {dt_control:g} s)", key="reference",
-                          value=t_ref.size)
-    ticks = t_ref[0] + dt_control * np.arange(K)
-    if not np.allclose(t_ref[:K], ticks, rtol=0.0, atol=1e-9 + 1e-12 * duration):
+                          value=n_ref)
+    rows = min(K, t_ref.size)                 # a cyclic reference holds one period
+    ticks = t_ref[0] + dt_control * np.arange(rows)
+    if not np.allclose(t_ref[:rows], ticks, rtol=0.0, atol=1e-9 + 1e-12 * duration):
         raise ConfigError("the reference must be sampled at the controller ticks "
                           "(t[k] = t[0] + k dt_control)", key="reference")
     if controller.n_ticks < K:
         raise ConfigError("the controller's reference is shorter than the run",
                           key="reference", value=controller.n_ticks)
-    return ticks
+    return float(t_ref[0])
 
 
 def simulate(robot: CableRobot, reference: Any, controller: Controller, plant: Plant, *,
@@ -189,7 +193,7 @@ def simulate(robot: CableRobot, reference: Any, controller: Controller, plant: P
     n, m = robot.n_dof, robot.n_cables
     if plant.n != n or plant.m != m or controller.m != m:
         raise ConfigError("robot, plant and controller disagree on n and m", key="plant")
-    ticks = _check_reference(reference, controller, K, dt_control, duration)
+    t0 = _check_reference(reference, controller, K, dt_control, duration)
     if x0 is None:
         q0, dq0, _ = controller.desired(0)
         x0 = plant.pack(reference.theta[0], reference.dtheta[0], q0, dq0)
@@ -208,10 +212,10 @@ def simulate(robot: CableRobot, reference: Any, controller: Controller, plant: P
     sink: ResultSink = MemorySink() if record_to is None else \
         FileSink(record_to, chunk_rows, labels=labels)
     try:
-        return _run(robot, reference, controller, plant, K, ticks, nsub, x0, encoder,
+        return _run(robot, reference, controller, plant, K, t0, nsub, x0, encoder,
                     load_cell, supervisor, faults, progress, meta, duration, dt_control,
                     Recorder(K, n, m, end_effector=robot.end_effector is not None,
-                             estimate=estimator is not None, ticks=ticks,
+                             estimate=estimator is not None, t0=t0, dt=dt_control,
                              reference=reference, sink=sink, chunk_rows=chunk_rows))
     except BaseException:
         sink.discard()
@@ -219,7 +223,7 @@ def simulate(robot: CableRobot, reference: Any, controller: Controller, plant: P
 
 
 def _run(robot: CableRobot, reference: Any, controller: Controller, plant: Plant, K: int,
-         ticks: np.ndarray, nsub: int, x0: np.ndarray, encoder: Encoder, load_cell: LoadCell,
+         t0: float, nsub: int, x0: np.ndarray, encoder: Encoder, load_cell: LoadCell,
          supervisor: Supervisor | None, faults: Sequence[Fault], progress: bool,
          meta: Mapping[str, Any] | None, duration: float, dt_control: float,
          rec: Recorder) -> Result:
@@ -230,7 +234,7 @@ def _run(robot: CableRobot, reference: Any, controller: Controller, plant: Plant
     controller.reset()
     pending = sorted(faults, key=lambda f: f.time)
     injected: list[dict[str, Any]] = []
-    plant.reset(x0, t0=float(ticks[0]))
+    plant.reset(x0, t0=t0)
     encoder.reset(plant.q, dt_control, dq0=x0[2 * n + m:])
     load_cell.reset(plant.observe()[0], dt_control)
     bar = None
@@ -249,17 +253,18 @@ def _run(robot: CableRobot, reference: Any, controller: Controller, plant: Plant
     observe = plant.observe
     step = plant.step
     record = rec.record
+    task_q = controller.task_q
     z = plant.z
     checked = 0
     done = K
     wall0 = time.perf_counter()
-    t0 = float(ticks[0])
     for k in range(K):
         i = k - rec.offset                    # the tick's row in the recorder's buffer
-        while pending and ticks[k] - t0 >= pending[0].time - 1e-9:
+        tk = t0 + k * dt_control              # the tick's time
+        while pending and tk - t0 >= pending[0].time - 1e-9:
             fault = pending.pop(0)
             inject(fault, plant, encoder, load_cell, supervisor)
-            injected.append({**fault.describe(), "injected_s": float(ticks[k] - t0)})
+            injected.append({**fault.describe(), "injected_s": tk - t0})
         q_meas, dq_est = measure(plant.q)
         T, B, ee = observe()                  # the plant's state at t_k (not the torque)
         T_meas = weigh(T)
@@ -269,7 +274,7 @@ def _run(robot: CableRobot, reference: Any, controller: Controller, plant: Plant
             start(q_meas, dq_est, T_meas)
         c0 = clock()
         if supervisor is None:
-            tau = tick(k, float(ticks[k]), q_meas, dq_est, T_meas)
+            tau = tick(k, tk, q_meas, dq_est, T_meas)
             rec.tick_ns[i] = clock() - c0
             source: Any = controller
         else:
@@ -277,9 +282,9 @@ def _run(robot: CableRobot, reference: Any, controller: Controller, plant: Plant
             # clock also counts the time the process waits for a core
             p0 = cpu()
             if supervisor.state == 0:           # running: the controller is in charge
-                tau = tick(k, float(ticks[k]), q_meas, dq_est, T_meas)
+                tau = tick(k, tk, q_meas, dq_est, T_meas)
             c1 = clock()
-            tau = supervisor.check(k, float(ticks[k] - t0), q_meas, dq_est, T_meas, tau,
+            tau = supervisor.check(k, tk - t0, q_meas, dq_est, T_meas, tau,
                                    plant.tau, cpu() - p0)
             c2 = clock()
             rec.tick_ns[i] = c2 - c0
@@ -287,7 +292,7 @@ def _run(robot: CableRobot, reference: Any, controller: Controller, plant: Plant
             rec.safety[i] = supervisor.state
             source = controller if supervisor.reaction is None else supervisor.reaction
         tau_sat = set_torque(tau)
-        record(k, z, q_meas, tau_sat, T, source, B, ee, T_meas, k)
+        record(k, z, q_meas, tau_sat, T, source, B, ee, T_meas, task_q(k))
         rec.status[i] = controller.status
         full = rec.full(k)
         if k + 1 - checked >= GUARD_EVERY or k + 1 == K or full:
@@ -309,23 +314,30 @@ def _run(robot: CableRobot, reference: Any, controller: Controller, plant: Plant
 
     rec.flush(done)
     sink = rec.sink
+    # the medians read one column at a time and sort it in place (a long session's
+    # columns are tens of MB each)
     tick_ns = sink.column("tick_ns")
+    tick_us = float(np.median(tick_ns if tick_ns.size else rec.tick_ns[:1],
+                              overwrite_input=True)) / 1e3
+    del tick_ns
     info = _metadata(robot, controller, plant, encoder, x0, duration, dt_control,
-                     tick_ns if tick_ns.size else rec.tick_ns[:1], done, wall)
+                     tick_us, done, wall)
     info["load_cell"] = load_cell.describe()
     info["controller_events"] = controller.events()
     info["faults"] = injected + [{**f.describe(), "injected_s": None} for f in pending]
     if supervisor is not None:
         info["safety"] = supervisor.describe()
-        sup_ns, state = sink.column("supervisor_ns"), sink.column("safety_state")
-        if not sup_ns.size:
-            sup_ns, state = rec.supervisor_ns[:1], rec.safety[:1]
-        running = sup_ns[state == 0]
-        del sup_ns, state
-        info["supervisor_us_median"] = float(np.median(running)) / 1e3 if running.size \
-            else None
+        running_ticks = sink.column("safety_state") == 0
+        if running_ticks.size:
+            running = sink.column("supervisor_ns")[running_ticks]
+        else:
+            running = rec.supervisor_ns[:1][rec.safety[:1] == 0]
+        del running_ticks
+        info["supervisor_us_median"] = \
+            float(np.median(running, overwrite_input=True)) / 1e3 if running.size else None
+        del running
     if guard.index is not None:
-        info.update({"diverged": True, "diverged_at_s": float(ticks[guard.index] - ticks[0]),
+        info.update({"diverged": True, "diverged_at_s": (t0 + guard.index * dt_control) - t0,
                      "divergence": guard.cause})
     if meta:
         info.update(meta)
@@ -333,7 +345,7 @@ def _run(robot: CableRobot, reference: Any, controller: Controller, plant: Plant
 
 
 def _metadata(robot: CableRobot, controller: Controller, plant: Plant, encoder: Encoder,
-              x0: np.ndarray, duration: float, dt_control: float, tick_ns: np.ndarray,
+              x0: np.ndarray, duration: float, dt_control: float, tick_us: float,
               done: int, wall: float) -> dict[str, Any]:
     sim_time = done * dt_control
     return {
@@ -354,7 +366,7 @@ def _metadata(robot: CableRobot, controller: Controller, plant: Plant, encoder: 
         "duration": duration,
         "encoder": encoder.describe(),
         "x0": x0.tolist(),
-        "controller_tick_us_median": float(np.median(tick_ns)) / 1e3,
+        "controller_tick_us_median": tick_us,
         "wall_time_s": wall,
         "realtime_factor": sim_time / wall if wall > 0 else float("inf"),
         "convergence_tol_rad": CONVERGENCE_TOL,

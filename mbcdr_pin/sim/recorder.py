@@ -34,7 +34,7 @@ class Recorder:
         n, m: joints and cables.
         end_effector: record the end effector (3 columns).
         estimate: record the controller's estimate (2 n columns).
-        ticks: the ticks' times (K,) [s] (default: 0, 1, 2, ...).
+        t0, dt: tick k is at time t0 + k dt [s] (default: 0, 1, 2, ...).
         reference: the reference the desired joint angles and end effector come from
             (``theta``, ``ee``); default: no ``theta_d`` or ``ee_d``.
         sink: where the blocks go (default: a new :class:`MemorySink`).
@@ -42,7 +42,7 @@ class Recorder:
     """
 
     def __init__(self, K: int, n: int, m: int, *, end_effector: bool,
-                 estimate: bool = False, ticks: np.ndarray | None = None,
+                 estimate: bool = False, t0: float = 0.0, dt: float = 1.0,
                  reference: Any = None, sink: ResultSink | None = None,
                  chunk_rows: int = CHUNK_ROWS) -> None:
         if chunk_rows < 1:
@@ -50,7 +50,7 @@ class Recorder:
         self.n, self.m, self.K = n, m, K
         self.end_effector = end_effector
         self.estimate = estimate
-        self.ticks = np.arange(K, dtype=float) if ticks is None else np.asarray(ticks, float)
+        self.t0, self.dt = float(t0), float(dt)
         self.reference = reference
         self.sink: ResultSink = MemorySink() if sink is None else sink
         widths = {"z": 2 * (n + m), "q_meas": m, "tau": m, "T": m, "T_meas": m, "T_d": m,
@@ -100,14 +100,13 @@ class Recorder:
 
     def record(self, k: int, z: np.ndarray, q_meas: np.ndarray, tau: np.ndarray,
                T: np.ndarray, controller: Any, B: np.ndarray, ee: np.ndarray | None,
-               T_meas: np.ndarray, k_ref: int) -> None:
+               T_meas: np.ndarray, q_task: np.ndarray) -> None:
         """Write tick k's row (no allocation besides numpy's concatenate of views);
-        ``k_ref`` indexes the controller's task reference ``q_task``. Tick k must be in
-        the buffer (:meth:`full` tells when to :meth:`flush`)."""
+        ``q_task`` is the task's winch reference at the tick. Tick k must be in the
+        buffer (:meth:`full` tells when to :meth:`flush`)."""
         parts: tuple[np.ndarray, ...] = (z, q_meas, tau, T, T_meas, controller.T_d,
                                          controller.s, controller.e, controller.q_d,
-                                         controller.dq_d, controller.q_task[k_ref],
-                                         B.reshape(-1))
+                                         controller.dq_d, q_task, B.reshape(-1))
         if self.end_effector:
             parts = (*parts, ee if ee is not None else self._empty)
         if self.estimate:
@@ -138,12 +137,12 @@ class Recorder:
 
         ref = self.reference
         out = {
-            "t": self.ticks[start:stop] - self.ticks[0],
+            "t": (self.t0 + self.dt * np.arange(start, stop)) - self.t0,
             "theta": col("theta"),
             "dtheta": col("dtheta"),
         }
         if ref is not None:
-            out["theta_d"] = np.array(ref.theta[start:stop], dtype=float)
+            out["theta_d"] = _take(ref, "theta", start, stop)
         out.update({
             "q": col("q"),
             "dq": col("dq"),
@@ -167,8 +166,15 @@ class Recorder:
         if self.end_effector:
             out["ee"] = col("ee")
             ee_d = getattr(ref, "ee", None)
-            out["ee_d"] = (np.array(ee_d[start:stop], dtype=float) if ee_d is not None
+            out["ee_d"] = (_take(ref, "ee", start, stop) if ee_d is not None
                            else np.full((K, 3), np.nan))
         out["tick_ns"] = self.tick_ns[a:b].copy()
         out["supervisor_ns"] = self.supervisor_ns[a:b].copy()
         return out
+
+
+def _take(reference: Any, name: str, start: int, stop: int) -> np.ndarray:
+    """Ticks [start, stop) of a reference field (a cyclic one's rows repeat)."""
+    if hasattr(reference, "take"):
+        return np.asarray(reference.take(name, start, stop), dtype=float)
+    return np.array(getattr(reference, name)[start:stop], dtype=float)

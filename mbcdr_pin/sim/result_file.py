@@ -151,7 +151,7 @@ class FileSink:
         self.rows = 0
         try:
             # the fields keep the recorder's order (the CSV's columns follow it)
-            self._file = h5py.File(self.tmp, "w", track_order=True)
+            self._file = h5py.File(self.tmp, "w", track_order=True, rdcc_nbytes=0)
         except BaseException:
             self.tmp.unlink(missing_ok=True)
             raise
