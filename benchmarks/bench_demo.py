@@ -1,20 +1,25 @@
 """The figures' share of ``make demo`` (``mbcdr run`` on the defaults), side by side.
 
-Runs the demo in fresh processes, as ``make demo`` does, in three modes, in alternation:
+Runs the demo in fresh processes, as ``make demo`` does, in four modes, in alternation:
 
-* ``before``: the figures as the first release wrote them: ``savefig`` (two draws per
-  figure), one figure after the other;
-* ``after``: as they are written now: one draw per figure, over the CPUs available
-  (:mod:`mbcdr_pin.viz.figure_pool`);
-* ``after_serial``: one draw per figure, one figure after the other (what one CPU gets);
+* ``before``: the figures as the first release wrote them: Matplotlib's constrained
+  layout, ``savefig`` (two draws per figure), one figure after the other in the run's
+  process, after its other outputs;
+* ``after``: as they are written now, untouched: fixed margins
+  (:mod:`mbcdr_pin.viz.fixed_layout`), one draw per figure, by workers forked before the
+  simulation, which import Matplotlib while it runs and draw while the run writes its
+  other outputs (:class:`mbcdr_pin.viz.figure_pool.WarmWorkers`);
+* ``after_serial``: fixed margins and one draw per figure, one figure after the other in
+  the run's process (what one CPU gets);
 * ``no_figures``: ``--no-figures``.
 
+The driver imports only what the run imports (no Matplotlib before the run asks for it).
 Prints one JSON object: per mode, the median wall time of the whole process [s], the
-time from the start of the figures to the end of the run's wait for them [s] (they are
-drawn by forked workers while the run writes its other outputs) and the part of it the
-run spent waiting, and the figures' share of the run, measured two ways: the figures'
-time over the run's wall time, and the marginal cost, the run's wall time less that of
-``--no-figures`` over the run's wall time (the one that counts; target: at most 15 %).
+time from the hand-over of the figures' work (after the simulation) to the end of the
+run's wait for them [s] and the part of it the run spent waiting, and the figures' share
+of the run, measured two ways: the figures' time over the run's wall time, and the
+marginal cost, the run's wall time less that of ``--no-figures`` over the run's wall
+time (the one that counts; target: at most 15 %).
 Then ``in_process``: ``write_figures`` on the demo's own result, timed in this process
 in the three ways, in alternation (median, fastest, CPU), and the share that the
 fastest figures would take of the fastest run without figures; and ``cpu_estimate``,
@@ -27,6 +32,7 @@ the same load.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import resource
@@ -45,29 +51,36 @@ ROOT = Path(__file__).resolve().parents[1]
 # writes its other outputs, so this overlaps them), and waited_s, the time the run spent
 # in that wait.
 DRIVER = r"""
-import json, os, sys, time
+import contextlib, json, os, sys, time
 mode = sys.argv[1]
-from mbcdr_pin.viz import plots
-orig = plots.start_figures
+from mbcdr_pin.viz import figure_pool           # imports no Matplotlib
 spent, waited = [], []
-def timed(*a, **k):
-    if mode in ("before", "after_serial"):
-        k["workers"] = 1
-    t0 = time.perf_counter()
-    pending = orig(*a, **k)
-    wait = pending.wait
-    def timed_wait():
-        t1 = time.perf_counter()
-        try:
-            return wait()
-        finally:
-            spent.append(time.perf_counter() - t0)
-            waited.append(time.perf_counter() - t1)
-    pending.wait = timed_wait
-    return pending
-plots.start_figures = timed
-if mode == "before":
+Workers = figure_pool.WarmWorkers
+
+def first_release():
+    from mbcdr_pin.viz import gait_figures, plots
     plots.save_png = lambda fig, path, dpi: fig.savefig(path, dpi=dpi, format="png")
+    plots.FixedMargins = gait_figures.FixedMargins = lambda: "constrained"
+    plots.fixed_titles = contextlib.nullcontext
+
+class Timed(Workers):
+    def __init__(self, *a, **k):
+        if mode in ("before", "after_serial"):
+            k["workers"] = 1                   # no fork: wait() draws here, serially
+        super().__init__(*a, **k)
+    def submit(self, job):
+        self._t0 = time.perf_counter()
+        return super().submit(job)
+    def wait(self):
+        t1 = time.perf_counter()
+        if mode == "before":
+            first_release()
+        try:
+            return super().wait()
+        finally:
+            spent.append(time.perf_counter() - self._t0)
+            waited.append(time.perf_counter() - t1)
+figure_pool.WarmWorkers = Timed
 from mbcdr_pin.cli import main
 args = ["run", "--out", sys.argv[2], "--quiet"] + (["--no-figures"] if mode == "no_figures" else [])
 try:
@@ -108,26 +121,36 @@ def _in_process(result_file: Path, out: Path, rounds: int) -> dict[str, dict[str
 
     matplotlib.use("Agg")
     from mbcdr_pin.sim.result import Result
-    from mbcdr_pin.viz import plots
+    from mbcdr_pin.viz import gait_figures, plots
 
     result = Result.load(result_file)
-    one_draw = plots.save_png
+    one_draw, fixed, titles = plots.save_png, plots.FixedMargins, plots.fixed_titles
 
     def savefig(fig, path, dpi):
         fig.savefig(path, dpi=dpi, format="png")
 
-    ways = {"before": (savefig, 1), "after_serial": (one_draw, 1), "after": (one_draw, None)}
+    def constrained():
+        return "constrained"
+
+    # (save, layout, titles, workers): the first release, then now
+    ways = {"before": (savefig, constrained, contextlib.nullcontext, 1),
+            "after_serial": (one_draw, fixed, titles, 1),
+            "after": (one_draw, fixed, titles, None)}
     times: dict[str, list[float]] = {w: [] for w in ways}
     cpu: dict[str, list[float]] = {w: [] for w in ways}
     plots.write_figures(result, out, workers=1)          # warm (fonts, mathtext)
     for _ in range(rounds):
-        for way, (save, workers) in ways.items():
+        for way, (save, layout, title_ctx, workers) in ways.items():
             plots.save_png = save
+            plots.FixedMargins = gait_figures.FixedMargins = layout
+            plots.fixed_titles = title_ctx
             t0, c0 = time.perf_counter(), time.process_time() + _children_cpu()
             plots.write_figures(result, out, workers=workers)
             times[way].append(time.perf_counter() - t0)
             cpu[way].append(time.process_time() + _children_cpu() - c0)
     plots.save_png = one_draw
+    plots.FixedMargins = gait_figures.FixedMargins = fixed
+    plots.fixed_titles = titles
     return {w: {"median_s": round(median(v), 3), "fastest_s": round(min(v), 3),
                 "cpu_s": round(min(cpu[w]), 3)} for w, v in times.items()}
 

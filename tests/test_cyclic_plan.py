@@ -162,3 +162,30 @@ def test_plan_memory_does_not_grow_with_the_run():
         c.reset()
         sizes.append(sum(getattr(c, t).nbytes for t in c._TABLES) + c.q_task.nbytes)
     assert sizes[0] == sizes[1]
+
+
+def test_preflight_estimates_one_period_of_plan_and_the_whole_file(tmp_path, monkeypatch):
+    """The estimate of a periodic task's memory does not grow with the run; its file's
+    does, and a run whose file would not fit on the disk is refused."""
+    import mbcdr_pin.sim.preflight as pf
+    from mbcdr_pin.sim.preflight import file_bytes, preflight
+
+    robot = generic_robot("arm2_6c")
+    task = task_trajectory(robot)
+    est = {}
+    for periods in (10, 100):
+        opts = merge_options(robot, "nominal", {"duration": periods * task.span})
+        est[periods] = preflight(robot, opts, task, tension=False, streamed=True,
+                                 out_dir=tmp_path)
+        assert not est[periods].refusals
+    assert est[10].memory_bytes == est[100].memory_bytes
+    assert file_bytes(robot, 100_001) == 10 * file_bytes(robot, 10_001) - 9 * file_bytes(
+        robot, 1)
+    # with 10 MB free, a run of 1000 periods is refused for its file
+    monkeypatch.setattr(pf, "_free_disk", lambda path: 10 * 2**20)
+    ticks = int(round(1000 * task.span / opts.dt_control)) + 1
+    assert file_bytes(robot, ticks) > 0.9 * 10 * 2**20
+    opts = merge_options(robot, "nominal", {"duration": 1000 * task.span})
+    (why,) = preflight(robot, opts, task, tension=False, streamed=True,
+                       out_dir=tmp_path / "new").refusals
+    assert "free there" in why and f"{1000 * task.span:g} s" in why

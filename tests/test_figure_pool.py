@@ -21,7 +21,12 @@ import pytest  # noqa: E402
 from viz_fixtures import fabricate_result  # noqa: E402
 
 from mbcdr_pin.viz import plots  # noqa: E402
-from mbcdr_pin.viz.figure_pool import fork_map, save_png  # noqa: E402
+from mbcdr_pin.viz.figure_pool import (  # noqa: E402
+    WarmWorkers,
+    figures_written,
+    fork_map,
+    save_png,
+)
 from mbcdr_pin.viz.plots import write_figures  # noqa: E402
 
 FORK = "fork" in __import__("multiprocessing").get_all_start_methods()
@@ -104,3 +109,76 @@ def test_fork_map_runs_here_when_other_threads_run():
         stop.set()
         t.join()
     assert {pid for _, pid in out} == {os.getpid()}
+
+
+# ----------------------------------------------------------------------------------------
+# Warm workers: forked before the work is known, given it later by description
+# ----------------------------------------------------------------------------------------
+WARMED: list[int] = []
+
+
+def _warm() -> None:
+    WARMED.append(os.getpid())
+
+
+def _build(job):
+    """job = (count, parent pid, die): functions that return (i, pid, warmed here)."""
+    count, parent, die = job
+
+    def f(i):
+        def g():
+            if die and os.getpid() != parent:
+                os._exit(3)                     # a worker killed mid-job
+            time.sleep(0.05)                    # long enough for both to take some
+            return i, os.getpid(), bool(WARMED)        # the warm-up ran before, here
+        return g
+    return [f(i) for i in range(count)], ("extra", count)
+
+
+@pytest.mark.skipif(not FORK, reason="fork is not available here")
+def test_warm_workers_warm_then_share_the_job():
+    forks = threading.active_count() == 1   # else forking is unsafe: it runs here
+    pool = WarmWorkers("test_figure_pool:_warm", "test_figure_pool:_build", workers=2)
+    out, extra = pool.submit((10, os.getpid(), False)).wait()
+    assert extra == ("extra", 10)
+    assert [i for i, _, _ in out] == list(range(10))
+    pids = {pid for _, pid, _ in out}
+    if not forks:
+        assert pids == {os.getpid()}
+        return
+    assert os.getpid() not in pids and len(pids) == 2   # two workers, not this process
+    assert all(warmed for _, _, warmed in out)           # each ran after the warm-up
+    assert not WARMED                                    # which happened in a worker
+
+
+def test_warm_workers_without_fork_build_and_call_here():
+    pool = WarmWorkers("test_figure_pool:_warm", "test_figure_pool:_build", workers=1)
+    out, extra = pool.submit((3, os.getpid(), False)).wait()
+    assert [(i, pid) for i, pid, _ in out] == [(i, os.getpid()) for i in range(3)]
+    assert extra == ("extra", 3)
+
+
+@pytest.mark.skipif(not FORK, reason="fork is not available here")
+def test_warm_workers_redo_what_dead_workers_left_and_can_be_dismissed():
+    pool = WarmWorkers("test_figure_pool:_warm", "test_figure_pool:_build", workers=2)
+    out, _ = pool.submit((5, os.getpid(), True)).wait()
+    assert [(i, pid) for i, pid, _ in out] == [(i, os.getpid()) for i in range(5)]
+    pool = WarmWorkers("test_figure_pool:_warm", "test_figure_pool:_build", workers=2)
+    procs = list(pool._procs)
+    pool.close()                                         # no job: they end
+    assert all(not p.is_alive() and p.exitcode == 0 for p in procs)
+
+
+@pytest.mark.skipif(not FORK, reason="fork is not available here")
+def test_warm_figure_workers_write_the_serial_bytes(result3, tmp_path):
+    """The figures drawn by warm workers from the saved result (mbcdr run's way) are the
+    bytes write_figures draws here from the Result."""
+    result3.save(tmp_path / "result.h5")
+    serial = write_figures(result3, tmp_path / "one", workers=1)
+    pool = WarmWorkers("mbcdr_pin.viz.plots:warm_up", "mbcdr_pin.viz.plots:figure_jobs",
+                       workers=2)
+    warm = figures_written(*pool.submit(
+        [(str(tmp_path / "result.h5"), str(tmp_path / "two"), None)]).wait())
+    assert [p.name for p in warm] == [p.name for p in serial]
+    for a, b in zip(serial, warm, strict=True):
+        assert a.read_bytes() == b.read_bytes(), a.name

@@ -114,7 +114,7 @@ def main(args: argparse.Namespace) -> int:
         "duration": args.duration, "switching": args.switching, "force": args.force or None,
         "progress": progress(args), "gains": gains, "safety": False if args.no_safety else None,
         "fault": {"time": args.fault_time, "cable": args.fault_cable, "size": args.fault_size}})
-    pre = preflight(robot, options, task, streamed=True)
+    pre = preflight(robot, options, task, streamed=True, out_dir=args.out)
     if pre.refusals:
         raise RefusedError("; ".join(pre.refusals))
     for note in pre.notes:
@@ -133,26 +133,36 @@ def main(args: argparse.Namespace) -> int:
         """A run's folder: --out itself, or its label's (one folder per plant)."""
         return out.path if single else out.path / label
 
-    # every run streams its ticks to its result file as it goes (constant memory)
-    other = BASELINE[options.controller]
-    with np.errstate(all="ignore"):  # divergence is detected and reported, not warned
-        runs = run_scenario(robot, options, task=task,
-                            record_to=lambda label: folder(label) / RESULT_FILE)
-        compare = run_scenario(robot, options, task=task, controller=other,
-                               record_to=lambda label: folder(label) / other / RESULT_FILE) \
-            if options.compare else None
-    columns = []
-    failures: list[str] = []
-    flat: dict[str, Any] = {}
-    for i, r in enumerate(runs):
-        target = folder(r.label)
-        figures = None
-        if not args.no_figures:  # drawn by forked workers while the outputs are written
-            from ..viz.plots import start_figures
+    # the figures' workers are forked now: they import Matplotlib on the CPU that the
+    # simulation leaves idle, and draw from the result files while the run writes its
+    # other outputs (viz/figure_pool.py)
+    figures = None
+    if not args.no_figures:
+        from ..viz.figure_pool import WarmWorkers
 
-            figures = start_figures(r.result, target / "figures",
-                                    compare=compare[i].result if compare else None)
-        try:
+        figures = WarmWorkers("mbcdr_pin.viz.plots:warm_up", "mbcdr_pin.viz.plots:figure_jobs")
+    submitted = False
+    try:
+        # every run streams its ticks to its result file as it goes (constant memory)
+        other = BASELINE[options.controller]
+        with np.errstate(all="ignore"):  # divergence is detected and reported, not warned
+            runs = run_scenario(robot, options, task=task,
+                                record_to=lambda label: folder(label) / RESULT_FILE)
+            compare = run_scenario(
+                robot, options, task=task, controller=other,
+                record_to=lambda label: folder(label) / other / RESULT_FILE) \
+                if options.compare else None
+        if figures is not None:
+            figures.submit([(str(folder(r.label) / RESULT_FILE),
+                             str(folder(r.label) / "figures"),
+                             str(folder(r.label) / other / RESULT_FILE) if compare else None)
+                            for r in runs])
+            submitted = True
+        columns = []
+        failures: list[str] = []
+        flat: dict[str, Any] = {}
+        for i, r in enumerate(runs):
+            target = folder(r.label)
             pairs = [(options.controller, r)] + ([(other, compare[i])] if compare else [])
             for name, run in pairs:
                 summary = summarize(run.result)
@@ -171,9 +181,14 @@ def main(args: argparse.Namespace) -> int:
 
                 out.add(write_playback_html(r.result, target / "playback.html",
                                             robot=robot))
-        finally:  # the workers always finish: no half-written figure is left behind
-            if figures is not None:
-                out.add(figures.wait())
+    finally:  # the workers always finish: no half-written figure is left behind
+        if figures is not None:
+            if submitted:
+                from ..viz.figure_pool import figures_written
+
+                out.add(figures_written(*figures.wait()))
+            else:
+                figures.close()
     if len(runs) > 1:
         from ..files import atomic_write_text
 

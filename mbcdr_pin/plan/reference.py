@@ -24,7 +24,8 @@ from .joint_trajectory import JointTrajectory
 if TYPE_CHECKING:
     from ..model.robot import CableRobot
 
-__all__ = ["Reference", "build_reference", "reference_from_samples", "sampled_reference"]
+__all__ = ["Reference", "build_reference", "cyclic_rows", "reference_from_samples",
+           "sampled_reference"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -170,14 +171,23 @@ def sampled_reference(robot: CableRobot, traj: JointTrajectory, K: int,
     period's whatever the run's length, and so is its memory. The returned times start
     at 0.
     """
+    n_per = cyclic_rows(traj, K, dt)
+    if n_per is None:
+        ref = build_reference(robot, traj, traj.t0 + np.arange(K) * dt)
+        return _with_times(ref, np.arange(K) * dt)
+    one = build_reference(robot, traj, traj.t0 + np.arange(n_per) * dt)
+    return replace(_with_times(one, np.arange(n_per) * dt), n_ticks=int(K))
+
+
+def cyclic_rows(traj: JointTrajectory, K: int, dt: float) -> int | None:
+    """The rows of the cyclic reference :func:`sampled_reference` builds for K ticks of
+    ``dt``: the period in ticks when the trajectory is periodic with a whole number P < K
+    of ticks per period, else None (the reference then holds every tick)."""
     period = traj.period
     n_per = None if period is None else period / dt
     if n_per is None or abs(n_per - round(n_per)) > 1e-9 * n_per or round(n_per) >= K:
-        ref = build_reference(robot, traj, traj.t0 + np.arange(K) * dt)
-        return _with_times(ref, np.arange(K) * dt)
-    n_per = int(round(n_per))
-    one = build_reference(robot, traj, traj.t0 + np.arange(n_per) * dt)
-    return replace(_with_times(one, np.arange(n_per) * dt), n_ticks=int(K))
+        return None
+    return int(round(n_per))
 
 
 def _with_times(ref: Reference, t: np.ndarray) -> Reference:

@@ -9,15 +9,20 @@
    the largest stable ``dt_plant``; the default step (0.5 ms) is replaced, with a note,
    by the largest stable step that divides ``dt_control``.
 3. **Memory and time**: the arrays the run will hold, estimated before allocating (a run
-   streamed to its result file holds one buffer of recorded rows, but still the whole
-   run's sampled reference and the controller's plan). A run that would need more than
-   :data:`MEMORY_FRACTION` of the available memory is refused, with the estimate.
+   streamed to its result file holds one buffer of recorded rows; the sampled reference
+   and the controller's plan hold one period of a periodic task and a window, else
+   every tick). A run that would need more than :data:`MEMORY_FRACTION` of the available
+   memory is refused, with the estimate; so is a streamed run whose result file would
+   take more than :data:`DISK_FRACTION` of the free space where it goes (a periodic
+   task's plan no longer grows with the run, its file does).
 """
 
 from __future__ import annotations
 
 import os
+import shutil
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Final
 
 import numpy as np
@@ -26,17 +31,21 @@ from ..analysis.stability import PlantStability, plant_stability
 from ..analysis.tensionability import CheckReport, check_reference
 from ..config.sections import DT_PLANT_RANGE
 from ..model.robot import CableRobot
-from ..plan.reference import build_reference
+from ..plan.reentry import D_MAX
+from ..plan.reference import build_reference, cyclic_rows
 from ..plan.task import Task
 from .options import RunOptions, with_options
 from .scenarios import run_duration
 
-__all__ = ["CHECK_STEP", "MEMORY_FRACTION", "Preflight", "available_memory", "preflight"]
+__all__ = ["CHECK_STEP", "DISK_FRACTION", "MEMORY_FRACTION", "Preflight", "available_memory",
+           "file_bytes", "preflight"]
 
 #: Sample step of the tensionability check [s] (``mbcdr check``'s default).
 CHECK_STEP: Final = 0.01
 #: A run may use at most this fraction of the available memory [-].
 MEMORY_FRACTION: Final = 0.5
+#: A streamed run's result file may take at most this fraction of the free disk [-].
+DISK_FRACTION: Final = 0.9
 #: Rough cost of one plant step and of one controller tick on this machine class [s],
 #: for the printed time estimate only (``bench_loop`` measures them).
 STEP_COST_S: Final = 25e-6
@@ -83,10 +92,12 @@ def available_memory() -> int:
         return 8 << 30
 
 
-def run_memory(robot: CableRobot, ticks: int, *, streamed: bool = False) -> int:
+def run_memory(robot: CableRobot, ticks: int, *, streamed: bool = False,
+               plan_rows: int | None = None) -> int:
     """Bytes the run holds: recorder rows, the sampled reference, the controller's plan
     and the Result's copies (8-byte floats, with a margin for numpy's temporaries). A
-    ``streamed`` run (``record_to``) holds one buffer of rows and no copies."""
+    ``streamed`` run (``record_to``) holds one buffer of rows and no copies; ``plan_rows``:
+    the rows of the reference and the plan (default: one per tick)."""
     from .result_file import CHUNK_ROWS
 
     n, m = robot.n_dof, robot.n_cables
@@ -96,17 +107,43 @@ def run_memory(robot: CableRobot, ticks: int, *, streamed: bool = False) -> int:
     result = recorder + 2 * n
     rows = 2 * min(ticks, CHUNK_ROWS) * (recorder + result) if streamed \
         else ticks * (recorder + result)
-    return int(1.5 * 8 * (ticks * (reference + controller) + rows))
+    plan = ticks if plan_rows is None else min(ticks, plan_rows)
+    return int(1.5 * 8 * (plan * (reference + controller) + rows))
+
+
+def file_bytes(robot: CableRobot, ticks: int) -> int:
+    """Bytes of a run's ``result.h5`` (its recorded fields, 8-byte floats; the file's
+    deflate gains little on them: 605 MiB for the leg's 900 001 ticks, 705 B a tick,
+    against 704 B estimated here)."""
+    n, m = robot.n_dof, robot.n_cables
+    return int(8 * ticks * (2 * (n + m) + 14 * m + 4 * n + 6))
+
+
+def _free_disk(path: Path) -> int | None:
+    """Free bytes on the file system that ``path`` is or would be created on."""
+    p = path.resolve()
+    while not p.exists() and p != p.parent:
+        p = p.parent
+    try:
+        return int(shutil.disk_usage(p).free)
+    except OSError:
+        return None
 
 
 def preflight(robot: CableRobot, options: RunOptions, task: Task, *,
-              tension: bool = True, streamed: bool = False) -> Preflight:
+              tension: bool = True, streamed: bool = False,
+              out_dir: str | Path | None = None) -> Preflight:
     """Run the checks of the module docs for a run of ``task`` with ``options``
-    (``streamed``: its ticks go to a result file, :func:`run_memory`)."""
+    (``streamed``: its ticks go to a result file in ``out_dir``, :func:`run_memory`,
+    :func:`file_bytes`)."""
     duration = run_duration(options, task)
     ticks = int(round(duration / options.dt_control)) + 1
     nsub = max(1, int(round(options.dt_control / options.dt_plant)))
-    memory = run_memory(robot, ticks, streamed=streamed)
+    period = cyclic_rows(task.trajectory, ticks, options.dt_control)
+    # a cyclic plan: one period, and the window of a re-plan (the longest the planner
+    # tries, and the filters' settling after it)
+    memory = run_memory(robot, ticks, streamed=streamed, plan_rows=None if period is None
+                        else period + int(np.ceil(D_MAX / options.dt_control)) + 400)
     seconds = ticks * (TICK_COST_S + nsub * STEP_COST_S)
     refusals: list[str] = []
     budget = MEMORY_FRACTION * available_memory()
@@ -114,6 +151,15 @@ def preflight(robot: CableRobot, options: RunOptions, task: Task, *,
         refusals.append(f"a {duration:g} s run needs about {memory / 2**20:.0f} MB "
                         f"({ticks} ticks), more than {MEMORY_FRACTION:.0%} of the "
                         f"{available_memory() / 2**20:.0f} MB available; shorten --duration")
+        return Preflight(None, plant_stability(robot, robot.home[None, :], options.dt_plant,
+                                               options.integrator), memory, seconds, refusals,
+                         options=options)
+    free = _free_disk(Path(out_dir)) if streamed and out_dir is not None else None
+    if free is not None and file_bytes(robot, ticks) > DISK_FRACTION * free:
+        refusals.append(f"a {duration:g} s run writes about "
+                        f"{file_bytes(robot, ticks) / 2**20:.0f} MB to {out_dir} ({ticks} "
+                        f"ticks), more than {DISK_FRACTION:.0%} of the {free / 2**20:.0f} MB "
+                        "free there; shorten --duration")
         return Preflight(None, plant_stability(robot, robot.home[None, :], options.dt_plant,
                                                options.integrator), memory, seconds, refusals,
                          options=options)

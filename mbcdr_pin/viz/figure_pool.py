@@ -13,6 +13,11 @@ layout and once for real.
   first balances them). Forked workers inherit the figures' data, so nothing is pickled
   but the results. Where ``fork`` is not available or this process runs other threads
   (forking those is unsafe), and on one CPU, the functions run here, one after the other.
+* :class:`WarmWorkers` forks its workers before the work is known: they import what
+  the work needs (Matplotlib) while this process does something else (``mbcdr run``
+  simulates on one CPU and leaves the other idle), then build the functions from a
+  description of the work sent later (paths, not data) and share them as above. This
+  process draws nothing unless a worker died.
 """
 
 from __future__ import annotations
@@ -22,25 +27,46 @@ import os
 import sys
 import threading
 import traceback
+import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, Generic, TypeVar
 
-__all__ = ["Pending", "available_cpus", "fork_map", "fork_start", "save_png"]
+__all__ = ["Pending", "WarmWorkers", "available_cpus", "figures_written", "fork_map",
+           "fork_start", "save_png"]
 
 T = TypeVar("T")
 
+#: the PNG files' zlib compression level (:func:`save_png`)
+PNG_LEVEL = 3
+
 
 def save_png(fig: Any, path: str | Path, dpi: float) -> None:
-    """Write ``fig`` as a PNG at ``dpi`` with one draw (``savefig`` draws twice)."""
+    """Write ``fig`` as a PNG at ``dpi`` with one draw (``savefig`` draws twice): the
+    pixels of ``savefig``, compressed at :data:`PNG_LEVEL`."""
     import matplotlib.image
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     fig.set_dpi(dpi)
     canvas = FigureCanvasAgg(fig)
     canvas.draw()                    # runs the layout engine, then draws
+    # zlib level 3, not Pillow's 6: the same pixels, a quarter less time to encode and
+    # files about 14 % larger
     matplotlib.image.imsave(path, canvas.buffer_rgba(), format="png", origin="upper",
-                            dpi=dpi)
+                            dpi=dpi, pil_kwargs={"compress_level": PNG_LEVEL})
+
+
+def figures_written(answers: Sequence[Path | str], order: Sequence[int]) -> list[Path]:
+    """The files among the answers of :func:`~mbcdr_pin.viz.plots.figure_jobs`'
+    functions, in the order of :func:`~mbcdr_pin.viz.plots.write_figures` (``order``:
+    each answer's place); a skipped figure (a string, why) is a warning."""
+    written: list[Path] = []
+    for _, answer in sorted(zip(order, answers, strict=True), key=lambda oa: oa[0]):
+        if isinstance(answer, Path):
+            written.append(answer)
+        else:
+            warnings.warn(answer, stacklevel=3)
+    return written
 
 
 def available_cpus() -> int:
@@ -168,3 +194,185 @@ def _worker(funcs: Sequence[Callable[[], Any]], counter: Any, send: Any) -> None
         sys.exit(130)
     finally:
         send.close()
+
+
+class WarmWorkers:
+    """Workers forked now, warmed up while this process goes on, given their work later
+    (module docs).
+
+    Args:
+        warm: ``"module:function"`` called in each worker at once (imports).
+        build: ``"module:function"`` that turns the job passed to :meth:`submit` into
+            ``(funcs, order)``: the functions, longest first, and any extra data for the
+            caller (the same in every process).
+        workers: processes (default: the CPUs available). None are forked on one CPU,
+            where ``fork`` is unsafe or unavailable: :meth:`wait` then builds and calls
+            the functions here.
+    """
+
+    def __init__(self, warm: str, build: str, workers: int | None = None) -> None:
+        self._build = build
+        self._job: Any = None
+        self._procs: list[Any] = []
+        self._jobs: list[Any] = []
+        self._conns: list[Any] = []
+        workers = available_cpus() if workers is None else int(workers)
+        if workers <= 1 or not _can_fork():
+            return
+        ctx = mp.get_context("fork")
+        self._counter = ctx.Value("i", 0)
+        for stream in (sys.stdout, sys.stderr):  # a child must not write our buffer
+            try:
+                stream.flush()
+            except (AttributeError, OSError, ValueError):
+                pass
+        ends = []                                # the workers' ends of their pipes
+        for _ in range(workers):
+            job_recv, job_send = ctx.Pipe(duplex=False)
+            recv, send = ctx.Pipe(duplex=False)
+            ends.append((job_recv, send))
+            self._jobs.append(job_send)
+            self._conns.append(recv)
+        # one process imports, then forks the others (they share its imports)
+        proc = ctx.Process(target=_warm_worker,
+                           args=(warm, build, self._counter, ends, self._jobs + self._conns),
+                           daemon=True)
+        proc.start()
+        for job_recv, send in ends:
+            job_recv.close()
+            send.close()
+        self._procs.append(proc)
+
+    def submit(self, job: Any) -> WarmWorkers:
+        """Hand the workers their job (it must pickle); :meth:`wait` collects it."""
+        self._job = job
+        for conn in self._jobs:
+            try:
+                conn.send(job)
+            except OSError:                      # a worker that died: wait() covers it
+                pass
+            conn.close()
+        self._jobs = []
+        return self
+
+    def wait(self) -> tuple[list[Any], Any]:
+        """The functions' results in their order and the build's extra data. An
+        exception raised by a function is raised here (the first in order); what no
+        worker answered is built and called here."""
+        answers: dict[int, tuple[bool, Any]] = {}
+        extra: Any = None
+        count: int | None = None
+        for recv in self._conns:
+            try:
+                while True:
+                    i, answer = recv.recv()
+                    if i < 0:
+                        count, extra = answer
+                    else:
+                        answers[i] = answer
+            except EOFError:
+                pass
+            recv.close()
+        for proc in self._procs:
+            proc.join()
+        self._procs, self._conns = [], []
+        if count is None or len(answers) < count:
+            funcs, extra = _resolve(self._build)(self._job)
+            answers = {i: answers[i] if i in answers else _call(f)
+                       for i, f in enumerate(funcs)}
+            count = len(funcs)
+        out = []
+        for i in range(count):
+            ok, value = answers[i]
+            if not ok:
+                raise value
+            out.append(value)
+        return out, extra
+
+    def close(self) -> None:
+        """Dismiss the workers without work (they exit)."""
+        for conn in self._jobs:
+            conn.close()
+        self._jobs = []
+        for recv in self._conns:
+            recv.close()
+        for proc in self._procs:
+            proc.join()
+        self._procs, self._conns = [], []
+
+
+def _resolve(name: str) -> Callable[..., Any]:
+    import importlib
+
+    module, _, attr = name.partition(":")
+    return getattr(importlib.import_module(module), attr)
+
+
+def _warm_worker(warm: str, build: str, counter: Any, ends: list[tuple[Any, Any]],
+                 parents: list[Any]) -> None:
+    """The first warm worker: ``warm()``, then a fork for each other worker (they share
+    what it imported), then its own share of the job (:func:`_serve`); it reaps the
+    others before it ends. Ctrl-C ends them quietly (the parent reports it).
+
+    ``parents``: the parent's ends of the pipes, closed here first (a job pipe whose
+    writing end a worker holds would never tell it that it was dismissed)."""
+    for conn in parents:
+        conn.close()
+    try:
+        try:
+            _resolve(warm)()
+        except Exception:  # noqa: BLE001 - the parent builds and raises it itself
+            return
+        children = []
+        for i in range(1, len(ends)):
+            pid = os.fork()
+            if pid == 0:                         # the i-th worker
+                code = 130
+                try:
+                    for j, (job_recv, send) in enumerate(ends):
+                        if j != i:
+                            job_recv.close()
+                            send.close()
+                    code = _serve(build, counter, *ends[i])
+                finally:
+                    os._exit(code)
+            children.append(pid)
+            job_recv, send = ends[i]
+            job_recv.close()
+            send.close()
+        code = _serve(build, counter, *ends[0])
+        for pid in children:
+            os.waitpid(pid, 0)
+    except KeyboardInterrupt:
+        code = 130
+    if code:
+        sys.exit(code)
+
+
+def _serve(build: str, counter: Any, job_recv: Any, send: Any) -> int:
+    """A warm worker's job: receive it, build the functions, call the next one until none
+    is left, each answer sent back (index -1 carries the count and the build's extra).
+    Returns the exit status (130 after Ctrl-C)."""
+    try:
+        try:
+            job = job_recv.recv()
+        except EOFError:                         # dismissed
+            return 0
+        try:
+            funcs, extra = _resolve(build)(job)
+        except Exception:  # noqa: BLE001 - the parent builds and raises it itself
+            return 0
+        send.send((-1, (len(funcs), extra)))
+        for i in _claims(counter, len(funcs)):
+            ok, value = _call(funcs[i])
+            try:
+                send.send((i, (ok, value)))
+            except Exception:  # noqa: BLE001 - an exception that does not pickle
+                send.send((i, (False, RuntimeError(
+                    f"figure worker: {value!r}\n{traceback.format_exc()}"))))
+        return 0
+    except KeyboardInterrupt:
+        return 130
+    finally:
+        send.close()
+        job_recv.close()

@@ -26,6 +26,7 @@ from ..exceptions import ResultError
 from ..plan.gait import normative_gait_angles
 from ..plan.gait_data import GAIT_BAND_SD_DEG
 from ..sim.result import Result
+from .fixed_layout import FixedMargins
 
 __all__ = ["GAIT_CYCLE_NAME", "cycle_phase", "fig_gait_cycle"]
 
@@ -59,7 +60,7 @@ def fig_gait_cycle(result: Result) -> Figure:
     pct, idx = cycle_phase(t - t[0], stride)
     s = np.linspace(0.0, 1.0, 201)
     norm = np.degrees(normative_gait_angles(s))
-    fig = Figure(figsize=(8.0, 9.0), layout="constrained")
+    fig = Figure(figsize=(8.0, 9.0), layout=FixedMargins())
     axes = fig.subplots(3, 1, sharex=True)
     first = idx == 0
     for j, (role, ax) in enumerate(zip(LEG_ROLES, axes, strict=True)):

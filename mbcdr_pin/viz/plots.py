@@ -28,7 +28,7 @@ object API on the Agg canvas: no pyplot state, no display needed.
 from __future__ import annotations
 
 import functools
-import warnings
+import os
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -41,7 +41,8 @@ from ..exceptions import ResultError
 from ..files import atomic_path
 from ..sim.result import Result
 from .fault_marks import fault_marks
-from .figure_pool import Pending, fork_start, save_png
+from .figure_pool import Pending, figures_written, fork_start, save_png
+from .fixed_layout import FixedMargins, fixed_titles
 
 #: Most points drawn per line.
 MAX_POINTS = 2000
@@ -117,7 +118,7 @@ def _grid(n: int) -> tuple[int, int]:
 
 def _panels(n: int, title: str, *, height: float = 2.6) -> tuple[Figure, list[Axes]]:
     rows, cols = _grid(n)
-    fig = Figure(figsize=(10.0, 1.2 + height * rows), layout="constrained")
+    fig = Figure(figsize=(10.0, 1.2 + height * rows), layout=FixedMargins())
     axes = fig.subplots(rows, cols, sharex=True, squeeze=False).ravel().tolist()
     for ax in axes[n:]:
         ax.set_visible(False)
@@ -171,7 +172,7 @@ def fig_end_effector_path(result: Result) -> Figure:
     ref = pd if np.all(np.isfinite(pd)) else p
     i, j = sorted(np.argsort(np.ptp(ref, axis=0))[-2:])
     axes_names = "xyz"
-    fig = Figure(figsize=(7.0, 5.5), layout="constrained")
+    fig = Figure(figsize=(7.0, 5.5), layout=FixedMargins())
     ax = fig.subplots()
     for arr, label, color, style in ((p, "actual", "C3", _ACTUAL),
                                      (pd, "desired", "C0", _PLANNED)):
@@ -221,7 +222,7 @@ def fig_torques(result: Result) -> Figure:
     a, meta = result.arrays, result.meta
     tau = a["tau"]
     names = _names(meta, "cable_names", tau.shape[1], "winch ")
-    fig = Figure(figsize=(10.0, 4.5), layout="constrained")
+    fig = Figure(figsize=(10.0, 4.5), layout=FixedMargins())
     ax = fig.subplots()
     for j in range(tau.shape[1]):
         _line(ax, a["t"], tau[:, j], label=names[j], **_ACTUAL)
@@ -272,7 +273,7 @@ def _errors(t: np.ndarray, err: np.ndarray, names: list[str], ylabel: str,
             title: str, result: Result | None = None) -> Figure:
     """All columns of ``err`` on one axis, with the zero line (and the faults of
     ``result``)."""
-    fig = Figure(figsize=(10.0, 4.5), layout="constrained")
+    fig = Figure(figsize=(10.0, 4.5), layout=FixedMargins())
     ax = fig.subplots()
     for i in range(err.shape[1]):
         _line(ax, t, err[:, i], label=names[i], **_ACTUAL)
@@ -314,7 +315,7 @@ def fig_joint_errors(result: Result) -> Figure:
 
 def fig_controller_comparison(result: Result, compare: Result) -> Figure:
     r"""Two controllers on one task: :math:`\|\theta - \theta_d\|` and :math:`\|\tau\|`."""
-    fig = Figure(figsize=(10.0, 7.0), layout="constrained")
+    fig = Figure(figsize=(10.0, 7.0), layout=FixedMargins())
     ax_err, ax_tau = fig.subplots(2, 1, sharex=True)
     labels = [_label(result.meta, "controller A"), _label(compare.meta, "controller B")]
     if labels[0] == labels[1]:
@@ -378,44 +379,80 @@ def start_figures(result: Result | str | Path, out_dir: str | Path, *,
     """:func:`write_figures`, started: forked workers draw while the caller goes on (with
     the playback, say); :meth:`PendingFigures.wait` draws what is left, in this process
     too, and returns the files."""
-    result = result if isinstance(result, Result) else Result.load(result)
-    if compare is not None and not isinstance(compare, Result):
-        compare = Result.load(compare)
-    if "t" not in result.arrays:
-        raise ResultError("the figures need the time array 't'")
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    res: Result = result
-    jobs: list[tuple[str, Callable[[], Figure]]] = [
-        (name, functools.partial(f, res)) for name, f in _FIGURES.items()]
-    if compare is not None:
-        jobs.append((COMPARISON_NAME, lambda: fig_controller_comparison(result, compare)))
-    if "ee" not in result.arrays:  # no end effector set: no path figure
-        jobs = [(name, make) for name, make in jobs if name != "fig3_end_effector_path"]
-    task_meta = result.meta.get("task")
-    if isinstance(task_meta, dict) and task_meta.get("gait_roles"):
-        from .gait_figures import GAIT_CYCLE_NAME, fig_gait_cycle  # the leg's clinical view
+    funcs, order = figure_jobs([(result, out_dir, compare)])
+    return PendingFigures(fork_start(funcs, workers=workers), order)
 
-        jobs.append((GAIT_CYCLE_NAME, functools.partial(fig_gait_cycle, res)))
-    tag = run_title(result.meta)
 
-    def draw(name: str, make: Callable[[], Figure]) -> Path | str:
-        """One figure written: its path, or why it was skipped."""
-        try:
+def figure_jobs(sets: Sequence[tuple[Result | str | Path, str | Path,
+                                     Result | str | Path | None]]
+                ) -> tuple[list[Callable[[], Any]], list[int]]:
+    """The figures of one or more runs, as functions without arguments that each write
+    one PNG and return its path (or why it was skipped), the figures with most panels
+    first (:mod:`~mbcdr_pin.viz.figure_pool` shares them over processes in this order),
+    and each one's place in the order of :func:`write_figures` (run by run).
+
+    Args:
+        sets: (result, folder, compare) per run: a Result or the path of a saved one,
+            the folder of its figures (created), and another controller's Result on the
+            same task or None. The same sets give the same functions in every process
+            (:class:`~mbcdr_pin.viz.figure_pool.WarmWorkers` builds them from paths).
+    """
+    drawn: list[tuple[int, Callable[[], Any]]] = []
+    for result, out_dir, compare in sets:
+        res = result if isinstance(result, Result) else Result.load(result)
+        other = compare if compare is None or isinstance(compare, Result) else \
+            Result.load(compare)
+        if "t" not in res.arrays:
+            raise ResultError("the figures need the time array 't'")
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        jobs: list[tuple[str, Callable[[], Figure]]] = [
+            (name, functools.partial(f, res)) for name, f in _FIGURES.items()]
+        if other is not None:
+            jobs.append((COMPARISON_NAME, functools.partial(fig_controller_comparison, res,
+                                                            other)))
+        if "ee" not in res.arrays:  # no end effector set: no path figure
+            jobs = [(name, make) for name, make in jobs if name != "fig3_end_effector_path"]
+        task_meta = res.meta.get("task")
+        if isinstance(task_meta, dict) and task_meta.get("gait_roles"):
+            from .gait_figures import GAIT_CYCLE_NAME, fig_gait_cycle  # the clinical view
+
+            jobs.append((GAIT_CYCLE_NAME, functools.partial(fig_gait_cycle, res)))
+        tag = run_title(res.meta)
+        drawn += [(_PANELS.get(name, 2), functools.partial(_draw, name, make, out, tag))
+                  for name, make in jobs]
+    # the figures with most panels first (a stable sort keeps each run's order)
+    order = sorted(range(len(drawn)), key=lambda i: -drawn[i][0])
+    return [drawn[i][1] for i in order], order
+
+
+#: the panels of the figures that have more than two, for the order they are drawn in
+_PANELS = {"fig4_tensions": 4, "fig6_winch_tracking": 4, "joint_tracking": 3}
+
+
+def _draw(name: str, make: Callable[[], Figure], out: Path, tag: str) -> Path | str:
+    """One figure written: its path, or why it was skipped."""
+    try:
+        with fixed_titles():
             fig = make()
-        except KeyError as exc:
-            return f"{name}.png skipped: the result has no array {exc}"
-        _title_with_run(fig, tag)
-        path = out / f"{name}.png"
-        with atomic_path(path, suffix=".png") as tmp:
-            save_png(fig, tmp, DPI)          # savefig's pixels, one draw fewer
-        return path
+    except KeyError as exc:
+        return f"{name}.png skipped: the result has no array {exc}"
+    _title_with_run(fig, tag)
+    path = out / f"{name}.png"
+    with atomic_path(path, suffix=".png") as tmp:
+        save_png(fig, tmp, DPI)          # savefig's pixels, one draw fewer
+    return path
 
-    # in parallel processes, the figures with most panels first (viz/figure_pool.py)
-    panels = {"fig4_tensions": 4, "fig6_winch_tracking": 4, "joint_tracking": 3}
-    order = sorted(range(len(jobs)), key=lambda i: -panels.get(jobs[i][0], 2))
-    return PendingFigures(fork_start([functools.partial(draw, *jobs[i]) for i in order],
-                                     workers=workers), order)
+
+def warm_up() -> None:
+    """What a warm figure worker does before its job (:class:`~mbcdr_pin.viz.
+    figure_pool.WarmWorkers`): the figures' imports, and one tiny figure drawn so that
+    the fonts are loaded."""
+    from . import gait_figures  # noqa: F401 - the import is the point
+
+    fig = Figure(figsize=(0.5, 0.5))
+    fig.text(0.5, 0.5, "0.5 [N] $T_d$")
+    save_png(fig, os.devnull, 10)
 
 
 class PendingFigures:
@@ -428,15 +465,7 @@ class PendingFigures:
     def wait(self) -> list[Path]:
         """The files written, in the order of :func:`write_figures`; a skipped figure is
         a warning."""
-        done = dict(zip(self._order, self._pending.wait(), strict=True))
-        written: list[Path] = []
-        for i in range(len(done)):
-            answer = done[i]
-            if isinstance(answer, Path):
-                written.append(answer)
-            else:
-                warnings.warn(answer, stacklevel=3)
-        return written
+        return figures_written(self._pending.wait(), self._order)
 
 
 def _title_with_run(fig: Figure, tag: str) -> None:
