@@ -1,10 +1,11 @@
 """Writing several Matplotlib figures at once: one draw each, shared over processes.
 
 Where a run's figures spend their time (``benchmarks/bench_demo.py`` measures it, the
-CHANGELOG quotes it): in Matplotlib's drawing, not in the data or the PNG encoder. The
-constrained layout measures every tick label and title twice before the drawing measures
-them again, and ``savefig`` draws a figure twice, once with drawing disabled to run the
-layout and once for real.
+CHANGELOG quotes it): in Matplotlib's drawing, mostly the ticks and texts, then the PNG
+encoder (about a sixth), not in the data. The constrained layout measured every tick
+label and title twice before the drawing measured them again (the figures now use
+:mod:`~mbcdr_pin.viz.fixed_layout`), and ``savefig`` draws a figure twice, once with
+drawing disabled to run the layout and once for real.
 
 * :func:`save_png` draws a figure once, layout included, and encodes the canvas: the
   same pixels as ``savefig`` (a test compares them) for one draw fewer.
