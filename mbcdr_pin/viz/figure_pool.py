@@ -118,13 +118,8 @@ class Pending(Generic[T]):
         self._counter: Any = None
         if workers <= 1 or not _can_fork():
             return                               # wait() calls them here, in order
-        ctx = mp.get_context("fork")
+        ctx = _fork_context()
         self._counter = ctx.Value("i", 0)
-        for stream in (sys.stdout, sys.stderr):  # a child must not write our buffer
-            try:
-                stream.flush()
-            except (AttributeError, OSError, ValueError):
-                pass
         for _ in range(workers - 1):
             recv, send = ctx.Pipe(duplex=False)
             proc = ctx.Process(target=_worker, args=(self._funcs, self._counter, send),
@@ -180,17 +175,33 @@ def _call(f: Callable[[], T]) -> tuple[bool, Any]:
         return False, exc
 
 
+def _fork_context() -> Any:
+    """The ``fork`` context, with our output buffers flushed (a child must not write
+    them again)."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (AttributeError, OSError, ValueError):
+            pass
+    return mp.get_context("fork")
+
+
+def _answer(funcs: Sequence[Callable[[], Any]], counter: Any, send: Any) -> None:
+    """Call the next function until none is left, each answer sent back."""
+    for i in _claims(counter, len(funcs)):
+        ok, value = _call(funcs[i])
+        try:
+            send.send((i, (ok, value)))
+        except Exception:  # noqa: BLE001 - an exception that does not pickle
+            send.send((i, (False, RuntimeError(
+                f"figure worker: {value!r}\n{traceback.format_exc()}"))))
+
+
 def _worker(funcs: Sequence[Callable[[], Any]], counter: Any, send: Any) -> None:
     """A forked worker: the next function until none is left; each answer sent back.
     Ctrl-C ends it quietly (the parent reports the interruption)."""
     try:
-        for i in _claims(counter, len(funcs)):
-            ok, value = _call(funcs[i])
-            try:
-                send.send((i, (ok, value)))
-            except Exception:  # noqa: BLE001 - an exception that does not pickle
-                send.send((i, (False, RuntimeError(
-                    f"figure worker: {value!r}\n{traceback.format_exc()}"))))
+        _answer(funcs, counter, send)
     except KeyboardInterrupt:
         sys.exit(130)
     finally:
@@ -220,13 +231,8 @@ class WarmWorkers:
         workers = available_cpus() if workers is None else int(workers)
         if workers <= 1 or not _can_fork():
             return
-        ctx = mp.get_context("fork")
+        ctx = _fork_context()
         self._counter = ctx.Value("i", 0)
-        for stream in (sys.stdout, sys.stderr):  # a child must not write our buffer
-            try:
-                stream.flush()
-            except (AttributeError, OSError, ValueError):
-                pass
         ends = []                                # the workers' ends of their pipes
         for _ in range(workers):
             job_recv, job_send = ctx.Pipe(duplex=False)
@@ -364,13 +370,7 @@ def _serve(build: str, counter: Any, job_recv: Any, send: Any) -> int:
         except Exception:  # noqa: BLE001 - the parent builds and raises it itself
             return 0
         send.send((-1, (len(funcs), extra)))
-        for i in _claims(counter, len(funcs)):
-            ok, value = _call(funcs[i])
-            try:
-                send.send((i, (ok, value)))
-            except Exception:  # noqa: BLE001 - an exception that does not pickle
-                send.send((i, (False, RuntimeError(
-                    f"figure worker: {value!r}\n{traceback.format_exc()}"))))
+        _answer(funcs, counter, send)
         return 0
     except KeyboardInterrupt:
         return 130
