@@ -1,0 +1,243 @@
+r"""The receiving side's gate: every datagram is checked before anything reads it.
+
+A :class:`Validator` owns a receive buffer (:attr:`Validator.buffer`, one byte longer
+than a good datagram so that a longer one is seen) and the last accepted message
+(:attr:`Validator.message`). :meth:`Validator.submit` checks the bytes in the buffer in
+the order below and stops at the first failure, which it counts under that class; only a
+datagram that passes every check is copied into the message. A rejected datagram changes
+nothing but its counter.
+
+==================  ==================================================================
+class               the datagram
+==================  ==================================================================
+``size``            is shorter than the header, or not the size its kind and m give
+``magic``           does not start with b"MCDR"
+``version``         has another protocol version than :data:`~.protocol.VERSION`
+``kind``            is the other message (a command where a sensor one is expected)
+``winches``         carries another number of winches than the receiver's m
+``crc``             fails its CRC-32
+``non_finite``      holds a NaN or an infinity in a float field
+``out_of_range``    holds a value outside its range (:class:`Limits`), an unknown mode,
+                    an undefined status bit, or a non-zero reserved field
+``repeated``        has the sequence number of the last accepted one
+``stale``           has an older sequence number than the last accepted one
+==================  ==================================================================
+
+**Sequence rule** (serial-number arithmetic on uint32, RFC 1982): with
+:math:`d = (s - s_{last}) \bmod 2^{32}`, a datagram is newer when :math:`1 \le d < 2^{31}`
+(accepted; :math:`d - 1` datagrams were lost on the way), repeated when :math:`d = 0`, and
+stale when :math:`d \ge 2^{31}`. The first datagram after :meth:`Validator.reset` is
+accepted with any number. A sender that restarts its counter is therefore seen as stale
+until the receiver is reset (a new session).
+"""
+
+from __future__ import annotations
+
+import struct
+import zlib
+from dataclasses import dataclass
+from typing import Final
+
+import numpy as np
+
+from ..exceptions import ConfigError
+from .protocol import (
+    COMMAND_MODES,
+    CRC_SIZE,
+    HEADER,
+    HEADER_SIZE,
+    MAGIC,
+    VERSION,
+    CommandMessage,
+    DeviceStatus,
+    Mode,
+    SensorMessage,
+    WinchStatus,
+)
+
+__all__ = ["REJECTIONS", "Limits", "Validator", "sequence_distance"]
+
+#: The rejection classes, in the order they are checked.
+REJECTIONS: Final = ("size", "magic", "version", "kind", "winches", "crc", "non_finite",
+                     "out_of_range", "repeated", "stale")
+
+_SEQ_MOD: Final = 1 << 32
+_SEQ_HALF: Final = 1 << 31
+_DEVICE_BITS: Final = int(sum(DeviceStatus))
+_WINCH_BITS: Final = int(sum(WinchStatus))
+_SENSOR_MODES: Final = frozenset(int(m) for m in Mode)
+_COMMAND_MODES: Final = frozenset(int(m) for m in COMMAND_MODES)
+_PREFIX: Final = struct.Struct("<IBBB")
+
+
+def sequence_distance(seq: int, last: int) -> int:
+    """:math:`(seq - last) \\bmod 2^{32}`: how far ``seq`` is ahead of ``last``."""
+    return (seq - last) % _SEQ_MOD
+
+
+@dataclass(frozen=True)
+class Limits:
+    """The largest magnitude a received float field may have (a plausibility range).
+
+    These bound what a wire may carry, well above any winch; the robot's own limits
+    (t_max, the drive's torque) are the supervisor's. Each range is ``[-x, x]``.
+
+    Attributes:
+        position: encoder angle [rad] (16 000 turns).
+        velocity: winch velocity [rad/s] (about 95 000 rpm).
+        effort: motor torque, measured or commanded [N m].
+        tension: load-cell tension [N] (negative values are a load cell's offset).
+    """
+
+    position: float = 1.0e5
+    velocity: float = 1.0e4
+    effort: float = 1.0e4
+    tension: float = 1.0e5
+
+    def __post_init__(self) -> None:
+        for name in ("position", "velocity", "effort", "tension"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and 0.0 < float(value) < float("inf")):
+                raise ConfigError("a limit must be a positive finite number",
+                                  key=f"limits.{name}", value=value)
+
+
+class Validator:
+    """Checks received datagrams of one kind and m, counts the bad ones, keeps the last good.
+
+    Args:
+        message: the message that receives every accepted datagram (a
+            :class:`SensorMessage` on the controller, a :class:`CommandMessage` on the
+            device); its kind and m are what this validator expects.
+        limits: the float fields' ranges.
+
+    Use: receive into :attr:`buffer` (``sock.recv_into(v.buffer)``), then
+    ``v.submit(nbytes)``; or ``v.feed(data)`` for bytes from elsewhere.
+    """
+
+    def __init__(self, message: SensorMessage | CommandMessage,
+                 limits: Limits | None = None) -> None:
+        self.message = message
+        self.limits = Limits() if limits is None else limits
+        self.kind = int(message.kind)
+        self.m = message.m
+        self.size = message.size
+        self.buffer = bytearray(self.size + 1)
+        self._view = memoryview(self.buffer)
+        self._body = self._view[: self.size - CRC_SIZE]
+        self._records = np.frombuffer(self.buffer, dtype=message.records.dtype, count=self.m,
+                                      offset=HEADER_SIZE)
+        if isinstance(message, SensorMessage):
+            names: tuple[str, ...] = ("position", "velocity", "effort", "tension")
+            self._modes = _SENSOR_MODES
+        else:
+            names = ("effort",)
+            self._modes = _COMMAND_MODES
+        # the float fields as one strided (m, k) view of the buffer, and their limits
+        n_words = message.records.dtype.itemsize // 8
+        words = np.frombuffer(self.buffer, dtype="<f8", count=n_words * self.m,
+                              offset=HEADER_SIZE).reshape(self.m, n_words)
+        self._floats = words[:, : len(names)]
+        self._bound = np.array([getattr(self.limits, n) for n in names])
+        self._finite = np.empty(self._floats.shape, dtype=bool)
+        self._abs = np.empty(self._floats.shape)
+        self._within = np.empty(self._floats.shape, dtype=bool)
+        if isinstance(message, SensorMessage):
+            self._wstatus: np.ndarray | None = self._records["status"]
+            self._reserved: np.ndarray | None = self._records["reserved"]
+            self._bits = np.empty(self.m, dtype=np.uint32)
+            self._undefined = np.uint32(~_WINCH_BITS & 0xFFFFFFFF)
+        else:
+            self._wstatus = self._reserved = None
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the last sequence number and zero every counter (a new session)."""
+        self._last: int | None = None
+        self._counts = dict.fromkeys(REJECTIONS, 0)
+        self.accepted = 0
+        self.lost = 0
+
+    @property
+    def rejected(self) -> int:
+        """Datagrams rejected since :meth:`reset`."""
+        return sum(self._counts.values())
+
+    @property
+    def last_seq(self) -> int | None:
+        """The sequence number of the last accepted datagram (``None``: none yet)."""
+        return self._last
+
+    def counts(self) -> dict[str, int]:
+        """The rejections per class, then ``accepted`` and ``lost`` (gaps in sequence)."""
+        out = dict(self._counts)
+        out["accepted"] = self.accepted
+        out["lost"] = self.lost
+        return out
+
+    def feed(self, data: bytes | bytearray | memoryview) -> bool:
+        """Check ``data`` (copied into :attr:`buffer`, cut to its length); see :meth:`submit`."""
+        n = min(len(data), len(self.buffer))
+        self._view[:n] = data[:n]
+        return self.submit(len(data))
+
+    def submit(self, nbytes: int) -> bool:
+        """Check the ``nbytes`` received into :attr:`buffer`; True if accepted.
+
+        An accepted datagram is copied into :attr:`message`; a rejected one is counted
+        under its class (:data:`REJECTIONS`) and changes nothing else.
+        """
+        cause = self._check(nbytes)
+        if cause is not None:
+            self._counts[cause] += 1
+            return False
+        self.message.decode_from(self._view)
+        seq = self.message.seq
+        if self._last is not None:
+            self.lost += sequence_distance(seq, self._last) - 1
+        self._last = seq
+        self.accepted += 1
+        return True
+
+    def _check(self, nbytes: int) -> str | None:
+        if nbytes < HEADER_SIZE + CRC_SIZE or nbytes > len(self.buffer):
+            return "size"
+        magic, version, kind, m = _PREFIX.unpack_from(self.buffer, 0)
+        if magic != MAGIC:
+            return "magic"
+        if version != VERSION:
+            return "version"
+        if kind != self.kind:
+            return "kind"
+        if nbytes != self.size:
+            # a whole datagram of another m is a winches error, anything else a size one
+            whole = nbytes == HEADER_SIZE + self._records.dtype.itemsize * m + CRC_SIZE
+            return "winches" if (m != self.m and whole) else "size"
+        if m != self.m:
+            return "winches"
+        stored = int.from_bytes(self.buffer[self.size - CRC_SIZE: self.size], "little")
+        if zlib.crc32(self._body) != stored:
+            return "crc"
+        np.isfinite(self._floats, out=self._finite)
+        if not self._finite.all():
+            return "non_finite"
+        np.abs(self._floats, out=self._abs)
+        np.less_equal(self._abs, self._bound, out=self._within)
+        if not self._within.all():
+            return "out_of_range"
+        _, _, _, _, mode, seq, word, _ = HEADER.unpack_from(self.buffer, 0)
+        if mode not in self._modes:
+            return "out_of_range"
+        if self._wstatus is not None and self._reserved is not None:
+            if word & ~_DEVICE_BITS:
+                return "out_of_range"
+            np.bitwise_and(self._wstatus, self._undefined, out=self._bits)
+            if self._bits.any() or self._reserved.any():
+                return "out_of_range"
+        if self._last is not None:
+            d = sequence_distance(seq, self._last)
+            if d == 0:
+                return "repeated"
+            if d >= _SEQ_HALF:
+                return "stale"
+        return None
