@@ -10,7 +10,8 @@ nothing but its counter.
 ==================  ==================================================================
 class               the datagram
 ==================  ==================================================================
-``size``            is shorter than the header, or not the size its kind and m give
+``size``            is shorter than a header and a CRC, or (checked after ``winches``) not
+                    the size its kind and m give
 ``magic``           does not start with b"MCDR"
 ``version``         has another protocol version than :data:`~.protocol.VERSION`
 ``kind``            is the other message (a command where a sensor one is expected)
@@ -57,7 +58,7 @@ from .protocol import (
 
 __all__ = ["REJECTIONS", "Limits", "Validator", "sequence_distance"]
 
-#: The rejection classes, in the order they are checked.
+#: The rejection classes (checked in the order of the table, size first and again after m).
 REJECTIONS: Final = ("size", "magic", "version", "kind", "winches", "crc", "non_finite",
                      "out_of_range", "repeated", "stale")
 
@@ -176,10 +177,10 @@ class Validator:
         return out
 
     def feed(self, data: bytes | bytearray | memoryview) -> bool:
-        """Check ``data`` (copied into :attr:`buffer`, cut to its length); see :meth:`submit`."""
+        """Check ``data``, copied into :attr:`buffer` and cut to it as a socket would."""
         n = min(len(data), len(self.buffer))
         self._view[:n] = data[:n]
-        return self.submit(len(data))
+        return self.submit(n)
 
     def submit(self, nbytes: int) -> bool:
         """Check the ``nbytes`` received into :attr:`buffer`; True if accepted.
@@ -200,7 +201,7 @@ class Validator:
         return True
 
     def _check(self, nbytes: int) -> str | None:
-        if nbytes < HEADER_SIZE + CRC_SIZE or nbytes > len(self.buffer):
+        if not HEADER_SIZE + CRC_SIZE <= nbytes <= len(self.buffer):
             return "size"
         magic, version, kind, m = _PREFIX.unpack_from(self.buffer, 0)
         if magic != MAGIC:
@@ -209,12 +210,10 @@ class Validator:
             return "version"
         if kind != self.kind:
             return "kind"
-        if nbytes != self.size:
-            # a whole datagram of another m is a winches error, anything else a size one
-            whole = nbytes == HEADER_SIZE + self._records.dtype.itemsize * m + CRC_SIZE
-            return "winches" if (m != self.m and whole) else "size"
         if m != self.m:
             return "winches"
+        if nbytes != self.size:
+            return "size"
         stored = int.from_bytes(self.buffer[self.size - CRC_SIZE: self.size], "little")
         if zlib.crc32(self._body) != stored:
             return "crc"
