@@ -60,9 +60,12 @@ def bitwise_crc32(data: bytes) -> int:
 
 
 def seal(data: bytes | bytearray) -> bytes:
-    """The datagram with its last 4 bytes replaced by the CRC of the others."""
+    """The datagram with its last 4 bytes replaced by the CRC of the others.
+
+    zlib's CRC, which test_crc_check_value checks against :func:`bitwise_crc32`.
+    """
     body = bytes(data[:-4])
-    return body + struct.pack("<I", bitwise_crc32(body))
+    return body + struct.pack("<I", zlib.crc32(body))
 
 
 def sensor(m: int = 3, seq: int = 10) -> SensorMessage:

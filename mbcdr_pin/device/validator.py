@@ -66,9 +66,12 @@ _SEQ_MOD: Final = 1 << 32
 _SEQ_HALF: Final = 1 << 31
 _DEVICE_BITS: Final = int(sum(DeviceStatus))
 _WINCH_BITS: Final = int(sum(WinchStatus))
+assert _WINCH_BITS & (_WINCH_BITS + 1) == 0, "the winch bits must be contiguous from bit 0"
+_ALL_BITS: Final = np.uint64(0xFFFFFFFFFFFFFFFF)
+_NO_SIGN: Final = np.uint64(0x7FFFFFFFFFFFFFFF)
 _SENSOR_MODES: Final = frozenset(int(m) for m in Mode)
 _COMMAND_MODES: Final = frozenset(int(m) for m in COMMAND_MODES)
-_PREFIX: Final = struct.Struct("<IBBB")
+_CRC: Final = struct.Struct("<I")
 
 
 def sequence_distance(seq: int, last: int) -> int:
@@ -126,30 +129,31 @@ class Validator:
         self.buffer = bytearray(self.size + 1)
         self._view = memoryview(self.buffer)
         self._body = self._view[: self.size - CRC_SIZE]
-        self._records = np.frombuffer(self.buffer, dtype=message.records.dtype, count=self.m,
-                                      offset=HEADER_SIZE)
         if isinstance(message, SensorMessage):
             names: tuple[str, ...] = ("position", "velocity", "effort", "tension")
             self._modes = _SENSOR_MODES
         else:
             names = ("effort",)
             self._modes = _COMMAND_MODES
-        # the float fields as one strided (m, k) view of the buffer, and their limits
+        # Each record as 64-bit words (sensor: the 4 floats, then status | reserved << 32;
+        # command: the effort). A non-negative double's bits, read as an unsigned integer,
+        # grow with its value, and an infinity's and a NaN's lie above every finite one,
+        # so |x| <= bound is (bits & ~sign) <= bits(bound) and the flags are in range when
+        # the word is <= the defined (contiguous, low) bits: one comparison of the whole
+        # record block checks finiteness, ranges, status bits and the reserved word.
         n_words = message.records.dtype.itemsize // 8
-        words = np.frombuffer(self.buffer, dtype="<f8", count=n_words * self.m,
-                              offset=HEADER_SIZE).reshape(self.m, n_words)
-        self._floats = words[:, : len(names)]
-        self._bound = np.array([getattr(self.limits, n) for n in names])
-        self._finite = np.empty(self._floats.shape, dtype=bool)
-        self._abs = np.empty(self._floats.shape)
-        self._within = np.empty(self._floats.shape, dtype=bool)
-        if isinstance(message, SensorMessage):
-            self._wstatus: np.ndarray | None = self._records["status"]
-            self._reserved: np.ndarray | None = self._records["reserved"]
-            self._bits = np.empty(self.m, dtype=np.uint32)
-            self._undefined = np.uint32(~_WINCH_BITS & 0xFFFFFFFF)
-        else:
-            self._wstatus = self._reserved = None
+        self._words = np.frombuffer(self.buffer, dtype="<u8", count=n_words * self.m,
+                                    offset=HEADER_SIZE).reshape(self.m, n_words)
+        self._floats = self._words.view("<f8")[:, : len(names)]
+        bounds = np.array([getattr(self.limits, n) for n in names]).view(np.uint64)
+        mask, ceiling = np.full(n_words, _ALL_BITS), np.zeros(n_words, dtype=np.uint64)
+        mask[: len(names)], ceiling[: len(names)] = _NO_SIGN, bounds
+        if n_words > len(names):
+            ceiling[len(names)] = _WINCH_BITS
+        self._mask, self._ceiling = mask, ceiling
+        self._masked = np.empty(self._words.shape, dtype=np.uint64)
+        self._within = np.empty(self._words.shape, dtype=bool)
+        self._sensor = isinstance(message, SensorMessage)
         self.reset()
 
     def reset(self) -> None:
@@ -203,7 +207,7 @@ class Validator:
     def _check(self, nbytes: int) -> str | None:
         if not HEADER_SIZE + CRC_SIZE <= nbytes <= len(self.buffer):
             return "size"
-        magic, version, kind, m = _PREFIX.unpack_from(self.buffer, 0)
+        magic, version, kind, m, mode, seq, word, _ = HEADER.unpack_from(self.buffer, 0)
         if magic != MAGIC:
             return "magic"
         if version != VERSION:
@@ -214,25 +218,14 @@ class Validator:
             return "winches"
         if nbytes != self.size:
             return "size"
-        stored = int.from_bytes(self.buffer[self.size - CRC_SIZE: self.size], "little")
-        if zlib.crc32(self._body) != stored:
+        if zlib.crc32(self._body) != _CRC.unpack_from(self.buffer, self.size - CRC_SIZE)[0]:
             return "crc"
-        np.isfinite(self._floats, out=self._finite)
-        if not self._finite.all():
-            return "non_finite"
-        np.abs(self._floats, out=self._abs)
-        np.less_equal(self._abs, self._bound, out=self._within)
+        if mode not in self._modes or (self._sensor and word & ~_DEVICE_BITS):
+            return "out_of_range"
+        np.bitwise_and(self._words, self._mask, out=self._masked)
+        np.less_equal(self._masked, self._ceiling, out=self._within)
         if not self._within.all():
-            return "out_of_range"
-        _, _, _, _, mode, seq, word, _ = HEADER.unpack_from(self.buffer, 0)
-        if mode not in self._modes:
-            return "out_of_range"
-        if self._wstatus is not None and self._reserved is not None:
-            if word & ~_DEVICE_BITS:
-                return "out_of_range"
-            np.bitwise_and(self._wstatus, self._undefined, out=self._bits)
-            if self._bits.any() or self._reserved.any():
-                return "out_of_range"
+            return "out_of_range" if np.isfinite(self._floats).all() else "non_finite"
         if self._last is not None:
             d = sequence_distance(seq, self._last)
             if d == 0:
