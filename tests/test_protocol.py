@@ -49,6 +49,12 @@ COMMAND_WINCH = "<d"          # effort
 U32 = 1 << 32
 
 
+def PROPERTY(max_examples: int) -> settings:  # noqa: N802 - used as a decorator
+    """Hypothesis settings: reproducible examples, no example database on disk."""
+    return settings(max_examples=max_examples, deadline=None, derandomize=True,
+                    database=None)
+
+
 def bitwise_crc32(data: bytes) -> int:
     """CRC-32/ISO-HDLC from its definition: reflected 0xEDB88320, init and xorout all ones."""
     crc = 0xFFFFFFFF
@@ -176,7 +182,7 @@ def sensor_fields(draw: st.DrawFn) -> dict:
     }
 
 
-@settings(max_examples=150, deadline=None)
+@PROPERTY(max_examples=150)
 @given(sensor_fields())
 def test_sensor_round_trip(f: dict) -> None:
     s = SensorMessage(f["m"])
@@ -202,7 +208,7 @@ def test_sensor_round_trip(f: dict) -> None:
         assert getattr(r, name).tolist() == list(f[name])
 
 
-@settings(max_examples=150, deadline=None)
+@PROPERTY(max_examples=150)
 @given(m=st.integers(1, MAX_WINCHES), seq=st.integers(0, U32 - 1),
        ack=st.integers(0, U32 - 1), stamp=st.integers(0, 2**64 - 1),
        mode=st.sampled_from([Mode.RUN, Mode.HOLD, Mode.PROTECTIVE_STOP, Mode.ESTOP]),
@@ -288,6 +294,36 @@ def test_command_classes() -> None:
     assert v.last_seq is None and v.accepted == 0
     assert v.feed(_patched(raw, 32, "<d", 2.0))   # the limit itself is in range
     assert v.message.effort[1] == 2.0
+
+
+@PROPERTY(max_examples=300)
+@given(x=st.floats(allow_nan=True, allow_infinity=True, allow_subnormal=True),
+       field=st.integers(0, 3), negative_nan=st.booleans())
+def test_value_check_agrees_with_the_definition(x: float, field: int,
+                                                negative_nan: bool) -> None:
+    """A float passes exactly when it is finite and |x| <= its bound (here tested plainly)."""
+    if math.isnan(x) and negative_nan:
+        x = -x   # a NaN with its sign bit set
+    bound = (1.0e5, 1.0e4, 1.0e4, 1.0e5)[field]
+    s = sensor(2, seq=1)
+    getattr(s, ("position", "velocity", "effort", "tension")[field])[1] = x
+    v = Validator(SensorMessage(2))
+    accepted = v.feed(bytes(s.encode()))
+    assert accepted == (math.isfinite(x) and abs(x) <= bound)
+    if not accepted:
+        assert v.counts()["non_finite" if not math.isfinite(x) else "out_of_range"] == 1
+
+
+def test_value_check_at_the_bounds() -> None:
+    v = Validator(CommandMessage(1), Limits(effort=1.0e4))
+    c = command(1, seq=0)
+    for k, (x, ok) in enumerate([(1.0e4, True), (-1.0e4, True), (-0.0, True), (5e-324, True),
+                                 (math.nextafter(1.0e4, math.inf), False),
+                                 (math.nextafter(-1.0e4, -math.inf), False),
+                                 (math.inf, False), (-math.nan, False)]):
+        c.seq = k
+        c.effort[0] = x
+        assert v.feed(bytes(c.encode())) == ok, x
 
 
 def test_sequence_rule_with_wrap_around() -> None:
