@@ -12,6 +12,7 @@ import re
 import shutil
 import struct
 import subprocess
+import sys
 import zlib
 from pathlib import Path
 
@@ -314,8 +315,9 @@ def test_value_check_agrees_with_the_definition(x: float, field: int,
         assert v.counts()["non_finite" if not math.isfinite(x) else "out_of_range"] == 1
 
 
-def test_value_check_at_the_bounds() -> None:
-    v = Validator(CommandMessage(1), Limits(effort=1.0e4))
+@pytest.mark.parametrize("bound", [1.0e4, 10000])   # a bound given as an int, too
+def test_value_check_at_the_bounds(bound: float) -> None:
+    v = Validator(CommandMessage(1), Limits(effort=bound))
     c = command(1, seq=0)
     for k, (x, ok) in enumerate([(1.0e4, True), (-1.0e4, True), (-0.0, True), (5e-324, True),
                                  (math.nextafter(1.0e4, math.inf), False),
@@ -640,3 +642,15 @@ def test_bind_failure_is_a_config_error() -> None:
 
 def test_zlib_is_the_crc() -> None:
     assert zlib.crc32(b"") == crc32(b"") == 0
+
+
+def test_the_package_imports_nothing_above_it() -> None:
+    code = ("import sys, mbcdr_pin.device\n"
+            "print(' '.join(sorted(m for m in sys.modules if m.startswith('mbcdr_pin'))))\n"
+            "print('pinocchio' in sys.modules, 'scipy' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True,
+                         text=True, timeout=60, cwd=Path(__file__).resolve().parents[1]).stdout
+    modules, heavy = out.splitlines()
+    assert set(modules.split()) == {
+        "mbcdr_pin", "mbcdr_pin.exceptions", "mbcdr_pin.device", "mbcdr_pin.device.link", "mbcdr_pin.device.protocol", "mbcdr_pin.device.validator"}
+    assert heavy == "False False"

@@ -145,7 +145,7 @@ class Validator:
         self._words = np.frombuffer(self.buffer, dtype="<u8", count=n_words * self.m,
                                     offset=HEADER_SIZE).reshape(self.m, n_words)
         self._floats = self._words.view("<f8")[:, : len(names)]
-        bounds = np.array([getattr(self.limits, n) for n in names]).view(np.uint64)
+        bounds = np.array([getattr(self.limits, n) for n in names], dtype="<f8").view("<u8")
         mask, ceiling = np.full(n_words, _ALL_BITS), np.zeros(n_words, dtype=np.uint64)
         mask[: len(names)], ceiling[: len(names)] = _NO_SIGN, bounds
         if n_words > len(names):
