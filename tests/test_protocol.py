@@ -652,5 +652,6 @@ def test_the_package_imports_nothing_above_it() -> None:
                          text=True, timeout=60, cwd=Path(__file__).resolve().parents[1]).stdout
     modules, heavy = out.splitlines()
     assert set(modules.split()) == {
-        "mbcdr_pin", "mbcdr_pin.exceptions", "mbcdr_pin.device", "mbcdr_pin.device.link", "mbcdr_pin.device.protocol", "mbcdr_pin.device.validator"}
+        "mbcdr_pin", "mbcdr_pin.exceptions", "mbcdr_pin.device", "mbcdr_pin.device.link",
+        "mbcdr_pin.device.protocol", "mbcdr_pin.device.validator"}
     assert heavy == "False False"

@@ -220,12 +220,12 @@ class Validator:
             return "size"
         if zlib.crc32(self._body) != _CRC.unpack_from(self.buffer, self.size - CRC_SIZE)[0]:
             return "crc"
-        if mode not in self._modes or (self._sensor and word & ~_DEVICE_BITS):
-            return "out_of_range"
         np.bitwise_and(self._words, self._mask, out=self._masked)
         np.less_equal(self._masked, self._ceiling, out=self._within)
         if not self._within.all():
             return "out_of_range" if np.isfinite(self._floats).all() else "non_finite"
+        if mode not in self._modes or (self._sensor and word & ~_DEVICE_BITS):
+            return "out_of_range"
         if self._last is not None:
             d = sequence_distance(seq, self._last)
             if d == 0:
