@@ -655,3 +655,26 @@ def test_the_package_imports_nothing_above_it() -> None:
         "mbcdr_pin", "mbcdr_pin.exceptions", "mbcdr_pin.device", "mbcdr_pin.device.link",
         "mbcdr_pin.device.protocol", "mbcdr_pin.device.validator"}
     assert heavy == "False False"
+
+
+def _doc_code(name: str, lang: str) -> str:
+    found = re.search(rf"<!-- example:{name} -->\s*```{lang}\n(.*?)```", DOC.read_text(), re.S)
+    assert found, f"docs/protocol.md has no {lang} block {name!r}"
+    return found.group(1)
+
+
+def test_documented_python_example_runs() -> None:
+    out = subprocess.run([sys.executable, "-c", _doc_code("python", "python")], check=True,
+                         capture_output=True, text=True, timeout=60,
+                         cwd=Path(__file__).resolve().parents[1]).stdout
+    assert "'accepted': 0" in out
+
+
+def test_documented_c_example_compiles(tmp_path: Path) -> None:
+    cc = _compiler()
+    if cc is None:
+        pytest.skip("no C compiler (cc, gcc, clang)")
+    (tmp_path / "device.c").write_text(_doc_code("c", "c"))
+    subprocess.run([cc, "-std=c11", "-Wall", "-Wextra", "-Werror", "-pedantic", "-c",
+                    f"-I{HEADER_FILE.parent}", str(tmp_path / "device.c"), "-o",
+                    str(tmp_path / "device.o")], check=True, capture_output=True, timeout=60)
