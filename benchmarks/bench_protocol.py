@@ -62,7 +62,7 @@ def main() -> None:
 
     def sensor_encode() -> None:
         for _ in range(n):
-            s.seq = (s.seq + 1) & 0xFFFFFFFF
+            s.advance()
             s.position[:] = q
             s.velocity[:] = dq
             s.effort[:] = tau
@@ -74,7 +74,7 @@ def main() -> None:
 
     def command_encode() -> None:
         for _ in range(n):
-            c.seq = (c.seq + 1) & 0xFFFFFFFF
+            c.advance()
             c.effort[:] = tau
             c.encode()
 

@@ -346,6 +346,12 @@ def test_sequence_rule_with_wrap_around() -> None:
     assert v.feed(bytes(sensor(2, seq=3).encode()))          # a new session starts anywhere
 
 
+def test_advance_wraps() -> None:
+    c = CommandMessage(1)
+    c.seq = U32 - 2
+    assert [c.advance() for _ in range(3)] == [U32 - 1, 0, 1]
+
+
 def test_a_rejected_datagram_does_not_advance_the_sequence() -> None:
     v = Validator(SensorMessage(2))
     assert v.feed(bytes(sensor(2, seq=4).encode()))

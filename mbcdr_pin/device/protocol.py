@@ -188,6 +188,11 @@ class _Message:
         (_, _, _, _, self.mode, self.seq, self._word, self.stamp_ns) = HEADER.unpack_from(
             self.buffer, 0)
 
+    def advance(self) -> int:
+        """Count one more datagram: ``seq`` + 1, wrapping from 2^32 - 1 to 0; the new seq."""
+        self.seq = (self.seq + 1) & 0xFFFFFFFF
+        return self.seq
+
     def crc(self) -> int:
         """The CRC stored in the buffer's trailer."""
         return int(_CRC.unpack_from(self.buffer, self.size - CRC_SIZE)[0])
