@@ -18,10 +18,10 @@ from mbcdr_pin.viz.gait_figures import GAIT_CYCLE_NAME, cycle_phase, fig_gait_cy
 @pytest.fixture(scope="module")
 def gait_result(leg):
     res = fabricate_result(leg, duration=3.2)
-    res.meta["task"] = {"kind": "trajectory", "source": "/data/lab/walk.mot", "speed": 0.5,
-                        "span_s": 1.6, "cycles": 1, "periodic": True,
-                        "gait_roles": {"hip": "hip", "knee": "knee", "ankle": "ankle"}}
-    res.meta["run"] = "nominal"
+    res.meta = res.meta.with_values(
+        task={"kind": "trajectory", "source": "/data/lab/walk.mot", "speed": 0.5,
+              "span_s": 1.6, "cycles": 1, "periodic": True,
+              "gait_roles": {"hip": "hip", "knee": "knee", "ankle": "ankle"}}, run="nominal")
     return res
 
 
@@ -81,7 +81,7 @@ def test_playback_labels_every_cable(leg, gait_result, tmp_path):
     from mbcdr_pin.viz.static_html import write_playback_html
 
     short = fabricate_result(leg, duration=0.5)
-    short.meta["task"] = gait_result.meta["task"]
+    short.meta = short.meta.with_values(task=gait_result.meta.task)
     html = write_playback_html(short, tmp_path / "p.html", robot=leg).read_text()
     for name in leg.cable_names:
         assert f'data-node="winch_{name}"' in html and f">{name}</div>" in html

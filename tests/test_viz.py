@@ -138,7 +138,7 @@ def _png_size(path: Path) -> tuple[int, int]:
 
 def test_write_figures_all_names_valid_pngs(result10, tmp_path):
     other = fabricate_result(duration=10.0)
-    other.meta["controller"] = "pd"
+    other.meta = other.meta.with_values(controller="pd")
     other.arrays["theta"] = other.arrays["theta"] + 0.02
     paths = write_figures(result10, tmp_path / "figures", compare=other)
     names = [p.stem for p in paths]

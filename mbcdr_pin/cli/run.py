@@ -3,12 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
-from pathlib import Path
-from typing import Any
 
-from ..exceptions import RefusedError
 from .common import (
     CheckFailed,
     Command,
@@ -84,119 +80,33 @@ def register(command: Command) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    import numpy as np
-
-    from ..config.sections import BASELINE
-    from ..report.metrics import failed_checks, summarize
-    from ..report.outputs import RESULT_FILE, OutputDir, write_outputs
-    from ..report.provenance import provenance
-    from ..sim.options import merge_options
-    from ..sim.preflight import preflight
-    from ..sim.scenarios import resolve_scenario, run_scenario
+    from ..job import Outputs, run_job
 
     robot = load_robot(args)
-    if not args.no_playback:
-        from ..config.resources import package_dirs
-        from ..model.urdf_check import missing_meshes
-
-        missing = missing_meshes(robot.urdf_path, package_dirs())
-        if missing:
-            raise RefusedError(f"{robot.urdf_path}: mesh file {missing[0]} is missing"
-                               f"{f' (and {len(missing) - 1} more)' if len(missing) > 1 else ''}"
-                               ": the playback cannot draw the robot; fix the path or add "
-                               "--no-playback")
     task = resolve_task(robot, args)
     gains = {k: (v[0] if len(v) == 1 else v) for k in ("lambda", "K", "beta", "phi", "kp",
                                                        "kd")
              if (v := getattr(args, k)) is not None}
-    options = merge_options(robot, args.scenario, {
-        "controller": args.controller, "compare": args.compare or None,
-        "duration": args.duration, "switching": args.switching, "force": args.force or None,
-        "progress": progress(args), "gains": gains, "safety": False if args.no_safety else None,
-        "fault": {"time": args.fault_time, "cable": args.fault_cable, "size": args.fault_size}})
-    pre = preflight(robot, options, task, streamed=True, out_dir=args.out)
-    if pre.refusals:
-        raise RefusedError("; ".join(pre.refusals))
-    for note in pre.notes:
-        print(f"note: {note}")
-    options = pre.options or options
-    if not args.quiet:
-        print(f"run: {options.scenario}, {options.controller}"
-              f"{f' and {BASELINE[options.controller]}' if options.compare else ''}, "
-              f"estimated {pre.memory_bytes / 2**20:.0f} MB and about {pre.seconds:.0f} s "
-              "of simulation")
-    out = OutputDir(args.out).prepare()
-    single = len(resolve_scenario(options.scenario).mass_factors) == 1
-    csv_every = args.every if args.every is not None else (1 if args.csv else None)
+    options = {
+        "scenario": args.scenario, "controller": args.controller,
+        "compare": args.compare or None, "duration": args.duration,
+        "switching": args.switching, "force": args.force or None, "gains": gains,
+        "safety": False if args.no_safety else None,
+        "fault": {"time": args.fault_time, "cable": args.fault_cable, "size": args.fault_size}}
+    outputs = Outputs(figures=not args.no_figures, playback=not args.no_playback,
+                      csv_every=args.every if args.every is not None else
+                      (1 if args.csv else None),
+                      argv=getattr(args, "argv", sys.argv[1:]), progress=progress(args))
 
-    def folder(label: str) -> Path:
-        """A run's folder: --out itself, or its label's (one folder per plant)."""
-        return out.path if single else out.path / label
+    def notify(kind: str, text: str) -> None:
+        if kind == "note":
+            print(f"note: {text}")
+        elif not args.quiet:
+            print(text)
 
-    # the figures' workers are forked now: they import Matplotlib on the CPU that the
-    # simulation leaves idle, and draw from the result files while the run writes its
-    # other outputs (viz/figure_pool.py)
-    figures = None
-    if not args.no_figures:
-        from ..viz.figure_pool import WarmWorkers
-
-        figures = WarmWorkers("mbcdr_pin.viz.plots:warm_up", "mbcdr_pin.viz.plots:figure_jobs")
-    submitted = False
-    try:
-        # every run streams its ticks to its result file as it goes (constant memory)
-        other = BASELINE[options.controller]
-        with np.errstate(all="ignore"):  # divergence is detected and reported, not warned
-            runs = run_scenario(robot, options, task=task,
-                                record_to=lambda label: folder(label) / RESULT_FILE)
-            compare = run_scenario(
-                robot, options, task=task, controller=other,
-                record_to=lambda label: folder(label) / other / RESULT_FILE) \
-                if options.compare else None
-        if figures is not None:
-            figures.submit([(str(folder(r.label) / RESULT_FILE),
-                             str(folder(r.label) / "figures"),
-                             str(folder(r.label) / other / RESULT_FILE) if compare else None)
-                            for r in runs])
-            submitted = True
-        columns = []
-        failures: list[str] = []
-        flat: dict[str, Any] = {}
-        for i, r in enumerate(runs):
-            target = folder(r.label)
-            pairs = [(options.controller, r)] + ([(other, compare[i])] if compare else [])
-            for name, run in pairs:
-                summary = summarize(run.result)
-                summary["checks_failed"] = [*pre.forced, *failed_checks(summary, run.checks)]
-                where = target if name == options.controller else target / name
-                label = f"{name} {r.label}" if len(runs) > 1 else name
-                failures += [f"{label}: {f}" for f in summary["checks_failed"]]
-                out.add(write_outputs(where, run.result, {
-                    **summary, "provenance": provenance(run.result, getattr(
-                        args, "argv", sys.argv[1:]))}, csv_every=csv_every).values())
-                columns.append((label, summary))
-                flat.update({f"{label}.{k}": v for k, v in summary.items()} if len(runs) > 1 or
-                            compare else {})
-            if not args.no_playback:
-                from ..viz.static_html import write_playback_html
-
-                out.add(write_playback_html(r.result, target / "playback.html",
-                                            robot=robot))
-    finally:  # the workers always finish: no half-written figure is left behind
-        if figures is not None:
-            if submitted:
-                from ..viz.figure_pool import figures_written
-
-                out.add(figures_written(*figures.wait()))
-            else:
-                figures.close()
-    if len(runs) > 1:
-        from ..files import atomic_write_text
-
-        out.add(atomic_write_text(out.path / "summary_all.json",
-                                  json.dumps(flat, indent=1) + "\n"))
-    out.finish({"command": sys.argv[1:], "failures": failures})
-    print(f"wrote {out.path}/ ({len(out.files)} files, listed in manifest.json)")
-    print(summary_table(columns))
-    if failures:
-        raise CheckFailed("; ".join(failures))
+    job = run_job(robot, options, out=args.out, outputs=outputs, task=task, notify=notify)
+    print(f"wrote {job.out}/ ({len(job.files)} files, listed in manifest.json)")
+    print(summary_table(list(job.summaries.items())))
+    if job.failures:
+        raise CheckFailed("; ".join(job.failures))
     return 0

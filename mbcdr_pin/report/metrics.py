@@ -19,9 +19,9 @@ from typing import Any, Final
 
 import numpy as np
 
-from ..sim.loop import CONVERGENCE_TOL
-from ..sim.result import SLACK_TENSION, Block, Result
-from ..sim.scenarios import Checks
+from ..sim.checks import Checks
+from ..sim.fields import CONVERGENCE_TOL, SLACK_TENSION
+from ..sim.result import Block, Result
 
 __all__ = ["CONDITIONAL_KEYS", "METRICS", "SUMMARY_KEYS", "Checks", "convergence_index",
            "failed_checks", "steady_window", "summarize"]
@@ -129,6 +129,11 @@ def convergence_index(err_inf: np.ndarray, tol: float = CONVERGENCE_TOL) -> int 
     return _converged(_last(~(np.asarray(err_inf) < tol), 0, None), int(np.size(err_inf)))
 
 
+def _given(value: Any, default: Any) -> Any:
+    """``value``, or ``default`` when it is None (a record without that fact)."""
+    return default if value is None else value
+
+
 def _json(x: Any) -> Any:
     if isinstance(x, (bool, int, str, list, dict)) or x is None:
         return x
@@ -150,14 +155,14 @@ def summarize(result: Result, *, block_rows: int | None = None) -> dict[str, Any
     arrays = result.arrays
     blocks = _Blocks(result, block_rows)
     m = result.shape("T")[1]
-    cables = list(meta.get("cable_names") or [f"cable {j}" for j in range(m)])
-    tol = float(meta.get("convergence_tol_rad", CONVERGENCE_TOL))
+    cables = list(meta.cable_names or [f"cable {j}" for j in range(m)])
+    tol = float(_given(meta.convergence_tol_rad, CONVERGENCE_TOL))
     q_ref = "q_task" if "q_task" in arrays else "q_d"   # the task's reference
-    slack_n = float(meta.get("slack_tension_n", SLACK_TENSION))
-    t_max = np.broadcast_to(np.asarray(meta.get("t_max", np.inf), float), (m,))
-    safety = meta.get("safety") or {}
+    slack_n = float(_given(meta.slack_tension_n, SLACK_TENSION))
+    t_max = np.broadcast_to(np.asarray(_given(meta.t_max, np.inf), float), (m,))
+    safety = meta.safety or {}
     settings = safety.get("settings") or {}
-    faults = [f for f in meta.get("faults") or [] if f.get("injected_s") is not None]
+    faults = meta.injected_faults
     overspeed = bool(safety) and bool(faults) and faults[0]["kind"] == "overspeed" \
         and "joint_speed" in settings
     speed = np.asarray(settings.get("joint_speed", np.inf), float)
@@ -201,7 +206,7 @@ def summarize(result: Result, *, block_rows: int | None = None) -> dict[str, Any
     t_last = float(result.read("t", K - 1, K)[0]) if K else 0.0
     i0 = _converged(p.last_above_q, K) if K else None
     j0 = _converged(p.last_above_th, K) if K else None
-    w0, w1 = _steady(blocks, K, t_first, t_last, meta.get("period"))
+    w0, w1 = _steady(blocks, K, t_first, t_last, meta.period)
     sl0 = i0 if i0 is not None and i0 <= w0 else w0
 
     # pass 2: the errors after convergence and over the steady-state window
@@ -219,8 +224,8 @@ def summarize(result: Result, *, block_rows: int | None = None) -> dict[str, Any
                 sums.add("ee", dee[c])
     span = t_last - t_first
     out: dict[str, Any] = {
-        "diverged": bool(meta.get("diverged", False)),
-        "diverged_at_s": meta.get("diverged_at_s"),
+        "diverged": bool(meta.diverged),
+        "diverged_at_s": meta.diverged_at_s,
         "convergence_time_s": None if i0 is None else _time(result, i0) - t_first,
         "convergence_time_joint_s": None if j0 is None else _time(result, j0) - t_first,
         "rms_error_q_rad": after.rms("q"),
@@ -237,8 +242,8 @@ def summarize(result: Result, *, block_rows: int | None = None) -> dict[str, Any
         "steady_rms_error_q_rad": steady.rms("q"),
     })
     out.update(_transient(result, blocks, p, j0, K))
-    events = [e for e in meta.get("controller_events") or [] if e.get("kind") == "reentry"]
-    if events or str((meta.get("controller") or {}).get("name", "")) == "smc-reentry":
+    events = [e for e in meta.controller_events if e.get("kind") == "reentry"]
+    if events or meta.controller_name == "smc-reentry":
         out["reentries"] = len(events)
         out["reentry_durations_s"] = [float(e["duration_s"]) for e in events]
         out["reentry_infeasible"] = sum(1 for e in events if not e.get("feasible", True))
@@ -262,9 +267,9 @@ def summarize(result: Result, *, block_rows: int | None = None) -> dict[str, Any
         "first_infeasible_s": p.first_infeasible,
         "torque_max_nm": p.tau_max if K and result.shape("tau")[1] else float("nan"),
         "chattering_nm_per_s": p.variation / span if span > 0 else 0.0,
-        "controller_tick_us_median": float(meta.get("controller_tick_us_median",
-                                                    float("nan"))),
-        "realtime_factor": float(meta.get("realtime_factor", float("nan"))),
+        "controller_tick_us_median": float(_given(meta.controller_tick_us_median,
+                                                  float("nan"))),
+        "realtime_factor": float(_given(meta.realtime_factor, float("nan"))),
     })
     order = {k: i for i, k in enumerate(SUMMARY_KEYS)}
     return {k: _json(out[k]) for k in sorted(out, key=lambda k: order.get(k, len(order)))}
@@ -410,14 +415,14 @@ def _safety(result: Result, blocks: _Blocks, p: _Pass1, K: int,
             slack_n: float) -> dict[str, Any]:
     """The supervisor's figures (:data:`METRICS`), from the true state and its events."""
     meta = result.meta
-    safety = meta.get("safety")
+    safety = meta.safety
     if not safety:
         return {}
-    faults = [f for f in meta.get("faults") or [] if f.get("injected_s") is not None]
+    faults = meta.injected_faults
     trip = safety.get("trip_time_s")
     out: dict[str, Any] = {"final_state": safety.get("final_state"),
                            "protective_stop_s": trip,
-                           "supervisor_us_median": meta.get("supervisor_us_median")}
+                           "supervisor_us_median": meta.supervisor_us_median}
     first = next((e for e in safety.get("events") or [] if e.get("kind") not in
                   ("state", "overrun")), None)
     out["trip_cause"] = None if first is None else \
@@ -484,7 +489,7 @@ def _transient(result: Result, blocks: _Blocks, p: _Pass1, j0: int | None,
     """The transient window, its per-joint peaks, and the recovery after a pulse."""
     meta = result.meta
     out: dict[str, Any] = {}
-    pulse = meta.get("pulse")
+    pulse = meta.pulse
     k_start, k_end = 0, (K if j0 is None else j0)
     if pulse:
         ks, ke = _search(blocks, [float(pulse["start_s"]) - 1e-9,

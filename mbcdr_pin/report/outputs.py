@@ -161,8 +161,7 @@ def write_outputs(out_dir: str | Path, result: Result,
         paths["csv"] = result.to_csv(out / "result.csv", every=csv_every)
     paths["summary"] = atomic_write_text(out / "summary.json",
                                          json.dumps(clean, indent=1, allow_nan=False) + "\n")
-    safety = result.meta.get("safety")
-    if safety is not None:
+    if result.meta.safety is not None:
         paths["events"] = atomic_write_text(out / "events.jsonl", events_jsonl(result))
     return paths
 
@@ -174,11 +173,9 @@ EVENT_KEYS = ("t", "kind", "source", "detail", "state")
 def events_jsonl(result: Result) -> str:
     """One JSON object per line: the injected faults (kind ``fault:<kind>``, state
     ``running``) and the supervisor's events, in time order (:data:`EVENT_KEYS`)."""
-    safety = result.meta.get("safety") or {}
+    safety = result.meta.safety or {}
     lines: list[dict[str, Any]] = []
-    for f in result.meta.get("faults") or []:
-        if f.get("injected_s") is None:
-            continue
+    for f in result.meta.injected_faults:
         what = f"{f['kind']}" + (f" of {f['cable']}" if f.get("cable") else "") + \
             (f", size {f['size']:g}" if f.get("size") is not None else "")
         lines.append({"t": float(f["injected_s"]), "kind": f"fault:{f['kind']}",

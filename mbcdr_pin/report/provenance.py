@@ -46,26 +46,25 @@ def provenance(result: Result, command: Sequence[str] | None = None) -> dict[str
     """The provenance block of a run's summary (module docs), JSON-ready."""
     from .. import __version__
 
-    meta: Mapping[str, Any] = result.meta
-    raw_task, raw_ctrl = meta.get("task"), meta.get("controller")
-    task: Mapping[str, Any] = raw_task if isinstance(raw_task, Mapping) else {}
-    ctrl: Mapping[str, Any] = raw_ctrl if isinstance(raw_ctrl, Mapping) else {}
+    meta = result.meta
+    task: Mapping[str, Any] = meta.task if isinstance(meta.task, Mapping) else {}
+    ctrl: Mapping[str, Any] = meta.controller if isinstance(meta.controller, Mapping) else {}
     trajectory = {k: task.get(k) for k in ("kind", "source", "file", "sha256", "speed",
                                             "repeat", "periodic", "cycles", "span_s")}
     return {
         "package": "mbcdr-pin",
         "version": __version__,
         "command": None if command is None else ["mbcdr", *map(str, command)],
-        "scenario": meta.get("scenario"),
-        "run": meta.get("run"),
-        "urdf": meta.get("urdf"),
-        "urdf_sha256": _sha256(meta.get("urdf")),
-        "cables": meta.get("cables"),
-        "cables_sha256": _sha256(meta.get("cables")),
+        "scenario": meta.scenario,
+        "run": meta.run,
+        "urdf": meta.urdf,
+        "urdf_sha256": _sha256(meta.urdf),
+        "cables": meta.cables,
+        "cables_sha256": _sha256(meta.cables),
         "controller": {k: v for k, v in ctrl.items() if k != "gains"},
         "gains": ctrl.get("gains"),
         "trajectory": trajectory,
         "preparation": task.get("preparation"),
-        "timing": {k: meta.get(k) for k in ("dt_control", "dt_plant", "integrator",
-                                             "duration")},
+        "timing": {"dt_control": meta.dt_control, "dt_plant": meta.dt_plant,
+                   "integrator": meta.integrator, "duration": meta.duration},
     }

@@ -45,17 +45,16 @@ from ..exceptions import ConfigError
 from ..model.robot import CableRobot
 from ..safety.supervisor import Supervisor
 from .faults import Fault, inject
+from .fields import CONVERGENCE_TOL, SLACK_TENSION
 from .plant import Plant
 from .recorder import Recorder
-from .result import SLACK_TENSION, Result
+from .result import Result
 from .result_file import CHUNK_ROWS, FileSink, MemorySink, ResultSink
+from .run_meta import RunMeta
 from .sensors import Encoder, LoadCell
 
 __all__ = ["CONVERGENCE_TOL", "GUARD_EVERY", "TENSION_LIMIT_FACTOR", "DivergenceGuard",
            "simulate"]
-
-#: Threshold of the convergence time: ``max_j |q_j - q_d,j|`` below it [rad].
-CONVERGENCE_TOL: Final = 1e-3
 
 #: The guard looks at the recorded rows this often [ticks].
 GUARD_EVERY: Final = 10
@@ -185,8 +184,9 @@ def simulate(robot: CableRobot, reference: Any, controller: Controller, plant: P
     Returns:
         A :class:`~mbcdr_pin.sim.result.Result` with the fields of
         :data:`~mbcdr_pin.sim.result.FIELDS` at the ticks run (all of them, or up to the
-        last sound tick when the run diverged: ``meta["diverged"]``,
-        ``meta["diverged_at_s"]``, ``meta["divergence"]``).
+        last sound tick when the run diverged: ``meta.diverged``,
+        ``meta.diverged_at_s``, ``meta.divergence``, :class:`~mbcdr_pin.sim.run_meta.
+        RunMeta`).
     """
     duration, dt_control, nsub = _check_steps(duration, dt_control, plant)
     K = int(round(duration / dt_control)) + 1
@@ -341,7 +341,8 @@ def _run(robot: CableRobot, reference: Any, controller: Controller, plant: Plant
                      "divergence": guard.cause})
     if meta:
         info.update(meta)
-    return Result(arrays=sink.finish(info), meta=info)
+    run_meta = RunMeta.from_dict(info)
+    return Result(arrays=sink.finish(run_meta), meta=run_meta)
 
 
 def _metadata(robot: CableRobot, controller: Controller, plant: Plant, encoder: Encoder,

@@ -27,49 +27,11 @@ import numpy as np
 
 from ..exceptions import ResultError
 from ..files import atomic_path
+from .fields import FIELDS, SLACK_TENSION, UNITS
 from .result_file import meta_json
+from .run_meta import RunMeta
 
-#: A tick counts as slack when any actual tension is below this [N]; the metrics and
-#: the playback's grey cables share it.
-SLACK_TENSION = 1.0
-
-#: Array fields, with their shape in terms of K samples, n joints and m cables.
-FIELDS: dict[str, str] = {
-    "t": "K",             # time [s]
-    "theta": "K,n",       # joint angles [rad]
-    "dtheta": "K,n",      # joint rates [rad/s]
-    "theta_d": "K,n",     # desired joint angles [rad]
-    "q": "K,m",           # winch angles, true [rad]
-    "dq": "K,m",          # winch rates, true [rad/s]
-    "q_d": "K,m",         # desired winch angles [rad]
-    "dq_d": "K,m",        # desired winch rates [rad/s]
-    "q_task": "K,m",      # the task's winch reference, never re-planned [rad]
-    "q_meas": "K,m",      # winch angles as the encoders report them [rad]
-    "tau": "K,m",         # motor torques after saturation [N m]
-    "T": "K,m",           # actual cable tensions in the plant [N]
-    "T_meas": "K,m",      # cable tensions as the load cells report them [N]
-    "T_d": "K,m",         # planned tensions (tension QP on the reference) [N]
-    "s": "K,m",           # sliding variable s = de + lambda e [rad/s]
-    "e": "K,m",           # winch-angle error e = q_meas - q_d [rad]
-    "theta_hat": "K,n",   # the controller's estimate of theta (estimating controllers)
-    "dtheta_hat": "K,n",  # the controller's estimate of dtheta (estimating controllers)
-    "ee": "K,3",          # end-effector frame origin, actual [m] (with end_effector:)
-    "ee_d": "K,3",        # end-effector frame origin, desired [m] (with end_effector:)
-    "attach": "K,m,3",    # cable attachment points B_j in the world [m]
-    "status": "K",        # tension solver status per tick: 0 optimal, 1 infeasible
-    "safety_state": "K",  # the supervisor's state (mbcdr_pin.safety.supervisor.STATES)
-}
-
-
-#: Units of the fields (joint units are for revolute joints; m for prismatic ones).
-UNITS: dict[str, str] = {
-    "t": "s", "theta": "rad", "dtheta": "rad/s", "theta_d": "rad", "q": "rad", "dq": "rad/s",
-    "q_d": "rad", "dq_d": "rad/s", "q_task": "rad", "q_meas": "rad",
-    "T_meas": "N", "theta_hat": "rad", "dtheta_hat": "rad/s", "tau": "N m", "T": "N", "T_d": "N",
-    "s": "rad/s", "e": "rad", "ee": "m", "ee_d": "m", "attach": "m", "status": "",
-    "safety_state": "",
-}
-
+__all__ = ["FIELDS", "SLACK_TENSION", "UNITS", "Block", "Result", "RunMeta"]
 
 class Block(NamedTuple):
     """Rows [start, stop) of a Result, read with up to ``halo`` rows either side.
@@ -94,13 +56,17 @@ class Result:
         arrays: the fields of :data:`FIELDS` (missing ones may be absent): a dict held in
             memory, or a result file's :class:`~mbcdr_pin.sim.result_file.FileArrays`,
             which reads a field when it is asked for.
-        meta: JSON-serialisable metadata: ``joint_names``, ``cable_names``, ``t_min``,
-            ``t_max``, ``anchors`` (m x 3), ``urdf``, ``cables``, ``controller``,
-            ``scenario``, ``dt_control``, ``dt_plant``, ...
+        meta: the record of the run (:class:`~mbcdr_pin.sim.run_meta.RunMeta`: names,
+            bounds, anchors, files, controller, scenario, timing, faults, safety); a
+            mapping given here is read as its JSON form.
     """
 
     arrays: Mapping[str, np.ndarray]
-    meta: dict[str, Any] = field(default_factory=dict)
+    meta: RunMeta = field(default_factory=RunMeta)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.meta, RunMeta):
+            self.meta = RunMeta.from_dict(self.meta)
 
     def __getattr__(self, name: str) -> np.ndarray:
         arrays = self.__dict__.get("arrays", {})
@@ -194,7 +160,7 @@ class Result:
         JSON, the earlier format) when the name ends so."""
         path = Path(path)
         if path.suffix == ".npz":
-            meta = meta_json(self.meta)
+            meta = meta_json(self.meta.to_dict())
             with atomic_path(path, suffix=".npz") as tmp:
                 arrays: dict[str, Any] = {"__meta__": np.array(meta),
                                           **{k: self.arrays[k] for k in self.arrays}}
@@ -202,11 +168,12 @@ class Result:
             return path
         from .result_file import FileSink
 
-        sink = FileSink(path, labels=self.meta)
+        sink = FileSink(path, labels={"joint_names": self.meta.joint_names,
+                                      "cable_names": self.meta.cable_names})
         try:
             for blk in self.blocks(list(self.arrays), size=sink.chunk_rows):
                 sink.append(blk.data)
-            sink.finish(self.meta)
+            sink.finish(self.meta.to_dict())
         except BaseException:
             sink.discard()
             raise
@@ -226,7 +193,7 @@ class Result:
             for key in ("t", "theta"):
                 if key not in lazy:
                     raise ResultError(f"missing array '{key}'", file=path)
-            return cls(arrays=lazy, meta=lazy.meta)
+            return cls(arrays=lazy, meta=_record(lazy.meta, path))
         try:
             with np.load(path, allow_pickle=False) as z:
                 arrays = {k: z[k] for k in z.files if k != "__meta__"}
@@ -243,7 +210,7 @@ class Result:
         for key in ("t", "theta"):
             if key not in arrays:
                 raise ResultError(f"missing array '{key}'", file=path)
-        return cls(arrays=arrays, meta=meta)
+        return cls(arrays=arrays, meta=_record(meta, path))
 
     def to_csv(self, path: str | Path, every: int = 1) -> Path:
         """Write one row per sample (samples 0, every, 2 every, ...), one column per
@@ -258,9 +225,9 @@ class Result:
         if isinstance(every, bool) or not isinstance(every, int) or every < 1:
             raise ResultError(f"every must be an integer >= 1, got {every!r}")
         path = Path(path)
-        joints = [_label(v) for v in self.meta.get("joint_names") or []]
-        cables = [_label(v) for v in self.meta.get("cable_names") or []]
-        kinds = self.meta.get("joint_kinds") or []
+        joints = [_label(v) for v in self.meta.joint_names]
+        cables = [_label(v) for v in self.meta.cable_names]
+        kinds = self.meta.joint_kinds
         cols: list[str] = []
         names: list[str] = []
         for name in self.arrays:
@@ -297,6 +264,14 @@ class Result:
                 if parts and parts[0].shape[0]:
                     np.savetxt(fh, np.hstack(parts), delimiter=",", fmt="%.9g")
         return path
+
+
+def _record(meta: Mapping[str, Any], path: Path) -> RunMeta:
+    """A file's metadata as the record (any version this release reads)."""
+    try:
+        return RunMeta.from_dict(meta)
+    except (ValueError, TypeError) as exc:
+        raise ResultError(f"its run record cannot be read ({exc})", file=path) from exc
 
 
 def _is_hdf5(path: Path) -> bool:

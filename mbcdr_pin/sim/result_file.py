@@ -33,14 +33,17 @@ import numpy as np
 
 from ..exceptions import ResultError
 from ..files import publish
+from .fields import FIELDS, UNITS
+from .run_meta import RunMeta
 
 __all__ = ["CHUNK_ROWS", "FORMAT", "VERSION", "FileArrays", "FileSink", "MemorySink",
            "ResultSink", "meta_json"]
 
 #: The format's name in the file's ``format`` attribute.
 FORMAT: Final = "mbcdr-pin result"
-#: The layout's version (the ``version`` attribute).
-VERSION: Final = 1
+#: The layout's version (the ``version`` attribute): 1, the first release; 2, the
+#: metadata is a versioned run record (:mod:`mbcdr_pin.sim.run_meta`). Both are read.
+VERSION: Final = 2
 #: Rows per chunk: the recorder's buffer and the datasets' chunk length [ticks].
 CHUNK_ROWS: Final = 4096
 #: Per-tick timings (not Result fields): kept in the file's ``timing`` group.
@@ -76,7 +79,7 @@ class ResultSink(Protocol):
     def column(self, name: str) -> np.ndarray:
         """One field over the rows appended so far."""
 
-    def finish(self, meta: Mapping[str, Any]) -> Any:
+    def finish(self, meta: Mapping[str, Any] | RunMeta) -> Any:
         """The run is over: the arrays (a mapping of fields) and the metadata are final."""
 
     def discard(self) -> None:
@@ -97,7 +100,7 @@ class MemorySink:
         return np.concatenate([b[name] for b in self._blocks]) if self._blocks \
             else np.zeros(0)
 
-    def finish(self, meta: Mapping[str, Any]) -> dict[str, np.ndarray]:
+    def finish(self, meta: Mapping[str, Any] | RunMeta) -> dict[str, np.ndarray]:
         blocks, self._blocks = self._blocks, []
         if not blocks:
             return {}
@@ -109,8 +112,6 @@ class MemorySink:
 
 
 def _field_attrs(name: str, meta: Mapping[str, Any], width: tuple[int, ...]) -> dict[str, Any]:
-    from .result import FIELDS, UNITS
-
     shape = FIELDS.get(name, "")
     attrs: dict[str, Any] = {"unit": UNITS.get(name, ""), "shape": shape}
     labels: list[str] | None = None
@@ -191,9 +192,10 @@ class FileSink:
         ds = self._sets.get(name)
         return np.zeros(0) if ds is None else np.asarray(ds[()])
 
-    def finish(self, meta: Mapping[str, Any]) -> FileArrays:
+    def finish(self, meta: Mapping[str, Any] | RunMeta) -> FileArrays:
         """Write the metadata, close, rename the file into place; the file's arrays."""
-        self._file.attrs["meta"] = meta_json(meta)
+        self._file.attrs["meta"] = meta_json(meta.to_dict() if isinstance(meta, RunMeta)
+                                             else meta)
         self._file.close()
         try:
             publish(self.tmp, self.path)
@@ -221,6 +223,11 @@ class FileArrays(Mapping[str, np.ndarray]):
                 if f.attrs.get("format") != FORMAT:
                     raise ResultError("not an mbcdr result file (no 'format' attribute "
                                       f"'{FORMAT}')", file=self.path)
+                version = int(f.attrs.get("version", 1))
+                if version > VERSION:
+                    raise ResultError(f"written by a newer release (layout version "
+                                      f"{version}; this one reads up to {VERSION})",
+                                      file=self.path)
                 raw = f.attrs.get("meta")
                 self._shapes = {k: tuple(ds.shape) for k, ds in f.items()
                                 if isinstance(ds, h5py.Dataset)}

@@ -57,6 +57,7 @@ from ..plan.task import Task, task_trajectory
 from ..safety.settings import resolve_settings
 from ..safety.supervisor import Supervisor
 from ..tension import TensionSolver
+from .checks import Checks
 from .fault_presets import default_fault
 from .faults import DEFAULT_SIZE, Fault
 from .leg_presets import leg_convergence_offset, leg_disturbance
@@ -69,8 +70,9 @@ from .sensors import Encoder, LoadCell
 if TYPE_CHECKING:
     from ..config.sections import DisturbanceConfig
 
-__all__ = ["SCENARIOS", "Checks", "Scenario", "ScenarioRun", "convergence_offset",
-           "disturbance_pulse", "make_controller", "resolve_scenario", "run_scenario"]
+__all__ = ["SCENARIOS", "Checks", "PlannedRun", "Scenario", "ScenarioRun",
+           "convergence_offset", "disturbance_pulse", "make_controller", "plan_scenario",
+           "resolve_scenario", "run_planned", "run_scenario"]
 
 #: Default convergence offset of a revolute joint [rad] (the paper's 0.05 rad).
 DEFAULT_OFFSET_REVOLUTE: Final = 0.05
@@ -78,27 +80,6 @@ DEFAULT_OFFSET_REVOLUTE: Final = 0.05
 DEFAULT_OFFSET_PRISMATIC: Final = 0.01
 #: The default offset is at most this fraction of the joint's range [-].
 OFFSET_RANGE_FRACTION: Final = 0.1
-
-
-@dataclass(frozen=True)
-class Checks:
-    """What a scenario requires of its runs (the exit-status rules of ``mbcdr run``).
-
-    Attributes:
-        converge: the winch error must end below the convergence tolerance.
-        transient_slack: slack is allowed before convergence (a run that starts off its
-            reference, or is pushed off it); never after it.
-        fault: a fault scenario: the supervisor must trip within ``detect_within`` [s]
-            of the fault, the limb be at rest within ``rest_within`` [s] of it, no joint
-            beyond its range of motion and no tension above t_max after it. Any other
-            scenario fails on a protective stop.
-    """
-
-    converge: bool = True
-    transient_slack: bool = False
-    fault: bool = False
-    detect_within: float = 0.01
-    rest_within: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -321,31 +302,48 @@ def run_duration(options: RunOptions, task: Task) -> float:
     return float(sc.duration) if sc.duration is not None else cycles * task.span
 
 
-def run_scenario(robot: CableRobot, options: RunOptions | str | None = None, *,
-                 task: Task | None = None, controller: str | None = None,
-                 meta: Mapping[str, Any] | None = None,
-                 record_to: Callable[[str], str | Path] | None = None,
-                 chunk_rows: int | None = None) -> list[ScenarioRun]:
-    """Run a scenario preset on ``robot``.
+@dataclass
+class PlannedRun:
+    """One run of a scenario, built and checked, not yet run (:func:`plan_scenario`).
 
-    Args:
-        robot: the robot (its cable file gives the task, the YAML options, the roles).
-        options: merged options (:func:`~mbcdr_pin.sim.options.merge_options`), or a
-            scenario name (then the YAML and preset options apply); default ``nominal``.
-        task: the task (default: the cable file's, :func:`~mbcdr_pin.plan.task.
-            task_trajectory`).
-        controller: run this controller instead of the options' (for ``--compare``).
-        meta: extra metadata for every Result.
-        record_to: the result file of each run, from its label (``nominal``,
-            ``mass+20%``, ...): the run streams its ticks there
-            (:func:`~mbcdr_pin.sim.loop.simulate`'s ``record_to``) and its Result reads
-            the file. None (default): every Result is held in memory.
-        chunk_rows: the recorder's buffer and the file's chunk length [ticks] (default
-            :data:`~mbcdr_pin.sim.result_file.CHUNK_ROWS`).
-
-    Returns:
-        One :class:`ScenarioRun` per run (two for ``mass-mismatch``).
+    Attributes:
+        label: the run's label (the scenario's name, or ``mass+20%``).
+        checks: what the run must satisfy.
+        robot: the controller's robot.
+        reference: the reference sampled at the ticks.
+        controller: the controller (shared by the runs of one plan; reset at each start).
+        plant: the plant (its own model data, scaled masses for ``mass-mismatch``).
+        duration: simulated time [s].
+        x0: the initial state, or None (on the reference).
+        encoder, load_cell: the sensors.
+        supervisor: the safety supervisor, or None.
+        faults: the faults injected during the run.
+        info: the run's metadata (scenario, label, task, options, pulse, offset, ...).
     """
+
+    label: str
+    checks: Checks
+    robot: CableRobot
+    reference: Reference
+    controller: Controller
+    plant: Plant
+    duration: float
+    x0: np.ndarray | None
+    encoder: Encoder
+    load_cell: LoadCell
+    supervisor: Supervisor | None
+    faults: list[Fault]
+    info: dict[str, Any]
+    dt_control: float
+    progress: bool = False
+
+
+def plan_scenario(robot: CableRobot, options: RunOptions | str | None = None, *,
+                  task: Task | None = None, controller: str | None = None,
+                  meta: Mapping[str, Any] | None = None) -> list[PlannedRun]:
+    """Build the runs of a scenario preset (:func:`run_scenario`'s arguments), without
+    running them: every bad request (an unknown controller, a fault after the run's end)
+    raises here, before anything is written."""
     if options is None or isinstance(options, str):
         options = merge_options(robot, options or "nominal")
     sc = resolve_scenario(options.scenario)
@@ -385,7 +383,7 @@ def run_scenario(robot: CableRobot, options: RunOptions | str | None = None, *,
         settings = resolve_settings(robot, dt=dtc, task_speed=ref_speed.max(axis=0),
                                     encoder_step=Encoder(robot.n_cables,
                                                          **options.encoder.as_kwargs()).step)
-    runs: list[ScenarioRun] = []
+    runs: list[PlannedRun] = []
     for factor in sc.mass_factors:
         plant_robot = robot if factor == 1.0 else robot.scaled(factor)
         plant = Plant(plant_robot, dt=options.dt_plant, integrator=options.integrator,
@@ -413,15 +411,55 @@ def run_scenario(robot: CableRobot, options: RunOptions | str | None = None, *,
             if isinstance(ctrl, ReentrySMC):       # a re-entry keeps under the limits
                 ctrl.speed_limit = REENTRY_SPEED_SHARE * settings.joint_speed
         faults = [fault] if fault is not None and fault.kind != "overspeed" else []
-        res = simulate(robot, reference, ctrl, plant, duration=duration, dt_control=dtc,
-                       x0=x0, encoder=Encoder(robot.n_cables, **options.encoder.as_kwargs()),
-                       load_cell=LoadCell(robot.n_cables, **options.load_cell.as_kwargs()),
-                       supervisor=supervisor, faults=faults,
-                       progress=options.progress, meta=info,
-                       record_to=None if record_to is None else record_to(label),
-                       **({} if chunk_rows is None else {"chunk_rows": chunk_rows}))
-        runs.append(ScenarioRun(label, res, sc.checks))
+        runs.append(PlannedRun(
+            label, sc.checks, robot, reference, ctrl, plant, duration, x0,
+            Encoder(robot.n_cables, **options.encoder.as_kwargs()),
+            LoadCell(robot.n_cables, **options.load_cell.as_kwargs()), supervisor, faults,
+            info, dtc, options.progress))
     return runs
+
+
+def run_planned(run: PlannedRun, record_to: str | Path | None = None,
+                chunk_rows: int | None = None) -> ScenarioRun:
+    """Run one planned run (:func:`plan_scenario`): its ticks stream to ``record_to``
+    (None: held in memory)."""
+    res = simulate(run.robot, run.reference, run.controller, run.plant,
+                   duration=run.duration, dt_control=run.dt_control, x0=run.x0,
+                   encoder=run.encoder, load_cell=run.load_cell, supervisor=run.supervisor,
+                   faults=run.faults, progress=run.progress, meta=run.info,
+                   record_to=record_to,
+                   **({} if chunk_rows is None else {"chunk_rows": chunk_rows}))
+    return ScenarioRun(run.label, res, run.checks)
+
+
+def run_scenario(robot: CableRobot, options: RunOptions | str | None = None, *,
+                 task: Task | None = None, controller: str | None = None,
+                 meta: Mapping[str, Any] | None = None,
+                 record_to: Callable[[str], str | Path] | None = None,
+                 chunk_rows: int | None = None) -> list[ScenarioRun]:
+    """Run a scenario preset on ``robot``.
+
+    Args:
+        robot: the robot (its cable file gives the task, the YAML options, the roles).
+        options: merged options (:func:`~mbcdr_pin.sim.options.merge_options`), or a
+            scenario name (then the YAML and preset options apply); default ``nominal``.
+        task: the task (default: the cable file's, :func:`~mbcdr_pin.plan.task.
+            task_trajectory`).
+        controller: run this controller instead of the options' (for ``--compare``).
+        meta: extra metadata for every Result.
+        record_to: the result file of each run, from its label (``nominal``,
+            ``mass+20%``, ...): the run streams its ticks there
+            (:func:`~mbcdr_pin.sim.loop.simulate`'s ``record_to``) and its Result reads
+            the file. None (default): every Result is held in memory.
+        chunk_rows: the recorder's buffer and the file's chunk length [ticks] (default
+            :data:`~mbcdr_pin.sim.result_file.CHUNK_ROWS`).
+
+    Returns:
+        One :class:`ScenarioRun` per run (two for ``mass-mismatch``).
+    """
+    return [run_planned(p, None if record_to is None else record_to(p.label), chunk_rows)
+            for p in plan_scenario(robot, options, task=task, controller=controller,
+                                   meta=meta)]
 
 
 def scenario_names() -> Sequence[str]:

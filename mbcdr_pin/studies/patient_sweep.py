@@ -104,14 +104,11 @@ def run_patient(patient: Patient, cables: str | None = None,
 
     from ..analysis.tensionability import check_reference
     from ..config.resources import default_cables
+    from ..job import check_request, job_options, plan_job, run_plan, summarise_run
     from ..model.patient import make_patient_urdf
     from ..model.robot import CableRobot
     from ..plan.reference import build_reference
     from ..plan.task import task_trajectory
-    from ..report.metrics import failed_checks, summarize
-    from ..sim.options import merge_options
-    from ..sim.preflight import preflight
-    from ..sim.scenarios import run_scenario
 
     row: dict[str, Any] = {"height_m": patient.height, "mass_kg": patient.mass,
                            "sex": patient.sex}
@@ -127,17 +124,14 @@ def run_patient(patient: Patient, cables: str | None = None,
             row["feasible"] = report.ok
             row["worst_margin_n"] = round(float(report.margin.min()), 3)
             row["interference_samples"] = sum(1 for h in report.interference if h)
-            options = merge_options(robot, "convergence",
-                                    {"duration": duration if duration is not None
-                                     else task.span})
-            pre = preflight(robot, options, task, tension=False)  # tension: checked above
-            if pre.refusals:
-                row["passed"] = False
-                row["error"] = "; ".join(pre.refusals)
-                return _designed(row, patient, cables, duration, design, design_dir, design_time)
-            (run,) = run_scenario(robot, pre.options or options, task=task)
-            s = summarize(run.result)
-            failures = failed_checks(s, run.checks)
+            options = job_options(robot, {"scenario": "convergence",
+                                          "duration": duration if duration is not None
+                                          else task.span})
+            # a refusal raises RefusedError: the row says why (below)
+            pre = check_request(robot, options, task, tension=False)  # tension: checked above
+            (run,), _ = run_plan(plan_job(robot, pre.options or options, task))
+            s = summarise_run(run)
+            failures = s["checks_failed"]
             row["peak_tension_n"] = s["tension_max_n"]
             row["convergence_time_s"] = s["convergence_time_s"]
             row["rms_error_theta_rad"] = s["rms_error_theta_rad"]
@@ -299,7 +293,7 @@ def _preload() -> None:
     the whole stack again (bench_sweep.py)."""
     import importlib
 
-    for name in ("analysis.tensionability", "config.resources", "model.patient",
+    for name in ("analysis.tensionability", "config.resources", "job", "model.patient",
                  "model.robot", "plan.reference", "plan.task", "report.metrics",
                  "sim.options", "sim.preflight", "sim.scenarios"):
         importlib.import_module(f"..{name}", __package__)

@@ -3,9 +3,9 @@ r"""The faults of a run and its safety supervisor's record, read once for the vi
 A run with injected faults (:mod:`mbcdr_pin.sim.faults`) or with the supervisor
 (:mod:`mbcdr_pin.safety`) leaves in its :class:`~mbcdr_pin.sim.result.Result`:
 
-* ``meta["faults"]``: one dict per fault, ``{"kind", "t_s", "cable", "cable_index",
+* ``meta.faults``: one dict per fault, ``{"kind", "t_s", "cable", "cable_index",
   "size", "injected_s"}`` (``injected_s`` None: never applied, e.g. after the run's end);
-* ``meta["safety"]``: ``{"events", "trip_time_s", "stop_time_s", "final_state", ...}``;
+* ``meta.safety``: ``{"events", "trip_time_s", "stop_time_s", "final_state", ...}``;
 * ``arrays["safety_state"]`` (K,): the supervisor's state per tick, codes indexing
   :data:`mbcdr_pin.safety.supervisor.STATES`.
 
@@ -22,12 +22,14 @@ stop (the limb at rest), or to the end of the run when it never stopped.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from ..sim.result import Result
+from ..sim.run_meta import RunMeta
 
 __all__ = ["FaultMark", "FaultMarks", "fault_marks"]
 
@@ -109,11 +111,10 @@ def _number(value: Any) -> float | None:
     return x if math.isfinite(x) else None
 
 
-def _faults(meta: dict) -> tuple[FaultMark, ...]:
-    raw = meta.get("faults")
+def _faults(meta: RunMeta) -> tuple[FaultMark, ...]:
     out = []
-    for f in raw if isinstance(raw, list) else []:
-        if not isinstance(f, dict):
+    for f in meta.faults:
+        if not isinstance(f, Mapping):
             continue
         t = _number(f.get("injected_s"))
         if t is None:  # never applied
@@ -132,9 +133,9 @@ def _state_name(code: int) -> str:
     return STATES[code] if 0 <= code < len(STATES) else f"state {code}"
 
 
-def _states(result: Result, safety: dict) -> tuple[tuple[float, str], ...]:
+def _states(result: Result, safety: Mapping[str, Any]) -> tuple[tuple[float, str], ...]:
     """The state changes, from the per-tick array, else from the supervisor's events
-    (none without ``meta["safety"]``: the array is recorded, all zeros, with the
+    (none without ``meta.safety``: the array is recorded, all zeros, with the
     supervisor off too)."""
     if not safety:
         return ()
@@ -166,7 +167,7 @@ def fault_marks(result: Result, *, states: bool = True) -> FaultMarks:
             and with it Pinocchio: the figures, which show none, skip them).
     """
     meta = result.meta
-    safety: dict = meta["safety"] if isinstance(meta.get("safety"), dict) else {}
+    safety: Mapping[str, Any] = meta.safety if isinstance(meta.safety, Mapping) else {}
     trip = _number(safety.get("trip_time_s"))
     reason = ""
     if trip is not None:

@@ -1,7 +1,7 @@
 r"""The clinical view of a gait run: joint angles in degrees over the gait cycle (leg).
 
 Drawn by :func:`~mbcdr_pin.viz.plots.write_figures` as ``gait_cycle.png`` when the task
-is a gait cycle of a leg whose cable file sets the roles (``meta["task"]["gait_roles"]``:
+is a gait cycle of a leg whose cable file sets the roles (``meta.task["gait_roles"]``:
 the normative gait, or a recorded cycle). One panel per role (hip, knee, ankle), the
 angle [deg] against the percentage of the gait cycle (0 % at the cycle's start: heel
 strike for the normative gait and for a recorded cycle found automatically):
@@ -16,7 +16,8 @@ Signs are clinical: flexion and dorsiflexion positive.
 
 from __future__ import annotations
 
-from typing import Final
+from collections.abc import Mapping
+from typing import Any, Final
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -46,13 +47,13 @@ def cycle_phase(t: np.ndarray, stride: float) -> tuple[np.ndarray, np.ndarray]:
 def fig_gait_cycle(result: Result) -> Figure:
     """Joint angles [deg] against % of the gait cycle, with the normative band."""
     a, meta = result.arrays, result.meta
-    task: dict = meta["task"] if isinstance(meta.get("task"), dict) else {}
+    task: Mapping[str, Any] = meta.task if isinstance(meta.task, Mapping) else {}
     roles = task.get("gait_roles") or {}
-    names = list(meta.get("joint_names") or [])
+    names = list(meta.joint_names)
     if any(r not in roles or roles[r] not in names for r in LEG_ROLES):
         raise ResultError("the gait-cycle figure needs the roles hip, knee and ankle of "
                           "driven joints in the result's task")
-    span = float(task.get("span_s") or meta.get("period") or 0.0)
+    span = float(task.get("span_s") or meta.period or 0.0)
     stride = span / max(1, int(task.get("cycles") or 1))
     if not stride > 0.0:
         raise ResultError("the gait-cycle figure needs the task's period")

@@ -40,6 +40,7 @@ from matplotlib.figure import Figure
 from ..exceptions import ResultError
 from ..files import atomic_path
 from ..sim.result import Result
+from ..sim.run_meta import RunMeta
 from .fault_marks import fault_marks
 from .figure_pool import Pending, figures_written, fork_start, save_png
 from .fixed_layout import FixedMargins, fixed_titles
@@ -97,8 +98,8 @@ def _line(ax: Axes, x: np.ndarray, y: np.ndarray, **kwargs: Any) -> None:
     ax.plot(xs, ys, **kwargs)
 
 
-def _names(meta: dict, key: str, count: int, prefix: str) -> list[str]:
-    names = list(meta.get(key) or [])
+def _names(names: Sequence[str], count: int, prefix: str) -> list[str]:
+    names = list(names)
     return names if len(names) == count else [f"{prefix}{i + 1}" for i in range(count)]
 
 
@@ -153,11 +154,8 @@ def _mark_faults(axes: Sequence[Axes], result: Result | None) -> None:
                        **_TRIP_LINE)
 
 
-def _label(meta: dict, fallback: str) -> str:
-    ctrl = meta.get("controller")
-    if isinstance(ctrl, dict):  # the simulator stores the controller's description
-        ctrl = ctrl.get("name")
-    return str(ctrl or fallback)
+def _label(meta: RunMeta, fallback: str) -> str:
+    return str(meta.controller_name or fallback)
 
 
 # --------------------------------------------------------------------------------------
@@ -183,7 +181,7 @@ def fig_end_effector_path(result: Result) -> Figure:
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(True, alpha=0.3)
     ax.legend()
-    ax.set_title(f"Path of the end effector '{meta.get('end_effector') or 'ee'}'")
+    ax.set_title(f"Path of the end effector '{meta.end_effector or 'ee'}'")
     return fig
 
 
@@ -192,9 +190,9 @@ def fig_tensions(result: Result) -> Figure:
     a, meta = result.arrays, result.meta
     t, T = a["t"], a["T"]
     m = T.shape[1]
-    names = _names(meta, "cable_names", m, "cable ")
-    t_min = _per_cable(meta.get("t_min"), m)
-    t_max = _per_cable(meta.get("t_max"), m)
+    names = _names(meta.cable_names, m, "cable ")
+    t_min = _per_cable(meta.t_min, m)
+    t_max = _per_cable(meta.t_max, m)
     infeasible = np.asarray(a["status"]) != 0 if "status" in a else None
     fig, axes = _panels(m, "Cable tensions: planned (tension QP) and actual (plant)")
     for j, ax in enumerate(axes):
@@ -221,12 +219,12 @@ def fig_torques(result: Result) -> Figure:
     """Fig. 5: motor torques (after saturation)."""
     a, meta = result.arrays, result.meta
     tau = a["tau"]
-    names = _names(meta, "cable_names", tau.shape[1], "winch ")
+    names = _names(meta.cable_names, tau.shape[1], "winch ")
     fig = Figure(figsize=(10.0, 4.5), layout=FixedMargins())
     ax = fig.subplots()
     for j in range(tau.shape[1]):
         _line(ax, a["t"], tau[:, j], label=names[j], **_ACTUAL)
-    limit = meta.get("torque_max")
+    limit = meta.torque_max
     if limit is not None:
         for v in np.unique(np.atleast_1d(np.asarray(limit, dtype=float))):
             ax.axhline(v, color="0.3", linestyle=":", linewidth=1.0)
@@ -258,7 +256,7 @@ def _tracking(t: np.ndarray, actual: np.ndarray, desired: np.ndarray, names: lis
 def fig_winch_tracking(result: Result) -> Figure:
     """Fig. 6: winch angles, desired (q_d) against actual (q), one panel per winch."""
     a, meta = result.arrays, result.meta
-    names = _names(meta, "cable_names", a["q"].shape[1], "winch ")
+    names = _names(meta.cable_names, a["q"].shape[1], "winch ")
     return _tracking(a["t"], a["q"], a["q_d"], names, "Winch-angle tracking",
                      "winch angle [rad]", "q", result)
 
@@ -291,7 +289,7 @@ def fig_winch_errors(result: Result) -> Figure:
     """Fig. 7: winch-angle errors e = q_meas - q_d."""
     a, meta = result.arrays, result.meta
     e = _winch_errors(a)
-    names = _names(meta, "cable_names", e.shape[1], "winch ")
+    names = _names(meta.cable_names, e.shape[1], "winch ")
     return _errors(a["t"], e, names, r"winch-angle error $e = q - q_d$ [rad]",
                    "Winch-angle errors", result)
 
@@ -299,7 +297,7 @@ def fig_winch_errors(result: Result) -> Figure:
 def fig_joint_tracking(result: Result) -> Figure:
     """Joint angles against their references, one panel per joint."""
     a, meta = result.arrays, result.meta
-    names = _names(meta, "joint_names", a["theta"].shape[1], "joint ")
+    names = _names(meta.joint_names, a["theta"].shape[1], "joint ")
     return _tracking(a["t"], a["theta"], a["theta_d"], names, "Joint tracking",
                      "joint angle [rad]", r"\theta", result)
 
@@ -308,7 +306,7 @@ def fig_joint_errors(result: Result) -> Figure:
     """Joint-angle errors theta - theta_d."""
     a, meta = result.arrays, result.meta
     err = a["theta"] - a["theta_d"]
-    names = _names(meta, "joint_names", err.shape[1], "joint ")
+    names = _names(meta.joint_names, err.shape[1], "joint ")
     return _errors(a["t"], err, names, r"joint error $\theta - \theta_d$ [rad]",
                    "Joint-angle errors", result)
 
@@ -413,8 +411,8 @@ def figure_jobs(sets: Sequence[tuple[Result | str | Path, str | Path,
                                                             other)))
         if "ee" not in res.arrays:  # no end effector set: no path figure
             jobs = [(name, make) for name, make in jobs if name != "fig3_end_effector_path"]
-        task_meta = res.meta.get("task")
-        if isinstance(task_meta, dict) and task_meta.get("gait_roles"):
+        task_meta = res.meta.task
+        if isinstance(task_meta, Mapping) and task_meta.get("gait_roles"):
             from .gait_figures import GAIT_CYCLE_NAME, fig_gait_cycle  # the clinical view
 
             jobs.append((GAIT_CYCLE_NAME, functools.partial(fig_gait_cycle, res)))
@@ -484,18 +482,16 @@ def _title_with_run(fig: Figure, tag: str) -> None:
         fig.suptitle(tag, fontsize="medium")
 
 
-def run_title(meta: dict) -> str:
+def run_title(meta: RunMeta) -> str:
     """One line naming the run: scenario, controller, model (URDF) and task source."""
-    ctrl = meta.get("controller")
-    if isinstance(ctrl, dict):
-        ctrl = ctrl.get("name")
-    task: dict = meta["task"] if isinstance(meta.get("task"), dict) else {}
-    urdf = Path(str(meta["urdf"])).name if meta.get("urdf") else None
+    ctrl = meta.controller_name
+    task: Mapping[str, Any] = meta.task if isinstance(meta.task, Mapping) else {}
+    urdf = Path(str(meta.urdf)).name if meta.urdf else None
     source = Path(str(task.get("source"))).name if task.get("kind") == "trajectory" \
         else task.get("kind")
     if source and task.get("speed") not in (None, 1.0):
         source = f"{source} at speed x{float(task['speed']):g}"
-    parts = [f"scenario {meta.get('run') or meta.get('scenario')}" if meta.get("scenario")
+    parts = [f"scenario {meta.run or meta.scenario}" if meta.scenario
              else None, f"controller {ctrl}" if ctrl else None,
              f"{'patient' if task.get('gait_roles') else 'model'} {urdf}" if urdf else None,
              f"task {source}" if task else None]

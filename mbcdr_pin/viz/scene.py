@@ -119,9 +119,9 @@ def _per_cable(value: Any, m: int, name: str) -> np.ndarray:
 
 
 def robot_for_result(result: Result) -> CableRobot:
-    """The robot a Result was made with, from its ``meta['urdf']`` and ``meta['cables']``."""
-    urdf = result.meta.get("urdf")
-    cables = result.meta.get("cables") or default_cables()
+    """The robot a Result was made with, from its ``meta.urdf`` and ``meta.cables``."""
+    urdf = result.meta.urdf
+    cables = result.meta.cables or default_cables()
     if not isinstance(urdf, (str, type(None))) or not isinstance(cables, (str, Path)):
         raise ResultError("its metadata names no URDF and cable file")
     return CableRobot.from_files(urdf, cables)
@@ -248,9 +248,9 @@ class PlaybackScene:
         theta = np.asarray(result.take("theta", idx), dtype=float)
         # The cables as recorded (anchors, attachments, names, bounds): the robot's cable
         # file may have changed since the run; only its URDF (the leg) is needed.
-        recorded = "anchors" in meta and "attach" in arrays
+        recorded = meta.anchors is not None and "attach" in arrays
         if recorded:
-            anchors = np.asarray(meta["anchors"], dtype=float).reshape(-1, 3)
+            anchors = np.asarray(meta.anchors, dtype=float).reshape(-1, 3)
             attach = np.asarray(result.take("attach", idx), dtype=float)
         else:
             anchors = robot.anchors.copy()
@@ -272,14 +272,16 @@ class PlaybackScene:
         self.frames = PlaybackFrames(index=idx, t=t[idx] - t[0], theta=theta, attach=attach, T=T)
         self.anchors = anchors
         same = m == robot.n_cables
-        self.t_min = _per_cable(meta.get("t_min", robot.t_min if same else np.nan), m, "t_min")
-        self.t_max = _per_cable(meta.get("t_max", robot.t_max if same else np.nan), m, "t_max")
+        self.t_min = _per_cable(meta.t_min if meta.t_min is not None else
+                                robot.t_min if same else np.nan, m, "t_min")
+        self.t_max = _per_cable(meta.t_max if meta.t_max is not None else
+                                robot.t_max if same else np.nan, m, "t_max")
         finite = T[np.isfinite(T)]
         if np.isnan(self.t_min).any():
             self.t_min[np.isnan(self.t_min)] = float(finite.min()) if finite.size else 0.0
         if np.isnan(self.t_max).any():
             self.t_max[np.isnan(self.t_max)] = float(finite.max()) if finite.size else 1.0
-        names = list(meta.get("cable_names") or (robot.cable_names if same else []))
+        names = list(meta.cable_names or (robot.cable_names if same else []))
         self.cable_names = names if len(names) == m else [f"cable_{j + 1}" for j in range(m)]
         # the paths at the points their ribbons draw (PATH_POINTS at most)
         keep = _path_indices(t.size, PATH_POINTS)

@@ -20,6 +20,7 @@ import base64
 import json
 import math
 import warnings
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -195,13 +196,11 @@ _PAGE = _PAGE.replace("{blue}", _css(BLUE)).replace("{red}", _css(RED))
 def _overlay(result: Result, scene: PlaybackScene, note: str = "") -> str:
     meta = result.meta
     lo, hi = float(np.min(scene.t_min)), float(np.max(scene.t_max))
-    ctrl = meta.get("controller")
-    if isinstance(ctrl, dict):  # the simulator stores the controller's description
-        ctrl = ctrl.get("name")
-    title = " / ".join(str(v) for v in (ctrl, meta.get("run") or meta.get("scenario")) if v)
-    task: dict = meta["task"] if isinstance(meta.get("task"), dict) else {}
+    ctrl = meta.controller_name
+    title = " / ".join(str(v) for v in (ctrl, meta.run or meta.scenario) if v)
+    task: Mapping[str, Any] = meta.task if isinstance(meta.task, Mapping) else {}
     what = " | ".join(p for p in (
-        Path(str(meta["urdf"])).name if meta.get("urdf") else "",
+        Path(str(meta.urdf)).name if meta.urdf else "",
         (Path(str(task["source"])).name if task.get("kind") == "trajectory" else
          str(task.get("kind") or "")) + (f" at speed x{float(task['speed']):g}"
                                          if task.get("speed") not in (None, 1.0) else ""))
@@ -325,8 +324,8 @@ def write_playback_html(result: Result | str | Path, path: str | Path, fps: floa
         result: a Result, or the path of a saved one.
         path: the HTML file to write (its folder is created).
         fps: frames per second of the recorded animation (the Result is downsampled).
-        robot: the robot the Result was made with (default: from ``meta['urdf']`` and
-            ``meta['cables']``).
+        robot: the robot the Result was made with (default: from ``meta.urdf`` and
+            ``meta.cables``).
         loop: repeat the animation forever (otherwise it plays once, and meshcat then
             resets it to the first frame).
         max_frames: the most frames recorded (about 1 kB each on the shipped leg); a
