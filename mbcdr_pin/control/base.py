@@ -195,6 +195,12 @@ class Controller(ABC):
     _TABLES: tuple[str, ...] = ("_W", "_U", "_q_ref", "_dq_ref", "_ddq_ref", "T_plan",
                                 "plan_status", "_dq_d", "_ddq_d", "_dq_d_est_plan")
 
+    @property
+    def window(self) -> list[int]:
+        """The open window ``[a, b)`` of the plan tables: ticks a..b-1 read rows
+        P..P+b-a-1 (a list that each re-plan updates in place)."""
+        return self._win
+
     def row(self, k: int) -> int:
         """The table row of tick k (module docs, "Plan tables")."""
         a, b = self._win
@@ -207,9 +213,15 @@ class Controller(ABC):
         return np.where((k >= a) & (k < b), k - a + self.period, k % self.period)
 
     def table(self, name: str, start: int, stop: int) -> np.ndarray:
-        """Ticks [start, stop) of the plan table ``name`` (``"T_plan"``, ``"_dq_d"``,
-        ...) as the controller reads them now (a copy)."""
-        return getattr(self, name)[self.rows(start, stop)]
+        """Ticks [start, stop) of the plan table ``name`` as the controller reads them now
+        (a copy): ``"T_plan"``, ``"plan_status"``, or a table's name without its leading
+        underscore (``"dq_d"``, the planned winch rates [rad/s]; ``"W"``, ``"U"``,
+        ``"q_ref"``, ...)."""
+        attr = name if name in self._TABLES else f"_{name}"
+        if attr not in self._TABLES:
+            raise KeyError(f"no plan table {name!r} (tables: "
+                           f"{', '.join(t.lstrip('_') for t in self._TABLES)})")
+        return getattr(self, attr)[self.rows(start, stop)]
 
     def task_q(self, k: int) -> np.ndarray:
         """The task's winch reference at tick k (a view of :attr:`q_task`)."""

@@ -228,9 +228,9 @@ class ForwardKinematicsEstimator:
         step, f, th_buf = self._step, self._f, self._th
         robot = self.robot
         model, data = robot.model, robot.data
-        views, xb, Kd, d, S = robot._B_views, robot._x, robot._Kd, robot._d, robot._S
-        rho2, rho = robot._rho2, robot.state.rho
-        w_th, xb_B = w[:n], robot._x[:-1]
+        views, xb, Kd, d, S, rho2 = robot.length_buffers
+        rho = robot.state.rho
+        w_th, xb_B = w[:n], xb[:-1]
         concat, matmul, copyto, sub, sqrt, add, mul = (
             np.concatenate, np.matmul, np.copyto, np.subtract, np.sqrt, np.add, np.multiply)
         ffk = pin.framesForwardKinematics
@@ -302,6 +302,12 @@ class ForwardKinematicsEstimator:
             if float(np.max(np.abs(s))) <= self.tol:
                 break
         self.iterations = it
+
+    @property
+    def length_error(self) -> np.ndarray:
+        """(m,) the last update's length mismatch rho(theta) - rho* per cable [m] (a
+        buffer that each update overwrites in place)."""
+        return self._f
 
     @property
     def residual(self) -> float:

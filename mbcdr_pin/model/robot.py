@@ -23,6 +23,7 @@ from __future__ import annotations
 import copy
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -51,6 +52,30 @@ class CableState:
     B: np.ndarray
     M: np.ndarray
     N: np.ndarray
+
+
+class LengthBuffers(NamedTuple):
+    """The buffers of the lengths pass (:meth:`CableRobot.update_lengths`, eq. 2), for a
+    caller that inlines the pass on the robot's own Data: after
+    ``pinocchio.framesForwardKinematics(robot.model, robot.data, theta)``, the points are
+    gathered into ``x[:-1]``, ``d = Kd x`` is vec(A_j - B_j), and ``rho2 = S (d * d)``.
+
+    Attributes:
+        points: (m,) views of the attachment frames' translations in the Data [m].
+        x: (3m + 1,) the attachment points B_1..B_m, then 1.
+        Kd: (3m, 3m + 1) maps x to vec(A_j - B_j).
+        d: (3m,) the buffer of vec(A_j - B_j) [m].
+        S: (m, 3m) sums each cable's three squares.
+        rho2: (m,) the buffer of the squared lengths [m^2].
+    """
+
+    points: list[np.ndarray]
+    x: np.ndarray
+    Kd: np.ndarray
+    d: np.ndarray
+    S: np.ndarray
+    rho2: np.ndarray
+
 
 
 class CableRobot:
@@ -351,6 +376,22 @@ class CableRobot:
         np.matmul(L, self._J, out=st.J_c)
         np.multiply(st.J_c, self._scale, out=st.J_c)
         return st
+
+    @property
+    def cable_frames(self) -> tuple[int, ...]:
+        """The Pinocchio frame id of each cable's attachment (m,)."""
+        return self._cable_frames
+
+    @property
+    def frame_jacobian(self) -> np.ndarray:
+        """This robot's Data's joint Jacobian buffer ``data.J`` (6, n), updated in place
+        by Pinocchio (a 2-D view also when n = 1)."""
+        return self._J
+
+    @property
+    def length_buffers(self) -> LengthBuffers:
+        """This robot's buffers of the lengths pass (:class:`LengthBuffers`)."""
+        return LengthBuffers(self._B_views, self._x, self._Kd, self._d, self._S, self._rho2)
 
     def update_lengths(self, theta: np.ndarray) -> np.ndarray:
         """The cable lengths alone (eq. 2), without J_c: forward kinematics and the

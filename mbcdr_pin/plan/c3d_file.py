@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import TrajectoryError
-from .motion_files import ANGLE_UNITS, LENGTH_UNITS, MotionTable
+from .motion_table import ANGLE_UNITS, LENGTH_UNITS, MotionTable
 
 __all__ = ["INSTALL_HINT", "import_ezc3d", "read_c3d"]
 

@@ -318,9 +318,9 @@ class Supervisor:
         """:meth:`check`'s body as a closure over the buffers (the budget is a few
         microseconds, and an attribute lookup costs about 40 ns)."""
         est = self.estimator
-        own, Z, f, r, x = self._own_estimator, self.Z, est._f, self._r, est.x
+        own, Z, f, r, x = self._own_estimator, self.Z, est.length_error, self._r, est.x
         P = self._P
-        win, R = self.controller._win, self.controller.period
+        win, R = self.controller.window, self.controller.period
         est_update = est.update
         c, c_rest, z, y, S, one = self._carry, self._carry[self.m:], self._z, self._y, \
             self._S, self._one

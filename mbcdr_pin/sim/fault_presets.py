@@ -67,7 +67,7 @@ def default_fault(robot: CableRobot, kind: str, controller: Controller, period: 
     k1 = max(k0 + 1, min(controller.n_ticks, k0 + int(round(period / dt))))
     if cable is None or time is None:
         if kind in ("encoder-freeze", "encoder-glitch"):
-            signal = np.abs(controller.table("_dq_d", k0, k1))
+            signal = np.abs(controller.table("dq_d", k0, k1))
         else:
             signal = controller.table("T_plan", k0, k1)
         if cable is not None:

@@ -17,10 +17,10 @@ import numpy as np
 from ..config import sections, validators
 from ..config.validators import Reader
 from ..exceptions import ConfigError
+from .scenario_presets import Scenario, resolve_scenario
 
 if TYPE_CHECKING:
     from ..model.robot import CableRobot
-    from .scenarios import Scenario
 
 __all__ = ["EncoderOptions", "LoadCellOptions", "RunOptions", "merge_options"]
 
@@ -161,8 +161,6 @@ def merge_options(robot: CableRobot, scenario: Scenario | str = "nominal",
         ConfigError: an unknown or bad value (naming ``--key``), or gains on the command
             line that the chosen controller does not use (without ``compare``).
     """
-    from .scenarios import resolve_scenario
-
     sc = resolve_scenario(scenario)
     cli = {k: v for k, v in (cli or {}).items() if v is not None}
     unknown = sorted(set(cli) - set(_CLI_FIELDS) - {"gains", "encoder", "fault"})

@@ -12,6 +12,7 @@ columns say whether the patient is now served, or why not.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Final
 
@@ -36,8 +37,12 @@ def design_stem(patient: Patient) -> str:
 
 def design_patient(patient: Patient, cables: str | None, duration: float | None,
                    folder: str | Path, time_limit: float = DESIGN_TIME,
-                   seed: int = 0) -> dict[str, Any]:
-    """Design a layout for one patient, save it, and run the patient's row with it.
+                   seed: int = 0, *,
+                   run_row: Callable[[Patient, str, float | None], dict[str, Any]]
+                   ) -> dict[str, Any]:
+    """Design a layout for one patient, save it, and run the patient's row with it
+    (``run_row(patient, cables, duration)``: the sweep's
+    :func:`~mbcdr_pin.studies.patient_sweep.run_patient`).
 
     Returns the :data:`DESIGN_COLUMNS` (never raises on bad physics: a failure is a note).
     """
@@ -46,7 +51,6 @@ def design_patient(patient: Patient, cables: str | None, duration: float | None,
     from ..model.robot import CableRobot
     from ..plan.task import task_trajectory
     from .layout_design import design_file
-    from .patient_sweep import run_patient
 
     t0 = time.perf_counter()
     folder = Path(folder)
@@ -67,7 +71,7 @@ def design_patient(patient: Patient, cables: str | None, duration: float | None,
         if not outcome.feasible:
             out["design_note"] = outcome.message
             return out
-        again = run_patient(patient, str(outcome.path), duration)
+        again = run_row(patient, str(outcome.path), duration)
         out["designed_passed"] = again["passed"] is True
         out["design_note"] = "" if out["designed_passed"] else \
             f"designed layout: {again['error']}"

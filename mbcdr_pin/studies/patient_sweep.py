@@ -165,7 +165,8 @@ def _designed(row: dict[str, Any], patient: Patient, cables: str | None,
             from .patient_design import DESIGN_TIME, design_patient
 
             row.update(design_patient(patient, cables, duration, design_dir or "designs",
-                                      DESIGN_TIME if design_time is None else design_time))
+                                      DESIGN_TIME if design_time is None else design_time,
+                                      run_row=run_patient))
     return {k: row.get(k, "") for k in COLUMNS}
 
 
