@@ -37,6 +37,7 @@ bench: $(STAMP_BENCH)
 
 lint: $(STAMP_TEST)
 	$(BIN)/ruff check .
+	$(BIN)/lint-imports
 
 typecheck: $(STAMP_TEST)
 	$(BIN)/mypy mbcdr_pin

@@ -15,8 +15,8 @@ import pytest
 from problems import generic_robot, leg_robot
 
 import mbcdr_pin.sim.scenarios as scenarios
-from mbcdr_pin.control.rate_filter import RateFilter, settle_ticks
 from mbcdr_pin.control.smc_reentry import ReentrySMC
+from mbcdr_pin.estimation.rate_filter import RateFilter, settle_ticks
 from mbcdr_pin.plan.reference import build_reference, sampled_reference
 from mbcdr_pin.plan.task import task_trajectory
 from mbcdr_pin.sim.options import merge_options

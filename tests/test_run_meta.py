@@ -82,19 +82,25 @@ def test_unknown_keys_are_kept_and_the_record_is_frozen():
     assert meta.with_values(run="r1").run == "r1" and meta.run is None
 
 
-def test_summarising_a_saved_result_imports_no_controller_safety_or_pinocchio():
+def test_summarising_and_drawing_a_saved_result_import_no_controller_safety_or_pinocchio():
+    """Only the data-only modules of the layers below (the supervisor's state names are
+    ``safety/states.py``)."""
     code = (
         "import sys\n"
         "from mbcdr_pin.sim.result import Result\n"
         "from mbcdr_pin.report.metrics import summarize, failed_checks\n"
         "from mbcdr_pin.viz.fault_marks import fault_marks\n"
+        "from mbcdr_pin.viz.plots import fig_tensions\n"
         f"r = Result.load({str(V1)!r})\n"
         "s = summarize(r)\n"
         "failed_checks(s)\n"
-        "fault_marks(r, states=False)\n"
+        "assert fault_marks(r).states[-1][1] == 'controlled_descent'\n"
+        "fig_tensions(r)\n"
         "bad = sorted(m for m in sys.modules if m.startswith(('mbcdr_pin.control',"
-        " 'mbcdr_pin.safety', 'mbcdr_pin.estimation', 'mbcdr_pin.sim.loop',"
-        " 'mbcdr_pin.sim.scenarios', 'mbcdr_pin.sim.plant', 'pinocchio')))\n"
+        " 'mbcdr_pin.safety.supervisor', 'mbcdr_pin.safety.settings',"
+        " 'mbcdr_pin.safety.reactions', 'mbcdr_pin.estimation', 'mbcdr_pin.sim.loop',"
+        " 'mbcdr_pin.sim.scenarios', 'mbcdr_pin.sim.plant', 'mbcdr_pin.model.robot',"
+        " 'pinocchio')))\n"
         "print(repr(bad), s['final_state'])\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          cwd=ROOT, check=True).stdout.strip()

@@ -69,11 +69,11 @@ from typing import Any
 
 import numpy as np
 
+from ..estimation.rate_filter import RateFilter, filtered_rates, settle_ticks
 from ..exceptions import ConfigError
 from ..model.robot import CableRobot
 from ..model.winch import COULOMB_VELOCITY
 from ..tension import TensionSolver
-from .rate_filter import RateFilter, filtered_rates, settle_ticks
 
 __all__ = ["Controller"]
 

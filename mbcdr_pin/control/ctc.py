@@ -46,13 +46,13 @@ import numpy as np
 import pinocchio as pin
 
 from ..estimation.forward_kinematics import ForwardKinematicsEstimator
+from ..estimation.rate_filter import filtered_rates, settle_ticks
 from ..exceptions import ConfigError
 from ..model.robot import CableRobot
 from ..model.winch import COULOMB_VELOCITY
 from ..tension import TensionSolver
 from .base import Controller
 from .gains import PDGains, SMCGains
-from .rate_filter import filtered_rates, settle_ticks
 
 __all__ = ["CTCGains", "ComputedTorqueController", "default_ctc_gains"]
 

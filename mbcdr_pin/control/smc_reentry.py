@@ -45,6 +45,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..estimation.forward_kinematics import ForwardKinematicsEstimator
+from ..estimation.rate_filter import filtered_rates, settle_ticks
 from ..exceptions import ConfigError
 from ..model.robot import CableRobot
 from ..model.winch import COULOMB_VELOCITY
@@ -52,7 +53,6 @@ from ..plan.reentry import D_MAX, Reentry, plan_reentry
 from ..plan.reference import reference_from_samples
 from ..tension import TensionSolver
 from .gains import SMCGains
-from .rate_filter import filtered_rates, settle_ticks
 from .smc import SlidingModeController
 
 __all__ = ["START_TRIGGER", "JointGains", "ReentrySMC", "default_joint_gains"]

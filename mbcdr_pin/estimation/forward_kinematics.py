@@ -40,8 +40,8 @@ from typing import Final
 import numpy as np
 import pinocchio as pin
 
-from ..control.rate_filter import RateFilter
 from ..model.robot import CableRobot
+from .rate_filter import RateFilter
 
 __all__ = ["EXACT_STEP", "TAUT_TENSION", "ForwardKinematicsEstimator"]
 

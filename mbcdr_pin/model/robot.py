@@ -383,7 +383,7 @@ class CableRobot:
         return self._cable_frames
 
     @property
-    def frame_jacobian(self) -> np.ndarray:
+    def jacobian_buffer(self) -> np.ndarray:
         """This robot's Data's joint Jacobian buffer ``data.J`` (6, n), updated in place
         by Pinocchio (a 2-D view also when n = 1)."""
         return self._J

@@ -27,7 +27,6 @@ where it applies, the line, the 1-based data row and the time.
 
 from __future__ import annotations
 
-import hashlib
 import math
 import re
 from pathlib import Path
@@ -36,6 +35,7 @@ from typing import Final
 import numpy as np
 
 from ..exceptions import TrajectoryError
+from ..files import file_sha256
 from .motion_table import ANGLE_UNITS, LENGTH_UNITS, MotionTable
 
 __all__ = ["LENGTH_UNITS", "MOTION_SUFFIXES", "ANGLE_UNITS", "MotionTable", "file_sha256",
@@ -45,15 +45,6 @@ __all__ = ["LENGTH_UNITS", "MOTION_SUFFIXES", "ANGLE_UNITS", "MotionTable", "fil
 MOTION_SUFFIXES: Final = (".mot", ".sto", ".c3d", ".csv")
 _TIME_NAMES: Final = ("t", "time")
 _UNIT_RE: Final = re.compile(r"^(?P<name>.*?)\s*\[(?P<unit>[^\[\]]*)\]$")
-
-
-def file_sha256(path: str | Path) -> str:
-    """The SHA-256 of a file's bytes (hex), for the provenance of a run."""
-    h = hashlib.sha256()
-    with Path(path).open("rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 def split_unit(header: str) -> tuple[str, str | None]:

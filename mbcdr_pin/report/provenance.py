@@ -32,7 +32,7 @@ __all__ = ["provenance"]
 
 
 def _sha256(path: Any) -> str | None:
-    from ..plan.motion_files import file_sha256
+    from ..files import file_sha256
 
     if not path:
         return None

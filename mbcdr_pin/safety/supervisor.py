@@ -52,6 +52,7 @@ import pinocchio as pin
 
 from ..estimation import ForwardKinematicsEstimator
 from .reactions import StopController
+from .states import DESCENT, PROTECTIVE_STOP, RUNNING, SAFE_HOLD, STATES, STOPPED
 
 if TYPE_CHECKING:
     from ..control.base import Controller
@@ -61,9 +62,6 @@ if TYPE_CHECKING:
 
 __all__ = ["REST_HOLD", "STATES", "Monitor", "Supervisor"]
 
-#: The states and their codes.
-STATES: Final = ("running", "protective_stop", "safe_hold", "controlled_descent", "stopped")
-RUNNING, PROTECTIVE_STOP, SAFE_HOLD, DESCENT, STOPPED = range(5)
 #: At rest once every joint has been slower than the rest speed this long [s].
 REST_HOLD: Final = 0.05
 #: Monitors that name the cable at fault (it is left out of the reaction).

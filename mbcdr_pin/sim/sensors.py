@@ -42,7 +42,7 @@ import math
 
 import numpy as np
 
-from ..control.rate_filter import RateFilter
+from ..estimation.rate_filter import RateFilter
 from ..exceptions import ConfigError
 
 __all__ = ["DEFAULT_CUTOFF_HZ", "Encoder", "LoadCell", "RateFilter"]

@@ -7,7 +7,7 @@ A run with injected faults (:mod:`mbcdr_pin.sim.faults`) or with the supervisor
   "size", "injected_s"}`` (``injected_s`` None: never applied, e.g. after the run's end);
 * ``meta.safety``: ``{"events", "trip_time_s", "stop_time_s", "final_state", ...}``;
 * ``arrays["safety_state"]`` (K,): the supervisor's state per tick, codes indexing
-  :data:`mbcdr_pin.safety.supervisor.STATES`.
+  :data:`mbcdr_pin.safety.states.STATES`.
 
 :func:`fault_marks` reads them into one :class:`FaultMarks`. Every key is optional: a
 Result without them (the supervisor off, or saved before it existed) gives empty marks,
@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from ..safety.states import STATES
 from ..sim.result import Result
 from ..sim.run_meta import RunMeta
 
@@ -128,8 +129,6 @@ def _faults(meta: RunMeta) -> tuple[FaultMark, ...]:
 
 
 def _state_name(code: int) -> str:
-    from ..safety.supervisor import STATES  # here: the figures need no Pinocchio
-
     return STATES[code] if 0 <= code < len(STATES) else f"state {code}"
 
 
@@ -163,8 +162,8 @@ def fault_marks(result: Result, *, states: bool = True) -> FaultMarks:
 
     Args:
         result: the Result.
-        states: read the supervisor's states too (their names import the supervisor,
-            and with it Pinocchio: the figures, which show none, skip them).
+        states: read the supervisor's states too (the figures, which show none, skip
+            them).
     """
     meta = result.meta
     safety: Mapping[str, Any] = meta.safety if isinstance(meta.safety, Mapping) else {}
