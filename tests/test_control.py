@@ -23,7 +23,7 @@ from mbcdr_pin.control import (
 )
 from mbcdr_pin.exceptions import ConfigError
 from mbcdr_pin.model.winch import COULOMB_VELOCITY
-from mbcdr_pin.sim.loop import simulate
+from mbcdr_pin.sim.loop import LoopParts, simulate
 from mbcdr_pin.sim.plant import Plant
 from mbcdr_pin.sim.sensors import Encoder
 
@@ -88,7 +88,7 @@ def test_reaching_time_and_lyapunov_decrease():
     dq0 = dq0 + np.array([40.0, -30.0])                 # winches spinning: s(0) ~ 40, -30
     x0 = plant.pack(ref.theta[0], ref.dtheta[0], q0, dq0)
     res = simulate(robot, ref, ctrl, plant, duration=0.1, x0=x0,
-                   encoder=Encoder(2, cutoff_hz=None))
+                   parts=LoopParts(encoder=Encoder(2, cutoff_hz=None)))
     s, T, T_d = res.s, res.T, res.T_d
     phi, K = gains.phi, gains.K
     for j in range(2):

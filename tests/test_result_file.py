@@ -24,7 +24,7 @@ from mbcdr_pin.exceptions import ResultError
 from mbcdr_pin.report.metrics import summarize
 from mbcdr_pin.report.outputs import OutputDir
 from mbcdr_pin.sim.options import merge_options
-from mbcdr_pin.sim.recorder import Recorder
+from mbcdr_pin.sim.recorder import RecordLayout, Recorder
 from mbcdr_pin.sim.result import Result
 from mbcdr_pin.sim.result_file import FileSink
 from mbcdr_pin.sim.scenarios import run_scenario
@@ -105,7 +105,7 @@ def test_the_recorder_holds_one_chunk_whatever_the_run():
             sink_rows.append(block["t"].shape[0])
             firsts.append(block["theta"][0, 0])
 
-    rec = Recorder(K, n, m, end_effector=False, sink=Counting(), chunk_rows=chunk)
+    rec = Recorder(RecordLayout(K, n, m), sink=Counting(), chunk_rows=chunk)
     assert rec.rows.shape[0] == chunk
     z = np.zeros(2 * (n + m))
 
@@ -113,8 +113,8 @@ def test_the_recorder_holds_one_chunk_whatever_the_run():
         T_d = s = e = q_d = dq_d = np.zeros(m)
 
     for k in range(K):
-        rec.record(k, z + k, np.zeros(m), np.zeros(m), np.zeros(m), Ctl,
-                   np.zeros((m, 3)), None, np.zeros(m), np.zeros(m))
+        rec.record(k, z + k, np.zeros(m), np.zeros(m),
+                   (np.zeros(m), np.zeros((m, 3)), None), Ctl, np.zeros(m), np.zeros(m))
         if rec.full(k):
             rec.flush(k + 1)
     rec.flush(K)

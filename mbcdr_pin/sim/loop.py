@@ -47,14 +47,14 @@ from ..safety.supervisor import Supervisor
 from .faults import Fault, inject
 from .fields import CONVERGENCE_TOL, SLACK_TENSION
 from .plant import Plant
-from .recorder import Recorder
+from .recorder import Recorder, RecordLayout
 from .result import Result
 from .result_file import CHUNK_ROWS, FileSink, MemorySink, ResultSink
 from .run_meta import RunMeta
 from .sensors import Encoder, LoadCell
 
 __all__ = ["CONVERGENCE_TOL", "GUARD_EVERY", "TENSION_LIMIT_FACTOR", "DivergenceGuard",
-           "simulate"]
+           "LoopParts", "simulate"]
 
 #: The guard looks at the recorded rows this often [ticks].
 GUARD_EVERY: Final = 10
@@ -144,24 +144,11 @@ def _check_reference(reference: Any, controller: Controller, K: int, dt_control:
     return float(t_ref[0])
 
 
-def simulate(robot: CableRobot, reference: Any, controller: Controller, plant: Plant, *,
-             duration: float, dt_control: float = 1e-3, x0: np.ndarray | None = None,
-             encoder: Encoder | None = None, load_cell: LoadCell | None = None,
-             supervisor: Supervisor | None = None, faults: Sequence[Fault] = (),
-             progress: bool = False, meta: Mapping[str, Any] | None = None,
-             record_to: str | Path | None = None, chunk_rows: int = CHUNK_ROWS) -> Result:
-    r"""Run the closed loop for ``duration`` seconds and record every controller tick.
+@dataclass(frozen=True)
+class LoopParts:
+    """The optional parts of a closed loop (:func:`simulate`).
 
-    Args:
-        robot: the controller's robot (names, bounds, anchors and files for the metadata).
-        reference: the reference sampled at the ticks, ``reference.t[k] = k dt_control``,
-            with at least ``round(duration / dt_control) + 1`` samples.
-        controller: the controller (reset before the run).
-        plant: the plant; ``dt_control`` must be an integer multiple of its step.
-        duration: simulated time [s] (> 0). Ticks at 0, dt_control, ..., duration.
-        dt_control: controller period [s] (default 1 ms).
-        x0: initial state ``[theta, dtheta, q, dq]`` (default: on the reference, the
-            winches at the controller's compensated q_d(0), dq_d(0)).
+    Attributes:
         encoder: the encoders (default: ideal, rate filter at its default cutoff). They
             start from the first reading and x0's winch rates, the run's declared
             initial condition.
@@ -180,6 +167,58 @@ def simulate(robot: CableRobot, reference: Any, controller: Controller, plant: P
             exception, Ctrl-C included, removes it), and the Result reads the file
             lazily.
         chunk_rows: the recorder's buffer [ticks], also the file's chunk length.
+    """
+
+    encoder: Encoder | None = None
+    load_cell: LoadCell | None = None
+    supervisor: Supervisor | None = None
+    faults: Sequence[Fault] = ()
+    progress: bool = False
+    meta: Mapping[str, Any] | None = None
+    record_to: str | Path | None = None
+    chunk_rows: int = CHUNK_ROWS
+
+
+@dataclass(frozen=True)
+class _Loop:
+    """Everything :func:`_run` needs, checked by :func:`simulate`."""
+
+    robot: CableRobot
+    reference: Any
+    controller: Controller
+    plant: Plant
+    encoder: Encoder
+    load_cell: LoadCell
+    supervisor: Supervisor | None
+    faults: Sequence[Fault]
+    progress: bool
+    meta: Mapping[str, Any] | None
+    K: int
+    t0: float
+    nsub: int
+    x0: np.ndarray
+    duration: float
+    dt_control: float
+
+
+def simulate(robot: CableRobot, reference: Any, controller: Controller, plant: Plant, *,
+             duration: float, dt_control: float = 1e-3, x0: np.ndarray | None = None,
+             parts: LoopParts | None = None) -> Result:
+    r"""Run the closed loop for ``duration`` seconds and record every controller tick.
+
+    Args:
+        robot: the controller's robot (names, bounds, anchors and files for the metadata).
+        reference: the reference sampled at the ticks, ``reference.t[k] = k dt_control``,
+            with at least ``round(duration / dt_control) + 1`` samples.
+        controller: the controller (reset before the run).
+        plant: the plant; ``dt_control`` must be an integer multiple of its step.
+        duration: simulated time [s] (> 0). Ticks at 0, dt_control, ..., duration.
+        dt_control: controller period [s] (default 1 ms).
+        x0: initial state ``[theta, dtheta, q, dq]`` (default: on the reference, the
+            winches at the controller's compensated q_d(0), dq_d(0)).
+        parts: the sensors, the supervisor, the faults, the metadata and where the
+            ticks go (:class:`LoopParts`; default: ideal sensors, no supervisor, no
+            fault, in memory).
 
     Returns:
         A :class:`~mbcdr_pin.sim.result.Result` with the fields of
@@ -188,6 +227,7 @@ def simulate(robot: CableRobot, reference: Any, controller: Controller, plant: P
         ``meta.diverged_at_s``, ``meta.divergence``, :class:`~mbcdr_pin.sim.run_meta.
         RunMeta`).
     """
+    parts = LoopParts() if parts is None else parts
     duration, dt_control, nsub = _check_steps(duration, dt_control, plant)
     K = int(round(duration / dt_control)) + 1
     n, m = robot.n_dof, robot.n_cables
@@ -198,36 +238,39 @@ def simulate(robot: CableRobot, reference: Any, controller: Controller, plant: P
         q0, dq0, _ = controller.desired(0)
         x0 = plant.pack(reference.theta[0], reference.dtheta[0], q0, dq0)
     x0 = np.asarray(x0, dtype=float)
-    encoder = encoder if encoder is not None else Encoder(m)
+    encoder = parts.encoder if parts.encoder is not None else Encoder(m)
     if encoder.m != m:
         raise ConfigError(f"the encoder has {encoder.m} channels, the robot {m} cables",
                           key="encoder")
-    load_cell = load_cell if load_cell is not None else LoadCell(m)
+    load_cell = parts.load_cell if parts.load_cell is not None else LoadCell(m)
     if load_cell.m != m:
         raise ConfigError(f"the load cells have {load_cell.m} channels, the robot {m} "
                           "cables", key="load_cell")
 
     estimator = getattr(controller, "estimator", None)
     labels = {"joint_names": list(robot.joint_names), "cable_names": list(robot.cable_names)}
-    sink: ResultSink = MemorySink() if record_to is None else \
-        FileSink(record_to, chunk_rows, labels=labels)
+    sink: ResultSink = MemorySink() if parts.record_to is None else \
+        FileSink(parts.record_to, parts.chunk_rows, labels=labels)
+    loop = _Loop(robot, reference, controller, plant, encoder, load_cell, parts.supervisor,
+                 parts.faults, parts.progress, parts.meta, K, t0, nsub, x0, duration,
+                 dt_control)
+    layout = RecordLayout(K, n, m, end_effector=robot.end_effector is not None,
+                          estimate=estimator is not None)
     try:
-        return _run(robot, reference, controller, plant, K, t0, nsub, x0, encoder,
-                    load_cell, supervisor, faults, progress, meta, duration, dt_control,
-                    Recorder(K, n, m, end_effector=robot.end_effector is not None,
-                             estimate=estimator is not None, t0=t0, dt=dt_control,
-                             reference=reference, sink=sink, chunk_rows=chunk_rows))
+        return _run(loop, Recorder(layout, t0=t0, dt=dt_control, reference=reference,
+                                   sink=sink, chunk_rows=parts.chunk_rows))
     except BaseException:
         sink.discard()
         raise
 
 
-def _run(robot: CableRobot, reference: Any, controller: Controller, plant: Plant, K: int,
-         t0: float, nsub: int, x0: np.ndarray, encoder: Encoder, load_cell: LoadCell,
-         supervisor: Supervisor | None, faults: Sequence[Fault], progress: bool,
-         meta: Mapping[str, Any] | None, duration: float, dt_control: float,
-         rec: Recorder) -> Result:
+def _run(loop: _Loop, rec: Recorder) -> Result:
     """The loop of :func:`simulate` (arguments checked), recording into ``rec``."""
+    robot, controller, plant = loop.robot, loop.controller, loop.plant
+    encoder, load_cell, supervisor = loop.encoder, loop.load_cell, loop.supervisor
+    faults, progress, meta = loop.faults, loop.progress, loop.meta
+    K, t0, nsub, x0 = loop.K, loop.t0, loop.nsub, loop.x0
+    dt_control = loop.dt_control
     n, m = robot.n_dof, robot.n_cables
     guard = DivergenceGuard(TENSION_LIMIT_FACTOR * np.asarray(robot.t_max, float))
     controller.match_rate_filter(dt_control, encoder.cutoff_hz)
@@ -266,7 +309,8 @@ def _run(robot: CableRobot, reference: Any, controller: Controller, plant: Plant
             inject(fault, plant, encoder, load_cell, supervisor)
             injected.append({**fault.describe(), "injected_s": tk - t0})
         q_meas, dq_est = measure(plant.q)
-        T, B, ee = observe()                  # the plant's state at t_k (not the torque)
+        obs = observe()                       # the plant's state at t_k (not the torque)
+        T = obs[0]
         T_meas = weigh(T)
         if k == 0:                            # the first readings (not timed)
             if supervisor is not None:
@@ -292,7 +336,7 @@ def _run(robot: CableRobot, reference: Any, controller: Controller, plant: Plant
             rec.safety[i] = supervisor.state
             source = controller if supervisor.reaction is None else supervisor.reaction
         tau_sat = set_torque(tau)
-        record(k, z, q_meas, tau_sat, T, source, B, ee, T_meas, task_q(k))
+        record(k, z, q_meas, tau_sat, obs, source, T_meas, task_q(k))
         rec.status[i] = controller.status
         full = rec.full(k)
         if k + 1 - checked >= GUARD_EVERY or k + 1 == K or full:
@@ -320,8 +364,7 @@ def _run(robot: CableRobot, reference: Any, controller: Controller, plant: Plant
     tick_us = float(np.median(tick_ns if tick_ns.size else rec.tick_ns[:1],
                               overwrite_input=True)) / 1e3
     del tick_ns
-    info = _metadata(robot, controller, plant, encoder, x0, duration, dt_control,
-                     tick_us, done, wall)
+    info = _metadata(loop, tick_us, done, wall)
     info["load_cell"] = load_cell.describe()
     info["controller_events"] = controller.events()
     info["faults"] = injected + [{**f.describe(), "injected_s": None} for f in pending]
@@ -345,9 +388,9 @@ def _run(robot: CableRobot, reference: Any, controller: Controller, plant: Plant
     return Result(arrays=sink.finish(run_meta), meta=run_meta)
 
 
-def _metadata(robot: CableRobot, controller: Controller, plant: Plant, encoder: Encoder,
-              x0: np.ndarray, duration: float, dt_control: float, tick_us: float,
-              done: int, wall: float) -> dict[str, Any]:
+def _metadata(loop: _Loop, tick_us: float, done: int, wall: float) -> dict[str, Any]:
+    robot, controller, plant, encoder = loop.robot, loop.controller, loop.plant, loop.encoder
+    x0, duration, dt_control = loop.x0, loop.duration, loop.dt_control
     sim_time = done * dt_control
     return {
         "scenario": None,

@@ -13,27 +13,37 @@ holds tick k.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from .result_file import CHUNK_ROWS, MemorySink, ResultSink
 
-__all__ = ["Recorder"]
+__all__ = ["RecordLayout", "Recorder"]
+
+
+@dataclass(frozen=True)
+class RecordLayout:
+    """What a run's rows hold: K ticks of n joints and m cables, with the end effector
+    (3 columns) and the controller's estimate (2 n columns) when asked."""
+
+    K: int
+    n: int
+    m: int
+    end_effector: bool = False
+    estimate: bool = False
 
 
 class Recorder:
-    """The rows of a run of K ticks for n joints and m cables, at most ``chunk_rows`` of
-    them in memory at once.
+    """The rows of a run (:class:`RecordLayout`), at most ``chunk_rows`` of them in memory
+    at once.
 
     The public state of a row is ``[theta, dtheta, q, dq]`` as the plant holds it
     internally (``[theta, q, dtheta, dq]``); :meth:`view` names the columns.
 
     Args:
-        K: the run's ticks.
-        n, m: joints and cables.
-        end_effector: record the end effector (3 columns).
-        estimate: record the controller's estimate (2 n columns).
+        layout: the ticks, joints and cables, and the optional columns.
         t0, dt: tick k is at time t0 + k dt [s] (default: 0, 1, 2, ...).
         reference: the reference the desired joint angles and end effector come from
             (``theta``, ``ee``); default: no ``theta_d`` or ``ee_d``.
@@ -41,15 +51,16 @@ class Recorder:
         chunk_rows: the buffer's length [rows].
     """
 
-    def __init__(self, K: int, n: int, m: int, *, end_effector: bool,
-                 estimate: bool = False, t0: float = 0.0, dt: float = 1.0,
+    def __init__(self, layout: RecordLayout, *, t0: float = 0.0, dt: float = 1.0,
                  reference: Any = None, sink: ResultSink | None = None,
                  chunk_rows: int = CHUNK_ROWS) -> None:
         if chunk_rows < 1:
             raise ValueError(f"chunk_rows must be >= 1, got {chunk_rows}")
+        K, n, m = layout.K, layout.n, layout.m
+        end_effector = layout.end_effector
         self.n, self.m, self.K = n, m, K
         self.end_effector = end_effector
-        self.estimate = estimate
+        self.estimate = layout.estimate
         self.t0, self.dt = float(t0), float(dt)
         self.reference = reference
         self.sink: ResultSink = MemorySink() if sink is None else sink
@@ -57,7 +68,7 @@ class Recorder:
                   "s": m, "e": m, "q_d": m, "dq_d": m, "q_task": m, "attach": 3 * m}
         if end_effector:
             widths["ee"] = 3
-        if estimate:
+        if layout.estimate:
             widths["theta_hat"] = 2 * n
         self._slices: dict[str, slice] = {}
         o = 0
@@ -99,11 +110,13 @@ class Recorder:
         return self.rows[a:b]
 
     def record(self, k: int, z: np.ndarray, q_meas: np.ndarray, tau: np.ndarray,
-               T: np.ndarray, controller: Any, B: np.ndarray, ee: np.ndarray | None,
+               observed: tuple[np.ndarray, np.ndarray, np.ndarray | None], controller: Any,
                T_meas: np.ndarray, q_task: np.ndarray) -> None:
-        """Write tick k's row (no allocation besides numpy's concatenate of views);
-        ``q_task`` is the task's winch reference at the tick. Tick k must be in the
-        buffer (:meth:`full` tells when to :meth:`flush`)."""
+        """Write tick k's row (no allocation besides numpy's concatenate of views):
+        ``observed`` is the plant's ``(T, B, ee)`` (:meth:`~mbcdr_pin.sim.plant.Plant.
+        observe`), ``q_task`` the task's winch reference at the tick. Tick k must be in
+        the buffer (:meth:`full` tells when to :meth:`flush`)."""
+        T, B, ee = observed
         parts: tuple[np.ndarray, ...] = (z, q_meas, tau, T, T_meas, controller.T_d,
                                          controller.s, controller.e, controller.q_d,
                                          controller.dq_d, q_task, B.reshape(-1))

@@ -60,7 +60,7 @@ from .checks import Checks
 from .fault_presets import default_fault
 from .faults import DEFAULT_SIZE, Fault
 from .leg_presets import leg_convergence_offset, leg_disturbance
-from .loop import simulate
+from .loop import LoopParts, simulate
 from .options import RunOptions, merge_options
 from .plant import Plant, static_pretension
 from .result import Result
@@ -339,12 +339,12 @@ def run_planned(run: PlannedRun, record_to: str | Path | None = None,
                 chunk_rows: int | None = None) -> ScenarioRun:
     """Run one planned run (:func:`plan_scenario`): its ticks stream to ``record_to``
     (None: held in memory)."""
+    parts = LoopParts(encoder=run.encoder, load_cell=run.load_cell,
+                      supervisor=run.supervisor, faults=run.faults, progress=run.progress,
+                      meta=run.info, record_to=record_to,
+                      **({} if chunk_rows is None else {"chunk_rows": chunk_rows}))
     res = simulate(run.robot, run.reference, run.controller, run.plant,
-                   duration=run.duration, dt_control=run.dt_control, x0=run.x0,
-                   encoder=run.encoder, load_cell=run.load_cell, supervisor=run.supervisor,
-                   faults=run.faults, progress=run.progress, meta=run.info,
-                   record_to=record_to,
-                   **({} if chunk_rows is None else {"chunk_rows": chunk_rows}))
+                   duration=run.duration, dt_control=run.dt_control, x0=run.x0, parts=parts)
     return ScenarioRun(run.label, res, run.checks)
 
 
