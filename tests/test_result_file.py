@@ -24,7 +24,7 @@ from mbcdr_pin.exceptions import ResultError
 from mbcdr_pin.report.metrics import summarize
 from mbcdr_pin.report.outputs import OutputDir
 from mbcdr_pin.sim.options import merge_options
-from mbcdr_pin.sim.recorder import RecordLayout, Recorder
+from mbcdr_pin.sim.recorder import Recorder, RecordLayout
 from mbcdr_pin.sim.result import Result
 from mbcdr_pin.sim.result_file import FileSink
 from mbcdr_pin.sim.scenarios import run_scenario
