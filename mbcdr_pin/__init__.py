@@ -7,15 +7,22 @@ exported here.
 
 The package, one way from bottom to top::
 
-    config/    the cable file and its sections, validated (no physics)
-    model/     CableRobot (rho, J_c, M, N), winch, URDF checks, patients
-    plan/      joint trajectories, tasks (excursion, gait, files), the reference
-    tension/   closed forms, the ProxSuite workspace, margins
-    analysis/  tensionability, geometry, stability, layout design, workspace
-    control/   one base class, SMC, PD, default gains
-    sim/       plant (its own model data), sensors, loop, scenarios, Result
-    report/    metrics, output files          studies/  sweeps
-    viz/       plots, meshcat scene, static HTML, live viewer
+    config/      the cable file and its sections, validated (no physics)
+    model/       CableRobot (rho, J_c, M, N), winch, URDF checks, patients
+    tension/     closed forms, the ProxSuite workspace, margins
+    plan/        joint trajectories, tasks (excursion, gait, files), the reference
+    analysis/    tensionability, geometry, stability, layout design, workspace
+    estimation/  the posture from the sensors, the rate filter
+    control/     one base class, SMC, PD, CTC, default gains
+    safety/      the supervisor, its settings and reactions
+    sim/         plant (its own model data), sensors, loop, scenarios, Result, RunMeta
+    report/      metrics, output files
+    viz/         plots, meshcat scene, static HTML, live viewer
+    job          run_job: one job (mbcdr run) from the pieces above
+    studies/     sweeps
+    cli/         the command line
+
+The direction is checked by import-linter (``make lint``; ``pyproject.toml``).
 """
 
 from __future__ import annotations
