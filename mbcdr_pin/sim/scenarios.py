@@ -34,9 +34,8 @@ says what its runs must satisfy (:class:`Checks`); the metrics
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Final, NamedTuple
 
@@ -57,20 +56,23 @@ from ..plan.task import Task, task_trajectory
 from ..safety.settings import resolve_settings
 from ..safety.supervisor import Supervisor
 from ..tension import TensionSolver
+from .checks import Checks
 from .fault_presets import default_fault
 from .faults import DEFAULT_SIZE, Fault
 from .leg_presets import leg_convergence_offset, leg_disturbance
-from .loop import simulate
+from .loop import LoopParts, simulate
 from .options import RunOptions, merge_options
 from .plant import Plant, static_pretension
 from .result import Result
+from .scenario_presets import SCENARIOS, Scenario, resolve_scenario, scenario_names
 from .sensors import Encoder, LoadCell
 
 if TYPE_CHECKING:
     from ..config.sections import DisturbanceConfig
 
-__all__ = ["SCENARIOS", "Checks", "Scenario", "ScenarioRun", "convergence_offset",
-           "disturbance_pulse", "make_controller", "resolve_scenario", "run_scenario"]
+__all__ = ["SCENARIOS", "Checks", "PlannedRun", "Scenario", "ScenarioRun",
+           "convergence_offset", "disturbance_pulse", "make_controller", "plan_scenario",
+           "resolve_scenario", "run_planned", "run_scenario", "scenario_names"]
 
 #: Default convergence offset of a revolute joint [rad] (the paper's 0.05 rad).
 DEFAULT_OFFSET_REVOLUTE: Final = 0.05
@@ -79,101 +81,6 @@ DEFAULT_OFFSET_PRISMATIC: Final = 0.01
 #: The default offset is at most this fraction of the joint's range [-].
 OFFSET_RANGE_FRACTION: Final = 0.1
 
-
-@dataclass(frozen=True)
-class Checks:
-    """What a scenario requires of its runs (the exit-status rules of ``mbcdr run``).
-
-    Attributes:
-        converge: the winch error must end below the convergence tolerance.
-        transient_slack: slack is allowed before convergence (a run that starts off its
-            reference, or is pushed off it); never after it.
-        fault: a fault scenario: the supervisor must trip within ``detect_within`` [s]
-            of the fault, the limb be at rest within ``rest_within`` [s] of it, no joint
-            beyond its range of motion and no tension above t_max after it. Any other
-            scenario fails on a protective stop.
-    """
-
-    converge: bool = True
-    transient_slack: bool = False
-    fault: bool = False
-    detect_within: float = 0.01
-    rest_within: float = 1.0
-
-
-@dataclass(frozen=True)
-class Scenario:
-    """A scenario preset.
-
-    Attributes:
-        name: the preset's name (``mbcdr run --scenario NAME``).
-        description: one line.
-        cycles: duration in task periods (used when ``duration`` is None).
-        duration: duration [s], overrides ``cycles``.
-        offset_start: start at rest off the reference (:func:`convergence_offset`).
-        mass_factors: one run per factor; the plant's masses and inertias are scaled,
-            the controller's model is not.
-        pulse: a joint torque pulse (:func:`disturbance_pulse`).
-        encoder: Encoder settings of the preset (resolution, noise_std, cutoff_hz, seed).
-        load_cell: LoadCell settings of the preset (noise_std, bias, cutoff_hz,
-            resolution, seed).
-        checks: what its runs must satisfy.
-        fault: the fault it injects (:mod:`mbcdr_pin.sim.faults`), or None.
-    """
-
-    name: str
-    description: str
-    cycles: float = 3.0
-    duration: float | None = None
-    offset_start: bool = False
-    mass_factors: tuple[float, ...] = (1.0,)
-    pulse: bool = False
-    encoder: Mapping[str, Any] = field(default_factory=dict)
-    load_cell: Mapping[str, Any] = field(default_factory=dict)
-    checks: Checks = Checks()
-    fault: str | None = None
-
-
-SCENARIOS: dict[str, Scenario] = {s.name: s for s in (
-    Scenario("nominal", "the task, three cycles, starting on the reference", cycles=3.0),
-    Scenario("convergence", "starts at rest off the reference (by default 0.05 rad per joint; "
-             "the leg preset: the paper's case), winches pretensioned there; 1 s", duration=1.0,
-             offset_start=True, checks=Checks(converge=True, transient_slack=True)),
-    Scenario("mass-mismatch", "plant masses and inertias +20 % and -20 % (two runs), "
-             "controller nominal", cycles=3.0, mass_factors=(1.2, 0.8),
-             checks=Checks(converge=False)),
-    Scenario("disturbance", "a joint torque pulse of 0.2 s in the first cycle", cycles=2.0,
-             pulse=True, checks=Checks(converge=True, transient_slack=True)),
-    Scenario("noise", "encoders of 4096 counts/rev plus noise, rate filter at 50 Hz; load "
-             "cells with 0.5 N of noise", cycles=3.0,
-             encoder={"resolution": 4096, "noise_std": 0.5 * 2.0 * math.pi / 4096,
-                      "cutoff_hz": 50.0, "seed": 1},
-             load_cell={"noise_std": 0.5, "seed": 2},
-             checks=Checks(converge=False)),
-    Scenario("cable-break", "a cable breaks (by default the worst case of the task); the "
-             "supervisor stops the limb", fault="cable-break", cycles=1.0,
-             checks=Checks(converge=False, transient_slack=True, fault=True,
-                           detect_within=0.005)),
-    Scenario("encoder-freeze", "a winch encoder freezes", fault="encoder-freeze", cycles=1.0,
-             checks=Checks(converge=False, transient_slack=True, fault=True)),
-    Scenario("encoder-glitch", "a winch encoder loses counts: its reading jumps",
-             fault="encoder-glitch", cycles=1.0,
-             checks=Checks(converge=False, transient_slack=True, fault=True)),
-    Scenario("load-cell-bias", "a load cell reads 30 N too much", fault="load-cell-bias",
-             cycles=1.0,
-             checks=Checks(converge=False, transient_slack=True, fault=True,
-                           detect_within=0.05)),
-    Scenario("motor-loss", "a winch motor gives no torque", fault="motor-loss", cycles=1.0,
-             checks=Checks(converge=False, transient_slack=True, fault=True)),
-    Scenario("e-stop", "the emergency stop, half way through the first cycle",
-             fault="e-stop", cycles=1.0,
-             checks=Checks(converge=False, transient_slack=True, fault=True,
-                                          detect_within=0.002, rest_within=0.5)),
-    Scenario("overspeed", "the task played 1.6 times as fast as prescribed; two cycles",
-             fault="overspeed", cycles=2.0,
-             checks=Checks(converge=False, transient_slack=True, fault=True,
-                           detect_within=1.0)),
-)}
 
 #: A fault scenario runs this long after its fault [s].
 FAULT_TAIL: Final = 1.5
@@ -187,16 +94,6 @@ class ScenarioRun(NamedTuple):
     label: str
     result: Result
     checks: Checks
-
-
-def resolve_scenario(name_or_scenario: str | Scenario) -> Scenario:
-    """The preset of that name (or the Scenario itself)."""
-    if isinstance(name_or_scenario, Scenario):
-        return name_or_scenario
-    if name_or_scenario not in SCENARIOS:
-        raise ConfigError(f"unknown scenario (choose from: {', '.join(SCENARIOS)})",
-                          key="--scenario", value=name_or_scenario)
-    return SCENARIOS[name_or_scenario]
 
 
 # --------------------------------------------------------------------------------------
@@ -321,31 +218,48 @@ def run_duration(options: RunOptions, task: Task) -> float:
     return float(sc.duration) if sc.duration is not None else cycles * task.span
 
 
-def run_scenario(robot: CableRobot, options: RunOptions | str | None = None, *,
-                 task: Task | None = None, controller: str | None = None,
-                 meta: Mapping[str, Any] | None = None,
-                 record_to: Callable[[str], str | Path] | None = None,
-                 chunk_rows: int | None = None) -> list[ScenarioRun]:
-    """Run a scenario preset on ``robot``.
+@dataclass
+class PlannedRun:
+    """One run of a scenario, built and checked, not yet run (:func:`plan_scenario`).
 
-    Args:
-        robot: the robot (its cable file gives the task, the YAML options, the roles).
-        options: merged options (:func:`~mbcdr_pin.sim.options.merge_options`), or a
-            scenario name (then the YAML and preset options apply); default ``nominal``.
-        task: the task (default: the cable file's, :func:`~mbcdr_pin.plan.task.
-            task_trajectory`).
-        controller: run this controller instead of the options' (for ``--compare``).
-        meta: extra metadata for every Result.
-        record_to: the result file of each run, from its label (``nominal``,
-            ``mass+20%``, ...): the run streams its ticks there
-            (:func:`~mbcdr_pin.sim.loop.simulate`'s ``record_to``) and its Result reads
-            the file. None (default): every Result is held in memory.
-        chunk_rows: the recorder's buffer and the file's chunk length [ticks] (default
-            :data:`~mbcdr_pin.sim.result_file.CHUNK_ROWS`).
-
-    Returns:
-        One :class:`ScenarioRun` per run (two for ``mass-mismatch``).
+    Attributes:
+        label: the run's label (the scenario's name, or ``mass+20%``).
+        checks: what the run must satisfy.
+        robot: the controller's robot.
+        reference: the reference sampled at the ticks.
+        controller: the controller (shared by the runs of one plan; reset at each start).
+        plant: the plant (its own model data, scaled masses for ``mass-mismatch``).
+        duration: simulated time [s].
+        x0: the initial state, or None (on the reference).
+        encoder, load_cell: the sensors.
+        supervisor: the safety supervisor, or None.
+        faults: the faults injected during the run.
+        info: the run's metadata (scenario, label, task, options, pulse, offset, ...).
     """
+
+    label: str
+    checks: Checks
+    robot: CableRobot
+    reference: Reference
+    controller: Controller
+    plant: Plant
+    duration: float
+    x0: np.ndarray | None
+    encoder: Encoder
+    load_cell: LoadCell
+    supervisor: Supervisor | None
+    faults: list[Fault]
+    info: dict[str, Any]
+    dt_control: float
+    progress: bool = False
+
+
+def plan_scenario(robot: CableRobot, options: RunOptions | str | None = None, *,
+                  task: Task | None = None, controller: str | None = None,
+                  meta: Mapping[str, Any] | None = None) -> list[PlannedRun]:
+    """Build the runs of a scenario preset (:func:`run_scenario`'s arguments), without
+    running them: every bad request (an unknown controller, a fault after the run's end)
+    raises here, before anything is written."""
     if options is None or isinstance(options, str):
         options = merge_options(robot, options or "nominal")
     sc = resolve_scenario(options.scenario)
@@ -385,7 +299,7 @@ def run_scenario(robot: CableRobot, options: RunOptions | str | None = None, *,
         settings = resolve_settings(robot, dt=dtc, task_speed=ref_speed.max(axis=0),
                                     encoder_step=Encoder(robot.n_cables,
                                                          **options.encoder.as_kwargs()).step)
-    runs: list[ScenarioRun] = []
+    runs: list[PlannedRun] = []
     for factor in sc.mass_factors:
         plant_robot = robot if factor == 1.0 else robot.scaled(factor)
         plant = Plant(plant_robot, dt=options.dt_plant, integrator=options.integrator,
@@ -413,17 +327,52 @@ def run_scenario(robot: CableRobot, options: RunOptions | str | None = None, *,
             if isinstance(ctrl, ReentrySMC):       # a re-entry keeps under the limits
                 ctrl.speed_limit = REENTRY_SPEED_SHARE * settings.joint_speed
         faults = [fault] if fault is not None and fault.kind != "overspeed" else []
-        res = simulate(robot, reference, ctrl, plant, duration=duration, dt_control=dtc,
-                       x0=x0, encoder=Encoder(robot.n_cables, **options.encoder.as_kwargs()),
-                       load_cell=LoadCell(robot.n_cables, **options.load_cell.as_kwargs()),
-                       supervisor=supervisor, faults=faults,
-                       progress=options.progress, meta=info,
-                       record_to=None if record_to is None else record_to(label),
-                       **({} if chunk_rows is None else {"chunk_rows": chunk_rows}))
-        runs.append(ScenarioRun(label, res, sc.checks))
+        runs.append(PlannedRun(
+            label, sc.checks, robot, reference, ctrl, plant, duration, x0,
+            Encoder(robot.n_cables, **options.encoder.as_kwargs()),
+            LoadCell(robot.n_cables, **options.load_cell.as_kwargs()), supervisor, faults,
+            info, dtc, options.progress))
     return runs
 
 
-def scenario_names() -> Sequence[str]:
-    """The preset names, for ``--scenario`` choices."""
-    return tuple(SCENARIOS)
+def run_planned(run: PlannedRun, record_to: str | Path | None = None,
+                chunk_rows: int | None = None) -> ScenarioRun:
+    """Run one planned run (:func:`plan_scenario`): its ticks stream to ``record_to``
+    (None: held in memory)."""
+    parts = LoopParts(encoder=run.encoder, load_cell=run.load_cell,
+                      supervisor=run.supervisor, faults=run.faults, progress=run.progress,
+                      meta=run.info, record_to=record_to,
+                      **({} if chunk_rows is None else {"chunk_rows": chunk_rows}))
+    res = simulate(run.robot, run.reference, run.controller, run.plant,
+                   duration=run.duration, dt_control=run.dt_control, x0=run.x0, parts=parts)
+    return ScenarioRun(run.label, res, run.checks)
+
+
+def run_scenario(robot: CableRobot, options: RunOptions | str | None = None, *,
+                 task: Task | None = None, controller: str | None = None,
+                 meta: Mapping[str, Any] | None = None,
+                 record_to: Callable[[str], str | Path] | None = None,
+                 chunk_rows: int | None = None) -> list[ScenarioRun]:
+    """Run a scenario preset on ``robot``.
+
+    Args:
+        robot: the robot (its cable file gives the task, the YAML options, the roles).
+        options: merged options (:func:`~mbcdr_pin.sim.options.merge_options`), or a
+            scenario name (then the YAML and preset options apply); default ``nominal``.
+        task: the task (default: the cable file's, :func:`~mbcdr_pin.plan.task.
+            task_trajectory`).
+        controller: run this controller instead of the options' (for ``--compare``).
+        meta: extra metadata for every Result.
+        record_to: the result file of each run, from its label (``nominal``,
+            ``mass+20%``, ...): the run streams its ticks there
+            (:func:`~mbcdr_pin.sim.loop.simulate`'s ``record_to``) and its Result reads
+            the file. None (default): every Result is held in memory.
+        chunk_rows: the recorder's buffer and the file's chunk length [ticks] (default
+            :data:`~mbcdr_pin.sim.result_file.CHUNK_ROWS`).
+
+    Returns:
+        One :class:`ScenarioRun` per run (two for ``mass-mismatch``).
+    """
+    return [run_planned(p, None if record_to is None else record_to(p.label), chunk_rows)
+            for p in plan_scenario(robot, options, task=task, controller=controller,
+                                   meta=meta)]
