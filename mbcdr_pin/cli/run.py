@@ -23,49 +23,59 @@ from .common import (
 )
 
 
+def _choices(registry: Any) -> str:
+    """``name: help; name: help`` of a registry's variants."""
+    return "; ".join(f"{v.name}: {v.help}" for v in registry)
+
+
+def _flag(name: str) -> str:
+    return "--" + name.replace("_", "-")
+
+
 def register(command: Command) -> None:
-    """Add the command's parser."""
+    """Add the command's parser. The scenarios, controllers, their keys and the faults'
+    keys come from their declarations (:mod:`mbcdr_pin.variants`)."""
+    from ..variants import CONTROLLERS, FAULTS, SCENARIOS
+
     run = command("run", "the main job: closed loop, writes the result file (result.h5), "
                   "figures, playback and summary to --out")
     add_robot_args(run)
-    run.add_argument("--scenario", default="nominal",
-                     help="nominal | convergence | mass-mismatch | disturbance | noise, or "
-                     "a fault: cable-break | encoder-freeze | encoder-glitch | "
-                     "load-cell-bias | motor-loss | e-stop | overspeed (default: nominal)")
+    faults = [s.name for s in SCENARIOS if s.fault is not None]
+    run.add_argument("--scenario", default=SCENARIOS.default, choices=SCENARIOS.names(),
+                     metavar="NAME",
+                     help=f"{' | '.join(s.name for s in SCENARIOS if s.fault is None)}, or a "
+                     f"fault: {' | '.join(faults)} (default: {SCENARIOS.default})")
     run.add_argument("--fault-time", type=number(0.0, 86400.0, unit="s"), metavar="S",
                      help="a fault scenario's time [s] (default: the cable file's "
                      "scenarios.<fault>.time, else its preset, see the README)")
     run.add_argument("--fault-cable", metavar="NAME",
                      help="a fault scenario's cable (winch, encoder, load cell)")
-    run.add_argument("--fault-size", type=float, metavar="V",
-                     help="encoder-glitch: the jump [rad] (0.05); load-cell-bias: the bias "
-                     "[N] (30); overspeed: the speed factor (1.6)")
+    sizes = "; ".join(f"{f.name}: {f.size.help} ({f.size.shown_default})"
+                      for f in FAULTS if f.size is not None)
+    run.add_argument("--fault-size", type=float, metavar="V", help=sizes)
     run.add_argument("--no-safety", action="store_true",
                      help="run without the safety supervisor (the cable file's "
                      "safety.enabled: false does the same)")
     run.add_argument("--duration", type=number(0.0, 86400.0, open_lo=True, unit="s"),
                      help="simulated time [s], in (0, 86400] (default: the scenario's)")
-    run.add_argument("--controller", default=None,
-                     choices=("smc-reentry", "smc", "ctc", "pd"),
-                     help="smc-reentry: the paper's SMC with the estimate, load cells, "
-                     "joint feedback and a planned re-entry; smc: the paper's SMC as "
-                     "published (corrected); ctc: computed torque through the tension QP; "
-                     "pd: the PD baseline (default: the cables file's controller.type, "
-                     "else smc-reentry)")
+    run.add_argument("--controller", default=None, choices=CONTROLLERS.names(),
+                     help=f"{_choices(CONTROLLERS)} (default: the cables file's "
+                     f"controller.type, else {CONTROLLERS.default})")
     run.add_argument("--compare", action="store_true",
-                     help="also run the controller's baseline (smc for smc-reentry, pd "
-                     "for smc, smc-reentry for ctc, smc for pd) and plot both")
+                     help="also run the controller's baseline ("
+                     f"{', '.join(f'{c.baseline} for {c.name}' for c in CONTROLLERS)}) "
+                     "and plot both")
     run.add_argument("--switching", choices=("sat", "sign"),
                      help="SMC switching term: boundary layer sat(s/phi) or sign(s)")
-    for name, what in (("lambda", "SMC sliding-surface slope lambda [1/s]"),
-                       ("K", "SMC switching gain K [rad/s^2]"),
-                       ("beta", "SMC linear reaching gain beta [1/s]"),
-                       ("phi", "SMC boundary-layer width phi [rad/s]"),
-                       ("kp", "PD stiffness kp [N m/rad]"),
-                       ("kd", "PD damping kd [N m s/rad]")):
-        run.add_argument(f"--{name}", type=floats, metavar="V[,V...]",
-                         help=f"{what}: one value, or one per winch (default: the model's "
-                         "rule, see the README)")
+    for name, key in CONTROLLERS.all_keys().items():
+        users = ", ".join(CONTROLLERS.users(name))
+        unit = f" [{key.unit}]" if key.unit else ""
+        many = key.type == "floats"
+        run.add_argument(_flag(name), dest=f"gain_{name}", type=floats if many else number(),
+                         metavar="V[,V...]" if many else "V",
+                         help=f"{users}: {key.help}{unit}"
+                         f"{': one value, or one per winch' if many else ''} (default: "
+                         f"{key.shown_default})")
     run.add_argument("--force", action="store_true",
                      help="run even if the reference is not tensionable (then exit 1)")
     run.add_argument("--out", default="out", help="output directory (default: out); an "
@@ -81,6 +91,16 @@ def register(command: Command) -> None:
     run.add_argument("--quiet", action="store_true",
                      help="no progress bar (there is none when stderr is not a terminal)")
     run.set_defaults(func=main)
+
+
+def gain_args(args: argparse.Namespace) -> dict[str, Any]:
+    """The controllers' keys given on the command line (``--lambda``, ``--kp``, ...), by
+    their declared names: one number, or a list of one per winch."""
+    out: dict[str, Any] = {}
+    for k, v in vars(args).items():
+        if k.startswith("gain_") and v is not None:
+            out[k[5:]] = v[0] if isinstance(v, list) and len(v) == 1 else v
+    return out
 
 
 def main(args: argparse.Namespace) -> int:
@@ -106,9 +126,7 @@ def main(args: argparse.Namespace) -> int:
                                ": the playback cannot draw the robot; fix the path or add "
                                "--no-playback")
     task = resolve_task(robot, args)
-    gains = {k: (v[0] if len(v) == 1 else v) for k in ("lambda", "K", "beta", "phi", "kp",
-                                                       "kd")
-             if (v := getattr(args, k)) is not None}
+    gains = gain_args(args)
     options = merge_options(robot, args.scenario, {
         "controller": args.controller, "compare": args.compare or None,
         "duration": args.duration, "switching": args.switching, "force": args.force or None,

@@ -45,6 +45,8 @@ from typing import Any, Final
 
 import numpy as np
 
+from .. import variants
+from ..exceptions import ConfigError
 from .leg_roles import LEG_ROLES
 from .validators import Reader
 
@@ -60,33 +62,33 @@ DEFAULT_PERIOD: Final = 2.5
 #: (the patient generator puts the heel 5 cm above z = 0 with the leg straight).
 FLOOR_CLEARANCE: Final = 0.05
 
-#: Controllers: the paper's SMC with estimation, load cells, joint feedback and re-entry
-#: (the default), the paper's SMC as published (corrected), computed torque, the PD.
-CONTROLLERS: Final = ("smc-reentry", "smc", "ctc", "pd")
-#: The baseline ``--compare`` runs beside each controller.
-BASELINE: Final = {"smc-reentry": "smc", "smc": "pd", "ctc": "smc-reentry", "pd": "smc"}
 SWITCHING: Final = ("sat", "sign")
 LAWS: Final = ("corrected", "paper")
-OBJECTIVES: Final = ("mid_range", "min_norm")
 INTEGRATORS: Final = ("verlet", "rk4", "euler")
 
-#: Gains by controller: YAML key -> (strictly positive?, documented upper bound, unit).
-SMC_GAINS: Final = {"lambda": (True, 1e4, "1/s"), "K": (True, 1e7, "rad/s^2"),
-                    "beta": (False, 1e4, "1/s"), "phi": (True, 1e6, "rad/s")}
-PD_GAINS: Final = {"kp": (True, 1e4, "N m/rad"), "kd": (False, 1e3, "N m s/rad")}
-#: Scalar settings of ``smc-reentry`` (:class:`~mbcdr_pin.control.smc_reentry.JointGains`)
-#: and ``ctc`` (:class:`~mbcdr_pin.control.ctc.CTCGains`): key -> (> 0?, bound, unit).
-REENTRY_SETTINGS: Final = {"joint_omega": (False, 1e4, "rad/s"), "joint_zeta": (False, 10.0, ""),
-                           "reentry_margin": (False, 1e4, "N"),
-                           "reentry_min_duration": (True, 10.0, "s"),
-                           "reentry_max_accel": (True, 1e5, "rad/s^2 or m/s^2"),
-                           "reentry_trigger": (True, 10.0, "rad or m"),
-                           "reentry_min_interval": (False, 100.0, "s")}
-CTC_SETTINGS: Final = {"ctc_omega": (True, 1e4, "rad/s"), "ctc_zeta": (True, 10.0, "")}
-SCALAR_SETTINGS: Final = {**REENTRY_SETTINGS, **CTC_SETTINGS}
-#: What each controller reads from the ``controller:`` section besides its type.
-GAINS: Final = {"smc-reentry": {**SMC_GAINS, **REENTRY_SETTINGS}, "smc": SMC_GAINS,
-                "ctc": {**PD_GAINS, **CTC_SETTINGS}, "pd": PD_GAINS}
+#: Generated from the registries (:mod:`mbcdr_pin.variants`), read live: ``CONTROLLERS``
+#: (the controllers' names), ``BASELINE`` (the controller ``--compare`` runs beside each
+#: one), ``OBJECTIVES`` (the tension objectives), ``GAINS`` (by controller, the keys it
+#: reads from the ``controller:`` section besides its type: key -> (strictly positive?,
+#: documented upper bound, unit)), ``FAULT_KEYS`` (the fault scenarios and the keys each
+#: one takes).
+_GENERATED = ("BASELINE", "CONTROLLERS", "FAULT_KEYS", "GAINS", "OBJECTIVES")
+
+
+def __getattr__(name: str) -> Any:
+    if name == "CONTROLLERS":
+        return variants.CONTROLLERS.names()
+    if name == "BASELINE":
+        return {c.name: c.baseline for c in variants.CONTROLLERS}
+    if name == "OBJECTIVES":
+        return variants.OBJECTIVES.names()
+    if name == "GAINS":
+        return {c.name: {k.name: (k.lo_open, k.range[1], k.unit) for k in c.keys}
+                for c in variants.CONTROLLERS}
+    if name == "FAULT_KEYS":
+        return {f.name: f.key_names for f in variants.FAULTS}
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 #: Documented ranges of the time steps and the duration [s].
 DT_CONTROL_RANGE: Final = (1e-5, 0.1)
@@ -305,14 +307,6 @@ class FaultConfig:
     size: float | None = None
 
 
-#: The fault scenarios (:mod:`mbcdr_pin.sim.faults`) and the keys each one takes.
-FAULT_KEYS: Final = {"cable-break": ("time", "cable"), "encoder-freeze": ("time", "cable"),
-                     "encoder-glitch": ("time", "cable", "size"),
-                     "load-cell-bias": ("time", "cable", "size"),
-                     "motor-loss": ("time", "cable"), "e-stop": ("time",),
-                     "overspeed": ("size",)}
-
-
 @dataclass(frozen=True)
 class ScenarioConfig:
     """The ``scenarios:`` section: per-scenario settings (``None``: the defaults)."""
@@ -384,31 +378,36 @@ def parse_roles(rd: Reader, raw: Any, joints: Sequence[str]) -> Mapping[str, str
 
 
 def parse_controller(rd: Reader, raw: Any, m: int) -> ControllerConfig:
-    keys = ("type", "switching", "law", "stretch_compensation", "objective",
-            *SMC_GAINS, *PD_GAINS, *SCALAR_SETTINGS)
+    """The ``controller:`` section: the keys every controller shares, and the keys the
+    controllers declare (:data:`~mbcdr_pin.variants.CONTROLLERS`)."""
+    declared = variants.CONTROLLERS.all_keys()
+    keys = ("type", "switching", "law", "stretch_compensation", "objective", *declared)
     s = rd.mapping(raw, "controller", (), keys)
-    choices = {"type": CONTROLLERS, "switching": SWITCHING, "law": LAWS,
-               "objective": OBJECTIVES}
+    choices = {"type": variants.CONTROLLERS.names(), "switching": SWITCHING, "law": LAWS}
     vals: dict[str, Any] = {k: rd.choice(s[k], f"controller.{k}", c)
                             for k, c in choices.items() if k in s}
+    if "objective" in s:
+        vals["objective"] = rd.choice(s["objective"], "controller.objective",
+                                      variants.OBJECTIVES.names())
     if "stretch_compensation" in s:
         vals["stretch_compensation"] = rd.boolean(s["stretch_compensation"],
                                                   "controller.stretch_compensation")
-    gains = {}
-    for table in (SMC_GAINS, PD_GAINS):
-        for k, (strict, hi, unit) in table.items():
-            if k in s:
-                gains[k] = gain_vector(rd, s[k], m, f"controller.{k}", strict, hi, unit)
-    for k in SCALAR_SETTINGS:
-        if k in s:
-            gains[k] = setting_value(rd, s[k], f"controller.{k}", k)
+    gains = {k: controller_value(rd, s[k], m, f"controller.{k}", k)
+             for k in declared if k in s}
     return ControllerConfig(gains=gains, **vals)
 
 
+def controller_value(rd: Reader, value: Any, m: int, key: str, name: str) -> np.ndarray:
+    """The value of a controller's declared key ``name``: (m,) for a per-winch gain, a
+    0-d array for a scalar setting."""
+    decl = variants.CONTROLLERS.all_keys()[name]
+    out = decl.parse(rd, value, key, m)
+    return out if decl.type == "floats" else np.array(out)
+
+
 def setting_value(rd: Reader, value: Any, key: str, name: str) -> np.ndarray:
-    """One scalar setting of :data:`SCALAR_SETTINGS` (a 0-d array, like the gains)."""
-    strict, hi, unit = SCALAR_SETTINGS[name]
-    return np.array(rd.number(value, key, lo=0.0, lo_open=strict, hi=hi, unit=unit))
+    """One scalar setting of a controller (a 0-d array, like the gains)."""
+    return controller_value(rd, value, 1, key, name)
 
 
 def gain_vector(rd: Reader, value: Any, m: int, key: str, strict: bool, hi: float,
@@ -486,28 +485,37 @@ def parse_simulation(rd: Reader, raw: Any, m: int = 0) -> SimulationConfig:
     return SimulationConfig(**vals)
 
 
+def parse_fault(rd: Reader, raw: Any, kind: str, key: str,
+                cables: Sequence[str] = ()) -> FaultConfig:
+    """A fault's settings (``scenarios.<kind>``, or the command line's ``--fault-*`` with
+    ``key`` ``--fault``), checked against the keys it declares
+    (:data:`~mbcdr_pin.variants.FAULTS`)."""
+    spec = variants.FAULTS.get(kind)
+    cli = key == "--fault"
+
+    def where(k: str) -> str:
+        return f"--fault-{k}" if cli else f"{key}.{k}"
+
+    f = rd.mapping(raw, key, (), spec.key_names) if not cli else dict(raw)
+    for k in f:
+        if k not in spec.key_names:
+            raise ConfigError(f"does not apply to {kind} (it takes "
+                              f"{', '.join(where(a) for a in spec.key_names) or 'none'})",
+                              key=where(k), value=f[k])
+    vals = {k: spec.key(k).parse(rd, v, where(k)) for k, v in f.items()}
+    cable = vals.get("cable")
+    if cable is not None and cables and cable not in cables:
+        raise ConfigError(f"not a cable (cables: {', '.join(cables)})", key=where("cable"),
+                          value=cable, file=None if cli else rd.file)
+    return FaultConfig(time=vals.get("time"), cable=cable, size=vals.get("size"))
+
+
 def parse_scenarios(rd: Reader, raw: Any, joints: Sequence[str],
                     cables: Sequence[str] = ()) -> ScenarioConfig:
-    s = rd.mapping(raw, "scenarios", (), ("convergence", "disturbance", *FAULT_KEYS))
-    faults: dict[str, FaultConfig] = {}
-    for kind, keys in FAULT_KEYS.items():
-        if kind not in s:
-            continue
-        key = f"scenarios.{kind}"
-        f = rd.mapping(s[kind], key, (), keys)
-        cable = None
-        if "cable" in f:
-            cable = rd.string(f["cable"], f"{key}.cable")
-            if cables and cable not in cables:
-                raise rd.fail(f"not a cable (cables: {', '.join(cables)})", f"{key}.cable",
-                              cable)
-        size = None
-        if "size" in f:
-            size = rd.positive(f["size"], f"{key}.size", hi=10.0) if kind == "overspeed" \
-                else rd.number(f["size"], f"{key}.size", lo=-1e4, hi=1e4)
-        faults[kind] = FaultConfig(
-            time=rd.number(f["time"], f"{key}.time", lo=0.0, hi=DURATION_MAX, unit="s")
-            if "time" in f else None, cable=cable, size=size)
+    kinds = variants.FAULTS.names()
+    s = rd.mapping(raw, "scenarios", (), ("convergence", "disturbance", *kinds))
+    faults = {kind: parse_fault(rd, s[kind], kind, f"scenarios.{kind}", cables)
+              for kind in kinds if kind in s}
 
     def joint(value: Any, key: str) -> str:
         j = rd.string(value, key)

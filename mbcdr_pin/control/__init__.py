@@ -5,20 +5,32 @@
 * :class:`SlidingModeController` (``smc.py``): the paper's SMC, corrected.
 * :class:`PDController` (``pd.py``): the PD baseline.
 * ``gains.py``: the gain containers and the default gains computed from the model.
+* ``variants/``: each controller's declaration (:data:`~mbcdr_pin.variants.CONTROLLERS`):
+  its name, keys and build. They import nothing heavy, so the names below are loaded on
+  first use (``mbcdr --help`` reads the declarations without Pinocchio).
 """
 
-from .base import Controller
-from .gains import PDGains, SMCGains, default_pd_gains, default_smc_gains, model_gains
-from .pd import PDController
-from .smc import SlidingModeController
+from __future__ import annotations
 
-__all__ = [
-    "Controller",
-    "PDController",
-    "PDGains",
-    "SMCGains",
-    "SlidingModeController",
-    "default_pd_gains",
-    "default_smc_gains",
-    "model_gains",
-]
+from importlib import import_module
+from typing import Any
+
+_EXPORTS = {
+    "Controller": "base",
+    "PDController": "pd",
+    "PDGains": "gains",
+    "SMCGains": "gains",
+    "SlidingModeController": "smc",
+    "default_pd_gains": "gains",
+    "default_smc_gains": "gains",
+    "model_gains": "gains",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(import_module(f".{module}", __name__), name)

@@ -1,23 +1,22 @@
 """Where and when the fault scenarios strike by default, on any model.
 
 A fault's time, cable and size come from the command line (``--fault-time``,
-``--fault-cable``, ``--fault-size``), else the cable file's ``scenarios.<kind>``, else:
+``--fault-cable``, ``--fault-size``), else the cable file's ``scenarios.<kind>``, else its
+declaration (:data:`~mbcdr_pin.variants.FAULTS`): its size's default, and where its moment
+is searched (``strike``):
 
-==================  =====================================================================
-kind                default
-==================  =====================================================================
-``cable-break``     the leg (``roles:``): its worst case, found by
-                    ``benchmarks/worst_cable_break.py`` (:mod:`~mbcdr_pin.sim.leg_presets`);
-                    any other model: the cable with the largest planned tension, at that
-                    peak in the first cycle (the most load to lose at once)
-``motor-loss``      the same cable and moment as ``cable-break``
-``load-cell-bias``  the same, +30 N
-``encoder-freeze``  the winch with the fastest planned rate, at that peak (a frozen
-                    reading matters most on a winch that moves)
-``encoder-glitch``  the same winch and moment, 0.1 rad (about 65 counts of 4096)
-``e-stop``          half way through the first cycle
-``overspeed``       the task 1.6 times as fast (its speed limit is 1.5 times its own)
-==================  =====================================================================
+================  =====================================================================
+strike            default moment and cable
+================  =====================================================================
+``peak_tension``  the cable with the largest planned tension, at that peak in the first
+                  cycle (the most load to lose at once); on the leg (``roles:``), a fault
+                  declared ``leg_worst_case`` takes the leg's worst cable break, found by
+                  ``benchmarks/worst_cable_break.py`` (:mod:`~mbcdr_pin.sim.leg_presets`)
+``peak_rate``     the winch with the fastest planned rate, at that peak (a frozen or
+                  jumping reading matters most on a winch that moves)
+``half_period``   half way through the first cycle
+``start``         from the start (the task itself is changed)
+================  =====================================================================
 
 The search window skips the first 0.2 s (a fault while the run settles says little).
 """
@@ -28,7 +27,8 @@ from typing import TYPE_CHECKING, Final
 
 import numpy as np
 
-from .faults import DEFAULT_SIZE, ON_A_CABLE, Fault
+from ..variants import FAULTS
+from .faults import Fault
 from .leg_presets import leg_cable_break
 
 if TYPE_CHECKING:
@@ -45,19 +45,19 @@ def default_fault(robot: CableRobot, kind: str, controller: Controller, period: 
                   dt: float, *, time: float | None = None, cable: str | None = None,
                   size: float | None = None) -> Fault:
     """The fault of scenario ``kind`` (module docs); given values win."""
+    spec = FAULTS.get(kind)
     cfg = robot.config.scenarios.faults.get(kind)
     if cfg is not None:
         time = cfg.time if time is None else time
         cable = cfg.cable if cable is None else cable
         size = cfg.size if size is None else size
-    if size is None and kind in DEFAULT_SIZE:
-        size = DEFAULT_SIZE[kind]
-    if kind == "overspeed":
+    if size is None and spec.size is not None:
+        size = spec.size.default
+    if spec.strike == "start":
         return Fault(kind, 0.0, size=size)
-    if kind == "e-stop":
-        return Fault(kind, 0.5 * period if time is None else float(time))
-    if kind in ("cable-break", "motor-loss", "load-cell-bias") and (time is None or
-                                                                     cable is None):
+    if spec.strike == "half_period" and not spec.on_a_cable:
+        return Fault(kind, 0.5 * period if time is None else float(time), size=size)
+    if spec.leg_worst_case and (time is None or cable is None):
         leg = leg_cable_break(robot.config.roles, robot.cable_names)
         if leg is not None:
             leg_cable, leg_phase = leg
@@ -66,7 +66,7 @@ def default_fault(robot: CableRobot, kind: str, controller: Controller, period: 
     k0 = int(round(SETTLE / dt))
     k1 = max(k0 + 1, min(controller.n_ticks, k0 + int(round(period / dt))))
     if cable is None or time is None:
-        if kind in ("encoder-freeze", "encoder-glitch"):
+        if spec.strike == "peak_rate":
             signal = np.abs(controller.table("_dq_d", k0, k1))
         else:
             signal = controller.table("T_plan", k0, k1)
@@ -79,5 +79,6 @@ def default_fault(robot: CableRobot, kind: str, controller: Controller, period: 
             cable = robot.cable_names[j]
         if time is None:
             time = (k0 + k) * dt
-    assert kind in ON_A_CABLE
+    if not spec.on_a_cable:
+        return Fault(kind, float(time), size=size)
     return Fault(kind, float(time), robot.cable_names.index(cable), cable, size)

@@ -1,18 +1,10 @@
 """Fault injection: what breaks, when, in the simulated world (never in the controller).
 
-==================  ====================================================================
-kind                at time t
-==================  ====================================================================
-``cable-break``     the cable carries no tension from t on (:meth:`Plant.set_cable_broken`)
-``motor-loss``      the winch's motor gives no torque (:meth:`Plant.set_motor_enabled`)
-``encoder-freeze``  the winch's encoder reports its last reading (:meth:`Encoder.freeze`)
-``encoder-glitch``  the winch's encoder reading jumps by ``size`` rad, counts lost
-                    (:meth:`Encoder.glitch`; default 0.1 rad, 65 counts of 4096)
-``load-cell-bias``  the cable's load cell reads ``size`` N more (:meth:`LoadCell.add_bias`;
-                    default 30 N)
-``e-stop``          the emergency stop is pressed (the supervisor's input)
-``overspeed``       (no injection) the task is played ``size`` times faster (default 1.6)
-==================  ====================================================================
+Each fault kind is one declaration (:data:`~mbcdr_pin.variants.FAULTS`; the built-in ones
+in :mod:`mbcdr_pin.sim.fault_kinds`): its keys (time, cable, size with its default and
+unit), where it acts (the plant, the encoders, the load cells, the supervisor, or the task
+before the run) and the supervisor's monitors that should see it. ``FAULT_KINDS``,
+``DEFAULT_SIZE`` and ``ON_A_CABLE`` are read from those declarations.
 
 :func:`inject` applies a fault at the first controller tick at or after its time, before
 the sensors read that tick.
@@ -21,28 +13,32 @@ the sensors read that tick.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Final
+from typing import TYPE_CHECKING, Any
+
+from ..variants import FAULTS, FaultTargets
 
 if TYPE_CHECKING:
     from ..safety.supervisor import Supervisor
     from .plant import Plant
     from .sensors import Encoder, LoadCell
 
-__all__ = ["DEFAULT_SIZE", "FAULT_KINDS", "Fault", "inject"]
+__all__ = ["DEFAULT_SIZE", "FAULT_KINDS", "ON_A_CABLE", "Fault", "inject"]
 
-FAULT_KINDS: Final = ("cable-break", "encoder-freeze", "encoder-glitch", "load-cell-bias",
-                      "motor-loss", "e-stop", "overspeed")
-#: The default size of the faults that have one: [rad], [N], [-].
-DEFAULT_SIZE: Final = {"encoder-glitch": 0.1, "load-cell-bias": 30.0, "overspeed": 1.6}
-#: The kinds that act on one cable (winch).
-ON_A_CABLE: Final = ("cable-break", "encoder-freeze", "encoder-glitch", "load-cell-bias",
-                     "motor-loss")
+
+def __getattr__(name: str) -> Any:
+    if name == "FAULT_KINDS":          # the kinds, in order
+        return FAULTS.names()
+    if name == "DEFAULT_SIZE":         # the default size of the kinds that have one
+        return {f.name: f.size.default for f in FAULTS if f.size is not None}
+    if name == "ON_A_CABLE":           # the kinds that act on one cable (winch)
+        return tuple(f.name for f in FAULTS if f.on_a_cable)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 @dataclass(frozen=True)
 class Fault:
-    """A fault: its kind, time [s], cable (index and name; None for e-stop and
-    overspeed) and size (glitch [rad], bias [N], speed factor [-]; None otherwise)."""
+    """A fault: its kind, time [s], cable (index and name; None for a fault on no cable)
+    and size (in its declared unit; None when it has none)."""
 
     kind: str
     time: float
@@ -57,24 +53,7 @@ class Fault:
 
 def inject(fault: Fault, plant: Plant, encoder: Encoder, load_cell: LoadCell,
            supervisor: Supervisor | None) -> None:
-    """Apply ``fault`` to the world now (module docs)."""
-    j = fault.cable
-    if fault.kind == "cable-break":
-        assert j is not None
-        plant.set_cable_broken(j)
-    elif fault.kind == "motor-loss":
-        assert j is not None
-        plant.set_motor_enabled(j, False)
-    elif fault.kind == "encoder-freeze":
-        assert j is not None
-        encoder.freeze(j)
-    elif fault.kind == "encoder-glitch":
-        assert j is not None
-        encoder.glitch(j, DEFAULT_SIZE["encoder-glitch"] if fault.size is None else fault.size)
-    elif fault.kind == "load-cell-bias":
-        assert j is not None
-        load_cell.add_bias(j, DEFAULT_SIZE["load-cell-bias"] if fault.size is None
-                           else fault.size)
-    elif fault.kind == "e-stop":
-        if supervisor is not None:
-            supervisor.e_stop()
+    """Apply ``fault`` to the world now (its declaration's ``inject``)."""
+    spec = FAULTS.get(fault.kind)
+    if spec.inject is not None:
+        spec.inject(fault, FaultTargets(plant, encoder, load_cell, supervisor))

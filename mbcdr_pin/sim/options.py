@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .. import variants
 from ..config import sections, validators
 from ..config.validators import Reader
 from ..exceptions import ConfigError
@@ -231,17 +232,14 @@ def merge_options(robot: CableRobot, scenario: Scenario | str = "nominal",
     for k, v in cli_gains.items():
         users = [c for c, table in sections.GAINS.items() if k in table]
         if not users:
-            raise ConfigError("unknown gain (gains: lambda, K, beta, phi for smc and "
-                              "smc-reentry; kp, kd for pd and ctc)", key=f"--{k}", value=v)
+            known = "; ".join(f"{c.name}: {', '.join(c.key_names)}"
+                              for c in variants.CONTROLLERS if c.keys)
+            raise ConfigError(f"unknown gain (gains: {known})", key=f"--{k}", value=v)
         if k not in used:
             raise ConfigError(f"is a gain of {' and '.join(users)}, not of the chosen "
                               f"{chosen} (add --compare to run its baseline too)",
                               key=f"--{k}", value=v)
-        if k in sections.SCALAR_SETTINGS:
-            gains[k] = sections.setting_value(rd, v, f"--{k}", k)
-        else:
-            strict, hi, unit = sections.GAINS[users[0]][k]
-            gains[k] = sections.gain_vector(rd, v, m, f"--{k}", strict, hi, unit)
+        gains[k] = sections.controller_value(rd, v, m, f"--{k}", k)
         sources[f"gains.{k}"] = "cli"
     values["gains"] = gains
 
@@ -280,28 +278,10 @@ def _fault_options(rd: Reader, robot: CableRobot, sc: Scenario,
         raise ConfigError(f"unknown fault option '{unknown[0]}'", key=unknown[0])
     if sc.fault is None:
         key = f"--fault-{sorted(given)[0]}"
-        raise ConfigError("applies to a fault scenario only (cable-break, encoder-freeze, "
-                          "encoder-glitch, load-cell-bias, motor-loss, e-stop, overspeed)",
+        raise ConfigError(f"applies to a fault scenario only ({', '.join(variants.FAULTS.names())})",
                           key=key, value=given[sorted(given)[0]])
-    allowed = sections.FAULT_KEYS[sc.fault]
-    for k in given:
-        if k not in allowed:
-            raise ConfigError(f"does not apply to {sc.fault} (it takes "
-                              f"{', '.join('--fault-' + a for a in allowed)})",
-                              key=f"--fault-{k}", value=given[k])
-    time = rd.number(given["time"], "--fault-time", lo=0.0, hi=sections.DURATION_MAX,
-                     unit="s") if "time" in given else None
-    cable = None
-    if "cable" in given:
-        cable = rd.string(given["cable"], "--fault-cable")
-        if cable not in robot.cable_names:
-            raise ConfigError(f"not a cable (cables: {', '.join(robot.cable_names)})",
-                              key="--fault-cable", value=cable)
-    size = None
-    if "size" in given:
-        size = rd.positive(given["size"], "--fault-size", hi=10.0) if sc.fault == "overspeed" \
-            else rd.number(given["size"], "--fault-size", lo=-1e4, hi=1e4)
-    return FaultOptions(time=time, cable=cable, size=size)
+    f = sections.parse_fault(rd, given, sc.fault, "--fault", robot.cable_names)
+    return FaultOptions(time=f.time, cable=f.cable, size=f.size)
 
 
 def with_options(options: RunOptions, **changes: Any) -> RunOptions:

@@ -42,13 +42,9 @@ from typing import TYPE_CHECKING, Any, Final, NamedTuple
 
 import numpy as np
 
-from ..config.sections import CONTROLLERS, FaultConfig
+from ..config.sections import FaultConfig
 from ..control.base import Controller
-from ..control.ctc import ComputedTorqueController, default_ctc_gains
 from ..control.gains import model_gains
-from ..control.pd import PDController
-from ..control.smc import SlidingModeController
-from ..control.smc_reentry import ReentrySMC, default_joint_gains
 from ..exceptions import ConfigError
 from ..model.robot import CableRobot
 from ..plan.motion_prep import time_scaled
@@ -57,8 +53,12 @@ from ..plan.task import Task, task_trajectory
 from ..safety.settings import resolve_settings
 from ..safety.supervisor import Supervisor
 from ..tension import TensionSolver
+from ..variants import CONTROLLERS as CONTROLLER_REGISTRY
+from ..variants import FAULTS as FAULT_REGISTRY
+from ..variants import SCENARIOS as SCENARIO_REGISTRY
+from ..variants import ControllerContext, ScenarioSpec
 from .fault_presets import default_fault
-from .faults import DEFAULT_SIZE, Fault
+from .faults import Fault
 from .leg_presets import leg_convergence_offset, leg_disturbance
 from .loop import simulate
 from .options import RunOptions, merge_options
@@ -134,46 +134,20 @@ class Scenario:
     fault: str | None = None
 
 
-SCENARIOS: dict[str, Scenario] = {s.name: s for s in (
-    Scenario("nominal", "the task, three cycles, starting on the reference", cycles=3.0),
-    Scenario("convergence", "starts at rest off the reference (by default 0.05 rad per joint; "
-             "the leg preset: the paper's case), winches pretensioned there; 1 s", duration=1.0,
-             offset_start=True, checks=Checks(converge=True, transient_slack=True)),
-    Scenario("mass-mismatch", "plant masses and inertias +20 % and -20 % (two runs), "
-             "controller nominal", cycles=3.0, mass_factors=(1.2, 0.8),
-             checks=Checks(converge=False)),
-    Scenario("disturbance", "a joint torque pulse of 0.2 s in the first cycle", cycles=2.0,
-             pulse=True, checks=Checks(converge=True, transient_slack=True)),
-    Scenario("noise", "encoders of 4096 counts/rev plus noise, rate filter at 50 Hz; load "
-             "cells with 0.5 N of noise", cycles=3.0,
-             encoder={"resolution": 4096, "noise_std": 0.5 * 2.0 * math.pi / 4096,
-                      "cutoff_hz": 50.0, "seed": 1},
-             load_cell={"noise_std": 0.5, "seed": 2},
-             checks=Checks(converge=False)),
-    Scenario("cable-break", "a cable breaks (by default the worst case of the task); the "
-             "supervisor stops the limb", fault="cable-break", cycles=1.0,
-             checks=Checks(converge=False, transient_slack=True, fault=True,
-                           detect_within=0.005)),
-    Scenario("encoder-freeze", "a winch encoder freezes", fault="encoder-freeze", cycles=1.0,
-             checks=Checks(converge=False, transient_slack=True, fault=True)),
-    Scenario("encoder-glitch", "a winch encoder loses counts: its reading jumps",
-             fault="encoder-glitch", cycles=1.0,
-             checks=Checks(converge=False, transient_slack=True, fault=True)),
-    Scenario("load-cell-bias", "a load cell reads 30 N too much", fault="load-cell-bias",
-             cycles=1.0,
-             checks=Checks(converge=False, transient_slack=True, fault=True,
-                           detect_within=0.05)),
-    Scenario("motor-loss", "a winch motor gives no torque", fault="motor-loss", cycles=1.0,
-             checks=Checks(converge=False, transient_slack=True, fault=True)),
-    Scenario("e-stop", "the emergency stop, half way through the first cycle",
-             fault="e-stop", cycles=1.0,
-             checks=Checks(converge=False, transient_slack=True, fault=True,
-                                          detect_within=0.002, rest_within=0.5)),
-    Scenario("overspeed", "the task played 1.6 times as fast as prescribed; two cycles",
-             fault="overspeed", cycles=2.0,
-             checks=Checks(converge=False, transient_slack=True, fault=True,
-                           detect_within=1.0)),
-)}
+def scenario_from(spec: ScenarioSpec) -> Scenario:
+    """The preset of a scenario's declaration (:data:`~mbcdr_pin.variants.SCENARIOS`)."""
+    return Scenario(spec.name, spec.help, cycles=spec.cycles, duration=spec.duration,
+                    offset_start=spec.offset_start, mass_factors=tuple(spec.mass_factors),
+                    pulse=spec.pulse, encoder=dict(spec.encoder),
+                    load_cell=dict(spec.load_cell), checks=Checks(**spec.checks),
+                    fault=spec.fault)
+
+
+#: The presets declared when this module was imported (:mod:`mbcdr_pin.sim.scenario_kinds`
+#: and :mod:`mbcdr_pin.sim.fault_kinds`); :func:`resolve_scenario` also finds the ones
+#: registered later.
+SCENARIOS: dict[str, Scenario] = {spec.name: scenario_from(spec)
+                                  for spec in SCENARIO_REGISTRY}
 
 #: A fault scenario runs this long after its fault [s].
 FAULT_TAIL: Final = 1.5
@@ -193,10 +167,9 @@ def resolve_scenario(name_or_scenario: str | Scenario) -> Scenario:
     """The preset of that name (or the Scenario itself)."""
     if isinstance(name_or_scenario, Scenario):
         return name_or_scenario
-    if name_or_scenario not in SCENARIOS:
-        raise ConfigError(f"unknown scenario (choose from: {', '.join(SCENARIOS)})",
-                          key="--scenario", value=name_or_scenario)
-    return SCENARIOS[name_or_scenario]
+    if name_or_scenario in SCENARIOS:
+        return SCENARIOS[name_or_scenario]
+    return scenario_from(SCENARIO_REGISTRY.get(name_or_scenario))
 
 
 # --------------------------------------------------------------------------------------
@@ -284,31 +257,13 @@ def make_controller(robot: CableRobot, reference: Reference, options: RunOptions
     :func:`~mbcdr_pin.control.smc_reentry.default_joint_gains`; CTC at the SMC surface's
     rate) with the options' overrides."""
     kind = options.controller if kind is None else kind
+    spec = CONTROLLER_REGISTRY.get(kind)     # an unknown name: ConfigError with the names
     smc_gains, pd_gains = model_gains(robot, options.dt_control)
     solver = TensionSolver(robot.n_dof, robot.n_cables, robot.t_min, robot.t_max,
                            objective=options.objective, method="auto")
-    comp = options.stretch_compensation
-    if kind not in CONTROLLERS:
-        raise ConfigError(f"must be one of {', '.join(CONTROLLERS)}", key="--controller",
-                          value=kind)
-    given = options.gains_for(kind)
-    if kind == "smc":
-        return SlidingModeController(robot, reference, smc_gains.with_values(given),
-                                     switching=options.switching, law=options.law,
-                                     stretch_compensation=comp, tension_solver=solver)
-    if kind == "smc-reentry":
-        gains = smc_gains.with_values(given)
-        return ReentrySMC(robot, reference, gains,
-                          joint=default_joint_gains(robot, gains).with_values(given),
-                          switching=options.switching, stretch_compensation=comp,
-                          tension_solver=solver)
-    if kind == "ctc":
-        return ComputedTorqueController(robot, reference,
-                                        default_ctc_gains(smc_gains).with_values(given),
-                                        pd_gains.with_values(given),
-                                        stretch_compensation=comp, tension_solver=solver)
-    return PDController(robot, reference, pd_gains.with_values(given),
-                        stretch_compensation=comp, tension_solver=solver)
+    assert spec.build is not None
+    return spec.build(ControllerContext(robot, reference, options, solver, smc_gains,
+                                        pd_gains, options.gains_for(kind)))
 
 
 def run_duration(options: RunOptions, task: Task) -> float:
@@ -354,8 +309,9 @@ def run_scenario(robot: CableRobot, options: RunOptions | str | None = None, *,
     prescribed = task
     fault = None
     if sc.fault == "overspeed":
+        size = FAULT_REGISTRY.get("overspeed").size
         factor = options.fault.size or robot.config.scenarios.faults.get(
-            "overspeed", FaultConfig()).size or DEFAULT_SIZE["overspeed"]
+            "overspeed", FaultConfig()).size or (None if size is None else size.default)
         task = replace(task, trajectory=time_scaled(task.trajectory, factor),
                        speed=task.speed * factor)
         fault = Fault("overspeed", 0.0, size=factor)
@@ -410,7 +366,7 @@ def run_scenario(robot: CableRobot, options: RunOptions | str | None = None, *,
             smc_gains, pd_gains = model_gains(robot, dtc)
             supervisor = Supervisor(robot, settings, ctrl, dtc, pd_gains,
                                     float(np.min(smc_gains.lam)))
-            if isinstance(ctrl, ReentrySMC):       # a re-entry keeps under the limits
+            if hasattr(ctrl, "speed_limit"):       # a re-entry keeps under the limits
                 ctrl.speed_limit = REENTRY_SPEED_SHARE * settings.joint_speed
         faults = [fault] if fault is not None and fault.kind != "overspeed" else []
         res = simulate(robot, reference, ctrl, plant, duration=duration, dt_control=dtc,
@@ -426,4 +382,4 @@ def run_scenario(robot: CableRobot, options: RunOptions | str | None = None, *,
 
 def scenario_names() -> Sequence[str]:
     """The preset names, for ``--scenario`` choices."""
-    return tuple(SCENARIOS)
+    return tuple(dict.fromkeys([*SCENARIOS, *SCENARIO_REGISTRY.names()]))

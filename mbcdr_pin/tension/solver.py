@@ -8,8 +8,9 @@ matrix is the *transposed* cable Jacobian, :math:`W = J_c^T` (n × m), so that
     \min_T \; \tfrac12 \|T - c\|^2
     \quad \text{s.t.} \quad W T = U, \quad t_{\min} \le T \le t_{\max},
 
-with :math:`c = 0` (objective ``"min_norm"``, :math:`\min T^T T`) or
-:math:`c = T_{ref} = (t_{\min} + t_{\max}) / 2` (objective ``"mid_range"``).
+with :math:`c = T_{ref} = (t_{\min} + t_{\max}) / 2` (objective ``"mid_range"``, the
+default) or :math:`c = 0` (``"min_norm"``, :math:`\min T^T T`): each objective is declared
+in :mod:`mbcdr_pin.tension.objectives`.
 The lower bound is positive (docs/paper_corrections.md, item 7): a cable can only pull.
 
 :class:`TensionSolver` composes three parts, each in its own module:
@@ -34,15 +35,19 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..exceptions import ConfigError
+from ..variants import OBJECTIVES as OBJECTIVE_REGISTRY
 from .closed_form import INFEASIBLE, RANK_DEFICIENT, ClosedForm, box_margin, residual
 from .fallback import active_set_qp, closest_admissible
 from .workspace import ProxQPWorkspace
 
 __all__ = ["METHODS", "OBJECTIVES", "TensionResult", "TensionSolver"]
 
-#: Objectives of the tension distribution: ``min_norm`` minimises :math:`T^T T`,
-#: ``mid_range`` minimises :math:`\|T - (t_{\min} + t_{\max})/2\|^2`.
-OBJECTIVES = ("min_norm", "mid_range")
+
+
+def __getattr__(name: str) -> object:
+    if name == "OBJECTIVES":   # the declared objectives (:mod:`mbcdr_pin.tension.objectives`)
+        return OBJECTIVE_REGISTRY.names()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 #: Solution methods of :class:`TensionSolver`.
 METHODS = ("proxsuite", "closed_form", "auto")
@@ -128,7 +133,9 @@ class TensionSolver:
         m: number of cables (columns of W), m ≥ n.
         t_min: (m,) or scalar lower tension bounds [N], > 0 (cables only pull).
         t_max: (m,) or scalar upper tension bounds [N], > t_min.
-        objective: ``"min_norm"`` or ``"mid_range"``.
+        objective: a declared objective (:data:`~mbcdr_pin.variants.OBJECTIVES`:
+            ``"mid_range"``, ``"min_norm"``); None: the registry's default, ``mid_range``
+            (the cable file's and the command line's default too).
         method: ``"proxsuite"``, ``"closed_form"`` (only m − n = 1), or ``"auto"``
             (closed form when m − n = 1, else ProxSuite).
         eps_abs: ProxSuite absolute tolerance.
@@ -142,7 +149,7 @@ class TensionSolver:
             unknown objective or method, or the closed form with m − n ≠ 1.
     """
 
-    def __init__(self, n: int, m: int, t_min, t_max, *, objective: str = "min_norm",
+    def __init__(self, n: int, m: int, t_min, t_max, *, objective: str | None = None,
                  method: str = "proxsuite", eps_abs: float = 1e-9, max_iter: int = 20,
                  max_iter_in: int = 10, feasibility_tol: float = 1e-6) -> None:
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
@@ -165,9 +172,13 @@ class TensionSolver:
             if lo[j] >= hi[j]:
                 raise ConfigError(f"t_min of cable {j} ({lo[j]} N) must be below its t_max",
                                   key=f"t_max[{j}]", value=float(hi[j]))
-        if objective not in OBJECTIVES:
-            raise ConfigError(f"objective must be one of {OBJECTIVES}", key="objective",
-                              value=objective)
+        if objective is None:
+            objective = OBJECTIVE_REGISTRY.default
+        if objective not in OBJECTIVE_REGISTRY:
+            raise ConfigError(f"objective must be one of {OBJECTIVE_REGISTRY.names()}",
+                              key="objective", value=objective)
+        centre = OBJECTIVE_REGISTRY.get(str(objective)).centre
+        assert centre is not None
         if method not in METHODS:
             raise ConfigError(f"method must be one of {METHODS}", key="method", value=method)
         if method == "closed_form" and m - n != 1:
@@ -190,7 +201,7 @@ class TensionSolver:
         self.t_min = lo
         self.t_max = hi
         self.t_ref = 0.5 * (lo + hi)
-        self._c = np.zeros(m) if objective == "min_norm" else self.t_ref.copy()
+        self._c = np.array(centre(lo, hi), dtype=float).reshape(m)
         self._use_closed_form = method == "closed_form" or (method == "auto" and m == n + 1)
         self._cf = ClosedForm(n, m, lo, hi, self._c, self.feasibility_tol) \
             if m == n + 1 else None
