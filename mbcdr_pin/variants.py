@@ -236,6 +236,8 @@ class MonitorSpec(Variant):
         names_cable: a trip names the cable at fault (left out of the reaction).
         blames: when a trip names no cable, this monitor's worst row blames one.
         verdict: what a trip says about that cable (:data:`VERDICTS`).
+        hold: how long a row must stay violated before it trips [s], when the safety
+            settings name no hold for this monitor (one tick at least).
         order: its rows' place in the matrix (the first row past its hold trips).
     """
 
@@ -245,7 +247,12 @@ class MonitorSpec(Variant):
     names_cable: bool = False
     blames: bool = False
     verdict: str = ""
+    hold: float = 0.0
     order: float = 100.0
+
+    def __post_init__(self) -> None:
+        if self.verdict not in VERDICTS:
+            raise ValueError(f"monitor {self.name}: verdict must be one of {VERDICTS}")
 
 
 # --------------------------------------------------------------------------------------

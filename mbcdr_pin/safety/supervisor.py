@@ -1,7 +1,8 @@
 r"""The safety supervisor: monitors every controller tick, and a state machine of stops.
 
 **Monitors** (thresholds: :mod:`mbcdr_pin.safety.settings`), on the sensors' outputs and
-the estimate only:
+the estimate only, each declared in its own module (:mod:`mbcdr_pin.safety.monitors`,
+:data:`~mbcdr_pin.variants.MONITORS`):
 
 ==================  =================================================================
 monitor             trips when, for longer than its hold time
@@ -27,7 +28,9 @@ monitor             trips when, for longer than its hold time
 ==================  =================================================================
 
 Every monitor is a set of linear inequalities on one vector of the tick's readings,
-:math:`y = S z \ge 0` (one matrix product); only a violated row costs more.
+:math:`y = S z \ge 0`; S stacks the declared monitors' rows, in their order, when the
+supervisor is built, so the check stays one matrix product; only a violated row costs
+more.
 
 **States** (``state_code`` is recorded every tick):
 
@@ -43,7 +46,7 @@ reaction; the others trip with every cable kept.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Final
 
@@ -51,6 +54,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..estimation import ForwardKinematicsEstimator
+from ..variants import MONITORS, MonitorBlock, MonitorContext, MonitorSpec
 from .reactions import StopController
 
 if TYPE_CHECKING:
@@ -66,8 +70,6 @@ STATES: Final = ("running", "protective_stop", "safe_hold", "controlled_descent"
 RUNNING, PROTECTIVE_STOP, SAFE_HOLD, DESCENT, STOPPED = range(5)
 #: At rest once every joint has been slower than the rest speed this long [s].
 REST_HOLD: Final = 0.05
-#: Monitors that name the cable at fault (it is left out of the reaction).
-_CABLE_FAULTS: Final = ("tension", "encoder_jump", "encoder_frozen", "winch_model")
 
 
 @dataclass(frozen=True)
@@ -129,8 +131,6 @@ class Supervisor:
     def _build_monitors(self) -> None:
         s, robot = self.settings, self.robot
         n, m, p = self.n, self.m, self.p
-        w = robot.winch
-        joints, cables = list(robot.joint_names), list(robot.cable_names)
         # z = [T, q, dq, x_hat (2n), r (p), tau_cmd, tau_prev, q_prev, dq_prev, elc_prev,
         #      dq_d, 1]
         names = ("T", "q", "dq", "x", "r", "tau", "tau_prev", "q_prev", "dq_prev", "elc",
@@ -144,13 +144,17 @@ class Supervisor:
         self._zs, nz = zs, o
         rows: list[np.ndarray] = []
         monitors: list[Monitor] = []
-        ticks = {k: max(1, int(math.ceil(v / self.dt - 1e-9))) for k, v in s.holds.items()}
+        ctx = MonitorContext(robot, s, self.dt, n, m, p)
 
-        def block(name: str, coef: dict[str, Any], const: np.ndarray, channels: list[str],
-                  hold: int) -> None:
+        def ticks(spec: MonitorSpec) -> int:
+            hold = s.holds.get(spec.name, spec.hold)
+            return max(1, int(math.ceil(hold / self.dt - 1e-9)))
+
+        def block(spec: MonitorSpec, b: MonitorBlock) -> None:
+            const = np.asarray(b.const, float)
             size = const.size
             B = np.zeros((size, nz))
-            for zname, c in coef.items():
+            for zname, c in b.coef.items():
                 sl = zs[zname]
                 if np.ndim(c) == 2:
                     B[:, sl] = c
@@ -159,49 +163,21 @@ class Supervisor:
             B[:, zs["one"].start] = const
             start = sum(r.shape[0] for r in rows)
             rows.append(B)
-            monitors.append(Monitor(name, slice(start, start + size), tuple(channels), hold))
+            monitors.append(Monitor(spec.name, slice(start, start + size), tuple(b.channels),
+                                    ticks(spec)))
 
-        eye_m = np.ones(m)
-        # the reading's change beyond what the commanded rate explains over the tick
-        step = self.dt * eye_m
-        block("encoder_jump", {"q": -eye_m, "q_prev": eye_m, "dq_d": step}, s.encoder_jump,
-              cables, ticks["encoder_jump"])
-        block("encoder_jump", {"q": eye_m, "q_prev": -eye_m, "dq_d": -step}, s.encoder_jump,
-              cables, ticks["encoder_jump"])
-        fr = np.full(m, s.frozen_rate)
-        block("encoder_frozen", {"dq": -eye_m, "dq_d": eye_m}, fr, cables,
-              ticks["encoder_frozen"])
-        block("encoder_frozen", {"dq": eye_m, "dq_d": -eye_m}, fr, cables,
-              ticks["encoder_frozen"])
-        # the winch model, filtered: e_k = (1 - b) e_{k-1} + b (T_w - T), with
-        # T_w = (I (dq - dq_prev)/dt - tau_prev + F_v dq) / r   (eq. 10, Coulomb left out)
-        b = 1.0 - math.exp(-2.0 * math.pi * s.winch_model_hz * self.dt)
-        I_m, r, Fv = np.asarray(w.inertia, float), np.asarray(w.r, float), \
-            np.asarray(w.viscous, float)
-        e_coef = {"elc": (1.0 - b) * eye_m, "dq": b * (I_m / self.dt + Fv) / r,
-                  "dq_prev": -b * I_m / self.dt / r, "tau_prev": -b / r, "T": -b * eye_m}
-        wm = np.full(m, s.winch_model)
-        block("winch_model", {k: -v for k, v in e_coef.items()}, wm, cables,
-              ticks["winch_model"])
-        block("winch_model", e_coef, wm, cables, ticks["winch_model"])
-        block("tension", {"T": eye_m}, -s.t_low, cables, ticks["tension"])
-        block("tension", {"T": -eye_m}, s.t_high, cables, ticks["tension"])
-        if p:
-            res = np.full(p, s.residual)
-            ch = [f"null direction {i}" for i in range(p)]
-            block("residual", {"r": -np.ones(p)}, res, ch, ticks["residual"])
-            block("residual", {"r": np.ones(p)}, res, ch, ticks["residual"])
-        sel_th = np.hstack([np.eye(n), np.zeros((n, n))])
-        sel_dth = np.hstack([np.zeros((n, n)), np.eye(n)])
-        block("rom", {"x": sel_th}, -s.rom_lower, joints, ticks["rom"])
-        block("rom", {"x": -sel_th}, s.rom_upper, joints, ticks["rom"])
-        block("joint_speed", {"x": -sel_dth}, s.joint_speed, joints, ticks["joint_speed"])
-        block("joint_speed", {"x": sel_dth}, s.joint_speed, joints, ticks["joint_speed"])
-        block("winch_speed", {"dq": -eye_m}, s.winch_speed, cables, ticks["winch_speed"])
-        block("winch_speed", {"dq": eye_m}, s.winch_speed, cables, ticks["winch_speed"])
-        tmax = np.asarray(w.torque_max, float) * (1.0 - 1e-9)
-        block("torque", {"tau": -eye_m}, tmax, cables, ticks["torque"])
-        block("torque", {"tau": eye_m}, tmax, cables, ticks["torque"])
+        # every declared monitor's rows, in their order (safety/monitors/)
+        self._specs = {spec.name: spec for spec in MONITORS}
+        e_coef: Mapping[str, Any] = {}
+        for spec in self._specs.values():
+            for b in spec.rows(ctx) if spec.rows is not None else ():
+                block(spec, b)
+            if spec.state is not None:
+                if e_coef:
+                    raise ValueError(f"monitor {spec.name}: only one monitor keeps a state")
+                e_coef = spec.state(ctx)
+        self._cable_faults = tuple(n_ for n_, sp in self._specs.items() if sp.names_cable)
+        self._blamers = tuple(n_ for n_, sp in self._specs.items() if sp.blames)
         self._n_check = sum(r.shape[0] for r in rows)
         # the state carried to the next tick: tau_prev <- tau applied, q_prev <- q,
         # dq_prev <- dq, elc <- e_k (a pass-through block after the checks)
@@ -388,43 +364,19 @@ class Supervisor:
             if count >= mon.hold:
                 detail = self._detail(mon, ch, row)
                 return self._trip(k, t, mon.name, mon.channels[ch], detail, q_meas, dq_est,
-                                  T_meas, cable=ch if mon.name in _CABLE_FAULTS else None)
+                                  T_meas, cable=ch if mon.name in self._cable_faults else None)
         for key in [k_ for k_ in self._counters if k_ not in seen]:
             del self._counters[key]
         return tau
 
     def _detail(self, mon: Monitor, ch: int, row: int) -> str:
-        z, zs, s = self._z, self._zs, self.settings
-        name = mon.name
-        if name == "tension":
-            T = z[zs["T"]][ch]
-            return f"load cell reads {T:.1f} N, outside [{s.t_low[ch]:.1f}, " \
-                   f"{s.t_high[ch]:.1f}] N"
-        if name == "rom":
-            th = z[zs["x"]][ch]
-            return f"estimate {th:.4f}, outside [{s.rom_lower[ch]:.4f}, " \
-                   f"{s.rom_upper[ch]:.4f}]"
-        if name == "joint_speed":
-            v = z[zs["x"]][self.n + ch]
-            return f"speed {v:.3f}, limit {s.joint_speed[ch]:.3f}"
-        if name == "winch_speed":
-            return f"winch speed {z[zs['dq']][ch]:.2f} rad/s, limit {s.winch_speed[ch]:.2f}"
-        if name == "torque":
-            return f"torque {z[zs['tau']][ch]:.3f} N m saturated"
-        if name == "encoder_jump":
-            dq = z[zs["q"]][ch] - z[zs["q_prev"]][ch]
-            return f"reading moved {dq:.4g} rad in one tick (limit {s.encoder_jump[ch]:.4g})"
-        if name == "encoder_frozen":
-            d = z[zs["dq"]][ch] - z[zs["dq_d"]][ch]
-            return f"rate {d:+.3f} rad/s off the commanded (limit {s.frozen_rate:g}): frozen"
-        if name == "residual":
-            return f"forward-kinematics residual {z[zs['r']][ch]:.3g} m (limit " \
-                   f"{s.residual:g}): an encoder or a load cell disagrees"
-        if name == "winch_model":
-            e = self._carry[3 * self.m + ch]
-            return f"load cell {e:+.1f} N off the winch model (filtered; band " \
-                   f"{s.winch_model:g} N): its cell, motor or encoder is wrong"
-        return name
+        """The trip's message, from its monitor's declaration."""
+        spec = self._specs[mon.name]
+        if spec.detail is None:
+            return mon.name
+        z = {k: self._z[sl] for k, sl in self._zs.items()}
+        z["e"] = self._carry[3 * self.m:]
+        return spec.detail(z, ch, self.settings)
 
     # ----------------------------------------------------------------------------------
     def _event(self, t: float, kind: str, source: str, detail: str) -> None:
@@ -447,7 +399,7 @@ class Supervisor:
             y = self._y_check
             worst = 0.0
             for mon in self.monitors:
-                if mon.name not in ("encoder_jump", "encoder_frozen"):
+                if mon.name not in self._blamers:
                     continue
                 const = self._S[mon.rows, -1]
                 rel = -y[mon.rows] / np.maximum(np.abs(const), 1e-12)
@@ -490,17 +442,18 @@ class Supervisor:
         """What failed on channel j, from the monitor that names it: a cable that cannot
         pull any more (broken, or its motor lost: left out of the reaction), or a sensor
         that cannot be trusted (the winch still pulls, without it)."""
-        if monitor == "tension":
+        verdict = self._specs[monitor].verdict if monitor in self._specs else ""
+        if verdict == "unusable":
             self.usable[j] = False            # reads no tension: broken (or a dead cell)
-        elif monitor == "encoder_jump":
+        elif verdict == "bad_encoder":
             self.bad_encoder[j] = True
-        elif monitor == "encoder_frozen":
+        elif verdict == "frozen_or_runaway":
             commanded = abs(float(self.controller.dq_d_est[j]))
             if abs(float(dq_est[j])) < 0.5 * commanded:
                 self.bad_encoder[j] = True    # the reading stopped: a frozen encoder
             else:
                 self.usable[j] = False        # the winch runs away: motor lost, or broken
-        elif monitor == "winch_model":
+        elif verdict == "bad_cell":
             self.bad_cell[j] = True
 
     def _react(self, k: int, t: float, q_meas: np.ndarray, dq_est: np.ndarray,

@@ -22,7 +22,7 @@ if TYPE_CHECKING:
     from .plant import Plant
     from .sensors import Encoder, LoadCell
 
-__all__ = ["DEFAULT_SIZE", "FAULT_KINDS", "ON_A_CABLE", "Fault", "inject"]
+__all__ = ["Fault", "inject"]
 
 
 def __getattr__(name: str) -> Any:

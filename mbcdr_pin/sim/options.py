@@ -278,8 +278,9 @@ def _fault_options(rd: Reader, robot: CableRobot, sc: Scenario,
         raise ConfigError(f"unknown fault option '{unknown[0]}'", key=unknown[0])
     if sc.fault is None:
         key = f"--fault-{sorted(given)[0]}"
-        raise ConfigError(f"applies to a fault scenario only ({', '.join(variants.FAULTS.names())})",
-                          key=key, value=given[sorted(given)[0]])
+        raise ConfigError("applies to a fault scenario only "
+                          f"({', '.join(variants.FAULTS.names())})", key=key,
+                          value=given[sorted(given)[0]])
     f = sections.parse_fault(rd, given, sc.fault, "--fault", robot.cable_names)
     return FaultOptions(time=f.time, cable=f.cable, size=f.size)
 

@@ -34,7 +34,6 @@ says what its runs must satisfy (:class:`Checks`); the metrics
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path

@@ -40,7 +40,7 @@ from .closed_form import INFEASIBLE, RANK_DEFICIENT, ClosedForm, box_margin, res
 from .fallback import active_set_qp, closest_admissible
 from .workspace import ProxQPWorkspace
 
-__all__ = ["METHODS", "OBJECTIVES", "TensionResult", "TensionSolver"]
+__all__ = ["METHODS", "TensionResult", "TensionSolver"]
 
 
 

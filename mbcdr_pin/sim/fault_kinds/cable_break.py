@@ -5,7 +5,6 @@ from __future__ import annotations
 
 from typing import Any
 
-from ...registry import Key
 from ...variants import FAULTS, SCENARIOS, FaultSpec, FaultTargets, ScenarioSpec
 
 __all__ = ["FAULT"]

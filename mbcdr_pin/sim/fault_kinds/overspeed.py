@@ -3,10 +3,8 @@ limit is 1.5 times its own, so the supervisor must see it."""
 
 from __future__ import annotations
 
-from typing import Any
-
 from ...registry import Key
-from ...variants import FAULTS, SCENARIOS, FaultSpec, FaultTargets, ScenarioSpec
+from ...variants import FAULTS, SCENARIOS, FaultSpec, ScenarioSpec
 
 __all__ = ["FAULT"]
 
