@@ -149,7 +149,7 @@ def test_proxsuite_closed_form_and_quadprog_agree(objective):
 def test_closed_form_lies_on_the_nullspace_line():
     # The fast cofactor closed form against the SVD line of nullspace_interval.
     rng = np.random.default_rng(5)
-    closed = TensionSolver(N, M, T_MIN, T_MAX, method="closed_form")
+    closed = TensionSolver(N, M, T_MIN, T_MAX, method="closed_form", objective="min_norm")
     for _ in range(50):
         W, U = feasible_instance(rng)
         T_p, nu, lam_lo, lam_hi = nullspace_interval(W, U, T_MIN, T_MAX)
@@ -208,7 +208,7 @@ def test_exact_fallback_when_the_qp_cannot_converge():
     for n, m in ((3, 4), (3, 6)):
         t_min = np.full(m, 5.0)
         t_max = np.full(m, 70.0)
-        solver = TensionSolver(n, m, t_min, t_max, max_iter=1, max_iter_in=1)
+        solver = TensionSolver(n, m, t_min, t_max, max_iter=1, max_iter_in=1, objective="min_norm")
         n_fallback = 0
         for _ in range(30):
             W, U = feasible_instance(rng, t_min, t_max, n, m)
@@ -226,7 +226,7 @@ def test_false_infeasibility_of_proxsuite_is_overruled():
     # verification must overrule it and give the exact optimum.
     pytest.importorskip("quadprog")
     rng = np.random.default_rng(5)
-    solver = TensionSolver(N, M, 5.0, 70.0)
+    solver = TensionSolver(N, M, 5.0, 70.0, objective="min_norm")
     lo, hi = np.full(M, 5.0), np.full(M, 70.0)
     n_fallback = 0
     for _ in range(400):
@@ -249,7 +249,7 @@ def test_infeasible_instances_return_least_violation(method):
     # its inner iterations) and an exact method returns the status. How long that takes
     # is measured by benchmarks/bench_tension.py (infeasible_detection_us).
     solver = TensionSolver(N, M, T_MIN, T_MAX, method=method, max_iter=MAX_ITER,
-                           max_iter_in=MAX_ITER_IN)
+                           max_iter_in=MAX_ITER_IN, objective="min_norm")
     rng = np.random.default_rng(3)
     for W, U in infeasible_instances():
         solver.solve(*feasible_instance(rng))           # a warm start to break, each time
@@ -281,8 +281,8 @@ def test_least_violation_against_quadprog():
 
 def test_solver_recovers_after_infeasible_instance():
     rng = np.random.default_rng(4)
-    solver = TensionSolver(N, M, T_MIN, T_MAX)
-    closed = TensionSolver(N, M, T_MIN, T_MAX, method="closed_form")
+    solver = TensionSolver(N, M, T_MIN, T_MAX, objective="min_norm")
+    closed = TensionSolver(N, M, T_MIN, T_MAX, method="closed_form", objective="min_norm")
     for W_bad, U_bad in infeasible_instances()[:5]:
         assert solver.solve(W_bad, U_bad).status == "infeasible"
         W, U = feasible_instance(rng)
@@ -297,7 +297,7 @@ def test_rank_deficient_structure_matrix(method):
     # line, and the closed form hands over to the exact bounded-least-squares path.
     W = np.array([[1.0, 1.0, 1.0, 1.0], [2.0, 2.0, 2.0, 2.0], [0.0, 1.0, 0.0, -1.0]])
     U = W @ np.array([10.0, 30.0, 20.0, 12.0])
-    res = TensionSolver(N, M, T_MIN, T_MAX, method=method).solve(W, U)
+    res = TensionSolver(N, M, T_MIN, T_MAX, method=method, objective="min_norm").solve(W, U)
     assert res.feasible and res.residual < 1e-9
     _, z, at_lo, at_hi, stat = kkt_multipliers(W, res.T, np.zeros(M), T_MIN, T_MAX)
     assert stat < 1e-7 and np.all(z[at_lo] <= 1e-7) and np.all(z[at_hi] >= -1e-7)
@@ -305,7 +305,7 @@ def test_rank_deficient_structure_matrix(method):
     ref = quadprog_tensions(W[[0, 2]], U[[0, 2]], np.zeros(M), T_MIN, T_MAX)
     np.testing.assert_allclose(res.T, ref, atol=1e-6)
     # Infeasible along the redundant rows: U_1 != 2 U_0.
-    bad = TensionSolver(N, M, T_MIN, T_MAX, method=method).solve(W, U + [0.0, 5.0, 0.0])
+    bad = TensionSolver(N, M, T_MIN, T_MAX, method=method, objective="min_norm").solve(W, U + [0.0, 5.0, 0.0])
     assert bad.status == "infeasible" and bad.residual == pytest.approx(np.sqrt(5.0), rel=1e-6)
 
 
@@ -321,7 +321,7 @@ def test_closest_admissible_of_feasible_instance_solves_w_t_eq_u():
 # ----------------------------------------------------------------------- warm start
 def test_same_instance_twice_gives_same_answer():
     rng = np.random.default_rng(13)
-    solver = TensionSolver(N, M, T_MIN, T_MAX)
+    solver = TensionSolver(N, M, T_MIN, T_MAX, objective="min_norm")
     for _ in range(20):
         W, U = feasible_instance(rng)
         first = solver.solve(W, U)
@@ -354,7 +354,7 @@ def test_warm_start_along_a_path_is_continuous_and_matches_cold_solves():
 
 def test_reset_drops_the_warm_start():
     rng = np.random.default_rng(14)
-    solver = TensionSolver(N, M, T_MIN, T_MAX)
+    solver = TensionSolver(N, M, T_MIN, T_MAX, objective="min_norm")
     W, U = feasible_instance(rng)
     a = solver.solve(W, U)
     solver.reset()
@@ -449,7 +449,7 @@ def test_constructor_validation(kwargs, key):
 
 
 def test_scalar_bounds_broadcast():
-    solver = TensionSolver(N, M, 5.0, 70.0)
+    solver = TensionSolver(N, M, 5.0, 70.0, objective="min_norm")
     np.testing.assert_array_equal(solver.t_min, np.full(M, 5.0))
     np.testing.assert_array_equal(solver.t_ref, np.full(M, 37.5))
 
@@ -458,7 +458,7 @@ def test_scalar_bounds_broadcast():
 def test_paper_bounds_are_refused_and_would_let_a_cable_push():
     # Section 4 of the paper: T_min = −70 N, T_max = 70 N. Refused, naming t_min.
     with pytest.raises(ConfigError, match="t_min"):
-        TensionSolver(N, M, -70.0, 70.0)
+        TensionSolver(N, M, -70.0, 70.0, objective="min_norm")
     # What the negative bound would allow: for W_BALANCED and U = (1, 2, 3) N·m, the
     # min-norm solution (1 − 1.5, 2 − 1.5, 3 − 1.5, −1.5) N lies inside [−70, 70]:
     # cables 0 and 3 would push.
@@ -469,7 +469,7 @@ def test_paper_bounds_are_refused_and_would_let_a_cable_push():
     assert pushing.min() < 0.0
     # With a positive lower bound every cable pulls, at least t_min.
     for method in ("proxsuite", "closed_form"):
-        res = TensionSolver(N, M, 5.0, 70.0, method=method).solve(W_BALANCED, U)
+        res = TensionSolver(N, M, 5.0, 70.0, method=method, objective="min_norm").solve(W_BALANCED, U)
         assert res.feasible
         np.testing.assert_allclose(res.T, [6.0, 7.0, 8.0, 5.0], atol=1e-6)   # λ = 13
         assert np.all(res.T >= 5.0)
