@@ -20,7 +20,7 @@ import importlib
 import pkgutil
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Generic, Protocol, TypeVar
+from typing import TYPE_CHECKING, Any, Generic, TypeVar
 
 from .exceptions import ConfigError
 
@@ -139,13 +139,7 @@ class Variant:
         return tuple(k.name for k in self.keys)
 
 
-class _Named(Protocol):
-    name: str
-    help: str
-    keys: tuple[Key, ...]
-
-
-V = TypeVar("V", bound=_Named)
+V = TypeVar("V", bound=Variant)
 
 
 class Registry(Generic[V]):

@@ -305,7 +305,8 @@ def test_rank_deficient_structure_matrix(method):
     ref = quadprog_tensions(W[[0, 2]], U[[0, 2]], np.zeros(M), T_MIN, T_MAX)
     np.testing.assert_allclose(res.T, ref, atol=1e-6)
     # Infeasible along the redundant rows: U_1 != 2 U_0.
-    bad = TensionSolver(N, M, T_MIN, T_MAX, method=method, objective="min_norm").solve(W, U + [0.0, 5.0, 0.0])
+    bad = TensionSolver(N, M, T_MIN, T_MAX, method=method,
+                        objective="min_norm").solve(W, U + [0.0, 5.0, 0.0])
     assert bad.status == "infeasible" and bad.residual == pytest.approx(np.sqrt(5.0), rel=1e-6)
 
 
@@ -469,7 +470,8 @@ def test_paper_bounds_are_refused_and_would_let_a_cable_push():
     assert pushing.min() < 0.0
     # With a positive lower bound every cable pulls, at least t_min.
     for method in ("proxsuite", "closed_form"):
-        res = TensionSolver(N, M, 5.0, 70.0, method=method, objective="min_norm").solve(W_BALANCED, U)
+        res = TensionSolver(N, M, 5.0, 70.0, method=method,
+                            objective="min_norm").solve(W_BALANCED, U)
         assert res.feasible
         np.testing.assert_allclose(res.T, [6.0, 7.0, 8.0, 5.0], atol=1e-6)   # λ = 13
         assert np.all(res.T >= 5.0)

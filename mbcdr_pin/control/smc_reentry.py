@@ -437,5 +437,5 @@ class ReentrySMC(SlidingModeController):
     def describe(self) -> dict[str, Any]:
         d = super().describe()
         d.update({"joint": self.joint.as_dict(), "estimator": self.estimator.describe(),
-                  "load_cell_feedforward": True})
+                  "load_cell_feedforward": True, "replans": True})
         return d

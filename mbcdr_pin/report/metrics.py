@@ -238,7 +238,9 @@ def summarize(result: Result, *, block_rows: int | None = None) -> dict[str, Any
     })
     out.update(_transient(result, blocks, p, j0, K))
     events = [e for e in meta.get("controller_events") or [] if e.get("kind") == "reentry"]
-    if events or str((meta.get("controller") or {}).get("name", "")) == "smc-reentry":
+    ctrl = meta.get("controller") or {}
+    # a re-planning controller says so (result files written before it did: by name)
+    if events or ctrl.get("replans", str(ctrl.get("name", "")) == "smc-reentry"):
         out["reentries"] = len(events)
         out["reentry_durations_s"] = [float(e["duration_s"]) for e in events]
         out["reentry_infeasible"] = sum(1 for e in events if not e.get("feasible", True))

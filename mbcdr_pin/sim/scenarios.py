@@ -309,8 +309,9 @@ def run_scenario(robot: CableRobot, options: RunOptions | str | None = None, *,
     fault = None
     if sc.fault == "overspeed":
         size = FAULT_REGISTRY.get("overspeed").size
+        assert size is not None
         factor = options.fault.size or robot.config.scenarios.faults.get(
-            "overspeed", FaultConfig()).size or (None if size is None else size.default)
+            "overspeed", FaultConfig()).size or float(size.default)
         task = replace(task, trajectory=time_scaled(task.trajectory, factor),
                        speed=task.speed * factor)
         fault = Fault("overspeed", 0.0, size=factor)

@@ -28,12 +28,19 @@ from typing import Any
 import numpy as np
 
 from ..sim.result import Result
+from ..variants import FAULTS
 
 __all__ = ["FaultMark", "FaultMarks", "fault_marks"]
 
-#: How a fault's size reads in a label, by kind (the units of mbcdr_pin.sim.faults).
-_SIZE_FORMAT = {"encoder-glitch": "{:g} rad", "load-cell-bias": "+{:g} N",
-                "overspeed": "x{:g}"}
+
+
+def _size_format(kind: str) -> str | None:
+    """How a fault's size reads in a label (its declaration's ``size_format``,
+    :data:`~mbcdr_pin.variants.FAULTS`); None for a kind without a size, or unknown."""
+    if kind not in FAULTS:
+        return None
+    spec = FAULTS.get(kind)
+    return spec.size_format if spec.size is not None else None
 
 
 @dataclass(frozen=True)
@@ -51,7 +58,7 @@ class FaultMark:
     def label(self) -> str:
         """For example ``"cable-break of heel at 1.205 s"``."""
         where = f" of {self.cable}" if self.cable else ""
-        fmt = _SIZE_FORMAT.get(self.kind)
+        fmt = _size_format(self.kind)
         size = f" ({fmt.format(self.size)})" if fmt and self.size is not None else ""
         return f"{self.kind}{where}{size} at {self.t:.3f} s"
 
