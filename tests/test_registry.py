@@ -218,3 +218,25 @@ def test_one_default_objective() -> None:
     res = TensionSolver(1, 2, [1.0, 3.0], [9.0, 9.0], objective="min_norm").solve(
         np.array([[1.0, 1.0]]), np.array([10.0]))
     np.testing.assert_allclose(res.T, [5.0, 5.0], atol=1e-9)      # c = 0
+
+
+def test_entry_point_plugins_register_once(monkeypatch: pytest.MonkeyPatch) -> None:
+    import mbcdr_pin.registry as registry
+
+    reg: Registry[Variant] = Registry("widget", "--widget")
+
+    class EntryPoint:           # what importlib.metadata gives for the plugins' group
+        def load(self) -> None:
+            reg.register(Variant("from-a-plugin", "registered by an outside package"))
+
+    groups: list[str] = []
+
+    def entry_points(group: str) -> list[EntryPoint]:
+        groups.append(group)
+        return [EntryPoint()]
+
+    monkeypatch.setattr(registry, "_plugins_loaded", False)
+    monkeypatch.setattr("importlib.metadata.entry_points", entry_points)
+    assert reg.names() == ("from-a-plugin",)
+    assert reg.names() == ("from-a-plugin",)       # loaded once, not registered twice
+    assert groups == [registry.PLUGIN_GROUP]

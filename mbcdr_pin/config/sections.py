@@ -19,19 +19,19 @@ section            keys
                    (:data:`FLOOR_CLEARANCE` below the limb's lowest point at home)
 ``end_effector``   ``{frame: NAME}``: the frame whose path is reported and plotted
 ``roles``          ``{hip: JOINT, knee: JOINT, ankle: JOINT}``: the leg presets
-``controller``     ``type`` (:data:`CONTROLLERS`), ``switching``, ``law``,
-                   ``stretch_compensation``, ``objective``, gains ``lambda``, ``K``,
-                   ``beta``, ``phi``, ``kp``, ``kd`` (one number, or one per winch),
-                   ``smc-reentry`` settings ``joint_omega``, ``joint_zeta``,
-                   ``reentry_margin``, ``reentry_min_duration``, ``reentry_max_accel``,
-                   ``reentry_trigger``,
-                   ``reentry_min_interval``, ``ctc`` gains ``ctc_omega``, ``ctc_zeta``
+``controller``     ``type`` (a declared controller, :data:`~mbcdr_pin.variants.
+                   CONTROLLERS`), ``switching``, ``law``, ``stretch_compensation``,
+                   ``objective`` (:data:`~mbcdr_pin.variants.OBJECTIVES`), and the keys the
+                   controllers declare (their gains and settings, with types, units and
+                   ranges: ``markdown_table(CONTROLLERS)``)
 ``simulation``     ``duration``, ``dt_control``, ``dt_plant`` [s], ``integrator``,
                    ``encoder`` {``resolution``, ``noise_std``, ``cutoff_hz``, ``seed``},
                    ``load_cell`` {``noise_std``, ``bias``, ``cutoff_hz``, ``resolution``
                    [N, N, Hz, N], ``seed``}
 ``scenarios``      ``convergence: {offset: {JOINT: value}}``,
-                   ``disturbance: {joint, torque, phase, length}``
+                   ``disturbance: {joint, torque, phase, length}``, and per declared
+                   fault (:data:`~mbcdr_pin.variants.FAULTS`) the keys it declares
+                   (``time``, ``cable``, ``size``)
 =================  =====================================================================
 """
 
