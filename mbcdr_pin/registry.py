@@ -241,15 +241,58 @@ _plugins_loaded = False
 
 
 def load_plugins() -> None:
-    """Import the modules of the :data:`PLUGIN_GROUP` entry points (once)."""
+    """Import the modules of the :data:`PLUGIN_GROUP` entry points (once).
+
+    The installed distributions' ``entry_points.txt`` are read directly (the same files
+    :mod:`importlib.metadata` reads): importing :mod:`importlib.metadata` alone would
+    double the time of ``mbcdr --help``."""
     global _plugins_loaded
     if _plugins_loaded:
         return
     _plugins_loaded = True
-    from importlib.metadata import entry_points
+    for target in plugin_entry_points():
+        module, _, attr = target.partition(":")
+        loaded = importlib.import_module(module.strip())
+        if attr.strip():
+            getattr(loaded, attr.strip())
 
-    for ep in entry_points(group=PLUGIN_GROUP):
-        ep.load()
+
+def plugin_entry_points(paths: Sequence[str] | None = None) -> list[str]:
+    """The ``module[:attr]`` targets of the :data:`PLUGIN_GROUP` entry points of the
+    distributions installed on ``paths`` (default ``sys.path``), each distribution once."""
+    import os
+    import sys
+
+    out: list[str] = []
+    seen: set[str] = set()
+    header = f"[{PLUGIN_GROUP}]"
+    for root in sys.path if paths is None else paths:
+        try:
+            entries = sorted(os.scandir(root or "."), key=lambda e: e.name)
+        except OSError:
+            continue
+        for entry in entries:
+            if not entry.name.endswith((".dist-info", ".egg-info")):
+                continue
+            dist = entry.name.rsplit("-", 1)[0].lower() if entry.name.endswith(
+                ".dist-info") else entry.name[:-9].lower()
+            try:
+                with open(os.path.join(entry.path, "entry_points.txt"),
+                          encoding="utf-8") as fh:
+                    text = fh.read()
+            except OSError:
+                continue
+            if header not in text or dist in seen:
+                continue
+            seen.add(dist)
+            section = ""
+            for line in text.splitlines():
+                line = line.strip()
+                if line.startswith("["):
+                    section = line
+                elif section == header and "=" in line and not line.startswith("#"):
+                    out.append(line.split("=", 1)[1].strip())
+    return out
 
 
 def markdown_table(registry: Registry[Any]) -> str:

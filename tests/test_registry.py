@@ -220,23 +220,46 @@ def test_one_default_objective() -> None:
     np.testing.assert_allclose(res.T, [5.0, 5.0], atol=1e-9)      # c = 0
 
 
-def test_entry_point_plugins_register_once(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_entry_point_plugins_register_once(monkeypatch: pytest.MonkeyPatch,
+                                           tmp_path: Path) -> None:
+    import sys
+
     import mbcdr_pin.registry as registry
 
+    # an installed distribution whose entry point names a module that registers a variant
+    dist = tmp_path / "outside_pkg-1.0.dist-info"
+    dist.mkdir()
+    (dist / "entry_points.txt").write_text(
+        "[console_scripts]\nx = y:z\n\n[mbcdr_pin.plugins]\nwidgets = outside_widgets\n")
+    (tmp_path / "outside_widgets.py").write_text(
+        "from mbcdr_pin.registry import Variant\n"
+        "from test_registry_widgets import WIDGETS\n"
+        "WIDGETS.register(Variant('from-a-plugin', 'registered by an outside package'))\n")
+    holder = type(sys)("test_registry_widgets")
     reg: Registry[Variant] = Registry("widget", "--widget")
-
-    class EntryPoint:           # what importlib.metadata gives for the plugins' group
-        def load(self) -> None:
-            reg.register(Variant("from-a-plugin", "registered by an outside package"))
-
-    groups: list[str] = []
-
-    def entry_points(group: str) -> list[EntryPoint]:
-        groups.append(group)
-        return [EntryPoint()]
-
+    holder.WIDGETS = reg  # type: ignore[attr-defined]
+    monkeypatch.setitem(sys.modules, "test_registry_widgets", holder)
+    monkeypatch.syspath_prepend(str(tmp_path))
     monkeypatch.setattr(registry, "_plugins_loaded", False)
-    monkeypatch.setattr("importlib.metadata.entry_points", entry_points)
+    assert registry.plugin_entry_points([str(tmp_path)]) == ["outside_widgets"]
     assert reg.names() == ("from-a-plugin",)
     assert reg.names() == ("from-a-plugin",)       # loaded once, not registered twice
-    assert groups == [registry.PLUGIN_GROUP]
+    sys.modules.pop("outside_widgets", None)
+
+
+@pytest.mark.parametrize("kind", [f.name for f in FAULTS if not f.name.startswith("test-")])
+def test_each_fault_trips_a_monitor_it_declares(kind: str, tmp_path: Path) -> None:
+    """On the leg, the first trip of each built-in fault's scenario is one of the monitors
+    its declaration names."""
+    spec = FAULTS.get(kind)
+    argv = ["run", "--scenario", kind, "--no-figures", "--no-playback", "--quiet",
+            "--out", str(tmp_path)]
+    if spec.timed:
+        argv += ["--fault-time", "0.6", "--duration", "1.0"]
+    code, text = run_cli(argv)
+    assert code in (0, 1), text
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["trip_cause"] is not None, kind
+    monitor = summary["trip_cause"].split(" ", 1)[0]
+    assert monitor in spec.monitors, (kind, summary["trip_cause"])
+    assert summary["fault"]["kind"] == kind

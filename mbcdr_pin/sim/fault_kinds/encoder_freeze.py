@@ -16,7 +16,7 @@ def inject(fault: Any, at: FaultTargets) -> None:
 
 FAULT = FAULTS.register(FaultSpec(
     name="encoder-freeze", help="the winch's encoder reports its last reading",
-    target="encoder", monitors=("encoder_frozen", "encoder_jump"), inject=inject,
+    target="encoder", monitors=("encoder_frozen", "encoder_jump", "residual"), inject=inject,
     strike="peak_rate", order=2))
 SCENARIOS.register(ScenarioSpec(
     name="encoder-freeze", help="a winch encoder freezes", fault="encoder-freeze", cycles=1.0,
