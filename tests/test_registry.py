@@ -263,3 +263,33 @@ def test_each_fault_trips_a_monitor_it_declares(kind: str, tmp_path: Path) -> No
     monitor = summary["trip_cause"].split(" ", 1)[0]
     assert monitor in spec.monitors, (kind, summary["trip_cause"])
     assert summary["fault"]["kind"] == kind
+
+
+def test_outside_monitor_joins_the_matrix(registered: Any, tmp_path: Path) -> None:
+    """A monitor declared here, ordered first, trips on the test's load-cell drop before
+    the built-in tension monitor, and names the cable."""
+    from mbcdr_pin.variants import MonitorBlock, MonitorContext, MonitorSpec
+
+    def rows(ctx: MonitorContext) -> list[MonitorBlock]:
+        # a cell must read at least half its t_min: T - t_min / 2 >= 0
+        t_min = np.asarray(ctx.robot.t_min, float)
+        return [MonitorBlock({"T": np.ones(ctx.m)}, -0.5 * t_min,
+                             tuple(ctx.robot.cable_names))]
+
+    def detail(z: dict[str, Any], ch: int, settings: Any) -> str:
+        return f"cell reads {z['T'][ch]:.1f} N"
+
+    spec = MONITORS.register(MonitorSpec(
+        name="test-half-t-min", help="a cell reads under half its t_min", rows=rows,
+        detail=detail, names_cable=True, verdict="unusable", order=0.5))
+    try:
+        code, text = run_cli(["run", "--cables", str(MODELS / "arm2_6c.yaml"), "--scenario",
+                              "test-cell-drop", "--fault-time", "0.3", "--duration", "0.5",
+                              "--no-figures", "--no-playback", "--quiet",
+                              "--out", str(tmp_path)])
+    finally:
+        MONITORS.unregister(spec.name)
+    assert code in (0, 1), text
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["trip_cause"].startswith("test-half-t-min (")
+    assert summary["detection_latency_s"] < 0.005
