@@ -79,17 +79,15 @@ class RunOptions:
 
     Attributes:
         scenario: the preset's name.
-        controller: one of :data:`~mbcdr_pin.config.sections.CONTROLLERS`.
-        compare: also run the controller's baseline
-            (:data:`~mbcdr_pin.config.sections.BASELINE`).
+        controller: a declared controller (:data:`~mbcdr_pin.variants.CONTROLLERS`).
+        compare: also run the controller's baseline (its declaration's ``baseline``).
         duration: simulated time [s]; ``None``: the preset's (cycles of the task).
         dt_control, dt_plant: controller period and plant step [s].
         integrator: ``verlet``, ``rk4`` or ``euler``.
         switching, law, stretch_compensation, objective: the controller's settings.
-        gains: gain overrides by YAML key (``lambda``, ``K``, ``beta``, ``phi``, ``kp``,
-            ``kd``, each an (m,) array, and the scalar settings of
-            :data:`~mbcdr_pin.config.sections.SCALAR_SETTINGS`); the others come from the
-            model's rule (:func:`~mbcdr_pin.control.gains.model_gains`).
+        gains: the controllers' declared keys by name (``lambda``, ``K``, ..., each an (m,)
+            array for a per-winch gain, a 0-d array for a scalar setting); the others come
+            from the model's rule (:func:`~mbcdr_pin.control.gains.model_gains`).
         encoder: the encoder settings.
         load_cell: the load-cell settings.
         safety: run the supervisor (:mod:`mbcdr_pin.safety`); the cable file's
