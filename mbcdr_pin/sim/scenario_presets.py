@@ -1,17 +1,18 @@
-"""The scenario presets (data): what each ``mbcdr run --scenario NAME`` runs and
-requires (:mod:`mbcdr_pin.sim.scenarios` runs them; the options merge reads them)."""
+"""The scenario presets (data, from their declarations in the registry): what each
+``mbcdr run --scenario NAME`` runs and requires (:mod:`mbcdr_pin.sim.scenarios` runs
+them; the options merge reads them)."""
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..exceptions import ConfigError
+from ..variants import SCENARIOS as SCENARIO_REGISTRY
+from ..variants import ScenarioSpec
 from .checks import Checks
 
-__all__ = ["SCENARIOS", "Scenario", "resolve_scenario", "scenario_names"]
+__all__ = ["SCENARIOS", "Scenario", "resolve_scenario", "scenario_from", "scenario_names"]
 
 
 @dataclass(frozen=True)
@@ -47,58 +48,31 @@ class Scenario:
     fault: str | None = None
 
 
-SCENARIOS: dict[str, Scenario] = {s.name: s for s in (
-    Scenario("nominal", "the task, three cycles, starting on the reference", cycles=3.0),
-    Scenario("convergence", "starts at rest off the reference (by default 0.05 rad per joint; "
-             "the leg preset: the paper's case), winches pretensioned there; 1 s", duration=1.0,
-             offset_start=True, checks=Checks(converge=True, transient_slack=True)),
-    Scenario("mass-mismatch", "plant masses and inertias +20 % and -20 % (two runs), "
-             "controller nominal", cycles=3.0, mass_factors=(1.2, 0.8),
-             checks=Checks(converge=False)),
-    Scenario("disturbance", "a joint torque pulse of 0.2 s in the first cycle", cycles=2.0,
-             pulse=True, checks=Checks(converge=True, transient_slack=True)),
-    Scenario("noise", "encoders of 4096 counts/rev plus noise, rate filter at 50 Hz; load "
-             "cells with 0.5 N of noise", cycles=3.0,
-             encoder={"resolution": 4096, "noise_std": 0.5 * 2.0 * math.pi / 4096,
-                      "cutoff_hz": 50.0, "seed": 1},
-             load_cell={"noise_std": 0.5, "seed": 2},
-             checks=Checks(converge=False)),
-    Scenario("cable-break", "a cable breaks (by default the worst case of the task); the "
-             "supervisor stops the limb", fault="cable-break", cycles=1.0,
-             checks=Checks(converge=False, transient_slack=True, fault=True,
-                           detect_within=0.005)),
-    Scenario("encoder-freeze", "a winch encoder freezes", fault="encoder-freeze", cycles=1.0,
-             checks=Checks(converge=False, transient_slack=True, fault=True)),
-    Scenario("encoder-glitch", "a winch encoder loses counts: its reading jumps",
-             fault="encoder-glitch", cycles=1.0,
-             checks=Checks(converge=False, transient_slack=True, fault=True)),
-    Scenario("load-cell-bias", "a load cell reads 30 N too much", fault="load-cell-bias",
-             cycles=1.0,
-             checks=Checks(converge=False, transient_slack=True, fault=True,
-                           detect_within=0.05)),
-    Scenario("motor-loss", "a winch motor gives no torque", fault="motor-loss", cycles=1.0,
-             checks=Checks(converge=False, transient_slack=True, fault=True)),
-    Scenario("e-stop", "the emergency stop, half way through the first cycle",
-             fault="e-stop", cycles=1.0,
-             checks=Checks(converge=False, transient_slack=True, fault=True,
-                                          detect_within=0.002, rest_within=0.5)),
-    Scenario("overspeed", "the task played 1.6 times as fast as prescribed; two cycles",
-             fault="overspeed", cycles=2.0,
-             checks=Checks(converge=False, transient_slack=True, fault=True,
-                           detect_within=1.0)),
-)}
+def scenario_from(spec: ScenarioSpec) -> Scenario:
+    """The preset of a scenario's declaration (:data:`~mbcdr_pin.variants.SCENARIOS`)."""
+    return Scenario(spec.name, spec.help, cycles=spec.cycles, duration=spec.duration,
+                    offset_start=spec.offset_start, mass_factors=tuple(spec.mass_factors),
+                    pulse=spec.pulse, encoder=dict(spec.encoder),
+                    load_cell=dict(spec.load_cell), checks=Checks(**spec.checks),
+                    fault=spec.fault)
+
+
+#: The presets declared when this module was imported (:mod:`mbcdr_pin.sim.scenario_kinds`
+#: and :mod:`mbcdr_pin.sim.fault_kinds`); :func:`resolve_scenario` also finds the ones
+#: registered later.
+SCENARIOS: dict[str, Scenario] = {spec.name: scenario_from(spec)
+                                  for spec in SCENARIO_REGISTRY}
 
 
 def resolve_scenario(name_or_scenario: str | Scenario) -> Scenario:
     """The preset of that name (or the Scenario itself)."""
     if isinstance(name_or_scenario, Scenario):
         return name_or_scenario
-    if name_or_scenario not in SCENARIOS:
-        raise ConfigError(f"unknown scenario (choose from: {', '.join(SCENARIOS)})",
-                          key="--scenario", value=name_or_scenario)
-    return SCENARIOS[name_or_scenario]
+    if name_or_scenario in SCENARIOS:
+        return SCENARIOS[name_or_scenario]
+    return scenario_from(SCENARIO_REGISTRY.get(name_or_scenario))
 
 
 def scenario_names() -> Sequence[str]:
     """The preset names, for ``--scenario`` choices."""
-    return tuple(SCENARIOS)
+    return tuple(dict.fromkeys([*SCENARIOS, *SCENARIO_REGISTRY.names()]))

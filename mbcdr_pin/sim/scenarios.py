@@ -41,13 +41,9 @@ from typing import TYPE_CHECKING, Any, Final, NamedTuple
 
 import numpy as np
 
-from ..config.sections import CONTROLLERS, FaultConfig
+from ..config.sections import FaultConfig
 from ..control.base import Controller
-from ..control.ctc import ComputedTorqueController, default_ctc_gains
 from ..control.gains import model_gains
-from ..control.pd import PDController
-from ..control.smc import SlidingModeController
-from ..control.smc_reentry import ReentrySMC, default_joint_gains
 from ..exceptions import ConfigError
 from ..model.robot import CableRobot
 from ..plan.motion_prep import time_scaled
@@ -56,9 +52,12 @@ from ..plan.task import Task, task_trajectory
 from ..safety.settings import resolve_settings
 from ..safety.supervisor import Supervisor
 from ..tension import TensionSolver
+from ..variants import CONTROLLERS as CONTROLLER_REGISTRY
+from ..variants import FAULTS as FAULT_REGISTRY
+from ..variants import ControllerContext
 from .checks import Checks
 from .fault_presets import default_fault
-from .faults import DEFAULT_SIZE, Fault
+from .faults import Fault
 from .leg_presets import leg_convergence_offset, leg_disturbance
 from .loop import LoopParts, simulate
 from .options import RunOptions, merge_options
@@ -181,31 +180,13 @@ def make_controller(robot: CableRobot, reference: Reference, options: RunOptions
     :func:`~mbcdr_pin.control.smc_reentry.default_joint_gains`; CTC at the SMC surface's
     rate) with the options' overrides."""
     kind = options.controller if kind is None else kind
+    spec = CONTROLLER_REGISTRY.get(kind)     # an unknown name: ConfigError with the names
     smc_gains, pd_gains = model_gains(robot, options.dt_control)
     solver = TensionSolver(robot.n_dof, robot.n_cables, robot.t_min, robot.t_max,
                            objective=options.objective, method="auto")
-    comp = options.stretch_compensation
-    if kind not in CONTROLLERS:
-        raise ConfigError(f"must be one of {', '.join(CONTROLLERS)}", key="--controller",
-                          value=kind)
-    given = options.gains_for(kind)
-    if kind == "smc":
-        return SlidingModeController(robot, reference, smc_gains.with_values(given),
-                                     switching=options.switching, law=options.law,
-                                     stretch_compensation=comp, tension_solver=solver)
-    if kind == "smc-reentry":
-        gains = smc_gains.with_values(given)
-        return ReentrySMC(robot, reference, gains,
-                          joint=default_joint_gains(robot, gains).with_values(given),
-                          switching=options.switching, stretch_compensation=comp,
-                          tension_solver=solver)
-    if kind == "ctc":
-        return ComputedTorqueController(robot, reference,
-                                        default_ctc_gains(smc_gains).with_values(given),
-                                        pd_gains.with_values(given),
-                                        stretch_compensation=comp, tension_solver=solver)
-    return PDController(robot, reference, pd_gains.with_values(given),
-                        stretch_compensation=comp, tension_solver=solver)
+    assert spec.build is not None
+    return spec.build(ControllerContext(robot, reference, options, solver, smc_gains,
+                                        pd_gains, options.gains_for(kind)))
 
 
 def run_duration(options: RunOptions, task: Task) -> float:
@@ -268,8 +249,10 @@ def plan_scenario(robot: CableRobot, options: RunOptions | str | None = None, *,
     prescribed = task
     fault = None
     if sc.fault == "overspeed":
+        size = FAULT_REGISTRY.get("overspeed").size
+        assert size is not None
         factor = options.fault.size or robot.config.scenarios.faults.get(
-            "overspeed", FaultConfig()).size or DEFAULT_SIZE["overspeed"]
+            "overspeed", FaultConfig()).size or float(size.default)
         task = replace(task, trajectory=time_scaled(task.trajectory, factor),
                        speed=task.speed * factor)
         fault = Fault("overspeed", 0.0, size=factor)
@@ -324,7 +307,7 @@ def plan_scenario(robot: CableRobot, options: RunOptions | str | None = None, *,
             smc_gains, pd_gains = model_gains(robot, dtc)
             supervisor = Supervisor(robot, settings, ctrl, dtc, pd_gains,
                                     float(np.min(smc_gains.lam)))
-            if isinstance(ctrl, ReentrySMC):       # a re-entry keeps under the limits
+            if hasattr(ctrl, "speed_limit"):       # a re-entry keeps under the limits
                 ctrl.speed_limit = REENTRY_SPEED_SHARE * settings.joint_speed
         faults = [fault] if fault is not None and fault.kind != "overspeed" else []
         runs.append(PlannedRun(
