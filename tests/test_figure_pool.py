@@ -8,9 +8,9 @@ order, raise what a function raised, and redo what a dead worker left.
 from __future__ import annotations
 
 import io
+import multiprocessing as mp
 import os
 import threading
-import time
 
 import matplotlib
 
@@ -58,20 +58,37 @@ def test_parallel_figures_are_the_serial_bytes(result3, tmp_path):
         assert a.read_bytes() == b.read_bytes(), a.name
 
 
-def _pid_after(i: int, pause: float = 0.0):
+#: [s] a handshake that is not met by then fails the test (a broken barrier) instead of
+#: hanging it
+HANDSHAKE_TIMEOUT = 60.0
+
+
+def _handshake(parties: int):
+    """A barrier that releases only when ``parties`` processes each hold a job. Forked
+    workers inherit it; a process holds one job at a time, so passing it shows that
+    ``parties`` distinct processes took work. None for one party (nothing to wait for)."""
+    return mp.get_context("fork").Barrier(parties) if parties > 1 else None
+
+
+def _pid_after(i: int, barrier=None):
     def f():
-        time.sleep(pause)
+        if barrier is not None:
+            barrier.wait(HANDSHAKE_TIMEOUT)     # BrokenBarrierError if never met
         return i, os.getpid()
     return f
 
 
 def test_fork_map_keeps_order_and_uses_the_workers():
-    funcs = [_pid_after(i, 0.05) for i in range(12)]
-    assert fork_map(funcs, workers=1) == [(i, os.getpid()) for i in range(12)]
-    out = fork_map(funcs, workers=3)
+    assert fork_map([_pid_after(i) for i in range(12)], workers=1) == \
+        [(i, os.getpid()) for i in range(12)]
+    forks = FORK and threading.active_count() == 1   # else fork_map runs them all here
+    barrier = _handshake(3 if forks else 1)
+    out = fork_map([_pid_after(i, barrier) for i in range(12)], workers=3)  # 4 rounds of 3
     assert [i for i, _ in out] == list(range(12))
-    if FORK and threading.active_count() == 1:
-        assert len({pid for _, pid in out}) == 3          # here and in two children
+    if forks:
+        pids = {pid for _, pid in out}
+        assert len(pids) == 3 and os.getpid() in pids      # here and in two children
+        assert not barrier.broken
     assert fork_map([], workers=4) == []
 
 
@@ -115,6 +132,8 @@ def test_fork_map_runs_here_when_other_threads_run():
 # Warm workers: forked before the work is known, given it later by description
 # ----------------------------------------------------------------------------------------
 WARMED: list[int] = []
+#: the handshake of the warm workers' jobs (:func:`_handshake`), set before they fork
+BARRIER: list = []
 
 
 def _warm() -> None:
@@ -129,17 +148,29 @@ def _build(job):
         def g():
             if die and os.getpid() != parent:
                 os._exit(3)                     # a worker killed mid-job
-            time.sleep(0.05)                    # long enough for both to take some
+            if BARRIER and os.getpid() != parent:
+                BARRIER[0].wait(HANDSHAKE_TIMEOUT)    # every worker holds a job
             return i, os.getpid(), bool(WARMED)        # the warm-up ran before, here
         return g
     return [f(i) for i in range(count)], ("extra", count)
 
 
+@pytest.fixture()
+def handshake():
+    """Install a barrier of ``parties`` for the warm workers' jobs (before they fork)."""
+    def install(parties: int):
+        BARRIER[:] = [b] if (b := _handshake(parties)) is not None else []
+        return b
+    yield install
+    BARRIER.clear()
+
+
 @pytest.mark.skipif(not FORK, reason="fork is not available here")
-def test_warm_workers_warm_then_share_the_job():
+def test_warm_workers_warm_then_share_the_job(handshake):
     forks = threading.active_count() == 1   # else forking is unsafe: it runs here
+    barrier = handshake(2 if forks else 1)
     pool = WarmWorkers("test_figure_pool:_warm", "test_figure_pool:_build", workers=2)
-    out, extra = pool.submit((10, os.getpid(), False)).wait()
+    out, extra = pool.submit((10, os.getpid(), False)).wait()   # 5 rounds of 2
     assert extra == ("extra", 10)
     assert [i for i, _, _ in out] == list(range(10))
     pids = {pid for _, pid, _ in out}
@@ -147,6 +178,7 @@ def test_warm_workers_warm_then_share_the_job():
         assert pids == {os.getpid()}
         return
     assert os.getpid() not in pids and len(pids) == 2   # two workers, not this process
+    assert not barrier.broken
     assert all(warmed for _, _, warmed in out)           # each ran after the warm-up
     assert not WARMED                                    # which happened in a worker
 
