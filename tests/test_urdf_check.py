@@ -106,6 +106,12 @@ def test_the_leg_is_accepted_and_pinocchio_agrees(write):
 def test_massless_frame_link_fixed_to_a_massive_link_is_accepted(write):
     validate_urdf(write(leg(tip="")))  # tip: no <inertial>, fixed to the shank
     validate_urdf(write(leg(tip=inertial("0", "0", "0", "0"))))  # an explicit zero
+    model = load_urdf_model(write(leg(tip="")))
+    assert model.nq == 2 and model.existFrame("tip")
+    # the same massless link on a revolute joint is a moving body without mass
+    moving = leg(tip="").replace(joint("tip_joint", "shank", "tip", "fixed"),
+                                 joint("tip_joint", "shank", "tip"))
+    assert refused(write(moving, "moving.urdf")).key == "link[tip]"
 
 
 def test_point_mass_and_triangle_violation_accepted_unless_strict(write):
@@ -126,29 +132,50 @@ def test_massless_helper_link_between_two_axes_is_accepted(write):
                more='<link name="helper"/>\n')
     validate_urdf(write(text))
     validate_urdf(write(text), driven=["hip_z", "knee"])  # hip_y locked: merged with thigh
+    assert load_urdf_model(write(text)).nq == 3
+    # with a geometry it is a segment whose <inertial> was forgotten
+    segment = text.replace('<link name="helper"/>', f'<link name="helper">{BOX}</link>')
+    err = refused(write(segment, "segment.urdf"))
+    assert err.key == "link[helper]" and "has no <inertial>" in err.reason
 
 
 def test_not_positive_semi_definite_tensor_accepted_on_the_fixed_base(write):
     bad = inertial("1.0", "0.01", "0.01", "0.01", ixy="0.5")
     text = leg().replace('<link name="base"/>', f'<link name="base">{bad}</link>')
     validate_urdf(write(text))
+    # principal moments 0.01, 0.01 +- 0.5: the same tensor on a moving link is refused
+    err = refused(write(leg(thigh=bad + BOX), "moving.urdf"))
+    assert err.key == "link[thigh].inertial.inertia"
+    assert "principal moments -0.49" in err.reason
 
 
 def test_continuous_joint_accepted_when_locked_or_not_driven(write):
     text = leg(knee=joint("knee", "thigh", "shank", "continuous", limit=None))
     validate_urdf(write(text), driven=["hip"])
     validate_urdf(write(text), locked=["knee"])
+    assert load_urdf_model(write(text)).nq == 3  # the hip's angle, the knee's (cos, sin)
+    assert refused(write(text), driven=["hip", "knee"]).key == "joint[knee]"
 
 
 def test_zero_limits_accepted_as_urdf_defaults(write):
     # double_pendulum_simple.urdf writes lower="0" upper="0" for joints it drives
     text = leg(knee=joint("knee", "thigh", "shank", limit='<limit effort="1" velocity="1"/>'))
     validate_urdf(write(text))
+    model = load_urdf_model(write(text))
+    knee = model.joints[model.getJointId("knee")].idx_q
+    assert (model.lowerPositionLimit[knee], model.upperPositionLimit[knee]) == (0.0, 0.0)
+    # equal bounds that are written (not the defaults) leave the driven knee no range
+    still = '<limit lower="0.3" upper="0.3" effort="1" velocity="1"/>'
+    path = write(leg(knee=joint("knee", "thigh", "shank", limit=still)), "still.urdf")
+    assert refused(path).key.startswith("joint[knee].limit")
 
 
 def test_mimic_joint_accepted_when_locked_with_its_source(write):
     text = leg(knee=joint("knee", "thigh", "shank", extra='<mimic joint="hip"/>'))
     validate_urdf(write(text), driven=[])
+    # its source driven, or itself driven: refused
+    assert "mimics driven joint 'hip'" in refused(write(text), driven=["hip"]).reason
+    assert refused(write(text), driven=["knee"]).key == "joint[knee].mimic"
 
 
 def test_shipped_urdfs_pass():
@@ -337,6 +364,7 @@ def test_entity_bomb_is_not_expanded(write):
                  '<robot name="r"><link name="a"><visual>&l9;</visual></link></robot>')
     try:  # libxml2 >= 2.11 refuses the amplification; older ones leave &l9; unexpanded
         validate_urdf(path)
+        assert len(etree.tostring(urdf_check._parse(path))) < 10_000  # 10**9 "lol" unread
     except ConfigError as exc:
         assert str(exc).startswith(f"{path}: not well-formed XML at line 1")
         assert "\n" not in str(exc)
