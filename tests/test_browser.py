@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import io
 import os
-import time
 from pathlib import Path
 
 import numpy as np
@@ -88,21 +87,39 @@ def test_playback_plays_in_headless_chromium(driver, leg, tmp_path):
 
     html = write_playback_html(fabricate_result(leg, duration=2.5), tmp_path / "playback.html",
                                robot=leg)
-    t0 = time.monotonic()
     driver.get(html.resolve().as_uri())
-    WebDriverWait(driver, PAGE_TIMEOUT, poll_frequency=0.1).until(
-        lambda d: d.execute_script(
-            "return !!(window.viewer && viewer.animator && viewer.animator.playing"
-            " && viewer.animator.time > 0.3);"),
+    wait = WebDriverWait(driver, PAGE_TIMEOUT, poll_frequency=0.1)
+    wait.until(lambda d: d.execute_script(
+        "return typeof mbcdrCommands !== 'undefined' && mbcdrCommands.length > 0 &&"
+        " document.body.getAttribute('data-mbcdr-commands') == mbcdrCommands.length;"),
+        message="the page did not run its recorded meshcat commands")
+    wait.until(lambda d: d.execute_script(
+        "return !!(viewer.animator && viewer.animator.playing"
+        " && viewer.animator.time > 0.3);"),
         message="the animation did not start playing by itself")
+    wait.until(lambda d: float(d.find_element("id", "mbcdr-time").text) > 0.0,
+               message="the legend's clock does not run")
     # the legend overlay is drawn in the tension colours too: keep it out of the pixels
     driver.execute_script("var e = document.getElementById('mbcdr-legend');"
-                          "if (e) { e.style.display = 'none'; }")
-    time.sleep(0.1)
-    first = _screenshot(driver)
-    time.sleep(1.0)
-    second = _screenshot(driver)
-    assert time.monotonic() - t0 < PAGE_TIMEOUT
+                          "if (e) { e.style.display = 'none'; }"
+                          "viewer.animator.pause();")
+
+    def frame_at(t: float) -> np.ndarray:
+        """The screen once the page has drawn its animation at time t [s]."""
+        driver.execute_script("viewer.animator.seek(arguments[0]);", t)
+        wait.until(lambda d: d.execute_script(
+            "var t = arguments[0];"
+            "return !viewer.needs_render && viewer.animator.actions.length > 0 &&"
+            " viewer.animator.actions.every(function (a) {"
+            "   return Math.abs(a.time - t) < 1e-6; });", t),
+            message=f"the page did not draw its animation at t = {t} s")
+        driver.execute_async_script(  # two frames: the drawn canvas is on the screen
+            "var done = arguments[arguments.length - 1];"
+            "requestAnimationFrame(function () { requestAnimationFrame(done); });")
+        return _screenshot(driver)
+
+    first = frame_at(0.2)
+    second = frame_at(1.2)
 
     h, w, _ = first.shape
     assert h > 300 and w > 500
@@ -114,7 +131,7 @@ def test_playback_plays_in_headless_chromium(driver, leg, tmp_path):
     assert skin.sum() > 0.01 * h * w, f"leg: only {skin.sum()} skin-coloured pixels"
     cables = _cable_mask(first)
     assert cables.sum() > 200, f"cables: only {cables.sum()} blue/red pixels"
-    # the animation plays: the two frames 1 s apart differ
+    # the animation moves: its frames 1 s apart differ
     moved = np.any(np.abs(first - second) > 0.1, axis=-1)
     assert moved.mean() > 0.005, f"only {moved.mean():.4%} of the pixels changed in 1 s"
     print(f"drawn: {drawn.mean():.3f}, skin: {skin.sum()}, "

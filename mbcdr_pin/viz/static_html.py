@@ -176,6 +176,8 @@ var mbcdrCommands = [
     for (var j = 0; j < raw.length; j++) {{ bytes[j] = raw.charCodeAt(j); }}
     viewer.handle_command_bytearray(bytes);
   }}
+  // the scene is built: say so on the page (a test or a script may wait on it)
+  document.body.setAttribute("data-mbcdr-commands", String(mbcdrCommands.length));
   var clock = document.getElementById("mbcdr-time");
   if (clock) {{
     setInterval(function () {{
