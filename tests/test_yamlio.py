@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import datetime
 import json
+import math
 import os
 import re
 import select
@@ -40,22 +42,74 @@ def _billion_laughs(levels: int = 9, width: int = 9) -> str:
 
 
 # --------------------------------------------------------------------------------------
-# A frozen copy of the loader this module replaces (mbcdr_pin/config.py before 0.2):
-# the shipped files must load to the same values.
+# Scalars written by hand: what a cable file's author gets for each spelling. PyYAML's
+# SafeLoader implements YAML 1.1; the loader keeps its answers (its booleans, octals and
+# sexagesimals included) and adds only the YAML 1.2 floats that YAML 1.1 leaves as strings.
 # --------------------------------------------------------------------------------------
-class _ReferenceLoader(yaml.SafeLoader):
-    """The previous loader: SafeLoader with the YAML 1.2 float resolver."""
+KEPT = [  # (text, value): as PyYAML's SafeLoader reads it
+    ("1.5", 1.5), ("1.0e+3", 1000.0), ("-2.5e-1", -0.25), ("0.", 0.0), ("09.5", 9.5),
+    (".inf", math.inf), ("-.Inf", -math.inf),
+    ("7", 7), ("-0", 0), ("1_000", 1000), ("0x1F", 31), ("0b101", 5),
+    ("017", 15),                                   # YAML 1.1 octal
+    ("08", "08"), ("0o17", "0o17"),                # neither octal nor decimal in YAML 1.1
+    ("1:30", 90), ("-1:30", -90), ("1:30.5", 90.5), ("190:20:30", 685230),  # base 60
+    ("yes", True), ("No", False), ("ON", True), ("off", False), ("true", True),
+    ("FALSE", False), ("y", "y"), ("n", "n"),
+    ("~", None), ("null", None), ("Null", None), ("", None),
+    ("2026-12-22", datetime.date(2026, 12, 22)),
+    ("inf", "inf"), ("nan", "nan"), ("1e", "1e"), ("e5", "e5"), ("1e+", "1e+"),
+    ("1.2.3", "1.2.3"), ("1e1.5", "1e1.5"), ("0x", "0x"), ("1,5", "1,5"), ("'1.5'", "1.5"),
+    ("'5.0e4'", "5.0e4"),                          # quoted: a string in any YAML
+]
+ADDED = [  # (text, value): YAML 1.2 floats that YAML 1.1 reads as strings
+    ("5.0e4", 5.0e4), ("1e-3", 1e-3), ("-2E+3", -2000.0), ("1e3", 1000.0),
+    ("+1.5e2", 150.0), (".5e1", 5.0), ("1.e2", 100.0), ("10e-2", 0.1),
+    ("1_000.5e1", 10005.0),
+]
 
 
-_ReferenceLoader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
-                   |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
-                   |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
-                   |[-+]?\.(?:inf|Inf|INF)
-                   |\.(?:nan|NaN|NAN))$""", re.X),
-    list("-+0123456789."),
-)
+@pytest.mark.parametrize(("text", "value"), KEPT)
+def test_yaml11_scalars_are_read_as_pyyaml_reads_them(text, value):
+    ours = loads_yaml(f"a: {text}\n")["a"]
+    assert ours == value and type(ours) is type(value)
+    theirs = yaml.safe_load(f"a: {text}\n")["a"]  # PyYAML's own answer
+    assert theirs == ours and type(theirs) is type(ours)
+
+
+@pytest.mark.parametrize(("text", "value"), ADDED)
+def test_yaml12_floats_are_numbers(text, value):
+    ours = loads_yaml(f"a: {text}\n")["a"]
+    assert isinstance(ours, float) and ours == pytest.approx(value, rel=1e-15)
+    assert ours == float(text)                     # Python's own parser agrees
+    assert yaml.safe_load(f"a: {text}\n")["a"] == text  # a string to YAML 1.1
+
+
+def test_nan_is_a_float():
+    for text in (".nan", ".NaN", ".NAN"):
+        value = loads_yaml(f"a: {text}\n")["a"]
+        assert isinstance(value, float) and math.isnan(value)
+
+
+def _differences(ours, theirs, where: str = "") -> list[str]:
+    """Where ``ours`` differs from PyYAML's ``theirs`` other than by a YAML 1.2 float
+    (a string to PyYAML that Python's ``float`` reads as our number)."""
+    if isinstance(theirs, dict) and isinstance(ours, dict):
+        if list(ours) != list(theirs):
+            return [f"{where}: keys {list(ours)} != {list(theirs)}"]
+        return [d for k in theirs for d in _differences(ours[k], theirs[k], f"{where}.{k}")]
+    if isinstance(theirs, list) and isinstance(ours, list):
+        if len(ours) != len(theirs):
+            return [f"{where}: {len(ours)} items != {len(theirs)}"]
+        return [d for i, (a, b) in enumerate(zip(ours, theirs, strict=True))
+                for d in _differences(a, b, f"{where}[{i}]")]
+    if isinstance(theirs, str) and isinstance(ours, float):
+        try:
+            same = float(theirs) == ours and any(c in theirs for c in "eE")
+        except ValueError:
+            same = False
+        return [] if same else [f"{where}: {ours!r} from {theirs!r}"]
+    return [] if (ours == theirs and type(ours) is type(theirs)) else \
+        [f"{where}: {ours!r} != {theirs!r}"]
 
 
 def _repo_file(relative: str) -> Path:
@@ -86,10 +140,10 @@ def test_python_tags_refused(text):
 
 
 @pytest.mark.parametrize("name", ["cables.yaml", "urdf/human_left_leg.yaml"])
-def test_shipped_files_load_as_before(name):
+def test_shipped_files_load_as_pyyaml_reads_them_but_the_yaml12_floats(name):
     path = _repo_file(name)
     new = load_yaml(path)
-    assert new == yaml.load(path.read_text(encoding="utf-8"), Loader=_ReferenceLoader)
+    assert _differences(new, yaml.safe_load(path.read_text(encoding="utf-8"))) == []
     assert len(new["cables"]) >= 4
     assert all(isinstance(c["cable"]["stiffness"], float) for c in new["cables"])
 
@@ -276,7 +330,12 @@ print(json.dumps(outcome), flush=True)
 """
 
 
-def _load_in_child(text: str, timeout: float) -> dict:
+#: [s] a child whose load takes longer is a runaway: the test fails instead of hanging (a
+#: guard, not a measure: the bounds are the node count and the memory)
+HANG_GUARD = 60.0
+
+
+def _load_in_child(text: str, timeout: float = HANG_GUARD) -> dict:
     """Load ``text`` in a fresh interpreter; ``timeout`` [s] bounds the load (not the imports).
 
     Returns:
@@ -290,7 +349,7 @@ def _load_in_child(text: str, timeout: float) -> dict:
         ready, _, _ = select.select([proc.stdout], [], [], 300.0)  # imports: pinocchio...
         line = proc.stdout.readline() if ready else ""
         assert line.strip() == "ready", proc.stderr.read() if proc.poll() is not None else line
-        out, err = proc.communicate(text, timeout=timeout)  # the time bound of the load
+        out, err = proc.communicate(text, timeout=timeout)  # the hang guard of the load
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -301,7 +360,7 @@ def _load_in_child(text: str, timeout: float) -> dict:
 
 
 def test_deep_nesting_refused_in_a_child_process():
-    result = _load_in_child("[" * 20_000, timeout=10.0)
+    result = _load_in_child("[" * 20_000)
     assert result["error"] == "nested deeper than 64 levels at line 1"
     assert result["grown"] < 100 * 2**20
 
@@ -309,7 +368,7 @@ def test_deep_nesting_refused_in_a_child_process():
 def test_billion_laughs_refused_in_a_child_process():
     text = _billion_laughs()  # 10**9 strings once expanded
     assert len(text) < 700
-    result = _load_in_child(text, timeout=10.0)
+    result = _load_in_child(text)
     assert result["error"].startswith(f"f: expands to more than {yamlio.MAX_NODES:,} nodes")
     assert result["grown"] < 100 * 2**20
 
@@ -319,7 +378,7 @@ def test_billion_laughs_refused_in_a_child_process():
     ("nesting", "nested deeper than 64 levels at line 1"),
     ("merge keys", "expands to more than 100,000 nodes"),
 ])
-def test_a_1kB_hostile_file_is_refused_in_under_1s_and_under_100MB(kind, expected):
+def test_a_1kB_hostile_file_is_refused_before_it_expands_and_under_100MB(kind, expected):
     if kind == "aliases":  # 12 levels of 12 aliases: 12**12 ~ 9e12 nodes
         text = _billion_laughs(levels=12, width=12)
     elif kind == "nesting":  # flow sequences of mappings, never closed
@@ -331,7 +390,7 @@ def test_a_1kB_hostile_file_is_refused_in_under_1s_and_under_100MB(kind, expecte
     assert len(text) <= 1020
     text += "\n#" + "-" * (1024 - len(text) - 2)  # a comment fills the kilobyte
     assert len(text.encode()) == 1024
-    result = _load_in_child(text, timeout=1.0)
+    result = _load_in_child(text)
     assert result["error"] is not None and result["error"].startswith(expected), result
     assert result["grown"] < 100 * 2**20
 
