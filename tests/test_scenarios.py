@@ -27,7 +27,7 @@ from mbcdr_pin.sim.loop import simulate
 from mbcdr_pin.sim.options import merge_options
 from mbcdr_pin.sim.plant import Plant
 from mbcdr_pin.sim.result import FIELDS, Result
-from mbcdr_pin.sim.scenarios import SCENARIOS, Scenario, convergence_offset, run_scenario
+from mbcdr_pin.sim.scenarios import run_scenario
 
 DEG = math.pi / 180.0
 
@@ -59,6 +59,19 @@ def run(robot, scenario, **cli):
     """Run a preset with command-line-like overrides; each run with its summary."""
     return [Run(r.label, r.result, summarize(r.result))
             for r in run_scenario(robot, merge_options(robot, scenario, cli))]
+
+
+def external_torque(robot, res):
+    """The joint torque that neither the cables nor the limb's own dynamics explain,
+    from the logged arrays and the nominal model: tau_ext = M(theta) ddtheta + h(theta,
+    dtheta) - W(theta) T (the joint equation of motion, M ddtheta + h = W T + tau_ext),
+    with ddtheta by differences between ticks, at their midpoints. Returns (t, tau_ext)."""
+    t, th, dth, T = res.t, res.theta, res.dtheta, res.T
+    dd = np.diff(dth, axis=0) / np.diff(t)[:, None]
+    mid = [0.5 * (a[1:] + a[:-1]) for a in (t, th, dth, T)]
+    tau = [robot.mass_matrix(a) @ d + robot.nonlinear_effects(a, b)
+           - robot.structure_matrix(a) @ c for a, b, c, d in zip(*mid[1:], dd, strict=True)]
+    return mid[0], np.array(tau)
 
 
 def after_convergence(r):
@@ -115,7 +128,13 @@ def test_convergence_then_tracks_without_slack(convergence, robot, capsys):
 def test_nominal_has_no_slack(robot, capsys):
     (r,) = run(robot, "nominal")
     show(capsys, "nominal (SMC)", r.summary)
-    assert r.result.duration == pytest.approx(7.5)
+    res = r.result
+    assert res.duration == pytest.approx(7.5)                  # three 2.5 s gait cycles
+    k = round(2.5 / (res.t[1] - res.t[0]))                     # ticks per cycle
+    np.testing.assert_allclose(res.theta_d[k:2 * k], res.theta_d[:k], atol=1e-9)
+    np.testing.assert_array_equal(res.theta[0], res.theta_d[0])   # starts on the reference
+    np.testing.assert_array_equal(res.q_meas, res.q)           # ideal encoders
+    np.testing.assert_array_equal(res.T_meas, res.T)           # ideal load cells
     assert r.summary["slack_events"] == 0
     assert r.summary["infeasible_ticks"] == 0
     assert r.summary["rms_error_theta_rad"] <= 0.5 * DEG
@@ -150,6 +169,17 @@ def test_disturbance_is_rejected(robot, capsys):
     assert pulse["end_s"] - pulse["start_s"] == pytest.approx(0.2)
     assert pulse["joint"] == "knee" and pulse["torque"] == pytest.approx(5.0)  # leg preset
     res = r.result
+    # the pulse, as the logged motion shows it: 5 N m on the knee for 0.2 s, nothing else
+    t, tau = external_torque(robot, res)
+    on = np.abs(tau[:, 1]) > 2.5
+    assert t[on][-1] - t[on][0] == pytest.approx(0.2, abs=2.5e-3)
+    assert np.all(on[np.flatnonzero(on)[0]:np.flatnonzero(on)[-1] + 1])  # one pulse
+    inner = tau[on][1:-1]                  # the edges' ticks hold part of the pulse
+    np.testing.assert_allclose(inner[:, 1], 5.0, atol=0.05)
+    assert np.max(np.abs(inner[:, [0, 2]])) < 0.05
+    off = (t < t[on][0] - 2e-3) | (t > t[on][-1] + 2e-3)
+    assert np.max(np.abs(tau[off])) < 0.05
+    assert robot.joint_names[1] == "knee"
     late = res.t >= pulse["end_s"] + 0.3
     assert np.sqrt(np.mean((res.theta - res.theta_d)[late] ** 2)) <= 0.5 * DEG
 
@@ -160,6 +190,12 @@ def test_noisy_encoders_still_track(robot, capsys):
     res = r.result
     step = 2 * math.pi / 4096
     np.testing.assert_allclose(res.q_meas / step, np.rint(res.q_meas / step), atol=1e-6)
+    # half a count of Gaussian noise, then the count: an error of sqrt(1/4 + 1/12) counts
+    counts = (res.q_meas - res.q) / step
+    assert np.std(counts) == pytest.approx(math.sqrt(0.25 + 1.0 / 12.0), rel=0.05)
+    assert abs(np.mean(counts)) < 0.05
+    assert np.std(res.T_meas - res.T) == pytest.approx(0.5, rel=0.05)   # 0.5 N of noise
+    assert abs(np.mean(res.T_meas - res.T)) < 0.05                     # and no bias
     assert r.summary["rms_error_theta_rad"] <= 0.5 * DEG
 
 
@@ -263,13 +299,20 @@ def test_bad_yaml_sections_name_the_key(section, raw, key, tmp_path):
     assert str(file) in str(ei.value)
 
 
-def test_presets(robot):
-    assert set(SCENARIOS) == {"nominal", "convergence", "mass-mismatch", "disturbance",
-                              "noise", "cable-break", "encoder-freeze", "encoder-glitch",
-                              "load-cell-bias", "motor-loss", "e-stop", "overspeed"}
-    assert SCENARIOS["mass-mismatch"].mass_factors == (1.2, 0.8)
-    assert SCENARIOS["convergence"].offset_start
-    assert SCENARIOS["noise"].encoder["resolution"] == 4096
-    assert isinstance(SCENARIOS["nominal"], Scenario)
-    # the leg preset (roles:) keeps the paper's hip-and-knee start
-    assert convergence_offset(robot) == {"hip": 0.05, "knee": 0.05}
+def test_mass_mismatch_scales_the_plants_inertia(robot):
+    """The two runs' plants are the nominal model with every mass and inertia scaled: the
+    logged motion satisfies W T = f (M ddtheta + h) of the nominal M, h, with f = 1.2 and
+    0.8, found by least squares (1.0 for the nominal preset)."""
+    runs = run(robot, "mass-mismatch", duration=0.1) + run(robot, "nominal", duration=0.1)
+    assert [r.label for r in runs] == ["mass+20%", "mass-20%", "nominal"]
+    for r, f in zip(runs, (1.2, 0.8, 1.0), strict=True):
+        res = r.result
+        dd = np.diff(res.dtheta, axis=0) / np.diff(res.t)[:, None]
+        th, dth, T = (0.5 * (a[1:] + a[:-1]) for a in (res.theta, res.dtheta, res.T))
+        U = np.concatenate([robot.structure_matrix(a) @ c for a, c in zip(th, T, strict=True)])
+        inertial = np.concatenate([robot.mass_matrix(a) @ d + robot.nonlinear_effects(a, b)
+                                   for a, b, d in zip(th, dth, dd, strict=True)])
+        assert U @ inertial / (inertial @ inertial) == pytest.approx(f, rel=1e-3), r.label
+    # the controller keeps the nominal model: its first command is the same in all three
+    np.testing.assert_allclose(runs[0].result.tau[0], runs[2].result.tau[0], rtol=1e-12)
+    np.testing.assert_allclose(runs[1].result.tau[0], runs[2].result.tau[0], rtol=1e-12)
