@@ -32,6 +32,7 @@ import json
 import math
 import os
 import re
+import select
 import signal
 import subprocess
 import sys
@@ -977,11 +978,50 @@ def _key(row: dict[str, str]) -> tuple[float, float, str]:
     return float(row["height_m"]), float(row["mass_kg"]), row["sex"]
 
 
+class _Writes:
+    """What Linux reports written in one folder (inotify): :meth:`wait` blocks until a
+    file there is created, written, closed or renamed, instead of polling on a clock."""
+
+    MASK = 0x2 | 0x8 | 0x80 | 0x100  # IN_MODIFY | IN_CLOSE_WRITE | IN_MOVED_TO | IN_CREATE
+
+    def __init__(self, folder: Path) -> None:
+        import ctypes
+        import ctypes.util
+
+        try:
+            libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+            self.fd = libc.inotify_init1(os.O_NONBLOCK | os.O_CLOEXEC)
+        except (OSError, AttributeError):
+            self.fd = -1
+        if self.fd < 0:
+            pytest.skip("needs Linux's inotify to see the sweep's rows as they are written")
+        if libc.inotify_add_watch(self.fd, os.fsencode(folder), self.MASK) < 0:
+            os.close(self.fd)
+            raise OSError(ctypes.get_errno(), f"inotify_add_watch {folder}")
+
+    def wait(self, timeout: float, *also: Any) -> bool:
+        """Block until the folder changes or one of ``also`` (files) is readable; False
+        after ``timeout`` [s] without either."""
+        ready, _, _ = select.select([self.fd, *also], [], [], max(0.0, timeout))
+        if self.fd in ready:
+            try:
+                while os.read(self.fd, 4096):
+                    pass
+            except BlockingIOError:
+                pass
+        return bool(ready)
+
+    def close(self) -> None:
+        os.close(self.fd)
+
+
 @pytest.mark.parametrize("jobs", ["1", "2"])
 def test_out_interrupted_sweep_keeps_rows_and_resumes(tmp_path: Path, jobs: str) -> None:
     args = ["sweep", "--heights", ",".join(HEIGHTS), "--masses", "70", "--sexes", "male",
             "--duration", "0.2", "--jobs", jobs, "--quiet", "--out", "D"]
     csv_path = tmp_path / "D" / "sweep.csv"
+    csv_path.parent.mkdir()
+    writes = _Writes(csv_path.parent)
     # Ctrl-C as from a terminal: a shell that starts the suite in the background leaves
     # SIGINT ignored, and a child would inherit that (a Python handler is reset to the
     # default on exec, an ignored signal stays ignored)
@@ -994,20 +1034,20 @@ def test_out_interrupted_sweep_keeps_rows_and_resumes(tmp_path: Path, jobs: str)
     finally:
         signal.signal(signal.SIGINT, before)
     try:
-        deadline = time.monotonic() + TIMEOUT  # the poll's bound; communicate's below
+        deadline = time.monotonic() + TIMEOUT  # the wait's bound; communicate's below
         seen: list[dict[str, str]] = []
-        while time.monotonic() < deadline and proc.poll() is None:
+        # each change of the folder, or the sweep's end (its stdout closes): read the rows
+        while not seen and proc.poll() is None and \
+                writes.wait(deadline - time.monotonic(), proc.stdout):
             try:
                 seen = _sweep_rows(csv_path)
-            except (OSError, ValueError, KeyError):
+            except (OSError, ValueError, KeyError):   # a row being written
                 seen = []
-            if seen:
-                break
-            time.sleep(0.05)
         running = proc.poll() is None
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=TIMEOUT)
     finally:
+        writes.close()
         if proc.poll() is None:
             proc.kill()
             proc.communicate()
