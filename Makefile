@@ -7,7 +7,7 @@ STAMP_RUN  := $(VENV)/.installed-run
 STAMP_TEST := $(VENV)/.installed-test
 STAMP_BENCH := $(VENV)/.installed-bench
 
-.PHONY: demo test bench lint typecheck clean
+.PHONY: demo test test-fast bench lint typecheck clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -26,6 +26,11 @@ demo: $(STAMP_RUN)
 
 test: $(STAMP_TEST)
 	$(BIN)/python -m pytest -q
+
+# the inner loop: every module's unit-level mathematics, without the closed-loop and
+# end-to-end tests (marked slow); at most a minute
+test-fast: $(STAMP_TEST)
+	$(BIN)/python -m pytest -q -m "not slow"
 
 # the benchmarks also need the bench extra (MuJoCo, for bench_plant_vs_mujoco.py)
 $(STAMP_BENCH): pyproject.toml | $(BIN)/python
