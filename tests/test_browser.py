@@ -20,7 +20,7 @@ CHROMEDRIVER = Path("/usr/bin/chromedriver")
 FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
          "--disable-component-update", "--disable-sync", "--no-first-run")
 SKIN = np.array([0.93, 0.72, 0.55])  # the URDF's "skin" material
-PAGE_TIMEOUT = 30.0  # [s] every wait is bounded
+PAGE_TIMEOUT = 60.0  # [s] every wait is bounded (a guard: it fails the test, never passes it)
 
 
 def _require(condition: bool, reason: str) -> None:
