@@ -10,6 +10,7 @@ from .common import (
     CheckFailed,
     Command,
     add_robot_args,
+    check_output,
     load_robot,
     number,
     resolve_task,
@@ -37,6 +38,7 @@ def main(args: argparse.Namespace) -> int:
     from ..analysis.tensionability import check_reference
     from ..plan.reference import build_reference
 
+    check_output("--json", args.json, "file")
     robot = load_robot(args)
     task = resolve_task(robot, args)
     span = task.span

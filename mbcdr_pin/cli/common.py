@@ -1,12 +1,15 @@
-"""Shared pieces of the command line: argument types, the robot and task, the table."""
+"""Shared pieces of the command line: argument types, output checks, the robot and task,
+the table."""
 
 from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 from collections.abc import Callable, Sequence
-from typing import Any
+from pathlib import Path
+from typing import Any, Literal, overload
 
 EXIT_STATUS = """exit status:
   0    done, and every check passed
@@ -34,6 +37,73 @@ class CheckFailed(Exception):
 
 
 Command = Callable[..., argparse.ArgumentParser]
+
+
+@overload
+def check_output(flag: str, path: str | Path, kind: Literal["file", "folder"], *,
+                 exclusive: bool = False) -> Path: ...
+@overload
+def check_output(flag: str, path: None, kind: Literal["file", "folder"], *,
+                 exclusive: bool = False) -> None: ...
+@overload
+def check_output(flag: str, path: str | Path | None, kind: Literal["file", "folder"], *,
+                 exclusive: bool = False) -> Path | None: ...
+def check_output(flag: str, path: str | Path | None, kind: Literal["file", "folder"], *,
+                 exclusive: bool = False) -> Path | None:
+    """Refuse an output that cannot be written, before any work (status 2, one line).
+
+    Every command calls it first, once per output option. Nothing is created: a
+    ``file`` (``--json``, ``-o``) must not be a folder and its folder must exist; a
+    ``folder`` (``--out``, created with its parents later) must not be a file, nor lie
+    under one. Either must be writable (by the permission bits: as root, only a
+    read-only file system refuses). ``exclusive``: the folder takes one writer at a time,
+    and one is writing there now (:func:`~mbcdr_pin.folder_lock.check_free`).
+
+    Returns:
+        The path (``None`` when the option was not given).
+
+    Raises:
+        ConfigError: the output cannot be written, naming ``flag`` and the path.
+    """
+    from ..exceptions import ConfigError
+
+    if path is None:
+        return None
+    p = Path(path)
+    text = str(path)
+
+    def refuse(reason: str) -> ConfigError:
+        return ConfigError(reason, key=flag, value=text)
+
+    if not text.strip():
+        raise refuse("an empty path")
+    if kind == "file":
+        if p.is_dir():
+            raise refuse("is a folder: name the file to write")
+        parent = p.parent
+        if not parent.exists():
+            raise refuse(f"folder {parent} does not exist")
+        if not parent.is_dir():
+            raise refuse(f"{parent} is a file, not a folder")
+        if p.exists() and not os.access(p, os.W_OK):
+            raise refuse("is not writable")
+        if not os.access(parent, os.W_OK | os.X_OK):
+            raise refuse(f"folder {parent} is not writable")
+        return p
+    if p.exists() and not p.is_dir():
+        raise refuse("is a file, not a folder")
+    ancestor = p
+    while not ancestor.exists() and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise refuse(f"{ancestor} is a file, not a folder")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise refuse(f"folder {ancestor} is not writable")
+    if exclusive and p.is_dir():
+        from ..folder_lock import check_free
+
+        check_free(p)
+    return p
 
 
 def add_robot_args(sp: argparse.ArgumentParser) -> None:

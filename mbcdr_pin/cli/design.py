@@ -11,11 +11,11 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..exceptions import ConfigError
 from .common import (
     CheckFailed,
     Command,
     add_robot_args,
+    check_output,
     integer,
     load_robot,
     number,
@@ -66,12 +66,7 @@ def main(args: argparse.Namespace) -> int:
     from ..config.frame import load_frame
     from ..studies.layout_design import design_file, summary_lines
 
-    out = Path(args.output)
-    if not out.parent.resolve().is_dir():
-        raise ConfigError("directory does not exist", key="-o", value=str(out))
-    if out.is_dir():
-        raise ConfigError("is a directory: name the cable file to write", key="-o",
-                          value=str(out))
+    out = check_output("-o", args.output, "file")
     frame = load_frame(args.frame) if args.frame else None
     robot = load_robot(args)
     task = resolve_task(robot, args)

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from ..exceptions import ConfigError
 from .common import (
     Command,
+    check_output,
     number,
 )
 
@@ -26,9 +26,7 @@ def register(command: Command) -> None:
 def main(args: argparse.Namespace) -> int:
     from ..model.patient import make_patient_urdf
 
-    out = Path(args.output)
-    if out.parent and not out.parent.exists():
-        raise ConfigError("directory does not exist", key="-o", value=str(out))
+    out = check_output("-o", args.output, "file")
     try:
         make_patient_urdf(args.height, args.mass, args.sex, args.side, path=out)
     except ConfigError as exc:  # name the command-line flag

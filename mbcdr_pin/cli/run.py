@@ -13,6 +13,7 @@ from .common import (
     CheckFailed,
     Command,
     add_robot_args,
+    check_output,
     floats,
     integer,
     load_robot,
@@ -84,6 +85,7 @@ def register(command: Command) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    check_output("--out", args.out, "folder", exclusive=True)
     import numpy as np
 
     from ..config.sections import BASELINE

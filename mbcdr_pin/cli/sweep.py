@@ -10,6 +10,7 @@ from ..exceptions import ConfigError
 from .common import (
     CheckFailed,
     Command,
+    check_output,
     floats,
     integer,
     number,
@@ -65,6 +66,7 @@ def register(command: Command) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from ..folder_lock import acquire, release
     from ..model.anthropometry import SEXES, check_subject
     from ..studies.patient_sweep import (
         DEFAULT_HEIGHTS,
@@ -75,6 +77,7 @@ def main(args: argparse.Namespace) -> int:
         sweep,
     )
 
+    out = check_output("--out", args.out, "folder", exclusive=True)
     heights = args.heights or DEFAULT_HEIGHTS
     masses = args.masses or DEFAULT_MASSES
     sexes_arg = [s.strip() for s in args.sexes.split(",")]
@@ -98,23 +101,32 @@ def main(args: argparse.Namespace) -> int:
         raise ConfigError("the cluster at --scheduler decides its workers; --jobs is for "
                           "the process pool and --scheduler local", key="--jobs",
                           value=args.jobs)
+    from ..studies.sweep_inputs import check_shared_inputs
+
+    # what every patient shares is refused once, before any patient (status 2)
+    check_shared_inputs(args.cables, design=args.design)
     # the cluster first: a refused scheduler leaves sweep.csv untouched
     with _executor(args.scheduler, args.jobs) as executor:
-        csv_file = SweepCSV(Path(args.out) / "sweep.csv", resume=args.resume)
-        done = csv_file.done()
-        todo = [p for p in grid if p.key not in done]
-        if args.resume and len(todo) < len(grid):
-            print(f"resume: {len(grid) - len(todo)} patients already in {csv_file.path}, "
-                  f"{len(todo)} to run")
+        out.mkdir(parents=True, exist_ok=True)
+        acquire(out)  # one sweep at a time in OUT: a second one is refused (status 2)
         try:
-            sweep(todo, cables=args.cables, duration=args.duration, jobs=args.jobs,
-                  executor=executor, progress=progress(args), on_row=csv_file.append,
-                  design=args.design, design_dir=Path(args.out).resolve() / "designs",
-                  design_time=args.design_time)
-        except KeyboardInterrupt:
-            csv_file.close()
-            raise
-    path = csv_file.close(order=grid)
+            csv_file = SweepCSV(out / "sweep.csv", resume=args.resume)
+            done = csv_file.done()
+            todo = [p for p in grid if p.key not in done]
+            if args.resume and len(todo) < len(grid):
+                print(f"resume: {len(grid) - len(todo)} patients already in "
+                      f"{csv_file.path}, {len(todo)} to run")
+            try:
+                sweep(todo, cables=args.cables, duration=args.duration, jobs=args.jobs,
+                      executor=executor, progress=progress(args), on_row=csv_file.append,
+                      design=args.design, design_dir=out.resolve() / "designs",
+                      design_time=args.design_time)
+            except KeyboardInterrupt:
+                csv_file.close()
+                raise
+            path = csv_file.close(order=grid)
+        finally:
+            release(out)
     rows = csv_file.rows
     s = summarize_rows(rows)
     print(f"wrote {path}: {s['patients']} patients, {s['tensionable']} tensionable with this "

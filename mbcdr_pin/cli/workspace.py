@@ -10,11 +10,11 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..exceptions import ConfigError
 from .common import (
     CheckFailed,
     Command,
     add_robot_args,
+    check_output,
     integer,
     load_robot,
     number,
@@ -68,9 +68,7 @@ def main(args: argparse.Namespace) -> int:
     from ..viz.workspace_plot import write_workspace_csv, write_workspace_png
 
     joints = [j.strip() for j in args.joints.split(",")]
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ConfigError("not a directory", key="--out", value=str(out))
+    out = check_output("--out", args.out, "folder")
     robot = load_robot(args)
     task = resolve_task(robot, args)
     span = task.span

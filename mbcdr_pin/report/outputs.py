@@ -13,6 +13,11 @@ Policy (``mbcdr run --out DIR``):
   the next run in the folder.
 * ``manifest.json`` is written last; it lists every file of the run (relative paths,
   sizes) and the package version. A folder without it is an interrupted run.
+* One run at a time: from :meth:`OutputDir.prepare` to :meth:`OutputDir.finish` the run
+  holds the folder's lock (``DIR/.lock``, :mod:`mbcdr_pin.folder_lock`), which the
+  kernel drops if the process dies; a second run into DIR is refused at once ("another
+  run is writing to DIR"), before it removes anything. The lock file, a dot file like
+  the temporary files, is never foreign and is removed when the run finishes.
 """
 
 from __future__ import annotations
@@ -25,6 +30,7 @@ from typing import Any, Final
 
 from ..exceptions import RefusedError
 from ..files import atomic_write_text
+from ..folder_lock import acquire, release
 from ..sim.result import Result
 from .metrics import summarize
 
@@ -52,6 +58,7 @@ class OutputDir:
         if out.exists() and not out.is_dir():
             raise RefusedError(f"--out {out} is a file, not a folder")
         out.mkdir(parents=True, exist_ok=True)
+        acquire(out)  # FolderBusy (status 2) when another run writes here
         manifest = out / MANIFEST
         if manifest.is_file():
             try:
@@ -72,6 +79,7 @@ class OutputDir:
                          if p.is_file() and p.resolve() not in mine
                          and not any(part.startswith(".") for part in p.relative_to(out).parts))
         if foreign:
+            self.release()
             raise RefusedError(f"--out {out} holds files that mbcdr did not write (e.g. "
                                f"{foreign[0]}); choose an empty or new folder")
         for p in sorted(mine, key=lambda q: len(q.parts), reverse=True):
@@ -96,7 +104,14 @@ class OutputDir:
             rp = p.resolve()
             rows.append({"path": str(rp.relative_to(out)), "bytes": rp.stat().st_size})
         body = {"mbcdr_pin": __version__, "files": rows, **(extra or {})}
-        return atomic_write_text(self.path / MANIFEST, json.dumps(body, indent=1) + "\n")
+        path = atomic_write_text(self.path / MANIFEST, json.dumps(body, indent=1) + "\n")
+        self.release()
+        return path
+
+    def release(self) -> None:
+        """Drop the folder's lock (done by :meth:`finish`; the end of the process drops
+        it too, if the run stops before)."""
+        release(self.path)
 
 
 def _prune_empty(root: Path) -> None:
