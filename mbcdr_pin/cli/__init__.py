@@ -1,13 +1,16 @@
 """The ``mbcdr`` command line. It calls the layers below and holds no physics.
 
-One module per command (``run``, ``check``, ``patient``, ``view``, ``sweep``), each with a
-``register(command)`` that adds its parser and a ``main(args)`` that runs it. Every
-command follows one exit-status policy (:data:`~mbcdr_pin.cli.common.EXIT_STATUS`, also in
-``--help`` and the README). A non-zero status prints one line on stderr that names the
-cause: the file, key and value, or the time, cable and figure. Nothing heavy is imported
-before a command needs it: ``mbcdr --help`` loads none of Pinocchio, SciPy, Matplotlib,
-meshcat or yourdfpy, and ``mbcdr patient`` only yourdfpy (which writes the URDF, and
-brings SciPy through trimesh); ``benchmarks/bench_startup.py`` measures both.
+One module per command (``run``, ``check``, ``patient``, ``view``, ``sweep``, ``design``,
+``workspace``), each with a ``register(command)`` that adds its parser and a
+``main(args)`` that runs it. Every command follows one exit-status policy
+(:data:`~mbcdr_pin.cli.common.EXIT_STATUS`, also in ``--help`` and the README), and its
+own ``--help`` says what each status means for it
+(:func:`~mbcdr_pin.cli.common.exit_statuses`). A non-zero status prints one line on
+stderr that names the cause: the file, key and value, or the time, cable and figure.
+Nothing heavy is imported before a command needs it: ``mbcdr --help`` loads none of
+Pinocchio, SciPy, Matplotlib, meshcat or yourdfpy, and ``mbcdr patient`` only yourdfpy
+(which writes the URDF, and brings SciPy through trimesh);
+``benchmarks/bench_startup.py`` measures both.
 """
 
 from __future__ import annotations
@@ -37,8 +40,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"mbcdr-pin {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
-    def command(name: str, help_text: str, **kw: Any) -> argparse.ArgumentParser:
-        return sub.add_parser(name, help=help_text, epilog=EXIT_STATUS,
+    def command(name: str, help_text: str, *, epilog: str = EXIT_STATUS, **kw: Any) \
+            -> argparse.ArgumentParser:
+        """A command's parser; ``epilog``: its own exit statuses (``exit_statuses``)."""
+        return sub.add_parser(name, help=help_text, epilog=epilog,
                               formatter_class=argparse.RawDescriptionHelpFormatter, **kw)
 
     for name in COMMANDS:  # each module is light: the heavy imports are inside main()

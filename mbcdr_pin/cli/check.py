@@ -11,6 +11,7 @@ from .common import (
     Command,
     add_robot_args,
     check_output,
+    exit_statuses,
     load_robot,
     number,
     resolve_task,
@@ -23,7 +24,12 @@ MAX_CHECK_SAMPLES = 100_000
 def register(command: Command) -> None:
     """Add the command's parser."""
     chk = command("check", "tensionability along the task; exit 0 if feasible, 1 if not, 2 "
-                  "on bad input")
+                  "on bad input", epilog=exit_statuses(
+                      ok="the task is tensionable at every sample",
+                      fails="not tensionable: a sample with no admissible tensions, "
+                      "cable-limb interference, or anchors below the floor",
+                      refused="bad input (cable file, URDF, trajectory, option) or a --json "
+                      "that cannot be written"))
     add_robot_args(chk)
     chk.add_argument("--dt", type=number(1e-4, 10.0, unit="s"), default=0.01,
                      help="sample step [s], in [1e-4, 10] (default 0.01)")

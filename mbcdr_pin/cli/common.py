@@ -11,15 +11,32 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, Literal, overload
 
-EXIT_STATUS = """exit status:
-  0    done, and every check passed
-  1    done and outputs written, but the result fails a check (check: not
-       tensionable; run: diverged, slack or infeasible ticks beyond what the scenario
-       allows, a tension above t_max, or no convergence where the scenario needs it)
-  2    bad input or a refused request, decided before the work starts
-  3    an internal error (a bug): please report it
-  130  interrupted
-A non-zero status prints one line naming the cause."""
+
+def exit_statuses(ok: str, refused: str, fails: str | None = None) -> str:
+    """A command's ``--help`` epilog: what each exit status means for it.
+
+    Args:
+        ok: status 0.
+        refused: status 2 (bad input or a refused request, before the work).
+        fails: status 1 (done and written, but a check fails); None: never 1.
+    """
+    import textwrap
+
+    rows = [("0", ok), *([("1", fails)] if fails else []), ("2", refused),
+            ("3", "an internal error (a bug): please report it"), ("130", "interrupted")]
+    lines = ["exit status:"]
+    for code, text in rows:
+        lines += textwrap.wrap(text, 86, initial_indent=f"  {code:<5s}",
+                               subsequent_indent=" " * 7)
+    lines.append("A non-zero status prints one line naming the cause.")
+    return "\n".join(lines)
+
+
+EXIT_STATUS = exit_statuses(
+    ok="done, and every check passed",
+    fails="done and outputs written, but the result fails a check (each command's --help "
+    "says which checks)",
+    refused="bad input or a refused request, decided before the work starts")
 
 
 
@@ -219,10 +236,24 @@ def progress(args: argparse.Namespace) -> bool:
 
 
 def load_robot(args: argparse.Namespace) -> Any:
-    from ..config.resources import default_cables
-    from ..model.robot import CableRobot
+    """The robot of ``--urdf`` and ``--cables``.
 
-    return CableRobot.from_files(args.urdf, args.cables or default_cables())
+    A command that draws no mesh (every command but a ``run`` with its playback, which
+    refuses such a URDF itself) accepts a URDF that names missing mesh files, and says
+    so in one ``note:`` line.
+    """
+    from ..config.resources import default_cables, package_dirs
+    from ..model.robot import CableRobot
+    from ..model.urdf_check import missing_meshes
+
+    robot = CableRobot.from_files(args.urdf, args.cables or default_cables())
+    if getattr(args, "no_playback", True):
+        missing = missing_meshes(robot.urdf_path, package_dirs())
+        if missing:
+            more = f" and {len(missing) - 1} more" if len(missing) > 1 else ""
+            print(f"note: {robot.urdf_path} names a missing mesh file ({missing[0]}{more}); "
+                  "not needed here, but the playback and mbcdr view refuse this robot")
+    return robot
 
 
 def resolve_task(robot: Any, args: argparse.Namespace) -> Any:

@@ -16,6 +16,7 @@ from .common import (
     Command,
     add_robot_args,
     check_output,
+    exit_statuses,
     integer,
     load_robot,
     number,
@@ -35,7 +36,11 @@ def register(command: Command) -> None:
         "their rails and above the floor (where floor: is set) and a condition-number "
         "limit (SciPy's differential evolution, seeded). Writes a cable file (the base "
         "file's sections kept) with a header saying how it was found, then checks it as "
-        "mbcdr check does.")
+        "mbcdr check does.", epilog=exit_statuses(
+            ok="a layout meets every constraint of the frame and passes the check",
+            fails="no feasible layout in this frame (the best one is written all the same)",
+            refused="bad input (cable file, URDF, trajectory, frame, option) or an -o that "
+            "cannot be written"))
     add_robot_args(des)
     des.add_argument("--frame", help="frame.yaml: anchor rails, attachment ranges, fixed "
                      "items, clearances (default: the base layout's search space; see the "

@@ -8,13 +8,17 @@ from ..exceptions import ConfigError
 from .common import (
     Command,
     check_output,
+    exit_statuses,
     number,
 )
 
 
 def register(command: Command) -> None:
     """Add the command's parser."""
-    pat = command("patient", "write a patient-sized leg URDF (de Leva 1996)")
+    pat = command("patient", "write a patient-sized leg URDF (de Leva 1996)",
+                  epilog=exit_statuses(ok="the URDF was written",
+                                       refused="a height, mass, sex or side out of range, or "
+                                       "an -o that cannot be written"))
     pat.add_argument("--height", type=number(), required=True, help="body height [m], 1.0-2.3")
     pat.add_argument("--mass", type=number(), required=True, help="body mass [kg], 20-250")
     pat.add_argument("--sex", required=True, help="female | male")

@@ -14,6 +14,7 @@ from .common import (
     Command,
     add_robot_args,
     check_output,
+    exit_statuses,
     floats,
     integer,
     load_robot,
@@ -27,7 +28,17 @@ from .common import (
 def register(command: Command) -> None:
     """Add the command's parser."""
     run = command("run", "the main job: closed loop, writes the result file (result.h5), "
-                  "figures, playback and summary to --out")
+                  "figures, playback and summary to --out", epilog=exit_statuses(
+                      ok="done, and every check of the scenario passed",
+                      fails="done and outputs written, but the run fails a check: it "
+                      "diverged, had slack or infeasible ticks beyond what the scenario "
+                      "allows, a tension above t_max, no convergence where the scenario "
+                      "needs it, or a reference that is not tensionable (with --force)",
+                      refused="bad input (cable file, URDF, trajectory, option), an --out "
+                      "that cannot be written or that another run is writing to, a "
+                      "reference that is not tensionable (without --force), an unstable "
+                      "plant step, a run too large for the machine, or a URDF that names a "
+                      "missing mesh file (unless --no-playback)"))
     add_robot_args(run)
     run.add_argument("--scenario", default="nominal",
                      help="nominal | convergence | mass-mismatch | disturbance | noise, or "

@@ -11,6 +11,7 @@ from .common import (
     CheckFailed,
     Command,
     check_output,
+    exit_statuses,
     floats,
     integer,
     number,
@@ -26,7 +27,16 @@ def register(command: Command) -> None:
                  "tensionability check along the task, and the convergence scenario for "
                  "one task period, in parallel; one CSV row each (feasible, worst margin, "
                  "peak tension, convergence time, RMS joint error, slack events, passed, "
-                 "the problem if any), appended as each patient finishes.")
+                 "the problem if any), appended as each patient finishes.",
+                 epilog=exit_statuses(
+                     ok="every patient passes every check",
+                     fails="sweep.csv written, but a patient fails a check (not "
+                     "tensionable, cable-limb interference, a closed-loop check), and with "
+                     "--design is not served by a layout of their own either",
+                     refused="a bad option, a bad input every patient shares (the cable "
+                     "file, its robot, its trajectory, the design frame), an --out that "
+                     "cannot be written or that another sweep is writing to, a sweep.csv "
+                     "that mbcdr did not write (--resume), or a refused --scheduler"))
     sw.add_argument("--cables", help="cable layout YAML (default: the shipped cables.yaml)")
     sw.add_argument("--heights", type=floats, default=None,
                     help="heights [m] (default: 1.50,1.65,1.80,1.95)")

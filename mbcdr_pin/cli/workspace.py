@@ -15,6 +15,7 @@ from .common import (
     Command,
     add_robot_args,
     check_output,
+    exit_statuses,
     integer,
     load_robot,
     number,
@@ -42,7 +43,12 @@ def register(command: Command) -> None:
         "(--fix) or taken along the motion (the worst over its samples); --dynamic adds the "
         "motion's velocities and accelerations. Writes OUT/workspace.png with the "
         "motion's path on top, and OUT/workspace.csv. Exit 1 when a sample of the motion "
-        "is not feasible.")
+        "is not feasible.", epilog=exit_statuses(
+            ok="every sample of the motion is wrench-feasible",
+            fails="a sample of the motion is not wrench-feasible (the map is written all "
+            "the same)",
+            refused="bad input (cable file, URDF, trajectory, --joints, --fix) or an --out "
+            "that cannot be written"))
     add_robot_args(ws)
     ws.add_argument("--joints", required=True,
                     help="the two grid joints, comma-separated (for example hip,knee)")

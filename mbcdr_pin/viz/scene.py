@@ -41,7 +41,7 @@ except ImportError as exc:  # pragma: no cover - meshcat is a declared dependenc
     raise ImportError("the playback needs meshcat; install it with: pip install meshcat") from exc
 
 from ..config.resources import default_cables, package_dirs
-from ..exceptions import ResultError
+from ..exceptions import ConfigError, ResultError
 from ..model.robot import CableRobot
 from ..sim.result import SLACK_TENSION, Result
 from .fault_marks import fault_marks
@@ -125,6 +125,23 @@ def robot_for_result(result: Result) -> CableRobot:
     if not isinstance(urdf, (str, type(None))) or not isinstance(cables, (str, Path)):
         raise ResultError("its metadata names no URDF and cable file")
     return CableRobot.from_files(urdf, cables)
+
+
+def require_meshes(robot: CableRobot) -> None:
+    """Refuse a robot whose URDF names a mesh file that cannot be found: the scene draws
+    the links from the meshes (without this, coal fails deep inside Pinocchio).
+
+    Raises:
+        ConfigError: naming the URDF and the first missing mesh file.
+    """
+    from ..model.urdf_check import missing_meshes
+
+    missing = missing_meshes(robot.urdf_path, package_dirs())
+    if missing:
+        more = f" (and {len(missing) - 1} more)" if len(missing) > 1 else ""
+        raise ConfigError(f"mesh file {missing[0]} is missing{more}: the playback cannot "
+                          "draw the robot; fix the mesh path in the URDF",
+                          file=robot.urdf_path)
 
 
 def _as_result(result: Result | str | Path) -> Result:
@@ -232,6 +249,7 @@ class PlaybackScene:
                  fps: float = 50.0) -> None:
         from pinocchio.visualize import MeshcatVisualizer
 
+        require_meshes(robot)
         self.vis = vis
         self.robot = robot
         self.fps = float(fps)
