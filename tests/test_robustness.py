@@ -302,6 +302,13 @@ def _forced_outputs(d: Path, res: subprocess.CompletedProcess[str]) -> None:
         assert (d / "out" / name).is_file(), f"--force: {name} not written"
 
 
+def both_checks(*checks: Callable[..., None]) -> Callable[..., None]:
+    def verify(d: Path, res: subprocess.CompletedProcess[str]) -> None:
+        for c in checks:
+            c(d, res)
+    return verify
+
+
 def _untouched(*files: tuple[str, str]) -> Callable[..., None]:
     def verify(d: Path, res: subprocess.CompletedProcess[str]) -> None:
         for rel, text in files:
@@ -375,6 +382,58 @@ def _mesh(text: str) -> str:
     return in_link("thigh", r"(<link name=\"thigh\">)",
                    r'\1\n    <visual><geometry><mesh filename="missing.stl"/></geometry>'
                    r"</visual>")(text)
+
+
+def _before_the_work(d: Path, res: subprocess.CompletedProcess[str]) -> None:
+    """Refused before the work: nothing printed on stdout (no report, no run line)."""
+    assert res.stdout == "", f"the work was done before the refusal: {res.stdout[:300]!r}"
+
+
+def _file(d: Path, name: str = "a_file") -> str:
+    (d / name).write_text("a file\n", encoding="utf-8")
+    return name
+
+
+def _one_mesh_note(d: Path, res: subprocess.CompletedProcess[str]) -> None:
+    """The URDF's missing mesh is said once, in one note: line naming the file."""
+    notes = [ln for ln in res.stdout.splitlines() if ln.startswith("note:") and
+             "missing.stl" in ln]
+    assert len(notes) == 1, f"expected one note on the missing mesh, got {notes}"
+
+
+def _mesh_result(d: Path) -> list[str]:
+    """A run --no-playback of a URDF with a missing mesh, then view of its result."""
+    urdf = write_urdf(d, "mesh_view.urdf", _mesh)
+    first = run_args("--urdf", urdf)
+    res = mbcdr(first, d)
+    assert res.returncode == 0, f"{command(first)}: {res.stderr!r}"
+    return ["view", str(d / "out" / "result.h5")]
+
+
+def _saved_result(name: str, **arrays: Any) -> Callable[[Path], str]:
+    """A result file (.h5 through Result.save, .npz as the first release wrote it), in
+    the case's ``inputs/`` (a bad input, not an output: no NaN check there)."""
+    def build(d: Path) -> str:
+        folder = d / INPUTS
+        folder.mkdir(exist_ok=True)
+        if name.endswith(".npz"):
+            return savez(folder, name, __meta__=np.array("{}"), **arrays)
+        return str(Result(arrays=arrays, meta={}).save(folder / name))
+    return build
+
+
+T5 = np.arange(5) * 0.1
+#: A case's folder of bad inputs written on purpose (NaN included): not checked as output.
+INPUTS = "inputs"
+
+
+def sweep_args(*extra: str) -> list[str]:
+    return ["sweep", *extra, "--heights", "1.7", "--masses", "70", "--sexes", "male",
+            "--duration", "0.2", "--jobs", "1", "--quiet", "--out", "out"]
+
+
+def _sweep_cables(name: str, mutate: Callable[[dict], Any]) -> Callable[[Path], list[str]]:
+    return lambda d: sweep_args("--cables", write_cables(d, name, mutate))
 
 
 YAML = [
@@ -477,6 +536,18 @@ YAML = [
     C("yaml-gain-of-the-other-controller", yaml_run("other_gain.yaml", set_path(
         "controller", value={"type": "pd", "lambda": 5.0})), 2, "controller.lambda",
       absent=("out",)),
+    # a bad input every patient of a sweep shares: refused once, before any patient
+    C("yaml-sweep-cables-missing", fixed(*sweep_args("--cables", "MISSING.yaml")), 2,
+      "MISSING.yaml", absent=("out",), verify=_before_the_work, timeout=QUICK),
+    C("yaml-sweep-robot-missing", _sweep_cables("sweep_robot.yaml", set_path(
+        "robot", value="/nonexistent/leg.urdf")), 2, "robot", "/nonexistent/leg.urdf",
+      absent=("out",), verify=_before_the_work, timeout=QUICK),
+    C("yaml-sweep-trajectory-missing", _sweep_cables("sweep_task.yaml", set_path(
+        "task", value={"type": "trajectory", "file": "nowhere.csv"})), 2, "task.file",
+      "nowhere.csv", absent=("out",), verify=_before_the_work, timeout=QUICK),
+    C("yaml-sweep-design-cables-missing", fixed(*sweep_args("--cables", "MISSING.yaml",
+                                                            "--design")), 2,
+      "MISSING.yaml", absent=("out",), verify=_before_the_work, timeout=QUICK),
     C("yaml-encoder-resolution-zero", yaml_check("encoder.yaml", mutate=set_path(
         "simulation", value={"encoder": {"resolution": 0}})), 2,
       "simulation.encoder.resolution"),
@@ -569,8 +640,11 @@ URDF_CASES = [
                                           "--duration", "0.2", "--no-figures", "--quiet",
                                           "--out", "out"], 2, "mesh.urdf", "missing.stl",
       absent=("out",)),
-    C("urdf-missing-mesh-run-no-playback", urdf_case("run", "mesh_np.urdf", _mesh), 0),
-    C("urdf-missing-mesh-check", urdf_case("check", "mesh_check.urdf", _mesh), 0),
+    # a run that draws no mesh accepts the URDF, and says so once
+    C("urdf-missing-mesh-run-no-playback", urdf_case("run", "mesh_np.urdf", _mesh), 0,
+      verify=_one_mesh_note),
+    C("urdf-missing-mesh-check", urdf_case("check", "mesh_check.urdf", _mesh), 0,
+      verify=_one_mesh_note),
 ]
 
 OPTIONS = [
@@ -736,6 +810,33 @@ VIEW = [
                                             t=np.zeros(3))), 2, "no_theta.npz", "theta"),
     C("view-a-folder", lambda d: ["view", str(_mkdir(d / "folder.npz"))], 2,
       "folder.npz"),
+    # a result that cannot be shown is refused before the viewer starts (the timeout is
+    # the bound: a viewer that started would play until killed)
+    C("view-theta-all-nan-h5", view(_saved_result("nan.h5", t=T5, theta=np.full(
+        (5, 3), np.nan))), 2, "nan.h5", "theta", "not finite", timeout=QUICK),
+    C("view-theta-all-nan-npz", view(_saved_result("nan.npz", t=T5, theta=np.full(
+        (5, 3), np.nan))), 2, "nan.npz", "theta", "not finite", timeout=QUICK),
+    C("view-theta-one-nan-npz", view(_saved_result("one_nan.npz", t=T5, theta=np.where(
+        np.arange(5)[:, None] == 3, np.nan, 0.1 * np.ones((5, 3))))), 2, "one_nan.npz",
+      "theta", "t = 0.3 s", timeout=QUICK),
+    C("view-t-inf-npz", view(_saved_result("t_inf.npz", t=np.array(
+        [0.0, 0.1, np.inf, 0.3, 0.4]), theta=np.zeros((5, 3)))), 2, "t_inf.npz",
+      "'t'", "sample 2", timeout=QUICK),
+    C("view-no-frames-npz", view(_saved_result("empty.npz", t=np.zeros(0),
+                                               theta=np.zeros((0, 3)))), 2, "empty.npz",
+      "no samples", timeout=QUICK),
+    C("view-no-frames-h5", view(_saved_result("empty.h5", t=np.zeros(0),
+                                              theta=np.zeros((0, 3)))), 2, "empty.h5",
+      timeout=QUICK),
+    C("view-theta-wrong-shape-h5", view(_saved_result("shape.h5", t=T5, theta=np.zeros(
+        (5, 2)))), 2, "shape.h5", "'theta'", "(5, 2)", "(5, 3)", timeout=QUICK),
+    C("view-theta-wrong-shape-npz", view(_saved_result("shape.npz", t=T5, theta=np.zeros(
+        (4, 3)))), 2, "shape.npz", "'theta'", "(4, 3)", "(5, 3)", timeout=QUICK),
+    C("view-attach-wrong-shape-npz", view(_saved_result(
+        "attach.npz", t=T5, theta=np.zeros((5, 3)), attach=np.zeros((5, 3, 3)))), 2,
+      "attach.npz", "'attach'", timeout=QUICK),
+    # the mesh the scene would load is missing: one line naming the URDF and the file
+    C("view-missing-mesh", _mesh_result, 2, "mesh_view.urdf", "missing.stl"),
 ]
 
 OUTPUT = [
@@ -745,7 +846,35 @@ OUTPUT = [
       verify=_untouched(("out/notes.txt", "my notes\n"))),
     C("out-manifest-lists-outside-files", _manifest_escape, 0,
       verify=_untouched(("victim.txt", "keep me\n"))),
-    C("out-is-a-file", _out_is_file, 2, "--out", verify=_untouched(("out", "a file\n"))),
+    C("out-is-a-file", _out_is_file, 2, "--out", verify=both_checks(
+        _untouched(("out", "a file\n")), _before_the_work)),
+    # every output option of every command is checked before the work, in one line
+    C("out-check-json-is-a-folder", lambda d: check_args("--json", str(_mkdir(d / "rep"))),
+      2, "--json", "rep", "folder", verify=_before_the_work),
+    C("out-check-json-folder-missing", fixed(*check_args("--json", "nowhere/r.json")), 2,
+      "--json", "nowhere/r.json", absent=("nowhere",), verify=_before_the_work),
+    C("out-check-json-under-a-file", lambda d: check_args("--json", f"{_file(d)}/r.json"),
+      2, "--json", "a_file/r.json", verify=_before_the_work),
+    C("out-run-under-a-file", lambda d: run_args(out=f"{_file(d)}/out"), 2, "--out",
+      "a_file/out", verify=both_checks(_untouched(("a_file", "a file\n")),
+                                       _before_the_work)),
+    C("out-patient-o-is-a-folder", lambda d: ["patient", "--height", "1.7", "--mass", "70",
+                                              "--sex", "male", "-o", str(_mkdir(
+                                                  d / "p.urdf"))], 2, "-o", "p.urdf",
+      verify=_before_the_work),
+    C("out-design-o-is-a-folder", lambda d: ["design", "-o", str(_mkdir(d / "c.yaml")),
+                                             "--time-limit", "1"], 2, "-o", "c.yaml",
+      verify=_before_the_work, timeout=QUICK),
+    C("out-design-o-folder-missing", fixed("design", "-o", "nowhere/c.yaml",
+                                           "--time-limit", "1"), 2, "-o", "nowhere/c.yaml",
+      absent=("nowhere",), verify=_before_the_work, timeout=QUICK),
+    C("out-workspace-out-is-a-file", lambda d: ["workspace", "--joints", "hip,knee",
+                                                "--out", _file(d)], 2, "--out", "a_file",
+      verify=both_checks(_untouched(("a_file", "a file\n")), _before_the_work),
+      timeout=QUICK),
+    C("out-sweep-out-is-a-file", lambda d: [*sweep_args()[:-1], _file(d)], 2, "--out",
+      "a_file", verify=both_checks(_untouched(("a_file", "a file\n")), _before_the_work),
+      timeout=QUICK),
     C("out-sweep-resume-foreign-csv", _foreign_sweep_csv, 2, "--resume", "sweep.csv",
       verify=_untouched(("out/sweep.csv", "name,score\nalice,3\n"))),
 ]
@@ -815,7 +944,7 @@ def _finite_csv(path: Path, *, all_numeric: bool) -> None:
 def assert_nothing_nan_written(folder: Path) -> None:
     """Every output under ``folder``: finite, strict JSON, ``diverged`` in summaries."""
     for path in sorted(folder.rglob("*")):
-        if not path.is_file():
+        if not path.is_file() or INPUTS in path.relative_to(folder).parts[:1]:
             continue
         if path.name == "summary.json" or path.name.startswith("summary_all") or \
                 path.name in ("manifest.json", "report.json"):
@@ -1036,3 +1165,74 @@ def test_out_interrupted_sweep_keeps_rows_and_resumes(tmp_path: Path, jobs: str)
         if _key(r) in done:
             assert r == done[_key(r)]
     assert_nothing_nan_written(tmp_path)
+
+
+# --------------------------------------------------------------------------------------
+# One writer per output folder: a second run (or sweep) into a busy --out
+# --------------------------------------------------------------------------------------
+class _HeldLock:
+    """The lock a run holds on ``FOLDER/.lock``, taken by the test process itself (so the
+    second command meets a busy folder deterministically, with no race and no sleep)."""
+
+    def __init__(self, folder: Path) -> None:
+        import fcntl
+
+        folder.mkdir(exist_ok=True)
+        self.fd = os.open(folder / ".lock", os.O_RDWR | os.O_CREAT, 0o644)
+        fcntl.flock(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+
+    def release(self) -> None:
+        os.close(self.fd)
+
+
+def _tree(folder: Path) -> dict[str, bytes]:
+    return {p.relative_to(folder).as_posix(): p.read_bytes()
+            for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+@pytest.mark.skipif(os.name != "posix", reason="the folder lock is POSIX flock")
+@pytest.mark.parametrize("args", [run_args(), sweep_args()], ids=["run", "sweep"])
+def test_out_busy_folder_refused_at_once(tmp_path: Path, args: list[str]) -> None:
+    out = tmp_path / "out"
+    earlier = run_args()
+    res = mbcdr(earlier, tmp_path)  # an earlier run's files, which must stay as they are
+    assert res.returncode == 0, f"{command(earlier)}: {res.stderr!r}"
+    assert not (out / ".lock").exists(), "a finished run left its lock file"
+    before = _tree(out)
+    lock = _HeldLock(out)
+    try:
+        busy = mbcdr(args, tmp_path, timeout=QUICK)
+        after = _tree(out)
+    finally:
+        lock.release()
+    assert busy.returncode == 2, f"{command(args)}: {busy.returncode}: {busy.stderr!r}"
+    assert busy.stderr.count("\n") == 1 and "Traceback" not in busy.stderr, busy.stderr
+    assert f"another run is writing to {out.name}" in busy.stderr, busy.stderr
+    assert busy.stdout == "", f"{command(args)} did work before the refusal"
+    assert {k: v for k, v in after.items() if k != ".lock"} == before, \
+        f"{command(args)} changed the folder it was refused"
+    # the lock gone (its holder ended; its file may stay, as after a crash): accepted,
+    # and the lock file is removed when the command finishes
+    again = mbcdr(args, tmp_path)
+    assert again.returncode in (0, 1), f"{command(args)}: {again.stderr!r}"
+    assert not (out / ".lock").exists(), f"{command(args)} left its lock file"
+    assert_nothing_nan_written(tmp_path)
+
+
+@pytest.mark.skipif(os.name != "posix" or os.geteuid() == 0,
+                    reason="root writes through the permission bits")
+def test_out_unwritable_folder_refused_before_the_work(tmp_path: Path) -> None:
+    locked = _mkdir(tmp_path / "locked")
+    locked.chmod(0o500)
+    try:
+        for args, flag in ((check_args("--json", "locked/r.json"), "--json"),
+                           (run_args(out="locked/out"), "--out"),
+                           (["patient", "--height", "1.7", "--mass", "70", "--sex", "male",
+                             "-o", "locked/p.urdf"], "-o")):
+            res = mbcdr(args, tmp_path, timeout=QUICK)
+            assert res.returncode == 2, f"{command(args)}: {res.returncode} {res.stderr!r}"
+            assert res.stderr.count("\n") == 1 and flag in res.stderr and \
+                "not writable" in res.stderr, res.stderr
+            assert res.stdout == "" and not any(locked.iterdir())
+    finally:
+        locked.chmod(0o700)
