@@ -61,7 +61,7 @@ Estimates that are **not** in de Leva (documented choices, not measurements):
   collision geometry): thigh 1050, shank 1090, foot 1100 kg/m^3, Winter (2009)
   Table 4.1 (after Dempster 1955).
 
-Segment frames (the package-wide convention, see :mod:`mbcdr_pin.patient`): x forward,
+Segment frames (the package-wide convention, see :mod:`mbcdr_pin.model.patient`): x forward,
 y left, z up in the neutral standing posture; each frame sits at the segment's proximal
 joint centre; thigh and shank point along -z; the foot frame sits at the ankle joint
 centre with the heel -> toe line along +x at height ``-ankle_height``.

@@ -1,4 +1,4 @@
-"""The paper's figures from a :class:`~mbcdr_pin.result.Result`, as PNG files.
+"""The paper's figures from a :class:`~mbcdr_pin.sim.result.Result`, as PNG files.
 
 :func:`write_figures` writes, with SI units, legends and the joint and cable names of
 ``result.meta``:
