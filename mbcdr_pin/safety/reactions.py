@@ -23,8 +23,8 @@ t_max: the tensions come from the tension QP or the bounded least squares in the
   cable shortened by the motion goes slack: with m = n + 1 one direction of the chain is
   then free). Tensions stay below what the limb's weight and momentum put on the
   cables, and each winch slips (pays out) above :data:`YIELD` × t_max. Tried and
-  rejected (issue 12's note): tensions of a damping law by bounded
-  least squares realised on the estimated posture, and torque-mode tension loops; both
+  rejected: tensions of a damping law by bounded least squares realised on the
+  estimated posture, and torque-mode tension loops; both
   lose the cables to slack within tens of milliseconds (the reflected winch inertia,
   0.8 kg per cable on the leg, cannot follow the freed limb at a few newtons) and then
   the estimate, and whip the cables above t_max.

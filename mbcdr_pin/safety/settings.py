@@ -54,7 +54,9 @@ overrun                one control period; ``warn``                 a tick that 
                                                                     deadline (the wall
                                                                     clock of this machine,
                                                                     not a real-time one)
-at rest                every joint slower than 0.05 rad/s           issue 12's definition
+at rest                every joint slower than 0.05 rad/s           the stop criterion of
+                                                                    the fault scenarios'
+                                                                    checks
 controlled stop        0.3 s                                        a quintic stop inside
                                                                     the e-stop's 0.5 s
 =====================  ===========================================  ====================

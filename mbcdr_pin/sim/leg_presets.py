@@ -18,16 +18,13 @@ __all__ = ["LEG_CABLE_BREAK", "leg_cable_break", "leg_convergence_offset", "leg_
 PAPER_OFFSET: Final = 0.05
 
 #: The worst cable break of the shipped leg on its gait: (cable, phase of the cycle; the
-#: break time is phase x period), found by ``benchmarks/worst_cable_break.py``. Search of
-#: 2026-12-15: the 4 cables x 20 breaks at 0.2 s + i/20 of the 2.5 s cycle (0.2 to
-#: 2.575 s), each run to 1.5 s after its break, ranked by the largest joint excursion
-#: beyond the range of motion, then the later stop, then the peak tension. Worst: the
-#: heel at 1.7 s (phase 0.68), the ankle 8.70 rad beyond its range by the run's end (it
-#: winds on, still swinging), not at rest (|dθ/dt| < 0.05 rad/s) 1.5 s after the break,
-#: peak tension 373.9 N after it (thigh_back, above t_max), tripped 2 ms after it. No
-#: break of the 80 came to rest; 61 left the range. The phase is the quotient 1.7 / 2.5:
-#: no float times 2.5 is 1.7 exactly, and its product (within an ulp) strikes at the
-#: 1.700 s tick, as the search's run did.
+#: break time is phase x period), found by ``benchmarks/worst_cable_break.py``, which
+#: breaks each of the 4 cables at 20 times of the 2.5 s cycle (0.2 s + i/20 of it), runs
+#: each to 1.5 s after its break, and ranks them by the largest joint excursion beyond
+#: the range of motion, then the later stop, then the peak tension (the script prints
+#: the figures of each break). The worst is the heel at 1.7 s (phase 0.68). The phase is
+#: the quotient 1.7 / 2.5: no float times 2.5 is 1.7 exactly, and its product (within an
+#: ulp) strikes at the 1.700 s tick, as the search's run did.
 LEG_CABLE_BREAK: tuple[str, float] | None = ("heel", 1.7 / 2.5)
 
 
