@@ -25,6 +25,18 @@ def gait_result(leg):
     return res
 
 
+def test_every_panel_legend_names_its_own_band_width(gait_result):
+    fig = fig_gait_cycle(gait_result)
+    axes = [ax for ax in fig.axes if ax.get_visible()]
+    # the widths written by hand (plan/gait_data.py): hip 5, knee 6, ankle 4 deg
+    for ax, sd in zip(axes, ("5", "6", "4"), strict=True):
+        legend = ax.get_legend()
+        assert legend is not None, ax.get_title()
+        texts = [t.get_text() for t in legend.get_texts()]
+        assert f"normative ± {sd} deg" in texts, (ax.get_title(), texts)
+    assert r"reference $\theta_d$" in [t.get_text() for t in axes[0].get_legend().get_texts()]
+
+
 def test_cycle_phase_is_the_percentage_of_each_cycle():
     pct, idx = cycle_phase(np.array([0.0, 0.4, 1.6, 2.0, 3.19]), 1.6)
     np.testing.assert_allclose(pct, [0.0, 25.0, 0.0, 25.0, 99.375])

@@ -509,6 +509,10 @@ YAML = [
     C("yaml-unknown-joint", yaml_check("joint.yaml", mutate=both(
         set_path("joints", 2, value="elbow"), set_path("roles", "ankle", value="elbow"))), 2,
       "joints[2]", "elbow"),
+    # an unknown link lists the valid links and frames, as an unknown joint lists joints
+    C("yaml-unknown-link", yaml_check("link.yaml", mutate=set_path(
+        "cables", 1, "attachment", "link", value="shin")), 2, "cables[1].attachment.link",
+      "shin", "links pelvis, thigh, shank, foot", "frames hip, knee, ankle"),
     C("yaml-robot-missing", yaml_check("robot.yaml", mutate=set_path(
         "robot", value="/nonexistent/leg.urdf")), 2, "robot", "/nonexistent/leg.urdf"),
     C("yaml-task-unknown-type", yaml_check("task.yaml", mutate=set_path(

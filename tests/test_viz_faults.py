@@ -204,7 +204,7 @@ def test_live_viewer_draws_the_broken_cable_and_prints_the_fault(faulted, leg, t
     live_mod.serve(faulted.save(tmp_path / "r.npz"), robot=leg)
     out = capsys.readouterr().out
     assert "mbcdr view: fault: cable-break of heel at 1.205 s" in out
-    assert "running 0.000 s \u2192 protective_stop 1.207 s" in out
+    assert "running since 0 s \u2192 protective_stop since 1.207 s" in out
 
 
 @pytest.mark.parametrize("case", ["old", "supervisor off", "supervisor quiet"])

@@ -309,15 +309,21 @@ def _fmt(value: object, spec: str) -> str:
 
 
 def summary_table(columns: Sequence[tuple[str, dict]]) -> str:
-    """The run summary as a small table, one column per run."""
-    head = f"{'':32s}" + "".join(f"{label:>16s}" for label, _ in columns)
-    lines = [head]
+    """The run summary as a small table, one column per run: the row names left-aligned
+    in one column as wide as the longest, each run's values right-aligned under its
+    label, two spaces apart."""
+    rows = []
     for key, text, unit, spec in _SUMMARY_ROWS:
         if not any(key in summ for _, summ in columns):
             continue
-        row = f"{text + (' [' + unit + ']' if unit else ''):32s}"
-        row += "".join(f"{_fmt(summ.get(key), spec):>16s}" for _, summ in columns)
-        lines.append(row)
-    return "\n".join(lines)
-
-
+        rows.append((text + (f" [{unit}]" if unit else ""),
+                     [_fmt(summ.get(key), spec) for _, summ in columns]))
+    name_w = max((len(name) for name, _ in rows), default=0)
+    widths = [max([len(label)] + [len(vals[i]) for _, vals in rows])
+              for i, (label, _) in enumerate(columns)]
+    lines = [" " * name_w + "".join(f"  {label:>{w}s}" for (label, _), w in
+                                    zip(columns, widths))]
+    for name, vals in rows:
+        lines.append(f"{name:<{name_w}s}" + "".join(f"  {v:>{w}s}" for v, w in
+                                                   zip(vals, widths)))
+    return "\n".join(line.rstrip() for line in lines)

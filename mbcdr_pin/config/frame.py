@@ -203,16 +203,19 @@ class DesignFrame:
                               f"{', '.join(cables)})", f"cables[{i}].name", c.name)
             if c.anchor is not None and c.anchor.relative_to is not None \
                     and c.anchor.relative_to not in frames:
-                raise rd.fail("unknown frame or joint of the robot",
-                              f"cables[{i}].anchor.relative_to", c.anchor.relative_to)
+                raise rd.fail(f"unknown frame or joint of the robot (it has: "
+                              f"{', '.join(frames)})", f"cables[{i}].anchor.relative_to",
+                              c.anchor.relative_to)
             if c.attachment is not None and c.attachment.link is not None \
                     and c.attachment.link not in links:
-                raise rd.fail("unknown link or frame of the robot",
-                              f"cables[{i}].attachment.link", c.attachment.link)
+                raise rd.fail(f"unknown link or frame of the robot (it has: "
+                              f"{', '.join(links)})", f"cables[{i}].attachment.link",
+                              c.attachment.link)
         for i, k in enumerate(self.keep_out):
             if k.relative_to is not None and k.relative_to not in frames:
-                raise rd.fail("unknown frame or joint of the robot",
-                              f"keep_out[{i}].relative_to", k.relative_to)
+                raise rd.fail(f"unknown frame or joint of the robot (it has: "
+                              f"{', '.join(frames)})", f"keep_out[{i}].relative_to",
+                              k.relative_to)
 
 
 _TOP_KEYS = ("cables", "keep_out", "cable_clearance", "anchor_clearance", "floor_clearance",

@@ -145,8 +145,8 @@ class CableRobot:
             key = f"cables[{j}].attachment"
             link = cab.attachment.link
             if not model.existFrame(link):
-                raise ConfigError("unknown link or frame", file=file, key=f"{key}.link",
-                                  value=link)
+                raise ConfigError(f"unknown link or frame ({_frame_names(model)})",
+                                  file=file, key=f"{key}.link", value=link)
             fr = model.frames[model.getFrameId(link)]
             if cab.attachment.point is not None:
                 b_link = np.asarray(cab.attachment.point, float)
@@ -509,3 +509,14 @@ def _frame_list(model: pin.Model, limit: int = 12) -> str:
     names = [f.name for f in model.frames if f.name != "universe"
              and not f.name.startswith("cable:")]
     return ", ".join(names[:limit]) + (", ..." if len(names) > limit else "")
+
+
+def _frame_names(model: pin.Model) -> str:
+    """The names a cable may be attached to, for a message: the URDF's links, then its
+    other frames (joints, fixed joints)."""
+    links = [f.name for f in model.frames if f.type == pin.FrameType.BODY]
+    others = [f.name for f in model.frames if f.type in (pin.FrameType.JOINT,
+                                                         pin.FrameType.FIXED_JOINT)
+              and f.name != "universe"]
+    return f"the URDF has the links {', '.join(links)}" + \
+        (f"; and the frames {', '.join(others)}" if others else "")

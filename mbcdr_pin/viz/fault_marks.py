@@ -29,7 +29,7 @@ import numpy as np
 
 from ..sim.result import Result
 
-__all__ = ["FaultMark", "FaultMarks", "fault_marks"]
+__all__ = ["FaultMark", "FaultMarks", "fault_marks", "since"]
 
 #: How a fault's size reads in a label, by kind (the units of mbcdr_pin.sim.faults).
 _SIZE_FORMAT = {"encoder-glitch": "{:g} rad", "load-cell-bias": "+{:g} N",
@@ -97,8 +97,14 @@ class FaultMarks:
             out.append(f"supervisor trip at {self.trip_s:.3f} s{why}")
         if self.states:
             out.append("supervisor states: " + " \u2192 ".join(
-                f"{state} {t:.3f} s" for t, state in self.states))
+                f"{state} since {since(t)}" for t, state in self.states))
         return out
+
+
+def since(t: float) -> str:
+    """A state's start time for a reader: ``0 s``, ``1.207 s`` (millisecond steps)."""
+    text = f"{t:.3f}".rstrip("0").rstrip(".")
+    return f"{'0' if text in ('', '-0') else text} s"
 
 
 def _number(value: Any) -> float | None:

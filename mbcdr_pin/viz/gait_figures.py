@@ -66,8 +66,8 @@ def fig_gait_cycle(result: Result) -> Figure:
     for j, (role, ax) in enumerate(zip(LEG_ROLES, axes, strict=True)):
         i = names.index(roles[role])
         sd = GAIT_BAND_SD_DEG[role]
-        ax.fill_between(100.0 * s, norm[:, j] - sd, norm[:, j] + sd, color="0.85",
-                        linewidth=0, label=f"normative ± {sd:g} deg")
+        band = ax.fill_between(100.0 * s, norm[:, j] - sd, norm[:, j] + sd, color="0.85",
+                               linewidth=0, label=f"normative ± {sd:g} deg")
         ax.plot(100.0 * s, norm[:, j], color="0.45", linestyle=":", linewidth=1.2,
                 label="normative mean")
         ax.plot(pct[first], np.degrees(theta_d[first, i]), color="C0", linestyle="--",
@@ -82,7 +82,8 @@ def fig_gait_cycle(result: Result) -> Figure:
         ax.set_ylabel("angle [deg]")
         ax.grid(True, alpha=0.3)
         ax.set_xlim(0.0, 100.0)
+        # every panel names its own band's width; the first one also the lines
+        ax.legend(handles=None if j == 0 else [band], fontsize="small", loc="best")
     axes[-1].set_xlabel(f"gait cycle [%] (one cycle = {stride:.3f} s)")
-    axes[0].legend(fontsize="small", loc="best")
     fig.suptitle("Joint angles over the gait cycle")
     return fig

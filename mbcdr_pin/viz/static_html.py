@@ -33,6 +33,7 @@ with warnings.catch_warnings():  # meshcat imports pyzmq's deprecated zmq.eventl
 from ..files import atomic_write_text
 from ..model.robot import CableRobot
 from ..sim.result import SLACK_TENSION, Result
+from .fault_marks import since
 from .scene import (
     ACTUAL_PATH_RGB,
     BLUE,
@@ -272,7 +273,7 @@ def _fault_legend(scene: PlaybackScene, t0: float) -> tuple[str, str]:
     if marks.states:
         html += (f'supervisor: <b id="mbcdr-safety">{_escape(marks.states[0][1])}</b>'
                  + (f", {trip}" if trip else "") + "<br>"
-                 + "states: " + " &rarr; ".join(f"{_escape(state)} {t:.3f} s"
+                 + "states: " + " &rarr; ".join(f"{_escape(state)} since {since(t)}"
                                                 for t, state in marks.states) + "<br>")
     elif trip:
         html += f"supervisor {trip}<br>"
