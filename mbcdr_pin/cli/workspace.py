@@ -83,7 +83,8 @@ def main(args: argparse.Namespace) -> int:
     ws = workspace_map(robot, joints, grid=args.grid, fixed=args.fix, reference=ref,
                        speed=args.dynamic)
     out.mkdir(parents=True, exist_ok=True)
-    title = args.title or f"{robot.urdf_path.name}, {Path(str(robot.config.file)).name}"
+    title = args.title or (f"model {robot.urdf_path.name}, {robot.n_cables} cables of "
+                           f"{Path(str(robot.config.file)).name}")
     png = write_workspace_png(ws, out / "workspace.png", title=title,
                               notes=(f"task: {task.kind}",))
     csv_path = write_workspace_csv(ws, out / "workspace.csv")

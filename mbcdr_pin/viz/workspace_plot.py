@@ -33,7 +33,12 @@ def _scale(kind: str) -> tuple[float, str]:
 
 def write_workspace_png(ws: WorkspaceMap, path: str | Path, *,
                         title: str = "", notes: Sequence[str] = ()) -> Path:
-    """Write the heatmap of ``ws`` to ``path`` (PNG)."""
+    """Write the heatmap of ``ws`` to ``path`` (PNG).
+
+    Its title says what is mapped (the wrench-feasible workspace over the two grid
+    joints), then ``title`` (what it was computed for: the model, the cables), then how
+    (static or with the motion's speeds, and the other joints).
+    """
     s0, u0 = _scale(ws.kinds[0])
     s1, u1 = _scale(ws.kinds[1])
     x, y = ws.axes[0] * s0, ws.axes[1] * s1
@@ -79,7 +84,8 @@ def write_workspace_png(ws: WorkspaceMap, path: str | Path, *,
     mode = "with the motion's velocities and accelerations" if ws.speed else \
         "static (gravity only)"
     sub = f"{mode}; " + ("; ".join(others) if others else "no other joints")
-    ax.set_title((title + "\n" if title else "") + sub, fontsize=9)
+    head = f"Wrench-feasible workspace over {ws.joints[0]} and {ws.joints[1]}"
+    ax.set_title("\n".join(p for p in (head, title, sub) if p), fontsize=9)
     if notes:
         fig.text(0.01, 0.005, "  ".join(notes), fontsize=7, ha="left", va="bottom")
     out = Path(path)
