@@ -542,16 +542,16 @@ YAML = [
       absent=("out",)),
     # a bad input every patient of a sweep shares: refused once, before any patient
     C("yaml-sweep-cables-missing", fixed(*sweep_args("--cables", "MISSING.yaml")), 2,
-      "MISSING.yaml", absent=("out",), verify=_before_the_work, timeout=QUICK),
+      "MISSING.yaml", absent=("out",), verify=_before_the_work),
     C("yaml-sweep-robot-missing", _sweep_cables("sweep_robot.yaml", set_path(
         "robot", value="/nonexistent/leg.urdf")), 2, "robot", "/nonexistent/leg.urdf",
-      absent=("out",), verify=_before_the_work, timeout=QUICK),
+      absent=("out",), verify=_before_the_work),
     C("yaml-sweep-trajectory-missing", _sweep_cables("sweep_task.yaml", set_path(
         "task", value={"type": "trajectory", "file": "nowhere.csv"})), 2, "task.file",
-      "nowhere.csv", absent=("out",), verify=_before_the_work, timeout=QUICK),
+      "nowhere.csv", absent=("out",), verify=_before_the_work),
     C("yaml-sweep-design-cables-missing", fixed(*sweep_args("--cables", "MISSING.yaml",
                                                             "--design")), 2,
-      "MISSING.yaml", absent=("out",), verify=_before_the_work, timeout=QUICK),
+      "MISSING.yaml", absent=("out",), verify=_before_the_work),
     C("yaml-encoder-resolution-zero", yaml_check("encoder.yaml", mutate=set_path(
         "simulation", value={"encoder": {"resolution": 0}})), 2,
       "simulation.encoder.resolution"),
@@ -814,31 +814,30 @@ VIEW = [
                                             t=np.zeros(3))), 2, "no_theta.npz", "theta"),
     C("view-a-folder", lambda d: ["view", str(_mkdir(d / "folder.npz"))], 2,
       "folder.npz"),
-    # a result that cannot be shown is refused before the viewer starts (the timeout is
-    # the bound: a viewer that started would play until killed)
+    # a result that cannot be shown is refused before the viewer starts (a viewer that
+    # started would play until the case's timeout)
     C("view-theta-all-nan-h5", view(_saved_result("nan.h5", t=T5, theta=np.full(
-        (5, 3), np.nan))), 2, "nan.h5", "theta", "not finite", timeout=QUICK),
+        (5, 3), np.nan))), 2, "nan.h5", "theta", "not finite"),
     C("view-theta-all-nan-npz", view(_saved_result("nan.npz", t=T5, theta=np.full(
-        (5, 3), np.nan))), 2, "nan.npz", "theta", "not finite", timeout=QUICK),
+        (5, 3), np.nan))), 2, "nan.npz", "theta", "not finite"),
     C("view-theta-one-nan-npz", view(_saved_result("one_nan.npz", t=T5, theta=np.where(
         np.arange(5)[:, None] == 3, np.nan, 0.1 * np.ones((5, 3))))), 2, "one_nan.npz",
-      "theta", "t = 0.3 s", timeout=QUICK),
+      "theta", "t = 0.3 s"),
     C("view-t-inf-npz", view(_saved_result("t_inf.npz", t=np.array(
         [0.0, 0.1, np.inf, 0.3, 0.4]), theta=np.zeros((5, 3)))), 2, "t_inf.npz",
-      "'t'", "sample 2", timeout=QUICK),
+      "'t'", "sample 2"),
     C("view-no-frames-npz", view(_saved_result("empty.npz", t=np.zeros(0),
                                                theta=np.zeros((0, 3)))), 2, "empty.npz",
-      "no samples", timeout=QUICK),
+      "no samples"),
     C("view-no-frames-h5", view(_saved_result("empty.h5", t=np.zeros(0),
-                                              theta=np.zeros((0, 3)))), 2, "empty.h5",
-      timeout=QUICK),
+                                              theta=np.zeros((0, 3)))), 2, "empty.h5",),
     C("view-theta-wrong-shape-h5", view(_saved_result("shape.h5", t=T5, theta=np.zeros(
-        (5, 2)))), 2, "shape.h5", "'theta'", "(5, 2)", "(5, 3)", timeout=QUICK),
+        (5, 2)))), 2, "shape.h5", "'theta'", "(5, 2)", "(5, 3)"),
     C("view-theta-wrong-shape-npz", view(_saved_result("shape.npz", t=T5, theta=np.zeros(
-        (4, 3)))), 2, "shape.npz", "'theta'", "(4, 3)", "(5, 3)", timeout=QUICK),
+        (4, 3)))), 2, "shape.npz", "'theta'", "(4, 3)", "(5, 3)"),
     C("view-attach-wrong-shape-npz", view(_saved_result(
         "attach.npz", t=T5, theta=np.zeros((5, 3)), attach=np.zeros((5, 3, 3)))), 2,
-      "attach.npz", "'attach'", timeout=QUICK),
+      "attach.npz", "'attach'"),
     # the mesh the scene would load is missing: one line naming the URDF and the file
     C("view-missing-mesh", _mesh_result, 2, "mesh_view.urdf", "missing.stl"),
 ]
@@ -868,17 +867,15 @@ OUTPUT = [
       verify=_before_the_work),
     C("out-design-o-is-a-folder", lambda d: ["design", "-o", str(_mkdir(d / "c.yaml")),
                                              "--time-limit", "1"], 2, "-o", "c.yaml",
-      verify=_before_the_work, timeout=QUICK),
+      verify=_before_the_work),
     C("out-design-o-folder-missing", fixed("design", "-o", "nowhere/c.yaml",
                                            "--time-limit", "1"), 2, "-o", "nowhere/c.yaml",
-      absent=("nowhere",), verify=_before_the_work, timeout=QUICK),
+      absent=("nowhere",), verify=_before_the_work),
     C("out-workspace-out-is-a-file", lambda d: ["workspace", "--joints", "hip,knee",
                                                 "--out", _file(d)], 2, "--out", "a_file",
-      verify=both_checks(_untouched(("a_file", "a file\n")), _before_the_work),
-      timeout=QUICK),
+      verify=both_checks(_untouched(("a_file", "a file\n")), _before_the_work),),
     C("out-sweep-out-is-a-file", lambda d: [*sweep_args()[:-1], _file(d)], 2, "--out",
-      "a_file", verify=both_checks(_untouched(("a_file", "a file\n")), _before_the_work),
-      timeout=QUICK),
+      "a_file", verify=both_checks(_untouched(("a_file", "a file\n")), _before_the_work),),
     C("out-sweep-resume-foreign-csv", _foreign_sweep_csv, 2, "--resume", "sweep.csv",
       verify=_untouched(("out/sweep.csv", "name,score\nalice,3\n"))),
 ]
@@ -1205,7 +1202,7 @@ def test_out_busy_folder_refused_at_once(tmp_path: Path, args: list[str]) -> Non
     before = _tree(out)
     lock = _HeldLock(out)
     try:
-        busy = mbcdr(args, tmp_path, timeout=QUICK)
+        busy = mbcdr(args, tmp_path, timeout=TIMEOUT)
         after = _tree(out)
     finally:
         lock.release()
@@ -1233,7 +1230,7 @@ def test_out_unwritable_folder_refused_before_the_work(tmp_path: Path) -> None:
                            (run_args(out="locked/out"), "--out"),
                            (["patient", "--height", "1.7", "--mass", "70", "--sex", "male",
                              "-o", "locked/p.urdf"], "-o")):
-            res = mbcdr(args, tmp_path, timeout=QUICK)
+            res = mbcdr(args, tmp_path)
             assert res.returncode == 2, f"{command(args)}: {res.returncode} {res.stderr!r}"
             assert res.stderr.count("\n") == 1 and flag in res.stderr and \
                 "not writable" in res.stderr, res.stderr

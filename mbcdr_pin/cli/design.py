@@ -68,10 +68,10 @@ def register(command: Command) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    out = check_output("-o", args.output, "file")
     from ..config.frame import load_frame
     from ..studies.layout_design import design_file, summary_lines
 
-    out = check_output("-o", args.output, "file")
     frame = load_frame(args.frame) if args.frame else None
     robot = load_robot(args)
     task = resolve_task(robot, args)

@@ -67,6 +67,7 @@ def register(command: Command) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    out = check_output("--out", args.out, "folder")
     import numpy as np
 
     from ..analysis.workspace import workspace_map
@@ -74,7 +75,6 @@ def main(args: argparse.Namespace) -> int:
     from ..viz.workspace_plot import write_workspace_csv, write_workspace_png
 
     joints = [j.strip() for j in args.joints.split(",")]
-    out = check_output("--out", args.out, "folder")
     robot = load_robot(args)
     task = resolve_task(robot, args)
     span = task.span
