@@ -8,14 +8,15 @@ and checks the exit-status policy of ``mbcdr --help``:
   the key, the value, the flag), and no traceback;
 * nothing written holds a NaN: ``summary.json`` values are finite or null and it says
   ``"diverged"``, ``result.h5``, ``result.csv`` and ``result.npz`` are finite, every JSON written is
-  strict JSON;
+  strict JSON (the bad inputs a case writes on purpose sit in its ``inputs/``);
 * the time bound is the subprocess timeout (no wall-clock assertion).
 
 Classes (the case ids start with the class): ``yaml-`` (attacks and accidents in the
 cable file), ``urdf-`` (inertia, limits, mimic, XML, meshes), ``opt-`` (numeric and other
 command-line options), ``pre-`` (the checks before a run: tensionability, plant step,
 memory), ``traj-`` (trajectory files), ``view-`` (result files for the viewer), ``out-``
-(data loss and stale output; also the scripted tests at the end), ``div-`` (divergence,
+(output options refused before the work, data loss and stale output; also the scripted
+tests at the end: a busy output folder, an interrupted sweep), ``div-`` (divergence,
 refused before the run).
 
 The table cases are independent, so they are started together on a small thread pool
