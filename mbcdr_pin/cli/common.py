@@ -1,22 +1,42 @@
-"""Shared pieces of the command line: argument types, the robot and task, the table."""
+"""Shared pieces of the command line: argument types, output checks, the robot and task,
+the table."""
 
 from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 from collections.abc import Callable, Sequence
-from typing import Any
+from pathlib import Path
+from typing import Any, Literal, overload
 
-EXIT_STATUS = """exit status:
-  0    done, and every check passed
-  1    done and outputs written, but the result fails a check (check: not
-       tensionable; run: diverged, slack or infeasible ticks beyond what the scenario
-       allows, a tension above t_max, or no convergence where the scenario needs it)
-  2    bad input or a refused request, decided before the work starts
-  3    an internal error (a bug): please report it
-  130  interrupted
-A non-zero status prints one line naming the cause."""
+
+def exit_statuses(ok: str, refused: str, fails: str | None = None) -> str:
+    """A command's ``--help`` epilog: what each exit status means for it.
+
+    Args:
+        ok: status 0.
+        refused: status 2 (bad input or a refused request, before the work).
+        fails: status 1 (done and written, but a check fails); None: never 1.
+    """
+    import textwrap
+
+    rows = [("0", ok), *([("1", fails)] if fails else []), ("2", refused),
+            ("3", "an internal error (a bug): please report it"), ("130", "interrupted")]
+    lines = ["exit status:"]
+    for code, text in rows:
+        lines += textwrap.wrap(text, 86, initial_indent=f"  {code:<5s}",
+                               subsequent_indent=" " * 7)
+    lines.append("A non-zero status prints one line naming the cause.")
+    return "\n".join(lines)
+
+
+EXIT_STATUS = exit_statuses(
+    ok="done, and every check passed",
+    fails="done and outputs written, but the result fails a check (each command's --help "
+    "says which checks)",
+    refused="bad input or a refused request, decided before the work starts")
 
 
 
@@ -34,6 +54,73 @@ class CheckFailed(Exception):
 
 
 Command = Callable[..., argparse.ArgumentParser]
+
+
+@overload
+def check_output(flag: str, path: str | Path, kind: Literal["file", "folder"], *,
+                 exclusive: bool = False) -> Path: ...
+@overload
+def check_output(flag: str, path: None, kind: Literal["file", "folder"], *,
+                 exclusive: bool = False) -> None: ...
+@overload
+def check_output(flag: str, path: str | Path | None, kind: Literal["file", "folder"], *,
+                 exclusive: bool = False) -> Path | None: ...
+def check_output(flag: str, path: str | Path | None, kind: Literal["file", "folder"], *,
+                 exclusive: bool = False) -> Path | None:
+    """Refuse an output that cannot be written, before any work (status 2, one line).
+
+    Every command calls it first, once per output option. Nothing is created: a
+    ``file`` (``--json``, ``-o``) must not be a folder and its folder must exist; a
+    ``folder`` (``--out``, created with its parents later) must not be a file, nor lie
+    under one. Either must be writable (by the permission bits: as root, only a
+    read-only file system refuses). ``exclusive``: the folder takes one writer at a time,
+    and one is writing there now (:func:`~mbcdr_pin.folder_lock.check_free`).
+
+    Returns:
+        The path (``None`` when the option was not given).
+
+    Raises:
+        ConfigError: the output cannot be written, naming ``flag`` and the path.
+    """
+    from ..exceptions import ConfigError
+
+    if path is None:
+        return None
+    p = Path(path)
+    text = str(path)
+
+    def refuse(reason: str) -> ConfigError:
+        return ConfigError(reason, key=flag, value=text)
+
+    if not text.strip():
+        raise refuse("an empty path")
+    if kind == "file":
+        if p.is_dir():
+            raise refuse("is a folder: name the file to write")
+        parent = p.parent
+        if not parent.exists():
+            raise refuse(f"folder {parent} does not exist")
+        if not parent.is_dir():
+            raise refuse(f"{parent} is a file, not a folder")
+        if p.exists() and not os.access(p, os.W_OK):
+            raise refuse("is not writable")
+        if not os.access(parent, os.W_OK | os.X_OK):
+            raise refuse(f"folder {parent} is not writable")
+        return p
+    if p.exists() and not p.is_dir():
+        raise refuse("is a file, not a folder")
+    ancestor = p
+    while not ancestor.exists() and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise refuse(f"{ancestor} is a file, not a folder")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise refuse(f"folder {ancestor} is not writable")
+    if exclusive and p.is_dir():
+        from ..folder_lock import check_free
+
+        check_free(p)
+    return p
 
 
 def add_robot_args(sp: argparse.ArgumentParser) -> None:
@@ -149,10 +236,24 @@ def progress(args: argparse.Namespace) -> bool:
 
 
 def load_robot(args: argparse.Namespace) -> Any:
-    from ..config.resources import default_cables
-    from ..model.robot import CableRobot
+    """The robot of ``--urdf`` and ``--cables``.
 
-    return CableRobot.from_files(args.urdf, args.cables or default_cables())
+    A command that draws no mesh (every command but a ``run`` with its playback, which
+    refuses such a URDF itself) accepts a URDF that names missing mesh files, and says
+    so in one ``note:`` line.
+    """
+    from ..config.resources import default_cables, package_dirs
+    from ..model.robot import CableRobot
+    from ..model.urdf_check import missing_meshes
+
+    robot = CableRobot.from_files(args.urdf, args.cables or default_cables())
+    if getattr(args, "no_playback", True):
+        missing = missing_meshes(robot.urdf_path, package_dirs())
+        if missing:
+            more = f" and {len(missing) - 1} more" if len(missing) > 1 else ""
+            print(f"note: {robot.urdf_path} names a missing mesh file ({missing[0]}{more}); "
+                  "not needed here, but the playback and mbcdr view refuse this robot")
+    return robot
 
 
 def resolve_task(robot: Any, args: argparse.Namespace) -> Any:
@@ -208,15 +309,21 @@ def _fmt(value: object, spec: str) -> str:
 
 
 def summary_table(columns: Sequence[tuple[str, dict]]) -> str:
-    """The run summary as a small table, one column per run."""
-    head = f"{'':32s}" + "".join(f"{label:>16s}" for label, _ in columns)
-    lines = [head]
+    """The run summary as a small table, one column per run: the row names left-aligned
+    in one column as wide as the longest, each run's values right-aligned under its
+    label, two spaces apart."""
+    rows = []
     for key, text, unit, spec in _SUMMARY_ROWS:
         if not any(key in summ for _, summ in columns):
             continue
-        row = f"{text + (' [' + unit + ']' if unit else ''):32s}"
-        row += "".join(f"{_fmt(summ.get(key), spec):>16s}" for _, summ in columns)
-        lines.append(row)
-    return "\n".join(lines)
-
-
+        rows.append((text + (f" [{unit}]" if unit else ""),
+                     [_fmt(summ.get(key), spec) for _, summ in columns]))
+    name_w = max((len(name) for name, _ in rows), default=0)
+    widths = [max([len(label)] + [len(vals[i]) for _, vals in rows])
+              for i, (label, _) in enumerate(columns)]
+    lines = [" " * name_w + "".join(f"  {label:>{w}s}" for (label, _), w in
+                                    zip(columns, widths))]
+    for name, vals in rows:
+        lines.append(f"{name:<{name_w}s}" + "".join(f"  {v:>{w}s}" for v, w in
+                                                   zip(vals, widths)))
+    return "\n".join(line.rstrip() for line in lines)

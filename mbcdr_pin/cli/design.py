@@ -11,11 +11,12 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..exceptions import ConfigError
 from .common import (
     CheckFailed,
     Command,
     add_robot_args,
+    check_output,
+    exit_statuses,
     integer,
     load_robot,
     number,
@@ -35,7 +36,11 @@ def register(command: Command) -> None:
         "their rails and above the floor (where floor: is set) and a condition-number "
         "limit (SciPy's differential evolution, seeded). Writes a cable file (the base "
         "file's sections kept) with a header saying how it was found, then checks it as "
-        "mbcdr check does.")
+        "mbcdr check does.", epilog=exit_statuses(
+            ok="a layout meets every constraint of the frame and passes the check",
+            fails="no feasible layout in this frame (the best one is written all the same)",
+            refused="bad input (cable file, URDF, trajectory, frame, option) or an -o that "
+            "cannot be written"))
     add_robot_args(des)
     des.add_argument("--frame", help="frame.yaml: anchor rails, attachment ranges, fixed "
                      "items, clearances (default: the base layout's search space; see the "
@@ -63,15 +68,10 @@ def register(command: Command) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    out = check_output("-o", args.output, "file")
     from ..config.frame import load_frame
     from ..studies.layout_design import design_file, summary_lines
 
-    out = Path(args.output)
-    if not out.parent.resolve().is_dir():
-        raise ConfigError("directory does not exist", key="-o", value=str(out))
-    if out.is_dir():
-        raise ConfigError("is a directory: name the cable file to write", key="-o",
-                          value=str(out))
     frame = load_frame(args.frame) if args.frame else None
     robot = load_robot(args)
     task = resolve_task(robot, args)

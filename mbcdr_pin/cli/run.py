@@ -10,6 +10,8 @@ from .common import (
     CheckFailed,
     Command,
     add_robot_args,
+    check_output,
+    exit_statuses,
     floats,
     integer,
     load_robot,
@@ -35,7 +37,17 @@ def register(command: Command) -> None:
     from ..variants import CONTROLLERS, FAULTS, SCENARIOS
 
     run = command("run", "the main job: closed loop, writes the result file (result.h5), "
-                  "figures, playback and summary to --out")
+                  "figures, playback and summary to --out", epilog=exit_statuses(
+                      ok="done, and every check of the scenario passed",
+                      fails="done and outputs written, but the run fails a check: it "
+                      "diverged, had slack or infeasible ticks beyond what the scenario "
+                      "allows, a tension above t_max, no convergence where the scenario "
+                      "needs it, or a reference that is not tensionable (with --force)",
+                      refused="bad input (cable file, URDF, trajectory, option), an --out "
+                      "that cannot be written or that another run is writing to, a "
+                      "reference that is not tensionable (without --force), an unstable "
+                      "plant step, a run too large for the machine, or a URDF that names a "
+                      "missing mesh file (unless --no-playback)"))
     add_robot_args(run)
     faults = [s.name for s in SCENARIOS if s.fault is not None]
     run.add_argument("--scenario", default=SCENARIOS.default, choices=SCENARIOS.names(),
@@ -101,6 +113,7 @@ def gain_args(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def main(args: argparse.Namespace) -> int:
+    check_output("--out", args.out, "folder", exclusive=True)
     from ..job import Outputs, run_job
 
     robot = load_robot(args)

@@ -10,6 +10,8 @@ from ..exceptions import ConfigError
 from .common import (
     CheckFailed,
     Command,
+    check_output,
+    exit_statuses,
     floats,
     integer,
     number,
@@ -25,7 +27,16 @@ def register(command: Command) -> None:
                  "tensionability check along the task, and the convergence scenario for "
                  "one task period, in parallel; one CSV row each (feasible, worst margin, "
                  "peak tension, convergence time, RMS joint error, slack events, passed, "
-                 "the problem if any), appended as each patient finishes.")
+                 "the problem if any), appended as each patient finishes.",
+                 epilog=exit_statuses(
+                     ok="every patient passes every check",
+                     fails="sweep.csv written, but a patient fails a check (not "
+                     "tensionable, cable-limb interference, a closed-loop check), and with "
+                     "--design is not served by a layout of their own either",
+                     refused="a bad option, a bad input every patient shares (the cable "
+                     "file, its robot, its trajectory, the design frame), an --out that "
+                     "cannot be written or that another sweep is writing to, a sweep.csv "
+                     "that mbcdr did not write (--resume), or a refused --scheduler"))
     sw.add_argument("--cables", help="cable layout YAML (default: the shipped cables.yaml)")
     sw.add_argument("--heights", type=floats, default=None,
                     help="heights [m] (default: 1.50,1.65,1.80,1.95)")
@@ -65,6 +76,7 @@ def register(command: Command) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from ..folder_lock import acquire, release
     from ..model.anthropometry import SEXES, check_subject
     from ..studies.patient_sweep import (
         DEFAULT_HEIGHTS,
@@ -75,6 +87,7 @@ def main(args: argparse.Namespace) -> int:
         sweep,
     )
 
+    out = check_output("--out", args.out, "folder", exclusive=True)
     heights = args.heights or DEFAULT_HEIGHTS
     masses = args.masses or DEFAULT_MASSES
     sexes_arg = [s.strip() for s in args.sexes.split(",")]
@@ -98,23 +111,32 @@ def main(args: argparse.Namespace) -> int:
         raise ConfigError("the cluster at --scheduler decides its workers; --jobs is for "
                           "the process pool and --scheduler local", key="--jobs",
                           value=args.jobs)
+    from ..studies.sweep_inputs import check_shared_inputs
+
+    # what every patient shares is refused once, before any patient (status 2)
+    check_shared_inputs(args.cables, design=args.design)
     # the cluster first: a refused scheduler leaves sweep.csv untouched
     with _executor(args.scheduler, args.jobs) as executor:
-        csv_file = SweepCSV(Path(args.out) / "sweep.csv", resume=args.resume)
-        done = csv_file.done()
-        todo = [p for p in grid if p.key not in done]
-        if args.resume and len(todo) < len(grid):
-            print(f"resume: {len(grid) - len(todo)} patients already in {csv_file.path}, "
-                  f"{len(todo)} to run")
+        out.mkdir(parents=True, exist_ok=True)
+        acquire(out)  # one sweep at a time in OUT: a second one is refused (status 2)
         try:
-            sweep(todo, cables=args.cables, duration=args.duration, jobs=args.jobs,
-                  executor=executor, progress=progress(args), on_row=csv_file.append,
-                  design=args.design, design_dir=Path(args.out).resolve() / "designs",
-                  design_time=args.design_time)
-        except KeyboardInterrupt:
-            csv_file.close()
-            raise
-    path = csv_file.close(order=grid)
+            csv_file = SweepCSV(out / "sweep.csv", resume=args.resume)
+            done = csv_file.done()
+            todo = [p for p in grid if p.key not in done]
+            if args.resume and len(todo) < len(grid):
+                print(f"resume: {len(grid) - len(todo)} patients already in "
+                      f"{csv_file.path}, {len(todo)} to run")
+            try:
+                sweep(todo, cables=args.cables, duration=args.duration, jobs=args.jobs,
+                      executor=executor, progress=progress(args), on_row=csv_file.append,
+                      design=args.design, design_dir=out.resolve() / "designs",
+                      design_time=args.design_time)
+            except KeyboardInterrupt:
+                csv_file.close()
+                raise
+            path = csv_file.close(order=grid)
+        finally:
+            release(out)
     rows = csv_file.rows
     s = summarize_rows(rows)
     print(f"wrote {path}: {s['patients']} patients, {s['tensionable']} tensionable with this "

@@ -10,11 +10,12 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..exceptions import ConfigError
 from .common import (
     CheckFailed,
     Command,
     add_robot_args,
+    check_output,
+    exit_statuses,
     integer,
     load_robot,
     number,
@@ -42,7 +43,12 @@ def register(command: Command) -> None:
         "(--fix) or taken along the motion (the worst over its samples); --dynamic adds the "
         "motion's velocities and accelerations. Writes OUT/workspace.png with the "
         "motion's path on top, and OUT/workspace.csv. Exit 1 when a sample of the motion "
-        "is not feasible.")
+        "is not feasible.", epilog=exit_statuses(
+            ok="every sample of the motion is wrench-feasible",
+            fails="a sample of the motion is not wrench-feasible (the map is written all "
+            "the same)",
+            refused="bad input (cable file, URDF, trajectory, --joints, --fix) or an --out "
+            "that cannot be written"))
     add_robot_args(ws)
     ws.add_argument("--joints", required=True,
                     help="the two grid joints, comma-separated (for example hip,knee)")
@@ -61,6 +67,7 @@ def register(command: Command) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    out = check_output("--out", args.out, "folder")
     import numpy as np
 
     from ..analysis.workspace import workspace_map
@@ -68,9 +75,6 @@ def main(args: argparse.Namespace) -> int:
     from ..viz.workspace_plot import write_workspace_csv, write_workspace_png
 
     joints = [j.strip() for j in args.joints.split(",")]
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ConfigError("not a directory", key="--out", value=str(out))
     robot = load_robot(args)
     task = resolve_task(robot, args)
     span = task.span
@@ -79,7 +83,8 @@ def main(args: argparse.Namespace) -> int:
     ws = workspace_map(robot, joints, grid=args.grid, fixed=args.fix, reference=ref,
                        speed=args.dynamic)
     out.mkdir(parents=True, exist_ok=True)
-    title = args.title or f"{robot.urdf_path.name}, {Path(str(robot.config.file)).name}"
+    title = args.title or (f"model {robot.urdf_path.name}, {robot.n_cables} cables of "
+                           f"{Path(str(robot.config.file)).name}")
     png = write_workspace_png(ws, out / "workspace.png", title=title,
                               notes=(f"task: {task.kind}",))
     csv_path = write_workspace_csv(ws, out / "workspace.csv")

@@ -33,7 +33,7 @@ from ..sim.result import Result
 from ..sim.run_meta import RunMeta
 from ..variants import FAULTS
 
-__all__ = ["FaultMark", "FaultMarks", "fault_marks"]
+__all__ = ["FaultMark", "FaultMarks", "fault_marks", "since"]
 
 
 
@@ -107,8 +107,14 @@ class FaultMarks:
             out.append(f"supervisor trip at {self.trip_s:.3f} s{why}")
         if self.states:
             out.append("supervisor states: " + " \u2192 ".join(
-                f"{state} {t:.3f} s" for t, state in self.states))
+                f"{state} since {since(t)}" for t, state in self.states))
         return out
+
+
+def since(t: float) -> str:
+    """A state's start time for a reader: ``0 s``, ``1.207 s`` (millisecond steps)."""
+    text = f"{t:.3f}".rstrip("0").rstrip(".")
+    return f"{'0' if text in ('', '-0') else text} s"
 
 
 def _number(value: Any) -> float | None:
