@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _timing import median_us  # noqa: E402
+from _timing import median_us, pop_markdown, write_markdown  # noqa: E402
 
 from mbcdr_pin import CableRobot  # noqa: E402
 from mbcdr_pin.config.resources import default_cables  # noqa: E402
@@ -70,7 +70,8 @@ def _tick_us(robot: CableRobot, ref: Reference, options: RunOptions, kind: str, 
     return median_us(tick, number=2000)
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
+    markdown, _ = pop_markdown(sys.argv[1:] if argv is None else list(argv))
     robot = CableRobot.from_files(None, default_cables())
     options = merge_options(robot, "nominal")  # the nominal run's controller and steps
     DT = options.dt_control
@@ -131,8 +132,9 @@ def main() -> None:
         "nominal_wall_s_loop": run.result.meta["wall_time_s"],
         "nominal_wall_s_total": total,
     }
-    print(json.dumps({k: (round(v, 3) if isinstance(v, float) else v)
-                      for k, v in result.items()}, indent=1))
+    result = {k: (round(v, 3) if isinstance(v, float) else v) for k, v in result.items()}
+    print(json.dumps(result, indent=1))
+    write_markdown(markdown, result, f"benchmarks/{Path(__file__).name}")
 
 
 if __name__ == "__main__":

@@ -21,7 +21,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(HERE.parent / "tests"))
 import problems  # noqa: E402
-from _timing import median_us  # noqa: E402
+from _timing import median_us, pop_markdown, write_markdown  # noqa: E402
 
 
 def _random_state(robot, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
@@ -30,7 +30,8 @@ def _random_state(robot, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarr
     return theta, rng.uniform(-2, 2, robot.n_dof)
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
+    markdown, _ = pop_markdown(sys.argv[1:] if argv is None else list(argv))
     robot = problems.leg_robot()
     rng = np.random.default_rng(0)
     theta, dtheta = _random_state(robot, rng)
@@ -55,8 +56,9 @@ def main() -> None:
         "target_full_pass_us": 10.0,
         "full_pass_us_by_model": by_model,
     }
-    print(json.dumps({k: (round(v, 3) if isinstance(v, float) else v)
-                      for k, v in result.items()}, indent=1))
+    result = {k: (round(v, 3) if isinstance(v, float) else v) for k, v in result.items()}
+    print(json.dumps(result, indent=1))
+    write_markdown(markdown, result, f"benchmarks/{Path(__file__).name}")
 
 
 if __name__ == "__main__":

@@ -132,6 +132,7 @@ def slowest_imports(argv: list[str], top: int = 5) -> list[tuple[str, float]]:
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=15, help="runs per command (median)")
+    parser.add_argument("--markdown", metavar="PATH", help="also write a Markdown table")
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory(prefix="mbcdr-bench-startup-") as tmp:
         medians = time_commands(commands(Path(tmp)), args.repeat)
@@ -165,6 +166,10 @@ def main(argv: list[str] | None = None) -> dict:
         "slowest_imports_help_ms": dict(slowest),
     }
     print(json.dumps(out, indent=1))
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from _timing import write_markdown
+
+    write_markdown(args.markdown, out, "benchmarks/bench_startup.py")
     return out
 
 

@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 import problems  # noqa: E402
 
 from mbcdr_pin.tension import TensionSolver  # noqa: E402
@@ -109,6 +110,7 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--repeat", type=int, default=5, help="passes over the path")
     parser.add_argument("--synthetic", action="store_true",
                         help="a synthetic random path instead of the default leg's gait")
+    parser.add_argument("--markdown", metavar="PATH", help="also write a Markdown table")
     args = parser.parse_args(argv)
 
     if args.synthetic:
@@ -174,6 +176,9 @@ def main(argv: list[str] | None = None) -> dict:
         out["quadprog_us"] = round(q_us, 2)
         out["ratio_quadprog_over_proxsuite"] = round(q_us / prox_us, 3)
     print(json.dumps(out))
+    from _timing import write_markdown
+
+    write_markdown(args.markdown, out, "benchmarks/bench_tension.py")
     return out
 
 

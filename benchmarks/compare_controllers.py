@@ -79,13 +79,21 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--cables", default=None, help="cable file (default: the shipped leg)")
     ap.add_argument("--controllers", default=",".join(CONTROLLERS))
-    ap.add_argument("--markdown", action="store_true", help="also print a Markdown table")
+    ap.add_argument("--markdown", metavar="PATH", help="also write the table as Markdown "
+                    "(docs/tables/compare_controllers.md is the one the docs show)")
     args = ap.parse_args(argv)
     robot = CableRobot.from_files(None, args.cables or default_cables())
     rows = [_row(robot, c) for c in args.controllers.split(",")]
     print(json.dumps({"model": str(robot.config.file), "rows": rows}, indent=1))
     if args.markdown:
-        print(_markdown(rows))
+        from pathlib import Path
+
+        Path(args.markdown).write_text(
+            "Written by `python benchmarks/compare_controllers.py --markdown PATH` on "
+            f"`{Path(str(robot.config.file)).name}`: convergence from `convergence`, errors "
+            "from `nominal` and `mass-mismatch` (the worse of the two runs), recovery from "
+            "`disturbance`, the steady-state error from `noise`; the supervisor off.\n\n"
+            + _markdown(rows) + "\n", encoding="utf-8")
     return 0
 
 

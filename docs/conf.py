@@ -36,8 +36,9 @@ extensions = [
 ]
 
 source_suffix = {".md": "myst-nb", ".rst": "restructuredtext"}
-exclude_patterns = ["_build", "Thumbs.db", ".DS_Store", "**/.ipynb_checkpoints",
-                    "_generated/README.md"]
+# _generated/ and tables/ are included into pages, not pages of their own
+exclude_patterns = ["_build", "_generated", "tables", "Thumbs.db", ".DS_Store",
+                    "**/.ipynb_checkpoints"]
 root_doc = "index"
 
 myst_enable_extensions = ["colon_fence", "deflist", "dollarmath", "amsmath"]
@@ -57,6 +58,7 @@ autodoc_preserve_defaults = True
 napoleon_google_docstring = True
 napoleon_numpy_docstring = False
 napoleon_use_rtype = False
+napoleon_use_ivar = True          # "Attributes:" as fields, not a second attribute entry
 
 html_theme = "sphinx_rtd_theme"
 html_title = f"mbcdr-pin {release}"

@@ -79,8 +79,14 @@ class JointTrajectory:
             ``"not-a-knot"``.
 
     Attributes:
-        t, theta: the knots (copies). period: the cycle [s] or ``None``.
-        duration: ``t[-1] - t[0]`` [s]. t0: ``t[0]`` [s]. n_dof, joint_names, periodic.
+        t: the knots' times (a copy) [s].
+        theta: the knots (a copy).
+        period: the cycle [s] or ``None``.
+        duration: ``t[-1] - t[0]`` [s].
+        t0: ``t[0]`` [s].
+        n_dof: the number of joints.
+        joint_names: the names of the columns.
+        periodic: whether the spline closes one cycle.
     """
 
     def __init__(self, t: np.ndarray, theta: np.ndarray, periodic: bool,
