@@ -372,3 +372,49 @@ def test_help_is_what_the_parsers_print() -> None:
         status = main(["run", "--help"])
     assert status == 0
     assert buf.getvalue() == dict(help_texts())["mbcdr run --help"]
+
+
+# --------------------------------------------------------------------------------------
+# The generated references (docs/_ext/mbcdr_docs.py), without a Sphinx build
+# --------------------------------------------------------------------------------------
+def _generators():
+    sys.path.insert(0, str(DOCS / "_ext"))
+    try:
+        return importlib.import_module("mbcdr_docs")
+    finally:
+        sys.path.remove(str(DOCS / "_ext"))
+
+
+def test_cli_reference_lists_every_command_and_option() -> None:
+    text = _generators().cli_reference()
+    for name, parser in parsers().items():
+        if name:
+            assert f"## `mbcdr {name}`" in text
+        for flag in flags_of(parser) - {"-h", "--help"}:
+            assert f"`{flag}" in text or f", {flag}" in text, (name, flag)
+
+
+def test_cable_file_reference_knows_what_is_required() -> None:
+    """A cable file needs robot, joints and cables, each cable its six keys and the seven
+    winch keys; gravity, task and the other sections are optional."""
+    text = _generators().cable_file_reference()
+    rows = dict(re.findall(r"^\| `(\w+)` \| (required|optional) \|", text, re.M))
+    for key in ("robot", "joints", "cables", "name", "anchor", "attachment", "winch",
+                "bounds", "cable", "drum_radius", "pitch", "ratio", "inertia", "coulomb",
+                "viscous", "torque_max"):
+        assert rows.get(key) == "required", key
+    for key in ("gravity", "home", "locked", "task", "floor", "end_effector", "roles",
+                "controller", "simulation", "scenarios", "safety"):
+        assert rows.get(key) == "optional", key
+
+
+def test_variant_tables_take_the_collection_they_list() -> None:
+    """Each table lists what it is given, so that it can be pointed at a registry."""
+    gen = _generators()
+    assert gen.controllers_table(["pd"]).count("\n") == 3       # header, rule, one row
+    from mbcdr_pin.sim.scenarios import SCENARIOS
+
+    one = {"noise": SCENARIOS["noise"]}
+    text = gen.scenarios_table(one)
+    assert "`noise`" in text and "`nominal`" not in text
+    assert gen.summary_keys_table({"k": "a | b"}).splitlines()[-1] == r"| `k` | a \| b |"

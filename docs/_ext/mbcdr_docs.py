@@ -104,6 +104,10 @@ def cli_reference(parser: argparse.ArgumentParser | None = None) -> str:
     out.append("## `mbcdr`\n")
     out.append("```text\n" + parser.format_usage().strip() + "\n```\n")
     out.append(md(parser.description or "") + "\n")
+    top = [a for a in parser._actions if a.option_strings
+           and not isinstance(a, argparse._HelpAction)]
+    if top:
+        out.append("\n".join(_option_entry(a) for a in top))
     subs = _subparsers(parser)
     helps = {}
     for action in parser._actions:
