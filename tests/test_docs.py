@@ -198,6 +198,7 @@ _PATH = re.compile(r"(?<![\w./-])((?:mbcdr_pin|docs|tests|urdf|benchmarks|demos|
                    r"CHANGELOG\.md|README\.md)(?![\w.])")
 _DOTTED = re.compile(r"(?<![\w.])(mbcdr_pin(?:\.\w+)+)")
 _COMMAND = re.compile(r"(?:^|[\s`$(/])mbcdr ([a-z][\w-]*)")
+_TEST_ID = re.compile(r"(?:tests/)?(test_\w+\.py)::(\w+)")
 _FLAG = re.compile(r"(?<![\w-])(--[a-z][a-z0-9-]*)")
 #: Paths that name outputs (written by a command), not files of the repository.
 _OUTPUTS = ("docs/_build", "docs/_generated", "docs/tables/")
@@ -246,6 +247,11 @@ def stale_names(where: str, text: str, *, code_only: bool = True) -> list[str]:
     for p in sorted(named_paths(joined)):
         if not path_exists(p):
             bad.append(f"{where}: file {p!r} does not exist")
+    for file, test in sorted(set(_TEST_ID.findall(joined))):
+        path = ROOT / "tests" / file
+        if not path.is_file() or not re.search(rf"^\s*def {test}\(", path.read_text("utf-8"),
+                                               re.M):
+            bad.append(f"{where}: test tests/{file}::{test} does not exist")
     for d in sorted(set(_DOTTED.findall(joined))):
         if not resolves(d):
             bad.append(f"{where}: {d!r} does not import or resolve")
@@ -355,11 +361,13 @@ def test_the_checks_find_stale_names() -> None:
     assert stale_names("x", "`mbcdr frobnicate --help`")
     assert stale_names("x", "`mbcdr run --no-such-flag`")
     assert stale_names("x", "`mbcdr check --scenario nominal`")   # run has it, check not
+    assert stale_names("x", "`tests/test_docs.py::test_no_such_test`")
     assert stale_identifiers("x", "`NoSuchSolver`") and stale_identifiers("x", "`nowhere()`")
     assert stale_identifiers("x", "`TensionSolver.no_such_method`")
     live = ("`mbcdr run --scenario nominal --out out/x`, `mbcdr_pin/sim/plant.py`, "
             "`mbcdr_pin.model.patient.make_patient_urdf`, `cables.yaml`, `TensionSolver`, "
-            "`TensionSolver.solve`, `model_gains(robot, dt)`")
+            "`TensionSolver.solve`, `model_gains(robot, dt)`, "
+            "`test_docs.py::test_the_checks_find_stale_names`")
     assert stale_names("x", live) == [] and stale_identifiers("x", live) == []
 
 
