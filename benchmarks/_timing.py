@@ -56,8 +56,8 @@ def _flat(result: dict, prefix: str = "") -> list[tuple[str, object]]:
 def markdown_table(result: dict, script: str) -> str:
     """A Markdown table of a benchmark's JSON result, with how and where it was measured.
 
-    A list of dicts under ``rows`` becomes a table of its own (one row per dict); every
-    other key is one row ``key | value`` (nested dicts by dotted keys).
+    A list of dicts (``rows``, ``runs``) becomes a table of its own, one row per dict;
+    every other key is one row ``key | value`` (nested dicts by dotted keys).
     """
     import os
     import platform
@@ -69,13 +69,15 @@ def markdown_table(result: dict, script: str) -> str:
             f"start of the write; `{' '.join(sys.argv[1:]) or 'defaults'}`). The machine is "
             "shared and noisy: compare ratios from one run.\n\n")
     parts = [head]
-    rows = result.get("rows")
-    if isinstance(rows, list) and rows and all(isinstance(r, dict) for r in rows):
+    tables = [k for k, v in result.items() if isinstance(v, list) and v
+              and all(isinstance(r, dict) for r in v)]
+    for key in tables:
+        rows = result[key]
         cols = list(dict.fromkeys(k for r in rows for k in r))
-        parts.append("| " + " | ".join(cols) + " |\n|" + "---|" * len(cols) + "\n")
+        parts.append(f"`{key}`:\n\n| " + " | ".join(cols) + " |\n|" + "---|" * len(cols) + "\n")
         parts += ["| " + " | ".join(_cell(r.get(c, "")) for c in cols) + " |\n" for r in rows]
         parts.append("\n")
-    other = [(k, v) for k, v in _flat(result) if k != "rows"]
+    other = [(k, v) for k, v in _flat(result) if k not in tables]
     if other:
         parts.append("| figure | value |\n|---|---|\n")
         parts += [f"| `{k}` | {_cell(v)} |\n" for k, v in other]
@@ -89,3 +91,25 @@ def write_markdown(path: str | None, result: dict, script: str) -> None:
     from pathlib import Path
 
     Path(path).write_text(markdown_table(result, script), encoding="utf-8")
+
+
+#: ``--markdown PATH`` of the running script (:func:`take_markdown_option`).
+MARKDOWN: str | None = None
+
+
+def take_markdown_option() -> None:
+    """Take ``--markdown PATH`` out of ``sys.argv`` before the script parses it."""
+    import sys
+
+    global MARKDOWN
+    MARKDOWN, sys.argv[1:] = pop_markdown(sys.argv[1:])
+
+
+def dumps(result: dict, **kwargs: object) -> str:
+    """``json.dumps(result)``; with ``--markdown PATH``, also writes the table there."""
+    import json
+    import sys
+    from pathlib import Path
+
+    write_markdown(MARKDOWN, result, f"benchmarks/{Path(sys.argv[0]).name}")
+    return json.dumps(result, **kwargs)  # type: ignore[arg-type]

@@ -23,7 +23,6 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import tempfile
 import time
@@ -42,6 +41,9 @@ from mbcdr_pin.plan.task import task_trajectory  # noqa: E402
 from mbcdr_pin.studies.layout_design import DESIGN_SAMPLES, design_file  # noqa: E402
 
 TARGET_N, TARGET_S = 45.0, 60.0
+
+
+from _timing import dumps, take_markdown_option  # noqa: E402  (benchmarks/ is on sys.path)
 
 
 def main() -> None:
@@ -71,7 +73,7 @@ def main() -> None:
                               progress=progress)
     seconds = time.perf_counter() - t0
     res = outcome.result
-    print(json.dumps({
+    print(dumps({
         "margin_n": round(outcome.margin, 3),
         "seconds": round(seconds, 2),
         "seconds_to_45n": round(reached[0], 2) if reached else None,
@@ -88,4 +90,5 @@ def main() -> None:
 
 
 if __name__ == "__main__":
+    take_markdown_option()
     main()

@@ -44,6 +44,9 @@ TARGET_RSS_MB = 400.0
 TARGET_DURATION = 1800.0
 
 
+from _timing import dumps, take_markdown_option  # noqa: E402  (benchmarks/ is on sys.path)
+
+
 def run_once(duration: float) -> dict[str, object]:
     """One ``mbcdr run`` of ``duration`` seconds in a subprocess: its time and peak RSS."""
     out = Path(tempfile.mkdtemp(prefix="bench-long-"))
@@ -88,7 +91,7 @@ def main(argv: list[str] | None = None) -> int:
               for a, b in zip(runs, runs[1:])]
     ratios = [float(r["wall_per_sim_s"]) for r in runs]  # type: ignore[arg-type]
     at_target = next((r for r in runs if r["duration_s"] == TARGET_DURATION), None)
-    print(json.dumps({
+    print(dumps({
         "runs": runs,
         "rss_mb_per_sim_s": growth,
         "wall_per_sim_s_spread": round(max(ratios) / min(ratios), 3) if ratios else None,
@@ -100,4 +103,5 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
+    take_markdown_option()
     raise SystemExit(main())

@@ -41,7 +41,6 @@ the fastest blocks (the least disturbed) is printed beside it, with the load ave
 
 from __future__ import annotations
 
-import json
 import os
 import sys
 import time
@@ -68,6 +67,9 @@ STEPS = 200                  # steps per timed block (0.1 s of motion)
 ROUNDS = 31                  # blocks per contender, in alternation
 TOL = 1e-8                   # agreement of the two models (relative)
 DTHETA0 = np.array([0.6, -0.8, 0.5])   # [rad/s] joint rates at the start: the leg moves
+
+
+from _timing import dumps, take_markdown_option  # noqa: E402  (benchmarks/ is on sys.path)
 
 
 def _vec(v) -> str:
@@ -284,9 +286,10 @@ def main() -> None:
         "states_finite": finite,
         "load_average_1min": round(os.getloadavg()[0], 2),
     }
-    print(json.dumps({k: (round(v, 3) if isinstance(v, float) else v)
+    print(dumps({k: (round(v, 3) if isinstance(v, float) else v)
                       for k, v in result.items()}, indent=1))
 
 
 if __name__ == "__main__":
+    take_markdown_option()
     main()

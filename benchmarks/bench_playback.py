@@ -11,7 +11,6 @@ a few seconds and at most about 10 MB. The motion is the fabricated gait of
 
 from __future__ import annotations
 
-import json
 import sys
 import tempfile
 import time
@@ -31,6 +30,9 @@ from mbcdr_pin.viz.static_html import animation_summary, write_playback_html  # 
 
 FPS = 50
 DURATION = 10.0  # [s]
+
+
+from _timing import dumps, take_markdown_option  # noqa: E402  (benchmarks/ is on sys.path)
 
 
 def main(argv: list[str]) -> None:
@@ -69,8 +71,9 @@ def main(argv: list[str]) -> None:
             "target_seconds": "a few",
             "target_MB": 10.0,
         }
-    print(json.dumps(out, indent=1))
+    print(dumps(out, indent=1))
 
 
 if __name__ == "__main__":
+    take_markdown_option()
     main(sys.argv[1:])

@@ -27,7 +27,6 @@ against ``serial + P * per_patient``.
 from __future__ import annotations
 
 import importlib.util
-import json
 import os
 import resource
 import subprocess
@@ -39,6 +38,9 @@ from statistics import median
 
 BACKENDS = {"jobs1": ["--jobs", "1"], "jobs2": ["--jobs", "2"],
             "dask_local2": ["--scheduler", "local", "--jobs", "2"]}
+
+
+from _timing import dumps, take_markdown_option  # noqa: E402  (benchmarks/ is on sys.path)
 
 
 def _cpu_jiffies() -> tuple[float, float] | None:
@@ -122,8 +124,9 @@ def main(argv: list[str]) -> None:
     result["rows_identical"] = len(set(csvs.values())) == 1
     result["target_speedup_jobs2"] = 1.6
     result["load_average_1min_after"] = round(os.getloadavg()[0], 2)
-    print(json.dumps(result, indent=1))
+    print(dumps(result, indent=1))
 
 
 if __name__ == "__main__":
+    take_markdown_option()
     main(sys.argv[1:])

@@ -451,6 +451,7 @@ MEASURED = {
     "bench_tension": ("The tension QP", "benchmarks/bench_tension.py"),
     "bench_loop": ("The closed loop", "benchmarks/bench_loop.py"),
     "bench_startup": ("Start-up of the command line", "benchmarks/bench_startup.py"),
+    "bench_playback": ("Writing the playback", "benchmarks/bench_playback.py"),
 }
 
 
