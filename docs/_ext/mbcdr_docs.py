@@ -49,8 +49,11 @@ def code(text: object) -> str:
 
 
 def cell(text: object) -> str:
-    """A table cell (escaped; a ``|`` cannot end the cell)."""
-    return md(text)
+    """A table cell: escaped text, with reStructuredText's ````code```` as inline code
+    (docstrings write it so)."""
+    parts = re.split(r"``(.+?)``", " ".join(str(text).split()))
+    return "".join(code(p).replace("|", "\\|") if i % 2 else _MD_SPECIAL.sub(r"\\\1", p)
+                   for i, p in enumerate(parts))
 
 
 def table(header: Sequence[str], rows: Iterable[Sequence[str]]) -> str:
