@@ -66,4 +66,5 @@ html_static_path: list[str] = []
 html_show_sourcelink = False
 
 nitpicky = False
+smartquotes = False               # "--out" stays two hyphens, as typed on the command line
 suppress_warnings = ["myst.header"]
