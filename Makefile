@@ -52,4 +52,4 @@ docs: $(STAMP_DOCS)
 	@echo "open docs/_build/html/index.html"
 
 clean:
-	rm -rf $(VENV) out docs/_build docs/_generated
+	rm -rf $(VENV) out out-docs out-python docs/_build docs/_generated
