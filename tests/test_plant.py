@@ -59,7 +59,10 @@ def leg_fixed_layout():
         c["anchor"] = {"relative_to": "hip", "point": anchor}
         c["bounds"] = {"t_min": 10.0, "t_max": 300.0}
         cables.append(c)
-    return robot_from(ROOT / "urdf" / "lower_limb.urdf", ["hip", "knee", "ankle"], cables)
+    # the swing passes the knee's extension limit: its end stop (a damper) is off here, so
+    # that the energy is conserved (tests/test_passive.py checks the stops' energy)
+    return robot_from(ROOT / "urdf" / "lower_limb.urdf", ["hip", "knee", "ankle"], cables,
+                      joints_passive={"end_stops": False})
 
 
 def run_energy(robot, theta0, dtheta0, T0, *, duration=5.0, winch_law="corrected",

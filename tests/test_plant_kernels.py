@@ -148,7 +148,15 @@ def test_closed_loop_is_the_same_with_either_kernel():
     from mbcdr_pin.sim.options import merge_options
     from mbcdr_pin.sim.scenarios import make_controller, offset_start, sampled_reference
 
-    robot = problems.leg_robot()
+    from mbcdr_pin.config import load_yaml, parse_config
+    from mbcdr_pin.model.robot import CableRobot
+
+    # the shipped leg without its passive elastic moments (which hold the limb and keep
+    # the cables taut here); its end stops stay
+    raw = dict(load_yaml(problems.default_cables()))
+    raw["joints_passive"] = {"leg": False}
+    robot = CableRobot.from_config(parse_config(raw, problems.default_cables()))
+    plant_robot = robot
     # convergence starts off the reference (slack ticks); the SMC of the paper, whose
     # torque is a smooth function of the state (a controller that switches modes on a
     # threshold turns rounding differences into larger ones, whatever the plant)
@@ -159,7 +167,7 @@ def test_closed_loop_is_the_same_with_either_kernel():
     x0 = offset_start(robot, ref, options.objective)
     runs = []
     for kernel in ("reference", "numba"):
-        plant = Plant(robot, dt=options.dt_plant, kernel=kernel)
+        plant = Plant(plant_robot, dt=options.dt_plant, kernel=kernel)
         res = simulate(robot, ref, make_controller(robot, ref, options), plant,
                        duration=duration, dt_control=dtc, x0=x0)
         runs.append(res.arrays)

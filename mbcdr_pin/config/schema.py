@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import ConfigError
+from .passive_section import PassiveJointsConfig, parse_joints_passive
 from .safety_section import SafetyConfig, parse_safety
 from .sections import (
     ControllerConfig,
@@ -152,6 +153,7 @@ class RobotConfig:
     simulation: SimulationConfig = field(default_factory=SimulationConfig)
     scenarios: ScenarioConfig = field(default_factory=ScenarioConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
+    joints_passive: PassiveJointsConfig = field(default_factory=PassiveJointsConfig)
 
     @property
     def n_cables(self) -> int:
@@ -161,7 +163,7 @@ class RobotConfig:
 _WINCH_KEYS = ("drum_radius", "pitch", "ratio", "inertia", "coulomb", "viscous", "torque_max")
 _TOP_REQUIRED = ("robot", "joints", "cables")
 _TOP_OPTIONAL = ("gravity", "home", "locked", "task", "floor", "end_effector", "roles",
-                 "controller", "simulation", "scenarios", "safety")
+                 "controller", "simulation", "scenarios", "safety", "joints_passive")
 
 
 def _parse_anchor(rd: Reader, raw: Any, key: str) -> AnchorSpec:
@@ -284,6 +286,7 @@ def parse_config(raw: Any, file: Path | None = None, *, robot: str | Path | None
     floor = parse_floor(rd, m.get("floor"))
     if floor is not None and not np.any(gravity):
         raise rd.fail("a floor needs gravity to tell up from down", "floor", m.get("floor"))
+    roles = parse_roles(rd, m["roles"], joints) if "roles" in m else {}
     return RobotConfig(
         file=file, robot=robot_path, gravity=gravity, joints=joints, cables=cables,
         home=home, locked=locked,
@@ -291,12 +294,13 @@ def parse_config(raw: Any, file: Path | None = None, *, robot: str | Path | None
         floor=floor,
         end_effector=parse_end_effector(rd, m["end_effector"]) if "end_effector" in m
         else None,
-        roles=parse_roles(rd, m["roles"], joints) if "roles" in m else {},
+        roles=roles,
         controller=parse_controller(rd, m.get("controller"), len(cables)),
         simulation=parse_simulation(rd, m.get("simulation"), len(cables)),
         scenarios=parse_scenarios(rd, m.get("scenarios"), joints,
                                   tuple(c.name for c in cables)),
-        safety=parse_safety(rd, m.get("safety"), joints, len(cables)))
+        safety=parse_safety(rd, m.get("safety"), joints, len(cables)),
+        joints_passive=parse_joints_passive(rd, m.get("joints_passive"), joints, roles))
 
 
 def load_config(path: str | Path, *, robot: str | Path | None = None) -> RobotConfig:

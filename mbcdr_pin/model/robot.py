@@ -29,6 +29,7 @@ import pinocchio as pin
 
 from ..config import RobotConfig, load_config
 from ..exceptions import ConfigError, ModelError
+from .passive import PassiveJoints, build_passive_joints
 from .urdf_check import load_urdf_model, validate_urdf
 from .winch import WinchModel
 
@@ -214,6 +215,13 @@ class CableRobot:
         self.t_max = np.array([c.t_max for c in config.cables])
         self.stiffness = np.array([c.stiffness for c in config.cables])
         self.damping = np.array([c.damping for c in config.cables])
+        # the passive joint moments (end stops, joint damping, the leg's elastic moments)
+        M0 = pin.crba(model, model.createData(), home)
+        M0.T[self._iu] = M0[self._iu]
+        #: the passive joint moments the plant applies (:mod:`mbcdr_pin.model.passive`)
+        self.passive: PassiveJoints = build_passive_joints(
+            config.joints_passive, names, kinds, self.lower, self.upper,
+            1.0 / np.diag(np.linalg.inv(M0)), config.roles)
 
     # ----------------------------------------------------------------------------------
     # Construction
@@ -286,6 +294,35 @@ class CableRobot:
         other._make_workspace()
         other._query = None
         return other
+
+    def with_passive_known(self, known: bool) -> CableRobot:
+        """A copy whose controller-side knowledge of the passive moments is ``known``
+        (the plant applies them either way): for a controller that does not know them."""
+        other = copy.copy(self)
+        other.passive = self.passive.known(known)
+        other._make_workspace()
+        other._query = None
+        return other
+
+    def passive_torque(self, theta: np.ndarray, dtheta: np.ndarray) -> np.ndarray:
+        """The passive joint moments the planner and the controllers include (n,) [N m]:
+        :attr:`passive`'s τ_passive(θ, θ̇) when the cable file says the controller knows
+        them (``joints_passive.known_to_controller``), else zeros."""
+        if not self.passive.known_to_controller:
+            return np.zeros(self.n_dof)
+        return self.passive.torque(theta, dtheta)
+
+    @property
+    def joint_jacobians(self) -> np.ndarray:
+        """The joint motion columns ``data.J`` (6, n) of this object's hot-path Data, at
+        the world origin, updated in place by every kinematics pass (a view, read-only
+        by convention): for a role that reads the kinematics :meth:`update` computed."""
+        return self._J
+
+    @property
+    def cable_frames(self) -> tuple[int, ...]:
+        """The Pinocchio frame id of each cable's attachment point (m,)."""
+        return self._cable_frames
 
     def _q(self) -> CableRobot:
         """The private clone that serves the plain API, so that a query never changes

@@ -251,6 +251,10 @@ class Plant:
         if np.any(self.k <= 0):
             raise ConfigError("cable stiffness must be > 0 [N/m]", key="stiffness",
                               value=stiffness)
+        #: the passive joint moments (end stops, joint damping, elastic moments), always
+        #: applied: the physical device has them, whatever the controller knows
+        self.passive = robot.passive
+        self._pp = self.passive.packed()
         self._sign = 1.0 if winch_law == "corrected" else -1.0
         self._inv_vs = 1.0 / self.coulomb_velocity
         self._inv_inertia = 1.0 / self.inertia
@@ -348,8 +352,8 @@ class Plant:
             return "Pinocchio's joint placements are not one strided array"
         self._nk = k
         self._X = X
-        self._J_cols = robot._J                    # data.J (6, n), updated in place
-        pts = np.array([model.frames[f].placement.translation for f in robot._cable_frames],
+        self._J_cols = robot.joint_jacobians       # data.J (6, n), updated in place
+        pts = np.array([model.frames[f].placement.translation for f in robot.cable_frames],
                        dtype=float).reshape(m, 3)
         self._pts = pts
         self._ci = np.concatenate([robot.cable_joints, robot.cable_joints - 1,
@@ -496,7 +500,8 @@ class Plant:
         U = np.matmul(Tb, st.J_c, out=self._U)              # eq. (16): U = J_c^T T
         if self.tau_ext is not None:
             np.add(U, self.tau_ext(t), out=U)
-        # eq. (18), second line: M ddtheta + N = J_c^T T + tau_ext (ABA)
+        np.add(U, self.passive.torque(th, dth), out=U)
+        # eq. (18), second line: M ddtheta + N = J_c^T T + tau_passive + tau_ext (ABA)
         out[:n] = pin.aba(robot.model, robot.data, th, dth, U)
         # eqs. (10) (sign: module docs) and (11) with the smoothed sign:
         # I ddq = tau - F_s tanh(dq / v_s) - F_v dq + sign R T
@@ -514,7 +519,7 @@ class Plant:
         pin.computeJointJacobians(model, data, th)
         ko = self._kout
         self._nk["cable_pass"](P, V, self._X, self._J_cols, self._tau, self._cf, self._ci,
-                               ko, out, self._work)
+                               ko, out, self._work, self._pp)
         self.T[:] = ko[3 * m:4 * m]
         U = ko[4 * m:]
         if self.tau_ext is not None:
@@ -572,8 +577,8 @@ class Plant:
         n, m, h, npos = self.n, self.m, self.dt, self._np
         z, acc, vp, tau = self.z, self._acc, self._vp, self._tau
         P, th, vth = z[:npos], z[:n], vp[:n]
-        X, J, cf, ci, ko, work = self._X, self._J_cols, self._cf, self._ci, self._kout, \
-            self._work
+        X, J, cf, ci, ko, work, pp = self._X, self._J_cols, self._cf, self._ci, \
+            self._kout, self._work, self._pp
         T, U = ko[3 * m:4 * m], ko[4 * m:]
         self.T = T                                 # the tensions of the last evaluation
 
@@ -581,7 +586,7 @@ class Plant:
             drift(z, acc, h, vp)
             self.t += h
             cjj(model, data, th)
-            cable_pass(P, vp, X, J, tau, cf, ci, ko, acc, work)
+            cable_pass(P, vp, X, J, tau, cf, ci, ko, acc, work, pp)
             if self.tau_ext is not None:
                 np.add(U, self.tau_ext(self.t), out=U)
             kick(z, acc, aba(model, data, th, vth, U), h)
@@ -710,7 +715,7 @@ class Plant:
             self._fresh = True
         ko = self._kout_obs
         self._nk["cable_pass"](P, V, self._X, self._J_cols, self._tau, self._cf, self._ci,
-                               ko, self._acc_obs, self._work)
+                               ko, self._acc_obs, self._work, self._pp)
         self._T_obs[:] = ko[3 * m:4 * m]
         if self._ee_frame is not None:
             pin.updateFramePlacement(model, data, self._ee_frame)
@@ -758,7 +763,8 @@ class Plant:
             held[~self.motor_enabled] = 0.0
             motor = float(-np.dot(held, s.q))
         return {"chain_kinetic": kin, "gravity": pot, "elastic": elastic,
-                "winch_kinetic": wk, "motor": motor}
+                "winch_kinetic": wk, "motor": motor,
+                "stops": self.passive.stop_energy(s.theta)}
 
     def energy(self, x: np.ndarray, tau: np.ndarray | None = None) -> float:
         """Total energy [J]: link kinetic + gravity + cable elastic + winch kinetic
@@ -797,7 +803,9 @@ def static_pretension(robot: CableRobot, theta: np.ndarray, *, solver=None,
                                method="auto")
     k = robot.stiffness if stiffness is None else np.asarray(stiffness, float)
     W = np.ascontiguousarray(robot.cable_jacobian(theta).T)
-    g = robot.gravity_torque(theta)
+    # the static load: gravity less the passive moments at rest (the plant's, known to
+    # the controller or not: the winches hold the physical chain)
+    g = robot.gravity_torque(theta) - robot.passive.torque(theta, np.zeros(robot.n_dof))
     res = solver.solve(W, g)
     T0 = np.asarray(res.T, dtype=float).copy()
     rho = robot.cable_lengths(theta)

@@ -42,7 +42,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["CF_COLUMNS", "compiled", "numba_status", "pack_constants", "cable_pass",
+__all__ = ["CF_COLUMNS", "cable_pass", "compiled", "numba_status", "pack_constants",
            "verlet_drift", "verlet_kick"]
 
 #: Columns of the per-cable float constants ``cf`` (m, 16).
@@ -74,7 +74,7 @@ def pack_constants(pts: np.ndarray, anchors: np.ndarray, rho0: np.ndarray, r: np
 # --------------------------------------------------------------------------------------
 # The kernels (plain Python that Numba compiles; they also run, slowly, uncompiled)
 # --------------------------------------------------------------------------------------
-def cable_pass(P, V, X, J, tau, cf, ci, out, acc, work):
+def cable_pass(P, V, X, J, tau, cf, ci, out, acc, work, pp):
     """One evaluation at positions P = [theta, q] and velocities V = [dtheta, dq].
 
     Args:
@@ -91,6 +91,8 @@ def cable_pass(P, V, X, J, tau, cf, ci, out, acc, work):
         acc: written from index n on: the winch accelerations ``acc[n + j]``
             [rad/s^2].
         work: (2n, 6) work space (body velocities, then wrenches).
+        pp: the passive joint moments, packed (:meth:`~mbcdr_pin.model.passive.
+            PassiveJoints.packed`): added to U, so that U = J_c^T T + tau_passive.
     """
     n = J.shape[1]
     m = tau.shape[0]
@@ -158,6 +160,32 @@ def cable_pass(P, V, X, J, tau, cf, ci, out, acc, work):
         if p >= 0:
             for a in range(6):
                 work[n + p, a] += work[f, a]
+    # tau_passive (mbcdr_pin.model.passive), added to U: per joint the end stops
+    # -s(d/w)(k d + c dth) with s(u) = u^3 (10 - 15u + 6u^2), the joint damping -b dth
+    # and the constant; then the terms a exp(c0 + c . theta)
+    for i in range(n):
+        x = P[i]
+        v = V[i]
+        k = pp[i, 2]
+        c = pp[i, 3]
+        w = pp[i, 4]
+        t = pp[i, 6] - pp[i, 5] * v
+        d = x - pp[i, 1]                                    # beyond the upper stop
+        if d > 0.0:
+            u = d / w
+            s = 1.0 if u >= 1.0 else u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
+            t -= s * (k * d + c * v)
+        d = pp[i, 0] - x                                    # beyond the lower stop
+        if d > 0.0:
+            u = d / w
+            s = 1.0 if u >= 1.0 else u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
+            t += s * (k * d - c * v)
+        out[ou + i] += t
+    for row in range(n, pp.shape[0]):
+        e = pp[row, 2]
+        for j in range(n):
+            e += pp[row, 3 + j] * P[j]
+        out[ou + int(pp[row, 0])] += pp[row, 1] * math.exp(e)
 
 
 def verlet_drift(z, acc, h, vp):
@@ -239,8 +267,10 @@ def _warm_up(k: dict[str, Any]) -> None:
     cf = pack_constants(np.zeros((m, 3)), np.ones((m, 3)), np.ones(m), np.ones(m),
                         np.ones(m), np.ones(m), np.ones(m), np.ones(m), np.ones(m), 1.0, 10.0)
     out = np.zeros(4 * m + n)
+    pp = np.zeros((n + 1, 8))
+    pp[:n, 4] = 1.0
     k["cable_pass"](z[:n + m], z[n + m:], X, J, np.zeros(m), cf, ci, out, acc,
-                    np.zeros((2 * n, 6)))
+                    np.zeros((2 * n, 6)), pp)
 
 
 def numba_status() -> str:
