@@ -118,7 +118,7 @@ def mjcf(robot, theta0: np.ndarray, T0: np.ndarray, plant: Plant) -> tuple[str, 
                      "limited='false' damping='0'/>")
         for j in range(m):
             if int(robot.cable_joints[j]) == i:
-                fr = model.frames[robot._cable_frames[j]]
+                fr = model.frames[robot.cable_frames[j]]
                 lines.append(f"{indent}  <site name='B{j}' pos='{_vec(fr.placement.translation)}' "
                              "size='0.005'/>")
         for c in children.get(i, []):
@@ -194,7 +194,11 @@ def _check_agreement(robot, mjm, mjd, plant_nc: Plant, theta0, q0, T0, motor) ->
         raise SystemExit("bench_plant_vs_mujoco: the check state has a slack cable")
     mjd.qvel[:n] = dth
     mjd.qvel[n:] = -plant_nc.r * dq
+    # our plant's passive joint moments (the leg's elastic moments), applied to MuJoCo's
+    # joints for this check; the timed MuJoCo model runs without them
+    mjd.qfrc_applied[:n] = robot.passive.torque(theta0, dth)
     mujoco.mj_forward(mjm, mjd)
+    mjd.qfrc_applied[:] = 0.0
     agree("joint_accelerations", dx[n:2 * n], mjd.qacc[:n])
     agree("winch_accelerations", -plant_nc.r * dx[2 * n + m:], mjd.qacc[n:])
     return out

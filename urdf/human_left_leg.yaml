@@ -15,6 +15,10 @@ task: {type: gait, period: 2.5}
 floor: auto
 end_effector: {frame: left_ankle_Z}
 roles: {hip: left_hip_Z, knee: left_knee_Z, ankle: left_ankle_Z}
+# the leg's passive elastic moments (docs/passive_joints.md) are off for this 4-cable
+# layout: with them the normative gait is not tensionable (terminal stance, worst margin
+# -77 N); the end stops stay on
+joints_passive: {leg: false}
 cables:
 - name: shank_front
   anchor:

@@ -2,7 +2,7 @@
 
 Used by ``mbcdr design`` (and ``mbcdr sweep --design``): the written file keeps every
 section of the base file (robot, gravity, joints, home, locked, the leg sections task,
-floor, end_effector and roles, controller, simulation, scenarios) and each cable's
+floor, end_effector and roles, joints_passive, controller, simulation, scenarios) and each cable's
 winch, bounds and elasticity; only ``anchor`` and ``attachment`` change. A comment header
 says how the layout was found. Paths (``robot:``, a trajectory task's ``file:``) are
 written relative to the new file's folder when they can be, so the file can be moved
@@ -27,7 +27,7 @@ __all__ = ["layout_text", "write_layout"]
 
 #: Top-level sections, in the order they are written.
 _ORDER = ("robot", "gravity", "joints", "home", "locked", "task", "floor", "end_effector",
-          "roles", "cables", "controller", "simulation", "scenarios")
+          "roles", "joints_passive", "cables", "controller", "simulation", "scenarios")
 
 
 class _Dumper(yaml.SafeDumper):

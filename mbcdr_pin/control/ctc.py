@@ -125,6 +125,7 @@ class ComputedTorqueController(Controller):
         w, z = float(gains.omega), float(gains.zeta)
         self._kp, self._kd = w * w, 2.0 * z * w
         self._own = robot.clone()
+        self._passive_known = robot.passive.known_to_controller
         self.estimator = ForwardKinematicsEstimator(robot, self.dt, None)
         self._ex = np.zeros(2 * n)
         self._acc = np.zeros(n)
@@ -173,6 +174,8 @@ class ComputedTorqueController(Controller):
         own = self._own
         th, dth = x[:n], x[n:]
         U = pin.rnea(own.model, own.data, th, dth, acc)        # M v + N (eq. 12)
+        if self._passive_known:
+            U -= own.passive_torque(th, dth)                    # less tau_passive
         st = own.update(th)
         res = self.solver.solve(st.J_c.T, U)                    # eq. (20), corrected
         np.copyto(self.T_d, res.T)

@@ -268,9 +268,11 @@ class ReentrySMC(SlidingModeController):
         est = self.estimator
         th0, dth0 = est.theta.copy(), est.dtheta.copy()
         own, data = self._plan_robot, self._plan_data
-        # the acceleration the measured tensions give, M^-1 (J_c^T T - N) (eqs. 12, 16)
+        # the acceleration the measured tensions give, M^-1 (J_c^T T + tau_p - N) (eqs. 12,
+        # 16; tau_p: the passive moments the controller knows)
         Jc = own.update(th0).J_c
-        ddth0 = pin.aba(own.model, data, th0, dth0, Jc.T @ T_meas)
+        ddth0 = pin.aba(own.model, data, th0, dth0,
+                        Jc.T @ T_meas + own.passive_torque(th0, dth0))
         t0 = self._t0 + k * self.dt
         plan = plan_reentry(own, self._desired, t0, th0, dth0, ddth0,
                             margin=self.joint.margin, d_min=self.joint.d_min, dt=self.dt,

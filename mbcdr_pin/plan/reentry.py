@@ -146,7 +146,8 @@ def _margin(own: CableRobot, data: pin.Data, desired: Desired, t0: float, D: flo
     U = np.empty((K, n))
     for k in range(K):
         W[k] = own.update(th[k]).J_c.T
-        U[k] = pin.rnea(own.model, data, th[k], dth[k], ddth[k])
+        U[k] = pin.rnea(own.model, data, th[k], dth[k], ddth[k]) \
+            - own.passive_torque(th[k], dth[k])             # eq. (12) less tau_passive
     return float(np.min(tension_margins(W, U, own.t_min, own.t_max)))
 
 

@@ -6,7 +6,9 @@ r"""The reference in joint, cable and winch space, sampled at given times (secti
     \ddot\rho_d = -J_c \ddot\theta_d - \dot J_c \dot\theta_d
 
 and the winch angles by eqs. (7)-(9), with no finite difference of sampled data, plus
-the inverse dynamics :math:`U = M\ddot\theta_d + N` (eq. 12) and :math:`W = J_c^T`
+the joint torque the cables must give, :math:`U = M\ddot\theta_d + N - \tau_{passive}`
+(eq. 12 with the passive joint moments, when the controller knows them:
+:meth:`~mbcdr_pin.model.robot.CableRobot.passive_torque`), and :math:`W = J_c^T`
 (eq. 16). The builder runs on its own clone of the robot (its own Pinocchio Data).
 """
 
@@ -38,7 +40,9 @@ class Reference:
         rho, drho, ddrho: cable lengths and their derivatives (K, m) [m, m/s, m/s²],
             eqs. (2) and (6) differentiated exactly.
         q, dq, ddq: winch angles (K, m) [rad, rad/s, rad/s²], eqs. (7)-(9).
-        U: the joint torques of the reference, M θ̈_d + N (K, n) [N m], eq. (12).
+        U: the joint torques the cables must give along the reference,
+            M θ̈_d + N − τ_passive (K, n) [N m], eq. (12) (τ_passive: the passive joint
+            moments the controller knows, else 0).
         W: the structure matrix J_cᵀ along the reference (K, n, m) [m/rad], eq. (16).
         ee: the desired position of the end-effector frame in the world (K, 3) [m], or
             ``None`` when the cable file sets no ``end_effector``.
@@ -115,7 +119,8 @@ def reference_from_samples(robot: CableRobot, t: np.ndarray, theta: np.ndarray,
                            dtheta: np.ndarray, ddtheta: np.ndarray) -> Reference:
     r"""The reference in cable and winch space from joint samples (K, n) and their rates.
 
-    Per sample, one kinematics pass gives :math:`\rho` and :math:`J_c`, RNEA gives U, and
+    Per sample, one kinematics pass gives :math:`\rho` and :math:`J_c`, RNEA less the
+    known passive moments gives U, and
     :math:`\dot J_c\dot\theta` comes from the classical accelerations of the attachment
     points; then, exactly (no finite differences):
 
@@ -149,7 +154,9 @@ def reference_from_samples(robot: CableRobot, t: np.ndarray, theta: np.ndarray,
         Jc[k] = st.J_c
         if ee is not None:
             ee[k] = placement.translation
-        U[k] = pin.rnea(model, data, theta[k], dtheta[k], ddtheta[k])  # eq. (12)
+        # eq. (12), less the passive moments the controller knows: M + N = J_c^T T + tau_p
+        U[k] = pin.rnea(model, data, theta[k], dtheta[k], ddtheta[k]) \
+            - own.passive_torque(theta[k], dtheta[k])
         jdot[k] = own.jdot_dtheta(theta[k], dtheta[k])
     drho = -np.einsum("kmn,kn->km", Jc, dtheta)  # eq. (6): rho_dot = -J_c theta_dot
     ddrho = -np.einsum("kmn,kn->km", Jc, ddtheta) - jdot  # its time derivative

@@ -119,6 +119,8 @@ class Scenario:
             resolution, seed).
         checks: what its runs must satisfy.
         fault: the fault it injects (:mod:`mbcdr_pin.sim.faults`), or None.
+        passive_known: False: the planner and the controller do not know the passive
+            joint moments (the plant applies them either way).
     """
 
     name: str
@@ -132,6 +134,7 @@ class Scenario:
     load_cell: Mapping[str, Any] = field(default_factory=dict)
     checks: Checks = Checks()
     fault: str | None = None
+    passive_known: bool = True
 
 
 SCENARIOS: dict[str, Scenario] = {s.name: s for s in (
@@ -173,6 +176,9 @@ SCENARIOS: dict[str, Scenario] = {s.name: s for s in (
              fault="overspeed", cycles=2.0,
              checks=Checks(converge=False, transient_slack=True, fault=True,
                            detect_within=1.0)),
+    Scenario("passive-unknown", "the task, three cycles, with a planner and controller "
+             "that do not know the passive joint moments (the plant has them)", cycles=3.0,
+             passive_known=False, checks=Checks(converge=False)),
 )}
 
 #: A fault scenario runs this long after its fault [s].
@@ -349,6 +355,8 @@ def run_scenario(robot: CableRobot, options: RunOptions | str | None = None, *,
     if options is None or isinstance(options, str):
         options = merge_options(robot, options or "nominal")
     sc = resolve_scenario(options.scenario)
+    if not sc.passive_known:
+        robot = robot.with_passive_known(False)
     task = task_trajectory(robot) if task is None else task
     dtc = options.dt_control
     prescribed = task
