@@ -12,8 +12,8 @@ import math
 
 import numpy as np
 import pinocchio as pin
-import pytest
 import problems
+import pytest
 from conftest import ROOT
 
 from mbcdr_pin.config import load_yaml, parse_config

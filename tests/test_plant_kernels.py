@@ -144,12 +144,11 @@ def test_compiled_kernel_serves_every_integrator(integrator):
 
 def test_closed_loop_is_the_same_with_either_kernel():
     needs_numba()
+    from mbcdr_pin.config import load_yaml, parse_config
+    from mbcdr_pin.model.robot import CableRobot
     from mbcdr_pin.sim.loop import simulate
     from mbcdr_pin.sim.options import merge_options
     from mbcdr_pin.sim.scenarios import make_controller, offset_start, sampled_reference
-
-    from mbcdr_pin.config import load_yaml, parse_config
-    from mbcdr_pin.model.robot import CableRobot
 
     # the shipped leg without its passive elastic moments (which hold the limb and keep
     # the cables taut here); its end stops stay
