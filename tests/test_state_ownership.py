@@ -24,7 +24,7 @@ from mbcdr_pin.plan.task import task_trajectory
 from mbcdr_pin.sim.plant import Plant
 
 #: Public methods that build or copy robots rather than query one.
-CONSTRUCTORS = {"from_files", "from_config", "clone", "scaled"}
+CONSTRUCTORS = {"from_files", "from_config", "clone", "scaled", "with_passive_known"}
 
 
 def _queries(robot: CableRobot, theta: np.ndarray, dtheta: np.ndarray) -> dict:
@@ -53,6 +53,7 @@ def _queries(robot: CableRobot, theta: np.ndarray, dtheta: np.ndarray) -> dict:
         "distal_point": lambda: robot.distal_point(robot.config.cables[0].attachment.link),
         "link_masses": lambda: robot.link_masses(),
         "summary": lambda: robot.summary(),
+        "passive_torque": lambda: robot.passive_torque(theta, dtheta),
     }
 
 
