@@ -266,8 +266,10 @@ def test_bad_yaml_sections_name_the_key(section, raw, key, tmp_path):
 def test_presets(robot):
     assert set(SCENARIOS) == {"nominal", "convergence", "mass-mismatch", "disturbance",
                               "noise", "cable-break", "encoder-freeze", "encoder-glitch",
-                              "load-cell-bias", "motor-loss", "e-stop", "overspeed"}
+                              "load-cell-bias", "motor-loss", "e-stop", "overspeed",
+                              "passive-unknown"}
     assert SCENARIOS["mass-mismatch"].mass_factors == (1.2, 0.8)
+    assert not SCENARIOS["passive-unknown"].passive_known
     assert SCENARIOS["convergence"].offset_start
     assert SCENARIOS["noise"].encoder["resolution"] == 4096
     assert isinstance(SCENARIOS["nominal"], Scenario)

@@ -255,6 +255,13 @@ class Plant:
         #: applied: the physical device has them, whatever the controller knows
         self.passive = robot.passive
         self._pp = self.passive.packed()
+        pj = self.passive
+        self._pj = list(zip(pj.lower.tolist(), pj.upper.tolist(), pj.stiffness.tolist(),
+                            pj.damping.tolist(), pj.transition.tolist(), pj.viscous.tolist(),
+                            pj.bias.tolist(), strict=True))
+        self._pterms = [(int(r[0]), float(r[1]), float(r[2]), r[3:].tolist())
+                        for r in pj.terms]
+        self._tp = [0.0] * n
         self._sign = 1.0 if winch_law == "corrected" else -1.0
         self._inv_vs = 1.0 / self.coulomb_velocity
         self._inv_inertia = 1.0 / self.inertia
@@ -480,6 +487,31 @@ class Plant:
             else:
                 out[j] = 0.0                                # slack: no damper push either
 
+    def _passive_torque(self, th: list, dth: list) -> list:
+        """tau_passive (mbcdr_pin.model.passive) in plain floats, as the compiled pass
+        computes it: the stops -s(d/w)(k d + c dth), the joint damping, the constants, then
+        the terms a exp(c0 + c . theta)."""
+        out = self._tp
+        for i, (lo, hi, k, c, w, b, bias) in enumerate(self._pj):
+            x, v = th[i], dth[i]
+            t = bias - b * v
+            d = x - hi
+            if d > 0.0:
+                u = d / w
+                s = 1.0 if u >= 1.0 else u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
+                t -= s * (k * d + c * v)
+            d = lo - x
+            if d > 0.0:
+                u = d / w
+                s = 1.0 if u >= 1.0 else u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
+                t += s * (k * d - c * v)
+            out[i] = t
+        for i, a, e, slopes in self._pterms:
+            for cj, xj in zip(slopes, th, strict=True):
+                e += cj * xj
+            out[i] += a * math.exp(e)
+        return out
+
     def _accel_reference(self, P: np.ndarray, V: np.ndarray, t: float,
                          out: np.ndarray) -> None:
         """Accelerations ``[ddtheta, ddq]`` at positions P = [theta, q], velocities
@@ -500,7 +532,7 @@ class Plant:
         U = np.matmul(Tb, st.J_c, out=self._U)              # eq. (16): U = J_c^T T
         if self.tau_ext is not None:
             np.add(U, self.tau_ext(t), out=U)
-        np.add(U, self.passive.torque(th, dth), out=U)
+        U += self._passive_torque(th.tolist(), dth.tolist())
         # eq. (18), second line: M ddtheta + N = J_c^T T + tau_passive + tau_ext (ABA)
         out[:n] = pin.aba(robot.model, robot.data, th, dth, U)
         # eqs. (10) (sign: module docs) and (11) with the smoothed sign:
