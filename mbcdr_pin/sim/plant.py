@@ -43,6 +43,15 @@ second line, is unchanged: :math:`M(\theta)\ddot\theta + N(\theta,\dot\theta) = 
 sign (:math:`I_m\ddot q = \tau - f - R T`) for the regression test only: the energy test
 fails with it (``tests/test_plant.py``).
 
+Passive joints
+--------------
+The chain also carries its passive joint moments τ_passive(θ, θ̇)
+(:mod:`mbcdr_pin.model.passive`, ``docs/passive_joints.md``): the end stops at the joint
+limits, the viscous joint damping and, for the leg, the elastic moments of its passive
+structures. The plant always applies them (the physical device has them), so eq. (18)
+reads :math:`M\ddot\theta + N = J_c^T T + \tau_{passive} + \tau_{ext}`; what the
+controller knows of them is its own business (``joints_passive.known_to_controller``).
+
 Friction (eq. 11) with a smoothed sign
 --------------------------------------
 :math:`f(\dot q) = F_s \tanh(\dot q / v_s) + F_v \dot q`, with
@@ -779,7 +788,10 @@ class Plant:
         broken), ``winch_kinetic``
         (:math:`\tfrac12\sum I_j\dot q_j^2`) and, when a constant motor torque ``tau`` is
         given, ``motor`` (:math:`-\tau^T q`, the potential of that conservative field;
-        saturated, and 0 for a disabled motor, as :meth:`set_torque` holds it).
+        saturated, and 0 for a disabled motor, as :meth:`set_torque` holds it), and
+        ``stops`` (the end stops' springs, :meth:`~mbcdr_pin.model.passive.PassiveJoints.
+        stop_energy`; the leg's coupled elastic moments have no potential and are not
+        counted).
         """
         s = self.unpack(x)
         self._fresh = False
