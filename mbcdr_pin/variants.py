@@ -164,8 +164,8 @@ class ScenarioSpec(Variant):
     """A scenario preset (``--scenario NAME``): the fields of ``sim.scenarios.Scenario``.
 
     Attributes:
-        cycles, duration, offset_start, mass_factors, pulse, encoder, load_cell, fault:
-            as ``sim.scenarios.Scenario``.
+        cycles, duration, offset_start, mass_factors, pulse, encoder, load_cell, fault,
+        passive_known: as ``sim.scenario_presets.Scenario``.
         checks: the keyword arguments of its ``Checks`` (what its runs must satisfy).
         order: its place in the lists.
     """
@@ -179,6 +179,7 @@ class ScenarioSpec(Variant):
     load_cell: Mapping[str, Any] = field(default_factory=dict)
     fault: str | None = None
     checks: Mapping[str, Any] = field(default_factory=dict)
+    passive_known: bool = True
     order: float = 100.0
 
 

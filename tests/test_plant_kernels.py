@@ -144,11 +144,18 @@ def test_compiled_kernel_serves_every_integrator(integrator):
 
 def test_closed_loop_is_the_same_with_either_kernel():
     needs_numba()
+    from mbcdr_pin.config import load_yaml, parse_config
+    from mbcdr_pin.model.robot import CableRobot
     from mbcdr_pin.sim.loop import simulate
     from mbcdr_pin.sim.options import merge_options
     from mbcdr_pin.sim.scenarios import make_controller, offset_start, sampled_reference
 
-    robot = problems.leg_robot()
+    # the shipped leg without its passive elastic moments (which hold the limb and keep
+    # the cables taut here); its end stops stay
+    raw = dict(load_yaml(problems.default_cables()))
+    raw["joints_passive"] = {"leg": False}
+    robot = CableRobot.from_config(parse_config(raw, problems.default_cables()))
+    plant_robot = robot
     # convergence starts off the reference (slack ticks); the SMC of the paper, whose
     # torque is a smooth function of the state (a controller that switches modes on a
     # threshold turns rounding differences into larger ones, whatever the plant)
@@ -159,7 +166,7 @@ def test_closed_loop_is_the_same_with_either_kernel():
     x0 = offset_start(robot, ref, options.objective)
     runs = []
     for kernel in ("reference", "numba"):
-        plant = Plant(robot, dt=options.dt_plant, kernel=kernel)
+        plant = Plant(plant_robot, dt=options.dt_plant, kernel=kernel)
         res = simulate(robot, ref, make_controller(robot, ref, options), plant,
                        duration=duration, dt_control=dtc, x0=x0)
         runs.append(res.arrays)

@@ -27,6 +27,7 @@ from mbcdr_pin.sim.loop import simulate
 from mbcdr_pin.sim.options import merge_options
 from mbcdr_pin.sim.plant import Plant
 from mbcdr_pin.sim.result import FIELDS, Result
+from mbcdr_pin.sim.scenario_presets import SCENARIOS
 from mbcdr_pin.sim.scenarios import run_scenario
 
 DEG = math.pi / 180.0
@@ -316,3 +317,10 @@ def test_mass_mismatch_scales_the_plants_inertia(robot):
     # the controller keeps the nominal model: its first command is the same in all three
     np.testing.assert_allclose(runs[0].result.tau[0], runs[2].result.tau[0], rtol=1e-12)
     np.testing.assert_allclose(runs[1].result.tau[0], runs[2].result.tau[0], rtol=1e-12)
+
+
+def test_passive_unknown_preset_hides_the_passive_moments():
+    """``passive-unknown`` is the nominal task with a planner and controller that do not
+    know the passive joint moments; every other preset keeps them known."""
+    assert not SCENARIOS["passive-unknown"].passive_known
+    assert all(sc.passive_known for name, sc in SCENARIOS.items() if name != "passive-unknown")

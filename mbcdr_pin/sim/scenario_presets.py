@@ -33,6 +33,8 @@ class Scenario:
             resolution, seed).
         checks: what its runs must satisfy.
         fault: the fault it injects (:mod:`mbcdr_pin.sim.faults`), or None.
+        passive_known: False: the planner and the controller do not know the passive
+            joint moments (the plant applies them either way).
     """
 
     name: str
@@ -46,6 +48,7 @@ class Scenario:
     load_cell: Mapping[str, Any] = field(default_factory=dict)
     checks: Checks = Checks()
     fault: str | None = None
+    passive_known: bool = True
 
 
 def scenario_from(spec: ScenarioSpec) -> Scenario:
@@ -54,7 +57,7 @@ def scenario_from(spec: ScenarioSpec) -> Scenario:
                     offset_start=spec.offset_start, mass_factors=tuple(spec.mass_factors),
                     pulse=spec.pulse, encoder=dict(spec.encoder),
                     load_cell=dict(spec.load_cell), checks=Checks(**spec.checks),
-                    fault=spec.fault)
+                    fault=spec.fault, passive_known=spec.passive_known)
 
 
 #: The presets declared when this module was imported (:mod:`mbcdr_pin.sim.scenario_kinds`

@@ -244,6 +244,8 @@ def plan_scenario(robot: CableRobot, options: RunOptions | str | None = None, *,
     if options is None or isinstance(options, str):
         options = merge_options(robot, options or "nominal")
     sc = resolve_scenario(options.scenario)
+    if not sc.passive_known:
+        robot = robot.with_passive_known(False)
     task = task_trajectory(robot) if task is None else task
     dtc = options.dt_control
     prescribed = task
