@@ -344,10 +344,6 @@ class CableRobot:
         by convention): for a role that reads the kinematics :meth:`update` computed."""
         return self._J
 
-    @property
-    def cable_frames(self) -> tuple[int, ...]:
-        """The Pinocchio frame id of each cable's attachment point (m,)."""
-        return self._cable_frames
 
     def _q(self) -> CableRobot:
         """The private clone that serves the plain API, so that a query never changes
