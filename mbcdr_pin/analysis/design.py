@@ -24,8 +24,10 @@ each a violation ≥ 0 that is zero when met:
                      :data:`~mbcdr_pin.analysis.geometry.INTERFERENCE_TOL`; on its own
                      link only beyond one radius from its cuff, as ``mbcdr check``); the
                      mean over samples of the summed depths [m]
-``crossing``         two cables closer than ``cable_clearance`` (cables that share a fixed
-                     anchor or a fixed cuff are exempt); summed shortfalls [m]
+``crossing``         two cables whose clearance (the centre lines' distance less the
+                     cables' radii, ``cable.diameter``, as ``mbcdr check``) is below
+                     ``cable_clearance`` (cables that share a fixed anchor or a fixed
+                     cuff are exempt); the mean over samples of the summed shortfalls [m]
 ``anchor_clearance`` an anchor closer than ``anchor_clearance`` to a limb surface at any
                      sample (its swept volume) [m]
 ``floor``            an anchor lower than ``floor_clearance`` above the floor, where the
@@ -184,6 +186,8 @@ class DesignProblem:
         self.m, self.n = robot.n_cables, robot.n_dof
         self.t_min = np.asarray(robot.t_min, float)
         self.t_max = np.asarray(robot.t_max, float)
+        #: the cables' radii [m]: a pair's clearance is its distance less both
+        self.cable_radius = 0.5 * np.array([c.diameter for c in robot.config.cables])
         self.inflate = float(inflate)
         # with a safety margin, cond_max is lowered too (2 %): it is active at optima
         self._cond_factor = 1.0 - _COND_MARGIN if self.inflate > 0.0 else 1.0
@@ -422,7 +426,8 @@ class DesignProblem:
             for j in range(i + 1, m):
                 if (i, j) in self._exempt or clear <= 0.0:
                     continue
-                d = segment_distances(B[:, :, i], A[:, :, i], B[:, :, j], A[:, :, j])
+                d = segment_distances(B[:, :, i], A[:, :, i], B[:, :, j], A[:, :, j]) \
+                    - self.cable_radius[i] - self.cable_radius[j]
                 depth = np.maximum(0.0, clear - d)
                 cross += depth
                 if detail:
@@ -531,8 +536,10 @@ class DesignProblem:
             pairs = v["crossing"]
             (i, j), depth = max(pairs.items(), key=lambda kv: float(kv[1][0].sum()))
             n_s = int(np.sum(depth[0] > 0))
-            return (f"cable-cable crossing ({self.names[i]} and {self.names[j]} closer than "
-                    f"{1e3 * self.frame.cable_clearance:.0f} mm in {n_s} samples)")
+            k = int(np.argmax(depth[0] > 0))
+            return (f"cable-cable clearance (cables {self.names[i]} and {self.names[j]} "
+                    f"closer than {1e3 * self.frame.cable_clearance:.0f} mm at t = "
+                    f"{self.t[k]:.3f} s, {n_s} samples)")
         if what == "condition":
             return (f"condition number (cond(W) up to {figures['max_condition']:.3g} > "
                     f"{self.frame.cond_max:g})")

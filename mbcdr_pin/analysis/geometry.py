@@ -9,6 +9,14 @@ r"""Geometry of a layout: the limbs as capsules, cable-limb interference, the fl
   own link, only the part of the cable farther than one capsule radius from its
   attachment is tested (a cable that leaves the limb's surface outward never meets its
   limb again, the capsule being convex; one that runs through its own limb does).
+* **Cable-cable clearance** (:func:`cable_clearances`): for every pair of straight cables
+  :math:`A_iB_i`, :math:`A_jB_j`, the distance between the two segments (closed form,
+  :func:`segment_distances`) less their radii, :math:`(d_i + d_j)/2` (``cable.diameter``
+  in the cable file); a negative clearance is a contact. Between two samples the cables
+  may pass through each other unseen: where the closest points of the two lines lie inside
+  both segments at both samples and the lines' signed distance changes sign, the pair is
+  counted as crossed. Cables that share an end point (a common cuff) meet by design and
+  are exempt. ``docs/clearance.md`` describes the check and its default diameter.
 * **Floor**: only where the cable file sets ``floor:`` (a height along the up direction,
   or ``auto``: :data:`~mbcdr_pin.config.sections.FLOOR_CLEARANCE` below the lowest limb
   surface at home).
@@ -26,12 +34,17 @@ from ..config.resources import package_dirs
 from ..config.sections import FLOOR_CLEARANCE
 from ..model.robot import CableRobot
 
-__all__ = ["INTERFERENCE_TOL", "Capsule", "anchors_below_floor", "floor_height",
+__all__ = ["INTERFERENCE_TOL", "SHARED_POINT_TOL", "Capsule", "Clearances",
+           "anchors_below_floor", "cable_clearances", "cable_segments", "floor_height",
            "interference", "limb_capsules", "limb_geometry", "segment_distance",
-           "segment_distances", "up_direction"]
+           "segment_distances", "shared_end_pairs", "up_direction"]
 
 #: Geometry closer than this to a capsule's surface does not count as inside [m].
 INTERFERENCE_TOL = 1e-3
+#: Two cables whose anchors or attachments are closer than this share that point [m].
+SHARED_POINT_TOL = 1e-6
+#: Lines closer than this [m] have no sign of their distance (coplanar cables).
+_SIGN_TOL = 1e-9
 
 _EZ = np.array([0.0, 0.0, 1.0])
 _REQUEST = coal.DistanceRequest()
@@ -46,9 +59,10 @@ class Capsule:
     p0: np.ndarray
     p1: np.ndarray
     radius: float
+    link: str = ""  # the link (frame) that carries the geometry
 
 
-def _capsule_of(obj: pin.GeometryObject) -> Capsule | None:
+def _capsule_of(obj: pin.GeometryObject, link: str = "") -> Capsule | None:
     geom = obj.geometry
     kind = type(geom).__name__
     if kind in ("Cylinder", "Capsule"):
@@ -74,7 +88,8 @@ def _capsule_of(obj: pin.GeometryObject) -> Capsule | None:
     M = obj.placement
     p0 = M.act(centre - axis_local)
     p1 = M.act(centre + axis_local)
-    return Capsule(name=obj.name, joint=int(obj.parentJoint), p0=p0, p1=p1, radius=radius)
+    return Capsule(name=obj.name, joint=int(obj.parentJoint), p0=p0, p1=p1, radius=radius,
+                   link=link)
 
 
 def limb_capsules(robot: CableRobot) -> list[Capsule]:
@@ -103,8 +118,11 @@ def limb_geometry(robot: CableRobot) -> tuple[list[Capsule], str | None]:
     if robot.locked_ids:
         _, geom = pin.buildReducedModel(full, geom, robot.locked_ids, robot.q_ref_full)
     caps = []
+    frames = robot.model.frames
     for obj in geom.geometryObjects:
-        cap = _capsule_of(obj)
+        fid = int(obj.parentFrame)
+        link = frames[fid].name if 0 <= fid < len(frames) else ""
+        cap = _capsule_of(obj, link)
         if cap is not None and cap.radius > 0.0:
             caps.append(cap)
     return caps, None if caps else "no link geometry makes a capsule (spheres only?)"
@@ -224,3 +242,114 @@ def interference(robot: CableRobot, theta: np.ndarray,
             if segment_distance(start, A, w0, w1) < cap.radius - INTERFERENCE_TOL:
                 hits.append((name, cap.name))
     return hits
+
+
+# --------------------------------------------------------------------------------------
+# Cable-cable clearance
+# --------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Clearances:
+    """Cable-cable clearances of K samples, for every pair of cables (:func:`cable_clearances`).
+
+    Attributes:
+        pairs: the P pairs (i, j), i < j, of cable indices, in order.
+        clearance: (K, P) the distance between the two cables' centre lines less their
+            radii [m]; negative: they touch or overlap. ``+inf`` for exempt pairs.
+        crossed: (K, P) the cables passed through each other between sample k − 1 and k
+            (False at k = 0).
+        exempt: (P,) the pair shares an anchor or an attachment (meets by design).
+    """
+
+    pairs: tuple[tuple[int, int], ...]
+    clearance: np.ndarray
+    crossed: np.ndarray
+    exempt: np.ndarray
+
+    @property
+    def contact(self) -> np.ndarray:
+        """(K, P) the pair touches at sample k or crossed since the sample before."""
+        return (self.clearance < 0.0) | self.crossed
+
+
+def cable_segments(robot: CableRobot, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """World anchors A (K, m, 3) and attachments B (K, m, 3) of the straight cables at the
+    postures theta (K, n) [m]. ``robot`` runs one kinematics pass per sample: give the
+    analysis's own clone."""
+    theta = np.atleast_2d(np.asarray(theta, float))
+    B = np.array([robot.update(th).B for th in theta]).reshape(len(theta), robot.n_cables, 3)
+    A = np.broadcast_to(np.asarray(robot.anchors, float), B.shape)
+    return A, B
+
+
+def shared_end_pairs(A: np.ndarray, B: np.ndarray,
+                     tol: float = SHARED_POINT_TOL) -> set[tuple[int, int]]:
+    """The pairs (i, j) of cables whose anchors or attachments coincide at every sample
+    (A, B: (K, m, 3))."""
+    m = A.shape[1]
+    out = set()
+    for i in range(m):
+        for j in range(i + 1, m):
+            same_a = np.all(np.linalg.norm(A[:, i] - A[:, j], axis=-1) < tol)
+            same_b = np.all(np.linalg.norm(B[:, i] - B[:, j], axis=-1) < tol)
+            if same_a or same_b:
+                out.add((i, j))
+    return out
+
+
+def cable_clearances(A: np.ndarray, B: np.ndarray, diameter: np.ndarray,
+                     exempt: set[tuple[int, int]] | None = None) -> Clearances:
+    r"""The clearance of every pair of straight cables :math:`A_j B_j` at K samples.
+
+    Args:
+        A, B: the cables' end points (K, m, 3) [m], samples in time order.
+        diameter: the cables' diameters (m,) [m].
+        exempt: pairs (i, j), i < j, not checked (default :func:`shared_end_pairs`).
+
+    The clearance is :math:`\min_{s,t} \|P_i(s) - P_j(t)\| - (d_i + d_j)/2`, the
+    distance by :func:`segment_distances` (exact). A pair is *crossed* at sample k when the
+    closest points of the two infinite lines lie inside both segments at samples k − 1
+    and k and the lines' signed distance
+    :math:`(P_j - P_i)\cdot(e_i\times e_j)/\|e_i\times e_j\|` changes sign (the cables passed
+    through each other between the samples).
+    """
+    A = np.asarray(A, float)
+    B = np.asarray(B, float)
+    K, m, _ = B.shape
+    diameter = np.broadcast_to(np.asarray(diameter, float), (m,))
+    if exempt is None:
+        exempt = shared_end_pairs(A, B)
+    pairs = tuple((i, j) for i in range(m) for j in range(i + 1, m))
+    P = len(pairs)
+    clear = np.full((K, P), np.inf)
+    crossed = np.zeros((K, P), dtype=bool)
+    skip = np.array([p in exempt for p in pairs], dtype=bool)
+    for c, (i, j) in enumerate(pairs):
+        if skip[c]:
+            continue
+        d = segment_distances(B[:, i], A[:, i], B[:, j], A[:, j])
+        clear[:, c] = d - 0.5 * (diameter[i] + diameter[j])
+        side, inside = _line_side(B[:, i], A[:, i], B[:, j], A[:, j])
+        if K > 1:
+            flip = (side[1:] * side[:-1] < 0) & inside[1:] & inside[:-1]
+            crossed[1:, c] = flip
+    return Clearances(pairs=pairs, clearance=clear, crossed=crossed, exempt=skip)
+
+
+def _line_side(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray,
+               q1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The sign of the lines' signed distance (-1, 0, 1) and whether the closest points
+    of the two lines are inside both segments, per row (..., 3)."""
+    d1, d2, r = p1 - p0, q1 - q0, q0 - p0
+    n = np.cross(d1, d2)
+    nn = np.sqrt(_dot(n, n))
+    a, e, b = _dot(d1, d1), _dot(d2, d2), _dot(d1, d2)
+    den = a * e - b * b
+    ok = nn > 1e-12 * np.sqrt(np.maximum(a * e, 1e-300))  # not parallel
+    with np.errstate(divide="ignore", invalid="ignore"):
+        signed = np.where(ok, _dot(r, n) / np.where(ok, nn, 1.0), 0.0)
+        c, f = _dot(d1, -r), _dot(d2, -r)
+        s = np.where(ok, (b * f - c * e) / np.where(ok, den, 1.0), -1.0)
+        t = np.where(ok, (a * f - b * c) / np.where(ok, den, 1.0), -1.0)
+    side = np.where(np.abs(signed) > _SIGN_TOL, np.sign(signed), 0.0)
+    inside = ok & (s >= 0.0) & (s <= 1.0) & (t >= 0.0) & (t <= 1.0)
+    return side, inside

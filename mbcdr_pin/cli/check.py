@@ -1,4 +1,5 @@
-"""``mbcdr check``: tensionability along the task (exit 0 feasible, 1 not, 2 bad input)."""
+"""``mbcdr check``: tensionability along the task, cable-limb interference and cable-cable
+clearance (exit 0 every check passed, 1 one failed, naming the cause, 2 bad input)."""
 
 from __future__ import annotations
 
@@ -21,8 +22,9 @@ MAX_CHECK_SAMPLES = 100_000
 
 def register(command: Command) -> None:
     """Add the command's parser."""
-    chk = command("check", "tensionability along the task; exit 0 if feasible, 1 if not, 2 "
-                  "on bad input")
+    chk = command("check", "tensionability, cable-limb interference and cable-cable "
+                  "clearance along the task; exit 0 if every check passes, 1 if not, 2 on "
+                  "bad input")
     add_robot_args(chk)
     chk.add_argument("--dt", type=number(1e-4, 10.0, unit="s"), default=0.01,
                      help="sample step [s], in [1e-4, 10] (default 0.01)")
@@ -57,12 +59,8 @@ def main(args: argparse.Namespace) -> int:
         path = report.to_json(args.json)
         print(f"wrote {path}")
     if not report.ok:
-        s = report.summary()
-        raise CheckFailed(f"not tensionable: {s['feasible_samples']}/{s['samples']} samples "
-                          f"feasible, worst margin {s['worst_margin_n']:.2f} N at t = "
-                          f"{s['worst_t_s']:.3f} s{details.cause}" +
-                          (f", cable-limb interference in {s['interference_samples']} samples"
-                           if s["interference_samples"] else "") +
-                          (f", anchors below the floor: {', '.join(report.below_floor)}"
-                           if report.below_floor else ""))
+        causes = report.causes()
+        if not report.feasible.all():
+            causes[0] += details.cause
+        raise CheckFailed("; ".join(causes))
     return 0

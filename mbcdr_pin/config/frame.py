@@ -11,7 +11,7 @@ file's anchors are), so that one frame follows the patient.
 
 Example::
 
-    cable_clearance: 0.02      # cables at least this far apart [m]
+    cable_clearance: 0.02      # cables' surfaces at least this far apart [m]
     anchor_clearance: 0.10     # anchors at least this far from every limb surface [m]
     floor_clearance: 0.05      # anchors at least this high above the floor [m]
     cond_max: 100.0            # largest condition number of W along the motion
@@ -36,7 +36,9 @@ key                    what
                        ``{point: P | {min: P, max: P}}``, with an optional ``link``
                        (default: the base cable's link); absent: fixed
 ``keep_out``           boxes ``{min, max, relative_to}`` that anchors stay out of
-``cable_clearance``    cable-cable distance below which two cables cross [m] (0.02)
+``cable_clearance``    cable-cable clearance below which two cables cross: the centre
+                       lines' distance less the cables' radii (``cable.diameter``) [m]
+                       (0.02)
 ``anchor_clearance``   distance of every anchor from every limb surface over the
                        motion [m] (0.0)
 ``floor_clearance``    height of anchors above the floor, where ``floor:`` is set [m] (0.0)

@@ -17,6 +17,7 @@ Example ``cables.yaml``::
                 coulomb: 0.02, viscous: 0.001, torque_max: 10.0}
         bounds: {t_min: 10.0, t_max: 300.0}                   # [N]
         cable: {stiffness: 5.0e4, damping: 50.0}               # [N/m], [N s/m]
+                                       # optional: diameter [m] (default 0.002)
 """
 
 from __future__ import annotations
@@ -47,6 +48,13 @@ from .sections import (
 )
 from .validators import Reader
 from .yamlio import load_yaml
+
+#: The cable's diameter when ``cable.diameter`` is not set [m]: a 2 mm line (Dyneema or
+#: 7x19 steel wire rope) breaks at several kN, about ten times the default t_max
+#: (docs/clearance.md). The cable-cable clearance is the centre lines' distance less it.
+CABLE_DIAMETER = 0.002
+#: The largest cable diameter accepted [m].
+MAX_CABLE_DIAMETER = 0.05
 
 
 # --------------------------------------------------------------------------------------
@@ -131,6 +139,7 @@ class CableConfig:
     t_max: float  # [N]
     stiffness: float  # k_j [N/m]
     damping: float  # c_j [N s/m]
+    diameter: float = CABLE_DIAMETER  # [m], for the cable-cable clearance
 
 
 @dataclass(frozen=True)
@@ -216,7 +225,9 @@ def _parse_cable(rd: Reader, raw: Any, key: str) -> CableConfig:
     if t_max * winch.r > winch.torque_max * (1.0 + 1e-12):
         raise rd.fail(f"t_max x r = {t_max * winch.r:.4g} N m exceeds winch.torque_max = "
                       f"{winch.torque_max:g} N m", f"{key}.bounds.t_max", b["t_max"])
-    c = rd.mapping(m["cable"], f"{key}.cable", ("stiffness", "damping"))
+    c = rd.mapping(m["cable"], f"{key}.cable", ("stiffness", "damping"), ("diameter",))
+    diameter = rd.positive(c["diameter"], f"{key}.cable.diameter", unit="m",
+                           hi=MAX_CABLE_DIAMETER) if "diameter" in c else CABLE_DIAMETER
     return CableConfig(
         name=name,
         anchor=_parse_anchor(rd, m["anchor"], f"{key}.anchor"),
@@ -226,6 +237,7 @@ def _parse_cable(rd: Reader, raw: Any, key: str) -> CableConfig:
         t_max=t_max,
         stiffness=rd.positive(c["stiffness"], f"{key}.cable.stiffness", unit="N/m"),
         damping=rd.nonnegative(c["damping"], f"{key}.cable.damping", unit="N s/m"),
+        diameter=diameter,
     )
 
 

@@ -1,8 +1,9 @@
 """Checks before a run: is the request sound, and will it fit? Decided before any work.
 
 1. **Tensionability** of the task's reference (:func:`~mbcdr_pin.analysis.
-   tensionability.check_reference`, the same check as ``mbcdr check``). A reference that
-   fails it is refused (exit status 2) unless ``--force``; a forced run exits 1.
+   tensionability.check_reference`, the same check as ``mbcdr check``: the tension
+   margin, cable-limb interference, cables that touch). A reference that fails it is
+   refused (exit status 2) unless ``--force``; a forced run exits 1.
 2. **The plant step** against the stiffest cable-winch and cable-link modes
    (:func:`~mbcdr_pin.analysis.stability.plant_stability`) along the reference. A step
    set in the cable file or on the command line that is not stable is refused, naming
@@ -191,13 +192,8 @@ def preflight(robot: CableRobot, options: RunOptions, task: Task, *,
     if tension:
         report = check_reference(robot, ref)
         if not report.ok:
-            s = report.summary()
-            why = (f"the reference is not tensionable (worst margin {s['worst_margin_n']:.2f} N "
-                   f"at t = {s['worst_t_s']:.3f} s; {s['feasible_samples']}/{s['samples']} "
-                   "samples feasible" + (f", {s['interference_samples']} with cable-limb "
-                                         "interference" if s["interference_samples"] else "")
-                   + (f", anchors below the floor: {', '.join(report.below_floor)}"
-                      if report.below_floor else "") + ")")
+            # the check's own causes: tensions, cables that touch, interference, floor
+            why = "the reference fails the check: " + "; ".join(report.causes())
             if options.force:
                 forced.append(why + " (run anyway: --force)")
             else:

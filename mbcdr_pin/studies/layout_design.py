@@ -7,9 +7,9 @@ search, every :data:`CHECK_DT` for the verification, as ``mbcdr check``), runs
 (:func:`~mbcdr_pin.config.layout_file.write_layout`, the base file's sections kept, a
 header saying how the layout was found), and checks the written file independently:
 :func:`~mbcdr_pin.analysis.tensionability.check_reference` on the robot read back from
-it (coal's distances, the exact margin). The outcome is feasible when the design meets
-every constraint of the frame on the verification samples and the written file passes
-the check.
+it (coal's distances, the cable-cable clearance, the exact margin). The outcome is
+feasible when the design meets every constraint of the frame on the verification samples
+and the written file passes the check.
 """
 
 from __future__ import annotations
@@ -124,10 +124,9 @@ def design_file(robot: CableRobot, task: Task, out: str | Path, *,
 
 def _check_binding(report: CheckReport) -> str:
     s = report.summary()
-    if s["interference_samples"]:
-        return f"cable-limb interference in {s['interference_samples']} samples (mbcdr check)"
-    if report.below_floor:
-        return f"anchors below the floor: {', '.join(report.below_floor)}"
+    causes = report.causes()
+    if causes:
+        return "; ".join(causes) + " (mbcdr check)"
     return f"tension margin ({s['worst_margin_n']:.2f} N at t = {s['worst_t_s']:.3f} s)"
 
 
@@ -140,7 +139,8 @@ def _header(robot: CableRobot, task: Task, frame: DesignFrame, res: DesignResult
              f"evaluations, {res.generations} generations, {res.seconds:.1f} s, "
              f"{res.parameters} parameters; stopped: {res.stopped}",
              "objective: the worst-case tension margin; constraints: no cable-limb "
-             f"interference, cables {1e3 * frame.cable_clearance:.0f} mm apart, anchors on "
+             f"interference, cables {1e3 * frame.cable_clearance:.0f} mm apart (surface to "
+             "surface), anchors on "
              f"their rails, {1e3 * frame.anchor_clearance:.0f} mm from the limbs, "
              f"{1e3 * frame.floor_clearance:.0f} mm above the floor (where set), out of "
              f"{len(frame.keep_out)} keep-out boxes, cond(W) <= {frame.cond_max:g}"]
@@ -148,7 +148,9 @@ def _header(robot: CableRobot, task: Task, frame: DesignFrame, res: DesignResult
     figures = (f"worst-case tension margin {s['worst_margin_n']:.2f} N over "
                f"{s['samples']} samples of the task (every {CHECK_DT:g} s), max cond(W) "
                f"{s['max_condition']:.1f}, interference in {s['interference_samples']} "
-               "samples")
+               "samples" + ("" if s["min_clearance_m"] is None else
+                            f", cable-cable clearance at least "
+                            f"{1e3 * s['min_clearance_m']:.1f} mm"))
     if res.feasible and report.ok:
         lines.append(f"result: FEASIBLE; {figures}")
     else:

@@ -17,8 +17,8 @@ from scipy.optimize import linprog
 
 from .closed_form import RANK_TOL, line_svd
 
-__all__ = ["MAX_VERTEX_SETS", "force_closure", "tension_margin_lp", "tension_margins",
-           "vertex_margins"]
+__all__ = ["MAX_VERTEX_SETS", "force_closure", "margin_tensions", "tension_margin_lp",
+           "tension_margins", "vertex_margins"]
 
 
 def force_closure(W, tol: float = 1e-9) -> tuple[bool, np.ndarray]:
@@ -204,9 +204,67 @@ def vertex_margins(W: np.ndarray, U: np.ndarray, t_min: np.ndarray,
     return out
 
 
+def margin_tensions(W: np.ndarray, U: np.ndarray, t_min: np.ndarray,
+                    t_max: np.ndarray) -> tuple[np.ndarray, float]:
+    r"""The tensions that give one sample its tension margin, and that margin [N].
+
+    The maximiser :math:`T^\star` of :math:`\min_j \min(T_j - t_{\min,j},
+    t_{\max,j} - T_j)` over :math:`W T = U`: the tensions of which
+    :func:`tension_margins` gives the margin (a QP's tensions, for another objective, in
+    general do not have it). For m − n = 1 and W of full rank, the closed form of
+    :func:`_pair_margins`: :math:`T^\star = T_p + \lambda^\star\nu` at the crossing
+    :math:`\lambda^\star = (\beta_l - \alpha_j)/(s_j + s_l)` of the binding rising
+    and falling lines; otherwise the linear program of :func:`tension_margin_lp`. When
+    several tensions give the margin (a binding pair of zero slope), one of them.
+
+    Args:
+        W: (n, m) structure matrix [m]; U: (n,) joint torques [N m];
+        t_min, t_max: bounds (m,) [N].
+
+    Returns:
+        ``(T, delta)``: the tensions (m,) [N] (NaN when no tension produces U) and the
+        margin [N] (negative when infeasible, ``-inf`` when no tension produces U).
+    """
+    W = np.asarray(W, float)
+    U = np.asarray(U, float)
+    n, m = W.shape
+    lo_b = np.broadcast_to(np.asarray(t_min, float), (m,))
+    hi_b = np.broadcast_to(np.asarray(t_max, float), (m,))
+    line = line_svd(W, U) if m == n + 1 else None
+    if line is not None:
+        Tp, nu = line
+        lo, hi = Tp - lo_b, hi_b - Tp
+        pos = nu >= 0.0
+        alpha, beta, s = np.where(pos, lo, hi), np.where(pos, hi, lo), np.abs(nu)
+        den = s[:, None] + s[None, :]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cross = (alpha[:, None] * s[None, :] + beta[None, :] * s[:, None]) / den
+            lam = (beta[None, :] - alpha[:, None]) / den
+        flat = den <= 1e-300
+        cross = np.where(flat, np.minimum(alpha[:, None], beta[None, :]), cross)
+        lam = np.where(flat, 0.0, lam)
+        j, k = np.unravel_index(int(np.argmin(cross)), cross.shape)
+        T = Tp + float(lam[j, k]) * nu
+        delta = float(np.min(np.minimum(T - lo_b, hi_b - T)))
+        # a binding line of zero slope leaves lambda free: then the LP picks it
+        if delta >= float(cross[j, k]) - 1e-9 * max(1.0, float(np.max(np.abs(hi_b)))):
+            return T, delta
+    res = _margin_lp(W, U, lo_b, hi_b)
+    if res is None:
+        return np.full(m, np.nan), -np.inf
+    return res[:m], float(res[-1])
+
+
 def tension_margin_lp(W: np.ndarray, U: np.ndarray, t_min: np.ndarray,
                       t_max: np.ndarray) -> float:
     """The tension margin of one sample by a linear program (any m >= n) [N]."""
+    res = _margin_lp(np.asarray(W, float), np.asarray(U, float), t_min, t_max)
+    return -np.inf if res is None else float(res[-1])
+
+
+def _margin_lp(W: np.ndarray, U: np.ndarray, t_min: np.ndarray,
+               t_max: np.ndarray) -> np.ndarray | None:
+    """The LP of :func:`tension_margin_lp`: its solution (T, delta), or None."""
     n, m = W.shape
     # variables (T, delta): maximise delta s.t. W T = U, t_min + delta <= T <= t_max - delta
     c = np.zeros(m + 1)
@@ -218,5 +276,5 @@ def tension_margin_lp(W: np.ndarray, U: np.ndarray, t_min: np.ndarray,
                   bounds=[(None, None)] * (m + 1), method="highs",
                   options={"time_limit": 1.0})
     if res.status == 0:
-        return float(res.x[-1])
-    return -np.inf
+        return np.asarray(res.x, float)
+    return None
