@@ -23,8 +23,8 @@ joint speed            1.5 × the task's own peak speed per joint,   the prescri
                                                                     rides out a quantised
                                                                     encoder's rate noise
 winch speed            the winch speed of every joint at its limit  a kinematic bound:
-                       at once, at home (Σ |J_c| v / r)             faster is not a motion
-                                                                    of the limb
+                       at once, at home and at every posture of     faster is not a motion
+                       the task (Σ |J_c| v / r)                     of the limb
 torque saturation      ±torque_max for 50 ms                        brief saturation is a
                                                                     transient, a long one
                                                                     a lost grip
@@ -58,6 +58,15 @@ at rest                every joint slower than 0.05 rad/s           issue 12's d
 controlled stop        0.3 s                                        a quintic stop inside
                                                                     the e-stop's 0.5 s
 =====================  ===========================================  ====================
+
+**Floors.** A derived limit is never below what the nominal task itself needs, given its
+reference (:func:`resolve_settings`'s ``reference``): the joint and winch speed limits are
+at least :data:`NEED_FACTOR` × the task's own peak speeds (a URDF velocity limit below
+them does not lower them; a cable whose planned winch speed is about 0 at home still
+moves along the task), and at least the rate of four encoder counts in one tick (the
+estimate's rate noise; 1e-4 rad for an ideal encoder); the range of motion holds the
+task's joint range plus :data:`ROM_TASK_HEADROOM` (within the URDF's limits). Values set
+in the ``safety:`` section are the user's and are not raised.
 """
 
 from __future__ import annotations
@@ -70,9 +79,10 @@ import numpy as np
 
 if TYPE_CHECKING:
     from ..model.robot import CableRobot
+    from ..plan.reference import Reference
 
-__all__ = ["ROM_MARGIN_PRISMATIC", "ROM_MARGIN_REVOLUTE", "SafetySettings",
-           "resolve_settings"]
+__all__ = ["NEED_FACTOR", "ROM_MARGIN_PRISMATIC", "ROM_MARGIN_REVOLUTE", "ROM_TASK_HEADROOM",
+           "SafetySettings", "resolve_settings"]
 
 #: The default range of motion's margin inside the URDF's limits [rad], [m].
 ROM_MARGIN_REVOLUTE: Final = math.radians(2.0)
@@ -84,6 +94,12 @@ JUMP_RATE: Final = 20.0
 SPEED_FACTOR: Final = 1.5
 SPEED_ALLOWANCE_REVOLUTE: Final = 1.0
 SPEED_ALLOWANCE_PRISMATIC: Final = 0.1
+#: A derived speed limit is at least this factor × the nominal task's own peak [-]: the
+#: tracking errors and the estimate's rate noise ride on the planned speed.
+NEED_FACTOR: Final = 1.25
+#: The derived range of motion holds the task's joint range plus this [rad], [m] (within
+#: the URDF's limits).
+ROM_TASK_HEADROOM: Final = (0.01, 0.001)
 
 
 @dataclass(frozen=True)
@@ -130,7 +146,8 @@ class SafetySettings:
 
 
 def resolve_settings(robot: CableRobot, *, dt: float, task_speed: np.ndarray,
-                     encoder_step: float | None) -> SafetySettings:
+                     encoder_step: float | None,
+                     reference: Reference | None = None) -> SafetySettings:
     """The robot's ``safety:`` section over the defaults (module docs).
 
     Args:
@@ -138,6 +155,9 @@ def resolve_settings(robot: CableRobot, *, dt: float, task_speed: np.ndarray,
         dt: the control period [s].
         task_speed: the task's own peak speed per joint (n,) (from its reference).
         encoder_step: one count [rad], or None for an ideal encoder.
+        reference: the nominal task's reference (its postures θ_d and planned winch
+            speeds q̇_d): the floors of the module docs. Without it, the winch speed
+            bound is taken at home only and the floors use ``task_speed`` alone.
     """
     cfg = robot.config.safety
     v = cfg.values
@@ -149,6 +169,13 @@ def resolve_settings(robot: CableRobot, *, dt: float, task_speed: np.ndarray,
     if "rom_margin" in v:
         margin = np.full(n, float(v["rom_margin"]))
     lo, hi = robot.lower + margin, robot.upper - margin
+    if reference is not None and "rom_margin" not in v:
+        # the range of motion holds the task's own range (and its headroom)
+        head = np.array([ROM_TASK_HEADROOM[1] if kind == "prismatic" else
+                         ROM_TASK_HEADROOM[0] for kind in robot.joint_kinds])
+        theta = np.asarray(reference.theta, float)
+        lo = np.maximum(np.minimum(lo, theta.min(axis=0) - head), robot.lower)
+        hi = np.minimum(np.maximum(hi, theta.max(axis=0) + head), robot.upper)
     for joint, (a, b) in cfg.rom.items():
         i = robot.joint_names.index(joint)
         lo[i], hi[i] = a, b
@@ -157,15 +184,25 @@ def resolve_settings(robot: CableRobot, *, dt: float, task_speed: np.ndarray,
     allowance = np.array([SPEED_ALLOWANCE_PRISMATIC if kind == "prismatic" else
                           SPEED_ALLOWANCE_REVOLUTE for kind in robot.joint_kinds])
     peak = np.asarray(task_speed, float)
+    if reference is not None:
+        peak = np.maximum(peak, np.abs(np.asarray(reference.dtheta, float)).max(axis=0))
+    count = 1e-4 if encoder_step is None else 4.0 * encoder_step
     joint_speed = np.asarray(v["joint_speed"], float) if "joint_speed" in v else \
-        np.minimum(np.maximum(SPEED_FACTOR * peak, peak + allowance), vel)
+        np.maximum(np.minimum(np.maximum(SPEED_FACTOR * peak, peak + allowance), vel),
+                   NEED_FACTOR * peak)
     if "winch_speed" in v:
         winch_speed = np.broadcast_to(np.asarray(v["winch_speed"], float), (m,)).copy()
     else:
-        limit = np.where(np.isfinite(vel), vel, joint_speed)
+        limit = np.maximum(np.where(np.isfinite(vel), vel, joint_speed), joint_speed)
+        r = np.asarray(robot.winch.r, float)
         J = np.abs(robot.cable_jacobian(robot.home))
-        winch_speed = (J @ limit) / np.asarray(robot.winch.r, float)
-    count = 1e-4 if encoder_step is None else 4.0 * encoder_step
+        if reference is not None:  # W = J_c^T along the task (eq. 16)
+            J = np.maximum(J, np.abs(np.asarray(reference.W, float)).max(axis=0).T)
+        winch_speed = (J @ limit) / r
+        if reference is not None:
+            need = np.abs(np.asarray(reference.dq, float)).max(axis=0)
+            winch_speed = np.maximum(winch_speed, NEED_FACTOR * need)
+        winch_speed = np.maximum(winch_speed, count / dt)
     frozen_rate = float(v.get("frozen_rate", 5.0))
     jump = np.broadcast_to(np.asarray(v["encoder_jump"], float), (m,)).copy() \
         if "encoder_jump" in v else np.full(m, count + JUMP_RATE * dt)

@@ -380,9 +380,11 @@ def run_scenario(robot: CableRobot, options: RunOptions | str | None = None, *,
     pulse = disturbance_pulse(robot, reference, task.span) if sc.pulse else None
     settings = None
     if options.safety and robot.config.safety.enabled:
-        ref_speed = np.abs(sampled_reference(
-            robot, prescribed.trajectory, int(round(prescribed.span / dtc)) + 1, dtc).dtheta)
-        settings = resolve_settings(robot, dt=dtc, task_speed=ref_speed.max(axis=0),
+        nominal = sampled_reference(robot, prescribed.trajectory,
+                                    int(round(prescribed.span / dtc)) + 1, dtc)
+        ref_speed = np.abs(nominal.dtheta)  # the nominal task: the limits' floors
+        settings = resolve_settings(robot, reference=nominal, dt=dtc,
+                                    task_speed=ref_speed.max(axis=0),
                                     encoder_step=Encoder(robot.n_cables,
                                                          **options.encoder.as_kwargs()).step)
     runs: list[ScenarioRun] = []
