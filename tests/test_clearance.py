@@ -346,3 +346,19 @@ def test_design_crossing_constraint_counts_the_diameters():
     viol = DesignProblem([(thick, ref)], frame).evaluate(np.zeros((1, 0))).violations
     expect = np.maximum(0.0, need - (d - 0.006)).sum(axis=1).mean()
     assert viol["crossing"][0] == pytest.approx(expect, rel=1e-9, abs=1e-12)
+
+
+# --------------------------------------------------------------------------------------
+# The shipped layouts
+# --------------------------------------------------------------------------------------
+@pytest.mark.parametrize("path", [ROOT / "cables.yaml", ROOT / "urdf" / "human_left_leg.yaml"])
+def test_shipped_layouts_are_physically_valid(path):
+    """Over the normative gait (every 0.01 s): no cable-limb interference, no two cables
+    closer than 5 mm surface to surface (none touching nor passing through), and a
+    worst-case tension margin of at least 45 N."""
+    robot, ref, report = _gait_check(path)
+    assert report.ok, report.table()
+    assert report.geometry_note is None and not any(report.interference)
+    assert not report.contacts()
+    assert report.closest()[1] >= 0.005
+    assert report.margin.min() >= 45.0

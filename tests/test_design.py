@@ -147,7 +147,9 @@ def test_evaluation_matches_the_robot_and_coal(which, poor_leg, poor_arm, tmp_pa
             assert batched == hits
             B, A = other.attachment_points(th), other.anchors
             for i, j in itertools.combinations(range(other.n_cables), 2):
-                d = segment_distance(B[i], A[i], B[j], A[j])
+                # the clearance: coal's distance less the two cables' radii
+                d = segment_distance(B[i], A[i], B[j], A[j]) - 0.5 * (
+                    other.config.cables[i].diameter + other.config.cables[j].diameter)
                 depth = ev.detail["crossing"].get((i, j))
                 expected = max(0.0, problem.frame.cable_clearance - d)
                 assert depth is not None

@@ -26,16 +26,17 @@ HOME = 0.2  # pendulum_3c's home [rad]
 
 
 def _pendulum_below() -> dict:
-    """pendulum_3c with its third cable anchored on the rod's own line at home, below the
-    bob: at home its moment arm, J_c and the winch speed the old rule derived are 0."""
+    """pendulum_3c with its third cable from the bob's bottom face to a winch on the rod's
+    own line at home, below the bob: at home its moment arm, J_c and the winch speed the
+    home-only rule derived are 0."""
     raw = load_yaml(MODELS / "pendulum_3c.yaml")
     raw["robot"] = str(MODELS / "pendulum_3c.urdf")
     below = raw["cables"][2]
     below["name"] = "below"
-    # the rod's point 0.45 m from the pivot and the anchor 1.0 m out along the rod at home
-    # (theta > 0 swings the rod toward +x: the rod's direction is (sin, 0, -cos))
-    below["attachment"] = {"link": "rod", "point": [0.0, 0.0, -0.45]}
-    below["anchor"] = [math.sin(HOME), 0.0, -math.cos(HOME)]
+    # the bob's bottom face is 0.64 m from the pivot, the anchor 1.1 m out along the rod
+    # at home (theta > 0 swings the rod toward +x: the rod's direction is (sin, 0, -cos))
+    below["attachment"] = {"link": "rod", "point": [0.0, 0.0, -0.64]}
+    below["anchor"] = [1.1 * math.sin(HOME), 0.0, -1.1 * math.cos(HOME)]
     return raw
 
 

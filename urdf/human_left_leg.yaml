@@ -3,10 +3,14 @@
 # (pinocchio.buildReducedModel). This model has y up and x forward, and its sagittal
 # joints turn about z: hip and ankle about +z, the knee about -z, so that flexion and
 # dorsiflexion are positive, as in the default leg. Gravity is therefore along -y.
-# Anchors are relative to the left hip joint centre; the layout was found by the first
-# release's layout search (random sampling and Nelder-Mead; mbcdr design replaces it).
-# search: seed 0, 1000 candidates x pattern, 12344 evaluations, 249 s; patients: default 1.75:75:male;
-# worst-case margin 46.73 N, mean margin 66.03 N over 100 samples of the gait cycle, worst patient; interference: 0
+# Anchors are relative to the left hip joint centre; the layout was found by mbcdr design in
+# the leg's default frame (the first release's layout had shank_back and heel, and
+# shank_front and toe, running through each other).
+# search: SciPy differential evolution, seed 0, 90400 evaluations, 903 generations, 377 s,
+# 10 parameters; constraints: no cable-limb interference, cables 20 mm apart, anchors 100 mm
+# from the limbs and 50 mm above the floor, cond(W) <= 100.
+# mbcdr check: worst-case margin 46.18 N over 250 samples of the gait cycle (every 0.01 s),
+# no interference, no cables touching
 robot: example-robot-data:human_description/robots/human.urdf
 gravity: [0.0, -9.81, 0.0]
 joints: [left_hip_Z, left_knee_Z, left_ankle_Z]
@@ -19,11 +23,11 @@ cables:
 - name: shank_front
   anchor:
     relative_to: left_hip_Z
-    point: [1.1968, -0.3471, 0.0]
+    point: [0.523415, -0.558285, 0.0]
   attachment:
     link: left_lowerleg
-    along: 0.6626
-    offset: [0.0667, 0.0, 0.0]
+    along: 0.656386
+    offset: [0.066656, 0.0, 0.0]
   winch: {drum_radius: 0.025, pitch: 0.0025, ratio: 1.0, inertia: 0.0005, coulomb: 0.02, viscous: 0.001,
     torque_max: 10.0}
   bounds: {t_min: 10.0, t_max: 300.0}
@@ -31,11 +35,11 @@ cables:
 - name: shank_back
   anchor:
     relative_to: left_hip_Z
-    point: [-0.3609, -0.5961, 0.0]
+    point: [-0.293041, -0.523934, 0.0]
   attachment:
     link: left_lowerleg
-    along: 0.2
-    offset: [-0.0667, 0.0, 0.0]
+    along: 0.200016
+    offset: [-0.066656, 0.0, 0.0]
   winch: {drum_radius: 0.025, pitch: 0.0025, ratio: 1.0, inertia: 0.0005, coulomb: 0.02, viscous: 0.001,
     torque_max: 10.0}
   bounds: {t_min: 10.0, t_max: 300.0}
@@ -43,7 +47,7 @@ cables:
 - name: toe
   anchor:
     relative_to: left_hip_Z
-    point: [0.6646, -0.4714, 0.0]
+    point: [0.608122, -0.544513, 0.0]
   attachment:
     link: left_foot
     point: [0.2, -0.05, 0.0]
@@ -54,7 +58,7 @@ cables:
 - name: heel
   anchor:
     relative_to: left_hip_Z
-    point: [-0.3287, -0.4757, 0.0]
+    point: [-0.317762, -0.537942, 0.0]
   attachment:
     link: left_foot
     point: [-0.06, -0.05, 0.0]
