@@ -1,4 +1,5 @@
-"""``mbcdr check``: tensionability along the task (exit 0 feasible, 1 not, 2 bad input)."""
+"""``mbcdr check``: tensionability along the task, cable-limb interference and cable-cable
+clearance (exit 0 every check passed, 1 one failed, naming the cause, 2 bad input)."""
 
 from __future__ import annotations
 
@@ -23,11 +24,14 @@ MAX_CHECK_SAMPLES = 100_000
 
 def register(command: Command) -> None:
     """Add the command's parser."""
-    chk = command("check", "tensionability along the task; exit 0 if feasible, 1 if not, 2 "
-                  "on bad input", epilog=exit_statuses(
-                      ok="the task is tensionable at every sample",
-                      fails="not tensionable: a sample with no admissible tensions, "
-                      "cable-limb interference, or anchors below the floor",
+    chk = command("check", "tensionability, cable-limb interference and cable-cable "
+                  "clearance along the task; exit 0 if every check passes, 1 if not, 2 on "
+                  "bad input", epilog=exit_statuses(
+                      ok="the task is tensionable at every sample, no cable touches the "
+                      "limb or another cable",
+                      fails="a check fails: a sample with no admissible tensions, "
+                      "cable-limb interference, two cables touching, or anchors below the "
+                      "floor",
                       refused="bad input (cable file, URDF, trajectory, option) or a --json "
                       "that cannot be written"))
     add_robot_args(chk)
@@ -65,12 +69,8 @@ def main(args: argparse.Namespace) -> int:
         path = report.to_json(args.json)
         print(f"wrote {path}")
     if not report.ok:
-        s = report.summary()
-        raise CheckFailed(f"not tensionable: {s['feasible_samples']}/{s['samples']} samples "
-                          f"feasible, worst margin {s['worst_margin_n']:.2f} N at t = "
-                          f"{s['worst_t_s']:.3f} s{details.cause}" +
-                          (f", cable-limb interference in {s['interference_samples']} samples"
-                           if s["interference_samples"] else "") +
-                          (f", anchors below the floor: {', '.join(report.below_floor)}"
-                           if report.below_floor else ""))
+        causes = report.causes()
+        if not report.feasible.all():
+            causes[0] += details.cause
+        raise CheckFailed("; ".join(causes))
     return 0
