@@ -1,10 +1,15 @@
-# Default cable layout for urdf/lower_limb.urdf, found by demos/design_layout.py
-# (the largest worst-case tension margin over the default gait cycle).
+# Default cable layout for urdf/lower_limb.urdf, found by mbcdr design in the leg's default
+# frame (the largest worst-case tension margin over the default gait cycle, no cable-limb
+# interference, every two cables at least 20 mm apart surface to surface), from the first
+# release's layout, whose shank_front and toe cables ran through each other: the anchors of
+# thigh_back, shank_front and toe and the thigh and shank cuffs moved, the heel cable kept.
 # Anchors are relative to the hip joint centre (world axes: x forward, z up),
 # attachments are fractions along the thigh and shank (front or back surface)
 # and the heel and toe frames of the foot, so the layout scales with the patient.
-# search: seed 0, 1500 candidates x pattern, anchors at least -0.78 m from the hip height, 18411 evaluations, 90 s; patients: default 1.75:75:male;
-# worst-case margin 48.82 N, mean margin 65.71 N over 100 samples of the gait cycle, worst patient; interference: 0
+# search: SciPy differential evolution, seed 0, 26160 evaluations, 326 generations, 56 s,
+# 8 parameters; cond(W) <= 100, anchors 100 mm from the limbs and 50 mm above the floor.
+# mbcdr check: worst-case margin 45.99 N over 250 samples of the gait cycle (every 0.01 s),
+# no interference, no cables touching
 robot: urdf/lower_limb.urdf
 gravity: [0.0, 0.0, -9.81]
 joints: [hip, knee, ankle]
@@ -21,11 +26,11 @@ cables:
 - name: thigh_back
   anchor:
     relative_to: hip
-    point: [-1.2, -0.0, 0.1496]
+    point: [-0.868068, 0.0, -0.368611]
   attachment:
     link: thigh
-    along: 0.8484
-    offset: [-0.0971, 0.0, 0.0]
+    along: 0.84999
+    offset: [-0.097099, 0.0, 0.0]
   winch: {drum_radius: 0.025, pitch: 0.0025, ratio: 1.0, inertia: 0.0005, coulomb: 0.02, viscous: 0.001,
     torque_max: 10.0}
   bounds: {t_min: 10.0, t_max: 300.0}
@@ -33,11 +38,11 @@ cables:
 - name: shank_front
   anchor:
     relative_to: hip
-    point: [1.1961, 0.0, -0.7134]
+    point: [0.508668, 0.0, -0.554336]
   attachment:
     link: shank
-    along: 0.6506
-    offset: [0.0566, 0.0, 0.0]
+    along: 0.631432
+    offset: [0.056625, 0.0, 0.0]
   winch: {drum_radius: 0.025, pitch: 0.0025, ratio: 1.0, inertia: 0.0005, coulomb: 0.02, viscous: 0.001,
     torque_max: 10.0}
   bounds: {t_min: 10.0, t_max: 300.0}
@@ -45,7 +50,7 @@ cables:
 - name: toe
   anchor:
     relative_to: hip
-    point: [0.5431, 0.0, -0.5089]
+    point: [0.575881, 0.0, -0.549129]
   attachment:
     link: toe
     point: [0.0, 0.0, 0.0]

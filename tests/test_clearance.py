@@ -362,3 +362,23 @@ def test_shipped_layouts_are_physically_valid(path):
     assert not report.contacts()
     assert report.closest()[1] >= 0.005
     assert report.margin.min() >= 45.0
+
+
+def test_check_names_a_leg_cable_through_the_thigh():
+    """The old leg layout with thigh_back's winch moved in front of the hip: the cable
+    from the back of the thigh runs through the thigh to it. Named: the cable, the link
+    (the capsule's link, not its geometry's name), the first time and the count."""
+    raw = load_yaml(LEG_TOUCHING)
+    raw["robot"] = str(ROOT / "urdf" / "lower_limb.urdf")
+    raw["cables"][0]["anchor"]["point"] = [1.2, 0.0, -0.2]
+    robot = CableRobot.from_config(parse_config(raw, LEG_TOUCHING))
+    task = task_trajectory(robot, None)
+    ref = build_reference(robot, task.trajectory, np.arange(0.0, task.span, 0.05))
+    report = check_reference(robot, ref)
+    hit = [k for k, h in enumerate(report.interference) if ("thigh_back", "thigh_0") in h]
+    assert hit
+    thigh = [e for e in report.interferences() if e.cable == "thigh_back"]
+    assert [(e.link, e.samples) for e in thigh if e.link == "thigh"] == [("thigh", len(hit))]
+    e = next(e for e in thigh if e.link == "thigh")
+    assert e.first_t == pytest.approx(ref.t[hit[0]])
+    assert e.words() in report.causes()

@@ -116,7 +116,7 @@ class CheckReport:
         """(K,) whether two cables touch (or crossed since the sample before)."""
         if self.clearances is None or not self.clearances.pairs:
             return np.zeros(self.t.size, dtype=bool)
-        return self.clearances.contact.any(axis=1)
+        return np.asarray(self.clearances.contact.any(axis=1), dtype=bool)
 
     @property
     def passes(self) -> np.ndarray:
@@ -128,8 +128,7 @@ class CheckReport:
         first: dict[tuple[str, str], list[int]] = {}
         links = self.links or {}
         for k, hits in enumerate(self.interference):
-            for cab, cap in hits:
-                key = (cab, links.get(cap, cap))
+            for key in {(cab, links.get(cap, cap)) for cab, cap in hits}:
                 first.setdefault(key, [k, 0])
                 first[key][1] += 1
         out = [Interference(c, ln, float(self.t[k]), n) for (c, ln), (k, n) in first.items()]
@@ -303,7 +302,7 @@ def check_reference(robot: CableRobot, reference: Reference, *,
         cond[k] = np.linalg.cond(W)
         hits.append(tuple(interference(own, reference.theta[k], capsules)))
     A, B = cable_segments(own, reference.theta)
-    clear = cable_clearances(A, B, [c.diameter for c in robot.config.cables])
+    clear = cable_clearances(A, B, np.array([c.diameter for c in robot.config.cables]))
     w = int(np.argmin(margin))
     worst_T = None
     if feasible[w]:

@@ -24,14 +24,14 @@ cables:
   anchor:
     relative_to: hip
     point:
-    - -1.2
-    - -0.0
-    - 0.1496
+    - -0.868068
+    - 0.0
+    - -0.368611
   attachment:
     link: thigh
-    along: 0.8484
+    along: 0.84999
     offset:
-    - -0.0971
+    - -0.097099
     - 0.0
     - 0.0
   winch:
@@ -52,14 +52,14 @@ cables:
   anchor:
     relative_to: hip
     point:
-    - 1.1961
+    - 0.508668
     - 0.0
-    - -0.7134
+    - -0.554336
   attachment:
     link: shank
-    along: 0.6506
+    along: 0.631432
     offset:
-    - 0.0566
+    - 0.056625
     - 0.0
     - 0.0
   winch:
@@ -80,9 +80,9 @@ cables:
   anchor:
     relative_to: hip
     point:
-    - 0.5431
+    - 0.575881
     - 0.0
-    - -0.5089
+    - -0.549129
   attachment:
     link: toe
     point:
