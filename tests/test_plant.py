@@ -114,7 +114,7 @@ def test_energy_conserved_pendulum(pend):
 def test_energy_conserved_leg():
     leg = leg_fixed_layout()
     theta0 = np.zeros(3)
-    solver = TensionSolver(3, 4, leg.t_min, leg.t_max, method="auto")
+    solver = TensionSolver(3, 4, leg.t_min, leg.t_max, method="auto", objective="min_norm")
     T0 = solver.solve(leg.cable_jacobian(theta0).T.copy(), leg.gravity_torque(theta0)).T
     rel, kmax, tmin = run_energy(leg, theta0, 0.3 * np.array([1.0, -1.0, 1.0]), T0)
     assert kmax > 0.1 and tmin > 0.0
