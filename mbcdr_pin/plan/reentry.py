@@ -66,7 +66,7 @@ def quintic_decay(s: np.ndarray, D: float, e0: np.ndarray, de0: np.ndarray,
     e = sum(h * ci for h, ci in zip(H, c, strict=True))
     de = sum(h * ci for h, ci in zip(dH, c, strict=True)) / D
     dde = sum(h * ci for h, ci in zip(ddH, c, strict=True)) / (D * D)
-    return e, de, dde
+    return np.asarray(e), np.asarray(de), np.asarray(dde)
 
 
 @dataclass(frozen=True)
