@@ -223,6 +223,8 @@ TOP_KEYS = {
     "simulation": "duration, steps, integrator, sensors (the section below)",
     "scenarios": "per-scenario settings (the section below)",
     "safety": "the supervisor's thresholds (the section below)",
+    "joints_passive": "end stops, joint damping, the leg's passive moments, whether the "
+                      "controller knows them; default: end stops on (docs/passive_joints.md)",
 }
 
 CABLE_KEYS = {
@@ -310,13 +312,18 @@ def cable_file_reference() -> str:
         choice_rows.append([code(k), cell(", ".join(choices)), cell(default), ""])
     choice_rows.append([code("stretch_compensation"), "true, false",
                         cell(_run_default("stretch_compensation").lower()), ""])
-    for k, (strict, hi, unit) in {**sections.SMC_GAINS, **sections.PD_GAINS,
-                                  **sections.SCALAR_SETTINGS}.items():
-        used = [c for c, g in sections.GAINS.items() if k in g]
-        rng = f"{'>' if strict else '≥'} 0, ≤ {hi:g}"
-        per = "one number" if k in sections.SCALAR_SETTINGS else "one number or one per winch"
-        choice_rows.append([code(k), cell(f"{per}, {rng} [{unit or '-'}]"),
-                            cell("the model's rule"), cell(", ".join(used))])
+    from mbcdr_pin.variants import CONTROLLERS as controller_registry
+
+    declared: dict[str, tuple[Any, list[str]]] = {}
+    for spec in controller_registry:  # every controller's keys, from its declaration
+        for key in spec.keys:
+            declared.setdefault(key.name, (key, []))[1].append(spec.name)
+    for name, (key, used) in declared.items():
+        per = {"floats": "one number or one per winch", "float": "one number",
+               "int": "an integer", "bool": "true, false"}.get(key.type, "")
+        values = ", ".join(v for v in (per, key.shown_range) if v)
+        choice_rows.append([code(name), cell(f"{values} [{key.unit or '-'}]"),
+                            cell(key.shown_default), cell(", ".join(used))])
     out.append(table(["key", "values", "default", "used by"], choice_rows))
 
     out.append("\n### `simulation`\n")
@@ -390,7 +397,7 @@ def controllers_table(controllers: Iterable[str] | None = None) -> str:
 def scenarios_table(scenarios: Mapping[str, Any] | None = None) -> str:
     """One row per scenario: its name, what it runs, how long, what its run must satisfy."""
     if scenarios is None:
-        from mbcdr_pin.sim.scenarios import SCENARIOS as scenarios
+        from mbcdr_pin.sim.scenario_presets import SCENARIOS as scenarios
     rows = []
     for name, s in scenarios.items():
         length = f"{s.duration:g} s" if s.duration is not None else \
@@ -404,6 +411,33 @@ def scenarios_table(scenarios: Mapping[str, Any] | None = None) -> str:
                      cell("; ".join(n for n in needs if n) or "no convergence needed")])
     return table(["`--scenario`", "what it runs", "length", "its run must (besides the "
                   "common checks)"], rows)
+
+
+def faults_table(faults: Iterable[Any] | None = None) -> str:
+    """One row per fault: its name, what it does, where it is injected, the monitors that
+    should see it first, its keys (from :data:`mbcdr_pin.variants.FAULTS`)."""
+    if faults is None:
+        from mbcdr_pin.variants import FAULTS as faults
+    rows = []
+    for f in faults:
+        keys = [*(["time"] if f.timed else []), *(["cable"] if f.on_a_cable else []),
+                *([f.size.name] if f.size is not None else [])]
+        rows.append([code(f.name), cell(f.help), cell(f.target),
+                     ", ".join(code(m) for m in f.monitors) or "-",
+                     ", ".join(code(k) for k in keys) or "-"])
+    return table(["fault", "what it does", "injected into", "monitors that should see it",
+                  "`scenarios.<fault>:` keys"], rows)
+
+
+def monitors_table(monitors: Iterable[Any] | None = None) -> str:
+    """One row per supervisor monitor, in the matrix's order (from
+    :data:`mbcdr_pin.variants.MONITORS`)."""
+    if monitors is None:
+        from mbcdr_pin.variants import MONITORS as monitors
+    rows = [[code(m.name), cell(m.help), "yes" if m.names_cable else "-",
+             cell(m.verdict or "-")] for m in monitors]
+    return table(["monitor", "what it compares", "names the cable", "what a trip says about "
+                  "the cable"], rows)
 
 
 def summary_keys_table(metrics: Mapping[str, str] | None = None) -> str:
@@ -481,6 +515,8 @@ GENERATORS = {
     "cable_file.md": cable_file_reference,
     "controllers.md": controllers_table,
     "scenarios.md": scenarios_table,
+    "faults.md": faults_table,
+    "monitors.md": monitors_table,
     "summary_keys.md": summary_keys_table,
     "api.md": api_reference,
     "measured.md": measured_tables,
