@@ -298,7 +298,10 @@ def package_names() -> frozenset[str]:
 
 #: Names of other projects that the pages quote as code.
 OTHER_NAMES = {"SLURMCluster", "LocalCluster", "Executor", "ABA", "CRBA", "Data", "SE3",
-               "RKneeAngles", "RHipAngles", "POINT", "Capsule"}
+               "RKneeAngles", "RHipAngles", "POINT", "Capsule", "CoordinateLimitForce",
+               # the C header's (mbcdr_pin/device/mbcdr_protocol.h; tests/test_protocol.py
+               # compiles it)
+               "mbcdr_crc32"}
 _IDENT = re.compile(r"^(?P<name>[A-Za-z_]\w*(?:\.[A-Za-z_]\w*)?)(?P<call>\(.*\))?$")
 
 

@@ -201,7 +201,10 @@ def test_a_failed_run_leaves_no_result_file(arm, tmp_path):
     out = tmp_path / "out"
     out.mkdir()
     (out / ".result.h5.abc123.h5").write_bytes(b"partial")
-    OutputDir(out).prepare()
+    prepared = OutputDir(out).prepare()
+    # what is left is the new run's own lock on the folder, until it releases it
+    assert [p.name for p in out.iterdir()] == [".lock"]
+    prepared.release()
     assert not any(out.iterdir())
 
 

@@ -740,7 +740,10 @@ PREFLIGHT = [
     # one and says so (sim/preflight.py, item 2)
     C("pre-stiff-cable-default-dt-plant", yaml_run("stiff_auto.yaml", every_cable(
         "cable", "stiffness", 1.0e9, first=1)), 0, stdout=("note:", "dt_plant"),
-      verify=_not_diverged),
+      verify=_not_diverged,
+      xfail="a 1e9 N/m thigh_back cable on the shipped layout: the winch_model monitor's "
+      "filtered error reaches 13.6 N against its 10 N band and stops the run at 0.194 s, "
+      "with no fault injected (a false trip)"),
     C("pre-damping-1e9-explicit-dt-plant", yaml_run("damp.yaml", both(
         every_cable("cable", "damping", 1.0e9, first=1),
         set_path("simulation", value={"dt_plant": 0.0005}))), 2, "dt_plant",

@@ -29,9 +29,9 @@ def register(command: Command) -> None:
                   "bad input", epilog=exit_statuses(
                       ok="the task is tensionable at every sample, no cable touches the "
                       "limb or another cable",
-                      fails="a check fails: a sample with no admissible tensions, "
-                      "cable-limb interference, two cables touching, or anchors below the "
-                      "floor",
+                      fails="a check fails: not tensionable (a sample with no admissible "
+                      "tensions), cable-limb interference, two cables touching, or anchors "
+                      "below the floor",
                       refused="bad input (cable file, URDF, trajectory, option) or a --json "
                       "that cannot be written"))
     add_robot_args(chk)

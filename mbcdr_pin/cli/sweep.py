@@ -36,7 +36,7 @@ def register(command: Command) -> None:
                      refused="a bad option, a bad input every patient shares (the cable "
                      "file, its robot, its trajectory, the design frame), an --out that "
                      "cannot be written or that another sweep is writing to, a sweep.csv "
-                     "that mbcdr did not write (--resume), or a refused --scheduler"))
+                     "not written by mbcdr (--resume), or a refused --scheduler"))
     sw.add_argument("--cables", help="cable layout YAML (default: the shipped cables.yaml)")
     sw.add_argument("--heights", type=floats, default=None,
                     help="heights [m] (default: 1.50,1.65,1.80,1.95)")
@@ -81,6 +81,7 @@ def main(args: argparse.Namespace) -> int:
     from ..studies.patient_sweep import (
         DEFAULT_HEIGHTS,
         DEFAULT_MASSES,
+        PatientDesign,
         SweepCSV,
         patient_grid,
         summarize_rows,
@@ -129,8 +130,8 @@ def main(args: argparse.Namespace) -> int:
             try:
                 sweep(todo, cables=args.cables, duration=args.duration, jobs=args.jobs,
                       executor=executor, progress=progress(args), on_row=csv_file.append,
-                      design=args.design, design_dir=out.resolve() / "designs",
-                      design_time=args.design_time)
+                      design=PatientDesign(str(out.resolve() / "designs"),
+                                           args.design_time) if args.design else None)
             except KeyboardInterrupt:
                 csv_file.close()
                 raise

@@ -33,8 +33,8 @@ from typing import Any, Final
 from ..exceptions import ConfigError, MbcdrError
 from ..files import atomic_write_text
 
-__all__ = ["COLUMNS", "Patient", "SerialExecutor", "SweepCSV", "patient_grid", "run_patient",
-           "summarize_rows", "sweep"]
+__all__ = ["COLUMNS", "Patient", "PatientDesign", "SerialExecutor", "SweepCSV",
+           "patient_grid", "run_patient", "summarize_rows", "sweep"]
 
 #: Default grid: 4 heights x 4 masses x 2 sexes = 32 patients.
 DEFAULT_HEIGHTS: Final = (1.50, 1.65, 1.80, 1.95)
@@ -89,16 +89,28 @@ class SerialExecutor(Executor):
         return fut                # (KeyboardInterrupt and SystemExit propagate at once)
 
 
+@dataclass(frozen=True)
+class PatientDesign:
+    """A layout of their own for each patient who fails with the shared one
+    (:func:`~mbcdr_pin.studies.patient_design.design_patient`).
+
+    Attributes:
+        folder: where the layouts are saved.
+        seconds: the search's budget per patient [s] (None: ``DESIGN_TIME``).
+    """
+
+    folder: str = "designs"
+    seconds: float | None = None
+
+
 def run_patient(patient: Patient, cables: str | None = None,
-                duration: float | None = None, design: bool = False,
-                design_dir: str | None = None,
-                design_time: float | None = None) -> dict[str, Any]:
+                duration: float | None = None,
+                design: PatientDesign | None = None) -> dict[str, Any]:
     """One row: check and closed loop for one patient (never raises on bad physics).
 
     With ``design``, a patient who does not pass with the shared layout gets a layout of
-    their own, saved in ``design_dir`` (:func:`~mbcdr_pin.studies.patient_design.
-    design_patient`, at most ``design_time`` seconds of search), and the row's design
-    columns say whether it serves them, or why not.
+    their own, saved in ``design.folder`` (at most ``design.seconds`` of search), and the
+    row's design columns say whether it serves them, or why not.
     """
     import numpy as np
 
@@ -151,22 +163,21 @@ def run_patient(patient: Patient, cables: str | None = None,
         row.setdefault("feasible", False)
         row["passed"] = False
         row["error"] = str(exc)
-    return _designed(row, patient, cables, duration, design, design_dir, design_time)
+    return _designed(row, patient, cables, duration, design)
 
 
 def _designed(row: dict[str, Any], patient: Patient, cables: str | None,
-              duration: float | None, design: bool, design_dir: str | None,
-              design_time: float | None) -> dict[str, Any]:
+              duration: float | None, design: PatientDesign | None) -> dict[str, Any]:
     """The row in COLUMNS order, with the design columns when ``design``."""
-    if design:
+    if design is not None:
         if row.get("passed") is True:
             row["design_note"] = "not needed: the shared layout passes"
         else:
             from .patient_design import DESIGN_TIME, design_patient
 
-            row.update(design_patient(patient, cables, duration, design_dir or "designs",
-                                      DESIGN_TIME if design_time is None else design_time,
-                                      run_row=run_patient))
+            row.update(design_patient(patient, cables, duration, design.folder,
+                                      DESIGN_TIME if design.seconds is None
+                                      else design.seconds, run_row=run_patient))
     return {k: row.get(k, "") for k in COLUMNS}
 
 
@@ -237,9 +248,8 @@ class SweepCSV:
 def sweep(patients: Iterable[Patient], *, cables: str | None = None,
           duration: float | None = None, executor: Executor | None = None,
           jobs: int | None = None, progress: bool = False,
-          on_row: Callable[[dict[str, Any]], None] | None = None, design: bool = False,
-          design_dir: str | Path | None = None,
-          design_time: float | None = None) -> list[dict[str, Any]]:
+          on_row: Callable[[dict[str, Any]], None] | None = None,
+          design: PatientDesign | None = None) -> list[dict[str, Any]]:
     """Run :func:`run_patient` for every patient; rows in the order of ``patients``.
 
     Args:
@@ -251,12 +261,11 @@ def sweep(patients: Iterable[Patient], *, cables: str | None = None,
         progress: a tqdm progress bar on stderr.
         on_row: called with each row as soon as its patient finishes (for example
             :meth:`SweepCSV.append`).
-        design, design_dir, design_time: design a layout for each patient who fails
-            with the shared one (see :func:`run_patient`).
+        design: design a layout for each patient who fails with the shared one (see
+            :func:`run_patient`); None: no design.
     """
     patients = list(patients)
-    job = functools.partial(run_patient, design=design, design_time=design_time,
-                            design_dir=None if design_dir is None else str(design_dir))
+    job = functools.partial(run_patient, design=design)
     if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int)
                              or not 1 <= jobs <= 1024):
         raise ConfigError("must be an integer in [1, 1024]", key="--jobs", value=jobs)
