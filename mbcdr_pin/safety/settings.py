@@ -118,6 +118,8 @@ class SafetySettings:
         holds: how long each monitor's violation must last, by monitor name [s].
         overrun: [s]; overrun_action: ``warn`` or ``stop``.
         rest_speed: [rad/s or m/s]; stop_duration: [s].
+        encoder_step: one encoder count [rad] (0: an ideal encoder), for the diagnosis.
+        joint_units: each joint's unit, ``rad`` or ``m``, for the messages.
     """
 
     enabled: bool
@@ -137,13 +139,15 @@ class SafetySettings:
     overrun_action: str = "warn"
     rest_speed: float = 0.05
     stop_duration: float = 0.3
+    encoder_step: float = 0.0
+    joint_units: tuple[str, ...] = ()
 
     def describe(self) -> dict[str, Any]:
         """JSON-ready, for the Result's metadata."""
         out: dict[str, Any] = {}
         for k, v in self.__dict__.items():
             out[k] = v.tolist() if isinstance(v, np.ndarray) else (
-                dict(v) if isinstance(v, dict) else v)
+                dict(v) if isinstance(v, dict) else list(v) if isinstance(v, tuple) else v)
         return out
 
 
@@ -224,4 +228,6 @@ def resolve_settings(robot: CableRobot, *, dt: float, task_speed: np.ndarray,
         winch_model_hz=float(v.get("winch_model_hz", 20.0)), holds=holds,
         overrun=float(v.get("overrun", dt)), overrun_action=cfg.overrun_action,
         rest_speed=float(v.get("rest_speed", 0.05)),
-        stop_duration=float(v.get("stop_duration", 0.3)))
+        stop_duration=float(v.get("stop_duration", 0.3)),
+        encoder_step=0.0 if encoder_step is None else float(encoder_step),
+        joint_units=tuple("m" if kind == "prismatic" else "rad" for kind in robot.joint_kinds))

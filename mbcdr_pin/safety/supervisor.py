@@ -38,9 +38,15 @@ more.
 ``safe_hold`` (2) when the cables still usable hold the limb at rest with a margin,
 else ``controlled_descent`` (3) → ``stopped`` (4) once every joint is slower than
 ``rest_speed`` for 50 ms (the reaction keeps holding, or keeps opposing motion).
-The reactions are :class:`~mbcdr_pin.safety.reactions.StopController`'s. A cable whose
-own monitor tripped (tension, encoder, winch model, torque) is left out of the
-reaction; the others trip with every cable kept.
+The reactions are :class:`~mbcdr_pin.safety.reactions.StopController`'s.
+
+**Diagnosis.** At the trip the supervisor names the fault class that explains it and
+the cable it blames (:mod:`mbcdr_pin.safety.diagnosis`; a ``diagnosis`` event, and
+``diagnosis`` in its record): a lost motor's or a broken cable's winch is left out of
+the reaction, a failed encoder's winch pulls in torque mode without it, a biased load
+cell's winch feeds its planned tension forward. When no signature explains the trip, the
+monitor that names a cable (or the encoder check violated the most) classifies it by its
+verdict, as a ``blame`` event.
 """
 
 from __future__ import annotations
@@ -55,6 +61,7 @@ import pinocchio as pin
 
 from ..estimation import ForwardKinematicsEstimator
 from ..variants import MONITORS, MonitorBlock, MonitorContext, MonitorSpec
+from .diagnosis import Diagnosis, diagnose
 from .reactions import StopController
 from .states import DESCENT, PROTECTIVE_STOP, RUNNING, SAFE_HOLD, STATES, STOPPED
 
@@ -114,6 +121,8 @@ class Supervisor:
         self.trip_time: float | None = None
         self.stop_time: float | None = None
         self.reaction: StopController | None = None
+        self.diagnosis: Diagnosis | None = None
+        self._torque_max = np.asarray(robot.winch.torque_max, float)
         self._winch, self._omega = winch, float(omega)
         self._e_stop = False
         listeners = getattr(controller, "replan_listeners", None)
@@ -130,10 +139,11 @@ class Supervisor:
         s, robot = self.settings, self.robot
         n, m, p = self.n, self.m, self.p
         # z = [T, q, dq, x_hat (2n), r (p), tau_cmd, tau_prev, q_prev, dq_prev, elc_prev,
-        #      dq_d, 1]
+        #      cmd_prev, dq_d, 1]; tau_prev is the torque the drives applied over the last
+        #      interval, cmd_prev the torque commanded for it (the diagnosis compares them)
         names = ("T", "q", "dq", "x", "r", "tau", "tau_prev", "q_prev", "dq_prev", "elc",
-                 "dq_d", "one")
-        sizes = (m, m, m, 2 * n, p, m, m, m, m, m, m, 1)
+                 "cmd_prev", "dq_d", "one")
+        sizes = (m, m, m, 2 * n, p, m, m, m, m, m, m, m, 1)
         zs: dict[str, slice] = {}
         o = 0
         for name, size in zip(names, sizes, strict=True):
@@ -178,12 +188,14 @@ class Supervisor:
         self._blamers = tuple(n_ for n_, sp in self._specs.items() if sp.blames)
         self._n_check = sum(r.shape[0] for r in rows)
         # the state carried to the next tick: tau_prev <- tau applied, q_prev <- q,
-        # dq_prev <- dq, elc <- e_k (a pass-through block after the checks)
-        carry = np.zeros((4 * m, nz))
+        # dq_prev <- dq, elc <- e_k, cmd_prev <- tau_cmd (a pass-through block after the
+        # checks)
+        carry = np.zeros((5 * m, nz))
+        carry[4 * m:, zs["tau"]] = np.eye(m)
         for i, src in enumerate(("q", "dq")):                   # q_prev, dq_prev
             carry[(i + 1) * m:(i + 2) * m, zs[src]] = np.eye(m)
         for zname, c in e_coef.items():
-            carry[3 * m:, zs[zname]] += np.diag(c)
+            carry[3 * m:4 * m, zs[zname]] += np.diag(c)
         self._S = np.ascontiguousarray(np.vstack(rows + [carry]))
         self.monitors = monitors
         self._z = np.zeros(nz)
@@ -192,7 +204,7 @@ class Supervisor:
         self._y = np.zeros(self._S.shape[0])
         self._y_check = self._y[:self._n_check]
         carry_out = self._y[self._n_check:]
-        self._carry = carry_out                       # [tau (filled by the loop), q, dq, e]
+        self._carry = carry_out     # [tau (filled by the loop), q, dq, e, tau commanded]
         self._r = np.zeros(p)
         self._counters: dict[tuple[int, int], int] = {}
         self._row_owner = np.zeros(self._n_check, dtype=int)
@@ -210,6 +222,7 @@ class Supervisor:
         self.bad_cell = np.zeros(self.m, dtype=bool)
         self.trip_time = self.stop_time = None
         self.reaction = None
+        self.diagnosis = None
         self._e_stop = False
         self._counters.clear()
         self._rest_ticks = 0
@@ -218,7 +231,8 @@ class Supervisor:
         c[:m] = tau0
         c[m:2 * m] = q0
         c[2 * m:3 * m] = dq0
-        c[3 * m:] = 0.0
+        c[3 * m:4 * m] = 0.0
+        c[4 * m:] = tau0
         self._first = True
         self._last_overrun = -math.inf
         if self._own_estimator:
@@ -319,7 +333,7 @@ class Supervisor:
             matmul(S, z, out=y)                           # every monitor (module docs)
             if self._first:              # no previous tick: no jump, no winch model yet
                 self._first = False
-                c[3 * self.m:] = 0.0
+                c[3 * self.m:4 * self.m] = 0.0
                 return tau
             if self._e_stop:
                 return self._trip(k, t, "e_stop", "input", "the emergency stop was pressed",
@@ -373,7 +387,7 @@ class Supervisor:
         if spec.detail is None:
             return mon.name
         z = {k: self._z[sl] for k, sl in self._zs.items()}
-        z["e"] = self._carry[3 * self.m:]
+        z["e"] = self._carry[3 * self.m:4 * self.m]
         return spec.detail(z, ch, self.settings)
 
     # ----------------------------------------------------------------------------------
@@ -387,28 +401,19 @@ class Supervisor:
         self.state = PROTECTIVE_STOP
         self.trip_time = float(t)
         self._event(t, kind, source, detail)
-        # a trip of a monitor that names no channel (a jump of the estimate, a residual)
-        # blames the encoder whose own check is violated the most now, relative to its
-        # threshold (one fault at a time): a frozen encoder first shows as a jump of the
-        # estimate. The winch-model check is not used to blame: the other winches'
-        # models go wrong with the estimate.
-        monitor = kind
-        if cable is None:
-            y = self._y_check
-            worst = 0.0
-            for mon in self.monitors:
-                if mon.name not in self._blamers:
-                    continue
-                const = self._S[mon.rows, -1]
-                rel = -y[mon.rows] / np.maximum(np.abs(const), 1e-12)
-                i = int(np.argmax(rel))
-                if rel[i] > worst:
-                    worst, cable, monitor = float(rel[i]), i % len(mon.channels), mon.name
-            if cable is not None:
-                self._event(t, "blame", self.robot.cable_names[cable],
-                            f"its {monitor.replace('_', ' ')} check disagrees the most")
-        if cable is not None:
-            self._classify(monitor, cable, dq_est)
+        # the diagnosis: which fault class explains the trip, on which cable
+        # (safety/diagnosis.py); the reaction leaves that channel out
+        z = {name: self._z[sl] for name, sl in self._zs.items()}
+        d = diagnose(kind, z, self._carry[3 * self.m:4 * self.m], self.settings,
+                     self.robot.cable_names, self._torque_max, self.dt,
+                     encoder_step=self.settings.encoder_step)
+        self.diagnosis = d
+        self._event(t, "diagnosis", "supervisor" if d.cable is None else
+                    self.robot.cable_names[d.cable], d.detail)
+        if d.cable is not None:
+            self._verdict(d.verdict, d.cable)
+        elif d.kind == "unexplained":
+            self._blame(t, kind, cable, dq_est)
         for j in np.flatnonzero(~self.usable | self.bad_encoder | self.bad_cell).tolist():
             self.estimator.ignore(j)
         est = self.estimator
@@ -436,21 +441,46 @@ class Supervisor:
                     f"{'; without the load cell of ' + ', '.join(cell) if cell else ''}")
         return self.reaction.tick(k, q_meas, dq_est, T_meas)
 
+    def _blame(self, t: float, monitor: str, cable: int | None,
+               dq_est: np.ndarray) -> None:
+        """No signature explains the trip: the cable its monitor names, or, for a monitor
+        that names none (a residual), the encoder whose own check is violated the most
+        now relative to its threshold, is classified by that monitor's verdict. The
+        winch-model check is not used to blame: the other winches' models go wrong with
+        the estimate."""
+        if cable is None:
+            y = self._y_check
+            worst = 0.0
+            for mon in self.monitors:
+                if mon.name not in self._blamers:
+                    continue
+                const = self._S[mon.rows, -1]
+                rel = -y[mon.rows] / np.maximum(np.abs(const), 1e-12)
+                i = int(np.argmax(rel))
+                if rel[i] > worst:
+                    worst, cable, monitor = float(rel[i]), i % len(mon.channels), mon.name
+            if cable is not None:
+                self._event(t, "blame", self.robot.cable_names[cable],
+                            f"its {monitor.replace('_', ' ')} check disagrees the most")
+        if cable is not None:
+            self._classify(monitor, cable, dq_est)
+
     def _classify(self, monitor: str, j: int, dq_est: np.ndarray) -> None:
         """What failed on channel j, from the monitor that names it: a cable that cannot
         pull any more (broken, or its motor lost: left out of the reaction), or a sensor
         that cannot be trusted (the winch still pulls, without it)."""
         verdict = self._specs[monitor].verdict if monitor in self._specs else ""
+        if verdict == "frozen_or_runaway":
+            commanded = abs(float(self.controller.dq_d_est[j]))
+            verdict = "bad_encoder" if abs(float(dq_est[j])) < 0.5 * commanded else "unusable"
+        self._verdict(verdict, j)
+
+    def _verdict(self, verdict: str, j: int) -> None:
+        """Apply a verdict (:data:`~mbcdr_pin.variants.VERDICTS`) to channel j."""
         if verdict == "unusable":
             self.usable[j] = False            # reads no tension: broken (or a dead cell)
         elif verdict == "bad_encoder":
             self.bad_encoder[j] = True
-        elif verdict == "frozen_or_runaway":
-            commanded = abs(float(self.controller.dq_d_est[j]))
-            if abs(float(dq_est[j])) < 0.5 * commanded:
-                self.bad_encoder[j] = True    # the reading stopped: a frozen encoder
-            else:
-                self.usable[j] = False        # the winch runs away: motor lost, or broken
         elif verdict == "bad_cell":
             self.bad_cell[j] = True
 
@@ -479,4 +509,6 @@ class Supervisor:
                 "usable": self.usable.tolist(), "bad_encoder": self.bad_encoder.tolist(),
                 "bad_load_cell": self.bad_cell.tolist(),
                 "reaction": None if self.reaction is None else self.reaction.describe(),
+                "diagnosis": None if self.diagnosis is None else
+                self.diagnosis.describe(self.robot.cable_names),
                 "own_estimator": self._own_estimator}
