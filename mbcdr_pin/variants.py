@@ -230,8 +230,10 @@ class MonitorSpec(Variant):
     Attributes:
         rows: ``rows(ctx: MonitorContext) -> list[MonitorBlock]`` (no rows: it is not
             built for this model, for example the residual of a square robot).
-        detail: ``detail(z: dict of z's blocks, ch: int, settings, carry) -> str``, the
-            event's message when it trips on channel ``ch``.
+        detail: ``detail(z: dict of z's blocks (and ``e``, the filtered state, and
+            ``dt``, the control period), ch: int, settings) -> str``, the event's
+            message when it trips on channel ``ch``: it prints the quantity its rows
+            compare with their limit, with its unit, and the limit.
         state: ``state(ctx) -> coef``: the monitor's filtered state (z's ``elc`` block,
             carried to the next tick), or None; at most one monitor keeps it.
         names_cable: a trip names the cable at fault (left out of the reaction).

@@ -48,8 +48,17 @@ def test_a_version_one_file_loads_as_the_typed_record():
 def test_its_summary_is_the_one_written_with_it():
     written = json.loads((FIXTURES / "result_v1.summary.json").read_text())
     again = summarize(Result.load(V1))
-    assert again == {k: v for k, v in written.items()
-                     if k not in ("checks_failed", "provenance")}
+    old = {k: v for k, v in written.items() if k not in ("checks_failed", "provenance")}
+    # the summary's keys since: the judged final state beside the supervisor's, its
+    # diagnosis and the episodes after the fault (a record of version 1 has no diagnosis)
+    assert set(again) - set(old) == {"supervisor_state", "state_agrees", "diagnosis",
+                                     "at_rest_s", "rom_excursion", "over_t_max_after_fault",
+                                     "moving_at_end", "max_error_q_cable",
+                                     "first_over_t_max_s", "tension_max_cable"}
+    assert again["supervisor_state"] == old["final_state"] == "controlled_descent"
+    assert again["diagnosis"] is None
+    assert {k: again[k] for k in old if k != "final_state"} == \
+        {k: v for k, v in old.items() if k != "final_state"}
 
 
 def test_the_record_round_trips_through_a_file_of_this_version(tmp_path):
@@ -101,7 +110,7 @@ def test_summarising_and_drawing_a_saved_result_import_no_controller_safety_or_p
         " 'mbcdr_pin.safety.reactions', 'mbcdr_pin.estimation', 'mbcdr_pin.sim.loop',"
         " 'mbcdr_pin.sim.scenarios', 'mbcdr_pin.sim.plant', 'mbcdr_pin.model.robot',"
         " 'pinocchio')))\n"
-        "print(repr(bad), s['final_state'])\n")
+        "print(repr(bad), s['supervisor_state'])\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          cwd=ROOT, check=True).stdout.strip()
     assert out == "[] controlled_descent"

@@ -282,7 +282,9 @@ _SUMMARY_ROWS = (
     ("stop_time_s", "at rest after", "s", "{:.3f}"),
     ("max_joint_excursion_beyond_rom_rad", "beyond range of motion", "rad", "{:.4f}"),
     ("tension_max_after_fault_n", "max tension after fault", "N", "{:.1f}"),
-    ("final_state", "supervisor's final state", "", "{}"),
+    ("diagnosis", "supervisor's diagnosis", "", "{}"),
+    ("supervisor_state", "supervisor's final state", "", "{}"),
+    ("final_state", "final state (judged)", "", "{}"),
     ("supervisor_us_median", "supervisor check (median)", "us", "{:.1f}"),
     ("tension_min_n", "min tension", "N", "{:.1f}"),
     ("tension_max_n", "max tension", "N", "{:.1f}"),
@@ -299,6 +301,8 @@ _SUMMARY_ROWS = (
 def _fmt(value: object, spec: str) -> str:
     if value is None:
         return "-"
+    if isinstance(value, dict) and "kind" in value:    # a fault or a diagnosis
+        return f"{value['kind']}" + (f" of {value['cable']}" if value.get("cable") else "")
     if spec.startswith("max:"):           # a per-joint list: its largest entry
         vals = [v for v in value if v is not None] if isinstance(value, list) else []
         return _fmt(max(vals), spec[4:]) if vals else "-"

@@ -19,12 +19,14 @@ from typing import Any, Final
 
 import numpy as np
 
+from ..safety.states import REST_HOLD, STATES
 from ..sim.checks import Checks
 from ..sim.fields import CONVERGENCE_TOL, SLACK_TENSION
 from ..sim.result import Block, Result
 
-__all__ = ["CONDITIONAL_KEYS", "METRICS", "SUMMARY_KEYS", "Checks", "convergence_index",
-           "failed_checks", "steady_window", "summarize"]
+__all__ = ["AGREES", "CONDITIONAL_KEYS", "EPISODE_GAP", "JUDGED_STATES", "METRICS",
+           "SUMMARY_KEYS", "Checks", "convergence_index", "episode_events", "failed_checks",
+           "judged_state", "steady_window", "summarize"]
 
 #: Every key of ``summary.json``, with its definition.
 METRICS: Final = {
@@ -41,6 +43,7 @@ METRICS: Final = {
                        "steady-state window when the run converges after the window "
                        "starts or not at all [rad]",
     "max_error_q_rad": "max |q - q_d| over the same ticks [rad]",
+    "max_error_q_cable": "the cable of that largest winch error",
     "rms_error_theta_rad": "RMS of theta - theta_d over the same ticks [rad or m]",
     "max_error_theta_rad": "max |theta - theta_d| over the same ticks [rad or m]",
     "ee_rms_error_m": "RMS distance of the end effector from its desired path, over the "
@@ -89,8 +92,29 @@ METRICS: Final = {
     "tension_max_after_fault_n": "the largest actual tension after the fault [N]",
     "slack_events_before_fault": "slack ticks before the fault (a fault scenario checks "
                                  "these; after it the reaction is in charge)",
-    "final_state": "the supervisor's last state (running, safe_hold, "
-                   "controlled_descent, stopped)",
+    "final_state": "what the limb did after the fault (the trip without one), judged "
+                   "from the logged arrays: beyond_range (a joint left its range of "
+                   "motion), else over_t_max (a cable above its t_max), else running (no "
+                   "trip), stopped (at rest to the end of the run, for 50 ms at least) "
+                   "or moving",
+    "supervisor_state": "the supervisor's last state (running, protective_stop, "
+                        "safe_hold, controlled_descent, stopped)",
+    "state_agrees": "whether the supervisor's last state agrees with the judged one "
+                    "(stopped with stopped, running with running, a reaction under way "
+                    "with moving); a run whose states disagree fails its checks",
+    "diagnosis": "the fault class the supervisor blamed at its trip, its cable and why "
+                 "(kind, cable, detail; null if it did not trip)",
+    "at_rest_s": "the time from which every joint speed stays below the rest speed to "
+                 "the end of the run [s] (null if never)",
+    "rom_excursion": "after the fault, the joint that left its range of motion the "
+                     "most: joint, by (its largest distance outside), unit, start_s "
+                     "(when it first left), peak_s, lower and upper (the range); null "
+                     "inside",
+    "over_t_max_after_fault": "after the fault, the cable the most above its t_max: "
+                              "cable, peak_n, t_max_n, start_s (its first tick above), "
+                              "peak_s; null if none",
+    "moving_at_end": "when the limb is not at rest by the end of the run: the fastest "
+                     "joint at the last tick, its speed, unit and time t_s",
     "supervisor_us_median": "median wall time of the supervisor's check while running "
                             "[us] (the reaction's ticks excluded)",
     "tension_min_n": "smallest actual cable tension of the run [N]",
@@ -102,6 +126,8 @@ METRICS: Final = {
     "first_slack_cable": "the cable slack at that tick",
     "over_t_max_ticks": "ticks with any actual tension above its t_max",
     "first_over_t_max_cable": "the first cable above its t_max",
+    "first_over_t_max_s": "the time of the first tick above t_max [s] (null if none)",
+    "tension_max_cable": "the cable of the largest actual tension",
     "infeasible_ticks": "ticks whose tension QP was infeasible (the reference is not "
                         "tensionable there)",
     "first_infeasible_s": "time of the first infeasible tick [s]",
@@ -118,7 +144,8 @@ CONDITIONAL_KEYS: Final = frozenset({
     "reentry_durations_s", "reentry_infeasible", "first_infeasible_reentry", "fault_time_s",
     "fault", "protective_stop_s", "trip_cause", "detection_latency_s", "stop_time_s",
     "max_joint_excursion_beyond_rom_rad", "tension_max_after_fault_n", "final_state",
-    "supervisor_us_median", "slack_events_before_fault"})
+    "supervisor_us_median", "slack_events_before_fault", "supervisor_state", "state_agrees",
+    "diagnosis", "at_rest_s", "rom_excursion", "over_t_max_after_fault", "moving_at_end"})
 
 
 def convergence_index(err_inf: np.ndarray, tol: float = CONVERGENCE_TOL) -> int | None:
@@ -189,11 +216,14 @@ def summarize(result: Result, *, block_rows: int | None = None) -> dict[str, Any
         if p.first_over is None and over.any():
             k = int(np.argmax(over))
             p.first_over = cables[int(np.argmax(T[k] - t_max))]
+            p.first_over_s = float(t[k])
         if p.first_infeasible is None and infeasible.any():
             p.first_infeasible = float(t[int(np.argmax(infeasible))])
         if T.size:
             p.T_min = min(p.T_min, float(T.min()))
-            p.T_max = max(p.T_max, float(T.max()))
+            if float(T.max()) > p.T_max:
+                p.T_max = float(T.max())
+                p.T_max_cable = cables[int(np.argmax(T) % m)]
         core_tau = blk.core("tau")
         if core_tau.size:
             p.tau_max = max(p.tau_max, float(np.max(np.abs(core_tau))))
@@ -211,6 +241,7 @@ def summarize(result: Result, *, block_rows: int | None = None) -> dict[str, Any
 
     # pass 2: the errors after convergence and over the steady-state window
     after, steady = _Sums(), _Sums()
+    q_col = np.full(m, -np.inf)           # per cable, max |q - q_d| after convergence
     has_ee = "ee" in arrays and "ee_d" in arrays
     for blk in blocks(["q", q_ref, "theta", "theta_d", "ee", "ee_d"], start=min(sl0, w0)):
         eq = blk.core("q") - blk.core(q_ref)
@@ -219,6 +250,8 @@ def summarize(result: Result, *, block_rows: int | None = None) -> dict[str, Any
         for sums, k0 in ((after, sl0), (steady, w0)):
             c = slice(max(0, k0 - blk.start), None)
             sums.add("q", eq[c])
+            if sums is after and eq[c].size:
+                q_col = np.maximum(q_col, np.max(np.abs(eq[c]), axis=0))
             sums.add("theta", eth[c])
             if dee is not None:
                 sums.add("ee", dee[c])
@@ -230,6 +263,8 @@ def summarize(result: Result, *, block_rows: int | None = None) -> dict[str, Any
         "convergence_time_joint_s": None if j0 is None else _time(result, j0) - t_first,
         "rms_error_q_rad": after.rms("q"),
         "max_error_q_rad": after.amax("q"),
+        "max_error_q_cable": cables[int(np.argmax(q_col))]
+        if m and np.isfinite(q_col).any() else None,
         "rms_error_theta_rad": after.rms("theta"),
         "max_error_theta_rad": after.amax("theta"),
     }
@@ -265,6 +300,8 @@ def summarize(result: Result, *, block_rows: int | None = None) -> dict[str, Any
         "first_slack_cable": None if p.first_slack is None else p.first_slack[1],
         "over_t_max_ticks": p.over,
         "first_over_t_max_cable": p.first_over,
+        "first_over_t_max_s": p.first_over_s,
+        "tension_max_cable": p.T_max_cable,
         "infeasible_ticks": p.infeasible,
         "first_infeasible_s": p.first_infeasible,
         "torque_max_nm": p.tau_max if K and result.shape("tau")[1] else float("nan"),
@@ -306,6 +343,8 @@ class _Pass1:
         self.slack = self.over = self.infeasible = 0
         self.first_slack: tuple[float, str] | None = None
         self.first_over: str | None = None
+        self.first_over_s: float | None = None
+        self.T_max_cable: str | None = None
         self.first_infeasible: float | None = None
         self.first_overspeed: float | None = None
         self.T_min, self.T_max, self.tau_max = math.inf, -math.inf, -math.inf
@@ -413,6 +452,36 @@ def _gradient(f: np.ndarray, t: np.ndarray) -> np.ndarray:
     return out
 
 
+#: The supervisor's states, with the judged states (:func:`judged_state`) that agree with
+#: each: a reaction still under way agrees with a limb still moving inside its range and
+#: its tension limits, ``stopped`` only with one at rest.
+AGREES: Final = {"running": ("running",), "stopped": ("stopped",),
+                 "protective_stop": ("moving",), "safe_hold": ("moving",),
+                 "controlled_descent": ("moving",)}
+#: The judged states, best first.
+JUDGED_STATES: Final = ("running", "stopped", "moving", "over_t_max", "beyond_range")
+
+
+def joint_units(meta: Any, n: int) -> list[str]:
+    """Each joint's unit, ``rad`` or ``m`` (from the record's joint kinds)."""
+    kinds = list(getattr(meta, "joint_kinds", ()) or ())
+    return ["m" if i < len(kinds) and kinds[i] == "prismatic" else "rad" for i in range(n)]
+
+
+def judged_state(tripped: bool, beyond: bool, over: bool, at_rest: bool) -> str:
+    """What the limb did after the fault (the trip without one), from the logged arrays:
+    ``beyond_range`` (a joint left its range of motion), else ``over_t_max`` (a cable
+    above its t_max), else ``running`` (no trip), ``stopped`` (every joint slower than
+    the rest speed from some tick to the end, for REST_HOLD at least) or ``moving``."""
+    if beyond:
+        return "beyond_range"
+    if over:
+        return "over_t_max"
+    if not tripped:
+        return "running"
+    return "stopped" if at_rest else "moving"
+
+
 def _safety(result: Result, blocks: _Blocks, p: _Pass1, K: int,
             slack_n: float) -> dict[str, Any]:
     """The supervisor's figures (:data:`METRICS`), from the true state and its events."""
@@ -422,11 +491,13 @@ def _safety(result: Result, blocks: _Blocks, p: _Pass1, K: int,
         return {}
     faults = meta.injected_faults
     trip = safety.get("trip_time_s")
-    out: dict[str, Any] = {"final_state": safety.get("final_state"),
-                           "protective_stop_s": trip,
+    claimed = safety.get("final_state")
+    out: dict[str, Any] = {"final_state": claimed, "supervisor_state": claimed,
+                           "state_agrees": None, "protective_stop_s": trip,
+                           "diagnosis": safety.get("diagnosis"),
                            "supervisor_us_median": meta.supervisor_us_median}
     first = next((e for e in safety.get("events") or [] if e.get("kind") not in
-                  ("state", "overrun")), None)
+                  ("state", "overrun", "diagnosis", "blame")), None)
     out["trip_cause"] = None if first is None else \
         f"{first['kind']} ({first['source']}): {first['detail']}"
     t0 = None
@@ -446,33 +517,215 @@ def _safety(result: Result, blocks: _Blocks, p: _Pass1, K: int,
     elif trip is not None:
         t0 = float(trip)
     if t0 is None or K == 0:
+        out["final_state"] = "running" if trip is None else claimed
+        out["state_agrees"] = claimed in (None, "running") if trip is None else None
         return out
     k0 = _search(blocks, [t0 - 1e-9])[0]
-    s = settings
-    n = result.shape("theta")[1]
-    lo = np.asarray(s.get("rom_lower", np.full(n, -np.inf)), float)
-    hi = np.asarray(s.get("rom_upper", np.full(n, np.inf)), float)
-    rest = float(s.get("rest_speed", 0.05))
-    beyond, T_after = -math.inf, -math.inf
-    last_moving: int | None = None
-    for blk in blocks(["theta", "T", "dtheta"], k0, K):
-        th, T = blk.core("theta"), blk.core("T")
-        if th.size:
-            beyond = max(beyond, float(np.max(np.maximum(lo - th, th - hi))))
-        if T.size:
-            T_after = max(T_after, float(np.max(T)))
-        moving = np.max(np.abs(blk.core("dtheta")), axis=1) >= rest
-        last_moving = _last(moving, blk.start, last_moving)
+    a = _after(result, blocks, k0, K, settings)
+    m = result.shape("T")[1]
+    cables = list(meta.cable_names or [f"cable {j}" for j in range(m)])
+    joints = list(meta.joint_names or [f"joint {i}" for i in range(a.n)])
+    units = joint_units(meta, a.n)
     after = K > k0
-    out["max_joint_excursion_beyond_rom_rad"] = max(0.0, beyond) if after else 0.0
-    out["tension_max_after_fault_n"] = T_after if after else None
+    out["max_joint_excursion_beyond_rom_rad"] = max(0.0, a.beyond) if after else 0.0
+    out["tension_max_after_fault_n"] = a.T_after if after else None
     out["slack_events_before_fault"] = _count_slack(blocks, 0, k0, slack_n)
-    if last_moving is None:
-        out["stop_time_s"] = 0.0
-    elif last_moving == K - 1:
-        out["stop_time_s"] = None
+    if a.last_moving is None:
+        k_rest: int | None = k0
+    elif a.last_moving == K - 1:
+        k_rest = None
     else:
-        out["stop_time_s"] = _time(result, last_moving + 1) - t0
+        k_rest = a.last_moving + 1
+    t_last = _time(result, K - 1)
+    out["stop_time_s"] = None if k_rest is None else \
+        (0.0 if a.last_moving is None else _time(result, k_rest) - t0)
+    out["at_rest_s"] = None if k_rest is None else _time(result, k_rest)
+    i = int(np.argmax(a.exc_peak))
+    out["rom_excursion"] = None if not after or a.exc_peak[i] <= 0.0 else {
+        "joint": joints[i], "by": float(a.exc_peak[i]), "unit": units[i],
+        "start_s": a.exc_start[i], "peak_s": a.exc_peak_s[i],
+        "lower": float(a.lo[i]), "upper": float(a.hi[i])}
+    t_max = np.broadcast_to(np.asarray(_given(meta.t_max, np.inf), float), (m,))
+    over = a.T_peak - t_max
+    j = int(np.argmax(over)) if m else 0
+    out["over_t_max_after_fault"] = None if not after or not m or over[j] <= 1e-9 * \
+        t_max[j] else {"cable": cables[j], "peak_n": float(a.T_peak[j]),
+                       "t_max_n": float(t_max[j]), "start_s": a.T_start[j],
+                       "peak_s": a.T_peak_s[j]}
+    w = int(np.argmax(np.abs(a.end_speed))) if a.n else 0
+    out["moving_at_end"] = None if k_rest is not None or not a.n else {
+        "joint": joints[w], "speed": float(a.end_speed[w]), "unit": f"{units[w]}/s",
+        "t_s": t_last}
+    at_rest = k_rest is not None and t_last - _time(result, k_rest) >= REST_HOLD - 1e-9
+    judged = judged_state(trip is not None, out["rom_excursion"] is not None,
+                          out["over_t_max_after_fault"] is not None, at_rest)
+    out["final_state"] = judged
+    out["state_agrees"] = None if claimed is None else judged in AGREES.get(claimed, ())
+    return out
+
+
+class _After:
+    """What the rows after the fault show (:func:`_after`)."""
+
+    def __init__(self, n: int, m: int, lo: np.ndarray, hi: np.ndarray) -> None:
+        self.n, self.lo, self.hi = n, lo, hi
+        self.beyond = self.T_after = -math.inf
+        self.last_moving: int | None = None
+        self.exc_peak = np.zeros(n)
+        self.exc_peak_s: list[float | None] = [None] * n
+        self.exc_start: list[float | None] = [None] * n
+        self.T_peak = np.full(m, -np.inf)
+        self.T_peak_s: list[float | None] = [None] * m
+        self.T_start: list[float | None] = [None] * m
+        self.end_speed = np.zeros(n)
+
+
+def _after(result: Result, blocks: _Blocks, k0: int, K: int,
+           settings: Mapping[str, Any]) -> _After:
+    """One pass over the rows [k0, K): the excursions beyond the range of motion and
+    above t_max (per joint and cable: the first tick, the peak and its time), the last
+    tick any joint moves, the joint speeds of the last tick."""
+    meta = result.meta
+    n, m = result.shape("theta")[1], result.shape("T")[1]
+    lo = np.asarray(settings.get("rom_lower", np.full(n, -np.inf)), float)
+    hi = np.asarray(settings.get("rom_upper", np.full(n, np.inf)), float)
+    t_max = np.broadcast_to(np.asarray(_given(meta.t_max, np.inf), float), (m,))
+    rest = float(settings.get("rest_speed", 0.05))
+    a = _After(n, m, lo, hi)
+    for blk in blocks(["t", "theta", "T", "dtheta"], k0, K):
+        t, th, T, dth = blk.core("t"), blk.core("theta"), blk.core("T"), blk.core("dtheta")
+        if not t.size:
+            continue
+        exc = np.maximum(lo - th, th - hi)
+        if exc.size:
+            a.beyond = max(a.beyond, float(np.max(exc)))
+            for i in range(n):
+                k = int(np.argmax(exc[:, i]))
+                if exc[k, i] > a.exc_peak[i]:
+                    a.exc_peak[i], a.exc_peak_s[i] = float(exc[k, i]), float(t[k])
+                if a.exc_start[i] is None and exc[k, i] > 0.0:
+                    a.exc_start[i] = float(t[int(np.argmax(exc[:, i] > 0.0))])
+        if T.size:
+            a.T_after = max(a.T_after, float(np.max(T)))
+            for j in range(m):
+                k = int(np.argmax(T[:, j]))
+                if T[k, j] > a.T_peak[j]:
+                    a.T_peak[j], a.T_peak_s[j] = float(T[k, j]), float(t[k])
+                high = T[:, j] > t_max[j] * (1.0 + 1e-9)
+                if a.T_start[j] is None and high.any():
+                    a.T_start[j] = float(t[int(np.argmax(high))])
+        moving = np.max(np.abs(dth), axis=1) >= rest if dth.size else np.zeros(t.size, bool)
+        a.last_moving = _last(moving, blk.start, a.last_moving)
+        if dth.size:
+            a.end_speed = dth[-1].astype(float)
+    return a
+
+
+#: Two episodes of one joint (or cable) less than this apart are one [s] (the events): a
+#: limb that swings about a limit is one excursion, not one per swing.
+EPISODE_GAP: Final = 0.05
+
+
+def episode_events(result: Result) -> list[dict[str, Any]]:
+    """The episodes of a run that its logged arrays show (``events.jsonl``, beside the
+    fault and the supervisor's events), in time order, with the keys of
+    :data:`~mbcdr_pin.report.outputs.EVENT_KEYS`:
+
+    * ``rom_excursion``: a joint (``source``) outside the supervisor's range of motion
+      from ``t`` to ``t_end`` (its last tick outside), ``peak`` its largest distance
+      outside [``unit``];
+    * ``over_t_max``: a cable above its t_max from ``t`` to ``t_end``, ``peak`` its
+      largest tension [N];
+    * ``at_rest``: the moment from which every joint stays slower than the rest speed to
+      the end of the run, after the fault (the trip without one); none if never.
+
+    Ticks less than :data:`EPISODE_GAP` apart belong to one episode. ``state`` is the
+    supervisor's state at ``t``. Empty without the supervisor's record."""
+    meta = result.meta
+    safety = meta.safety
+    K = result.n_samples
+    if not safety or K == 0:
+        return []
+    settings = safety.get("settings") or {}
+    n, m = result.shape("theta")[1], result.shape("T")[1]
+    joints = list(meta.joint_names or [f"joint {i}" for i in range(n)])
+    cables = list(meta.cable_names or [f"cable {j}" for j in range(m)])
+    units = joint_units(meta, n)
+    lo = np.asarray(settings.get("rom_lower", np.full(n, -np.inf)), float)
+    hi = np.asarray(settings.get("rom_upper", np.full(n, np.inf)), float)
+    t_max = np.broadcast_to(np.asarray(_given(meta.t_max, np.inf), float), (m,))
+    rest = float(settings.get("rest_speed", 0.05))
+    has_state = "safety_state" in result.arrays
+    blocks = _Blocks(result, None)
+    open_: dict[tuple[str, int], dict[str, Any]] = {}
+    done: list[dict[str, Any]] = []
+
+    def track(kind: str, i: int, t: np.ndarray, over: np.ndarray, value: np.ndarray,
+              codes: np.ndarray | None) -> None:
+        for k in np.flatnonzero(over).tolist():
+            tk, v = float(t[k]), float(value[k])
+            ep = open_.get((kind, i))
+            if ep is not None and tk - ep["t_end"] <= EPISODE_GAP + 1e-12:
+                ep["t_end"], ep["peak"] = tk, max(ep["peak"], v)
+                continue
+            if ep is not None:
+                done.append(ep)
+            open_[(kind, i)] = {"t": tk, "t_end": tk, "kind": kind, "i": i, "peak": v,
+                                "state": None if codes is None else int(codes[k])}
+
+    last_moving: int | None = None
+    t0 = None
+    faults = meta.injected_faults
+    if faults and faults[0].get("injected_s") is not None and faults[0]["kind"] != "overspeed":
+        t0 = float(faults[0]["injected_s"])
+    elif safety.get("trip_time_s") is not None:
+        t0 = float(safety["trip_time_s"])
+    names = ["t", "theta", "T", "dtheta"] + (["safety_state"] if has_state else [])
+    for blk in blocks(names):
+        t, th, T, dth = blk.core("t"), blk.core("theta"), blk.core("T"), blk.core("dtheta")
+        codes = blk.core("safety_state") if has_state else None
+        if th.size:
+            exc = np.maximum(lo - th, th - hi)
+            for i in range(n):
+                track("rom_excursion", i, t, exc[:, i] > 0.0, exc[:, i], codes)
+        if T.size:
+            for j in range(m):
+                track("over_t_max", j, t, T[:, j] > t_max[j] * (1.0 + 1e-9), T[:, j], codes)
+        if t0 is not None and dth.size:
+            moving = (np.max(np.abs(dth), axis=1) >= rest) & (t >= t0 - 1e-9)
+            last_moving = _last(moving, blk.start, last_moving)
+    done += open_.values()
+    out: list[dict[str, Any]] = []
+    for ep in done:
+        i = ep["i"]
+        state = None if ep["state"] is None else STATES[ep["state"]] \
+            if 0 <= ep["state"] < len(STATES) else None
+        if ep["kind"] == "rom_excursion":
+            u = units[i]
+            out.append({"t": ep["t"], "kind": "rom_excursion", "source": joints[i],
+                        "detail": f"joint {joints[i]} outside its range of motion "
+                                  f"[{lo[i]:.4f}, {hi[i]:.4f}] {u}, by up to "
+                                  f"{ep['peak']:.4g} {u}",
+                        "state": state, "t_end": ep["t_end"], "peak": ep["peak"],
+                        "unit": u})
+        else:
+            out.append({"t": ep["t"], "kind": "over_t_max", "source": cables[i],
+                        "detail": f"cable {cables[i]} above its t_max of {t_max[i]:.1f} N, "
+                                  f"up to {ep['peak']:.1f} N",
+                        "state": state, "t_end": ep["t_end"], "peak": ep["peak"],
+                        "unit": "N"})
+    if t0 is not None and last_moving != K - 1:
+        k = _search(blocks, [t0 - 1e-9])[0] if last_moving is None else last_moving + 1
+        if k < K:
+            tk = _time(result, k)
+            code = int(result.read("safety_state", k, k + 1)[0]) if has_state else None
+            out.append({"t": tk, "kind": "at_rest", "source": "logged arrays",
+                        "detail": f"every joint slower than {rest:g} "
+                                  f"{'/'.join(sorted(set(units)))}/s from here to the end "
+                                  "of the run",
+                        "state": None if code is None else STATES[code], "t_end": None,
+                        "peak": None, "unit": None})
+    out.sort(key=lambda e: e["t"])
     return out
 
 
@@ -538,7 +791,8 @@ def failed_checks(summary: Mapping[str, Any], checks: Checks | None = None) -> l
     s = summary
     out = []
     if s.get("diverged"):
-        out.append(f"the simulation diverged at t = {s.get('diverged_at_s')} s")
+        at = s.get("diverged_at_s")
+        out.append("the simulation diverged" + ("" if at is None else f" at t = {at:.3f} s"))
         return out
     if s.get("infeasible_ticks"):
         out.append(f"{s['infeasible_ticks']} ticks with an infeasible tension QP, the first "
@@ -553,8 +807,12 @@ def failed_checks(summary: Mapping[str, Any], checks: Checks | None = None) -> l
                    f" (a tension below {SLACK_TENSION:g} N), the first at t = "
                    f"{s['first_slack_s']:.3f} s on cable {s['first_slack_cable']}")
     if s.get("over_t_max_ticks"):
-        out.append(f"{s['over_t_max_ticks']} ticks with a tension above t_max (cable "
-                   f"{s['first_over_t_max_cable']}, peak {s['tension_max_n']:.1f} N)")
+        first = s.get("first_over_t_max_s")
+        out.append(f"{s['over_t_max_ticks']} ticks with a tension above t_max, the first "
+                   + ("" if first is None else f"at t = {first:.3f} s ")
+                   + f"on cable {s['first_over_t_max_cable']} (the run's peak "
+                   f"{s['tension_max_n']:.1f} N on cable "
+                   f"{s.get('tension_max_cable') or s['first_over_t_max_cable']})")
     if s.get("reentry_infeasible"):
         bad = s.get("first_infeasible_reentry") or {}
         best = bad.get("margin_n")
@@ -565,9 +823,70 @@ def failed_checks(summary: Mapping[str, Any], checks: Checks | None = None) -> l
                    f"margin, the first at t = {bad.get('t0_s', float('nan')):.3f} s ({why})")
     out += _safety_checks(s, checks)
     if checks.converge and s.get("convergence_time_s") is None:
-        out.append(f"the winch error did not converge below {CONVERGENCE_TOL:g} rad "
-                   f"(max {s.get('max_error_q_rad')} rad)")
+        err, cable = s.get("max_error_q_rad"), s.get("max_error_q_cable")
+        out.append(f"the winch error did not converge below {CONVERGENCE_TOL:g} rad"
+                   + ("" if err is None else f" (max {err:.3g} rad"
+                      + ("" if cable is None else f" on cable {cable}")
+                      + " over the steady-state window)"))
     return out
+
+
+def _what(d: Mapping[str, Any] | None) -> str:
+    """``motor-loss of heel``: a fault's or a diagnosis's kind and cable."""
+    if not d:
+        return "nothing"
+    return f"{d.get('kind')}" + (f" of {d['cable']}" if d.get("cable") else "")
+
+
+def _size(x: float) -> str:
+    """A distance for a reader: two decimals from 1 on, three significant digits below."""
+    return f"{x:.2f}" if abs(x) >= 1.0 else f"{x:.3g}"
+
+
+def excursion_text(e: Mapping[str, Any]) -> str:
+    """``joint knee left its range of motion by 8.70 rad at t = 1.234 s (...)``."""
+    unit = e.get("unit", "rad")
+    start = e.get("start_s")
+    peak = e.get("peak_s")
+    return (f"joint {e['joint']} left its range of motion by {_size(e['by'])} {unit}"
+            + ("" if start is None else f" at t = {start:.3f} s")
+            + " (its largest excursion after the fault"
+            + ("" if peak is None else f", at t = {peak:.3f} s")
+            + f"; range [{e['lower']:.2f}, {e['upper']:.2f}] {unit})")
+
+
+def over_text(o: Mapping[str, Any]) -> str:
+    """``cable heel rose above its t_max of 300 N at t = ... (peak ... N at t = ...)``."""
+    start = o.get("start_s")
+    return (f"cable {o['cable']} rose above its t_max of {o['t_max_n']:.0f} N"
+            + ("" if start is None else f" at t = {start:.3f} s")
+            + f" (peak {o['peak_n']:.1f} N at t = {o['peak_s']:.3f} s)")
+
+
+def disagreement(s: Mapping[str, Any]) -> str | None:
+    """The line naming how the supervisor's last state and the judged one disagree
+    (None when they agree, or either is unknown)."""
+    claimed, judged = s.get("supervisor_state"), s.get("final_state")
+    if s.get("state_agrees") is not False:
+        return None
+    if judged == "beyond_range" and s.get("rom_excursion"):
+        e = s["rom_excursion"]
+        what = f"joint {e['joint']} left its range of motion by {_size(e['by'])} " \
+               f"{e.get('unit', 'rad')} after the fault"
+    elif judged == "over_t_max" and s.get("over_t_max_after_fault"):
+        o = s["over_t_max_after_fault"]
+        what = f"cable {o['cable']} rose to {o['peak_n']:.1f} N, above its t_max of " \
+               f"{o['t_max_n']:.0f} N, after the fault"
+    elif judged == "moving":
+        mv = s.get("moving_at_end") or {}
+        what = "the limb is not at rest by the end of the run" + (
+            f": joint {mv['joint']} moves at {abs(mv['speed']):.3f} {mv['unit']} at "
+            f"t = {mv['t_s']:.3f} s" if mv else "")
+    elif judged == "stopped":
+        what = f"the limb has been at rest since t = {s.get('at_rest_s', float('nan')):.3f} s"
+    else:
+        what = f"the limb is {judged}"
+    return f"the supervisor reports {claimed}, but {what} (judged {judged})"
 
 
 def _safety_checks(s: Mapping[str, Any], checks: Checks) -> list[str]:
@@ -577,22 +896,47 @@ def _safety_checks(s: Mapping[str, Any], checks: Checks) -> list[str]:
     out = []
     if not checks.fault:
         if s.get("protective_stop_s") is not None:
+            d = s.get("diagnosis")
             out.append(f"protective stop at t = {s['protective_stop_s']:.3f} s: "
-                       f"{s.get('trip_cause')}")
+                       f"{s.get('trip_cause')}"
+                       + (f" (diagnosis: {_what(d)})" if d else ""))
+        line = disagreement(s)
+        if line:
+            out.append(line)
         return out
+    fault = s.get("fault")
+    t0 = s.get("fault_time_s")
     lat = s.get("detection_latency_s")
     if lat is None:
-        out.append("the fault was not detected")
+        out.append(f"the {_what(fault)}" + ("" if t0 is None else f" at t = {t0:.3f} s")
+                   + " was not detected")
     elif lat > checks.detect_within + 1e-9:
-        out.append(f"the fault was detected {lat * 1e3:.1f} ms after it struck (allowed "
-                   f"{checks.detect_within * 1e3:.0f} ms)")
+        out.append(f"the {_what(fault)} was detected {lat * 1e3:.1f} ms after it struck "
+                   f"at t = {t0:.3f} s (allowed {checks.detect_within * 1e3:.0f} ms)")
+    d = s.get("diagnosis")
+    if lat is not None and fault and d and (
+            d.get("kind") != fault.get("kind")
+            or (fault.get("cable") and d.get("cable") != fault.get("cable"))):
+        out.append(f"the supervisor diagnosed {_what(d)}, but the fault was "
+                   f"{_what(fault)} ({d.get('detail')})")
     stop = s.get("stop_time_s")
     if stop is None:
-        out.append("the limb is not at rest by the end of the run")
+        mv = s.get("moving_at_end") or {}
+        out.append("the limb is not at rest by the end of the run" + (
+            f": joint {mv['joint']} moves at {abs(mv['speed']):.3f} {mv['unit']} at "
+            f"t = {mv['t_s']:.3f} s" if mv else ""))
     elif stop > checks.rest_within + 1e-9:
-        out.append(f"the limb came to rest {stop:.3f} s after the fault (allowed "
-                   f"{checks.rest_within:g} s)")
-    exc = s.get("max_joint_excursion_beyond_rom_rad") or 0.0
-    if exc > 0.0:
-        out.append(f"a joint left its range of motion by {exc:.4f} after the fault")
+        at = s.get("at_rest_s")
+        out.append(f"the limb came to rest {stop:.3f} s after the fault"
+                   + ("" if at is None else f", at t = {at:.3f} s")
+                   + f" (allowed {checks.rest_within:g} s)")
+    exc = s.get("rom_excursion")
+    if exc:
+        out.append(excursion_text(exc))
+    elif (s.get("max_joint_excursion_beyond_rom_rad") or 0.0) > 0.0:   # an older record
+        out.append(f"a joint left its range of motion by "
+                   f"{s['max_joint_excursion_beyond_rom_rad']:.4f} after the fault")
+    line = disagreement(s)
+    if line:
+        out.append(line)
     return out

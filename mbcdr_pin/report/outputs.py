@@ -32,7 +32,7 @@ from ..exceptions import RefusedError
 from ..files import atomic_write_text
 from ..folder_lock import acquire, release
 from ..sim.result import Result
-from .metrics import summarize
+from .metrics import episode_events, summarize
 
 __all__ = ["MANIFEST", "RESULT_FILE", "OutputDir", "write_outputs"]
 
@@ -181,20 +181,32 @@ def write_outputs(out_dir: str | Path, result: Result,
     return paths
 
 
-#: The keys of every line of ``events.jsonl``, in order.
-EVENT_KEYS = ("t", "kind", "source", "detail", "state")
+#: The keys of every line of ``events.jsonl``, in order (``t_end``, ``peak`` and ``unit``
+#: are null for an event of one moment; docs/outputs.md lists the kinds).
+EVENT_KEYS = ("t", "kind", "source", "detail", "state", "t_end", "peak", "unit")
 
 
 def events_jsonl(result: Result) -> str:
-    """One JSON object per line: the injected faults (kind ``fault:<kind>``, state
-    ``running``) and the supervisor's events, in time order (:data:`EVENT_KEYS`)."""
+    """One JSON object per line, in time order (:data:`EVENT_KEYS`): the injected faults
+    (kind ``fault:<kind>``, state ``running``), the supervisor's events (its trip, its
+    ``diagnosis``, its state changes), and the episodes the logged arrays show
+    (:func:`~mbcdr_pin.report.metrics.episode_events`: ``rom_excursion``,
+    ``over_t_max``, ``at_rest``)."""
     safety = result.meta.safety or {}
     lines: list[dict[str, Any]] = []
     for f in result.meta.injected_faults:
+        if f.get("injected_s") is None:
+            continue
         what = f"{f['kind']}" + (f" of {f['cable']}" if f.get("cable") else "") + \
             (f", size {f['size']:g}" if f.get("size") is not None else "")
         lines.append({"t": float(f["injected_s"]), "kind": f"fault:{f['kind']}",
                       "source": "fault injection", "detail": what, "state": "running"})
-    lines += [{k: e[k] for k in EVENT_KEYS} for e in safety.get("events") or []]
-    lines.sort(key=lambda e: e["t"])
+    lines += [dict(e) for e in safety.get("events") or []]
+    lines += episode_events(result)
+    lines = [{k: _finite(e.get(k)) for k in EVENT_KEYS} for e in lines]
+    lines.sort(key=lambda e: e["t"])    # stable: a moment's events keep their order
     return "".join(json.dumps(e, allow_nan=False) + "\n" for e in lines)
+
+
+def _finite(x: Any) -> Any:
+    return None if isinstance(x, float) and not math.isfinite(x) else x

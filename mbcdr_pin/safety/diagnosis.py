@@ -70,7 +70,7 @@ DIAGNOSES: Final = {
 #: A drive applies "no torque" below this fraction of its command [-].
 MOTOR_OFF: Final = 0.05
 #: ... when the command is at least this fraction of its torque_max [-].
-MOTOR_CMD: Final = 0.01
+MOTOR_CMD: Final = 0.002
 #: The trips that compare sensors with each other (the load-cell class needs one).
 _SENSOR_MONITORS: Final = ("residual", "winch_model")
 #: The class of a trip that no channel explains, by its monitor.

@@ -54,7 +54,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Final
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
@@ -63,7 +63,7 @@ from ..estimation import ForwardKinematicsEstimator
 from ..variants import MONITORS, MonitorBlock, MonitorContext, MonitorSpec
 from .diagnosis import Diagnosis, diagnose
 from .reactions import StopController
-from .states import DESCENT, PROTECTIVE_STOP, RUNNING, SAFE_HOLD, STATES, STOPPED
+from .states import DESCENT, PROTECTIVE_STOP, REST_HOLD, RUNNING, SAFE_HOLD, STATES, STOPPED
 
 if TYPE_CHECKING:
     from ..control.base import Controller
@@ -72,9 +72,6 @@ if TYPE_CHECKING:
     from .settings import SafetySettings
 
 __all__ = ["REST_HOLD", "STATES", "Monitor", "Supervisor"]
-
-#: At rest once every joint has been slower than the rest speed this long [s].
-REST_HOLD: Final = 0.05
 
 
 @dataclass(frozen=True)
@@ -388,6 +385,7 @@ class Supervisor:
             return mon.name
         z = {k: self._z[sl] for k, sl in self._zs.items()}
         z["e"] = self._carry[3 * self.m:4 * self.m]
+        z["dt"] = np.asarray(self.dt)
         return spec.detail(z, ch, self.settings)
 
     # ----------------------------------------------------------------------------------

@@ -235,6 +235,25 @@ class PlannedRun:
     progress: bool = False
 
 
+#: The default overspeed takes the joint nearest its speed limit this far past it [-].
+OVERSPEED_MARGIN = 1.05
+
+
+def overspeed_factor(default: float, peak: np.ndarray | None,
+                     limit: np.ndarray | None) -> float:
+    """The overspeed scenario's default speed factor: ``default``, or more where the
+    supervisor's speed limits leave a slow task room above it, so that the task played
+    faster does pass a limit (by :data:`OVERSPEED_MARGIN` on the joint nearest its
+    own); without the supervisor, ``default``."""
+    if peak is None or limit is None:
+        return default
+    moving = np.asarray(peak, float) > 1e-9
+    if not moving.any():
+        return default
+    room = float(np.min(np.asarray(limit, float)[moving] / np.asarray(peak, float)[moving]))
+    return max(default, OVERSPEED_MARGIN * room) if np.isfinite(room) else default
+
+
 def plan_scenario(robot: CableRobot, options: RunOptions | str | None = None, *,
                   task: Task | None = None, controller: str | None = None,
                   meta: Mapping[str, Any] | None = None) -> list[PlannedRun]:
@@ -250,11 +269,23 @@ def plan_scenario(robot: CableRobot, options: RunOptions | str | None = None, *,
     dtc = options.dt_control
     prescribed = task
     fault = None
+    settings = None
+    peak = None
+    if options.safety and robot.config.safety.enabled:
+        nominal = sampled_reference(robot, prescribed.trajectory,
+                                    int(round(prescribed.span / dtc)) + 1, dtc)
+        ref_speed = np.abs(nominal.dtheta)  # the nominal task: the limits' floors
+        peak = ref_speed.max(axis=0)
+        settings = resolve_settings(robot, reference=nominal, dt=dtc, task_speed=peak,
+                                    encoder_step=Encoder(robot.n_cables,
+                                                         **options.encoder.as_kwargs()).step)
     if sc.fault == "overspeed":
         size = FAULT_REGISTRY.get("overspeed").size
         assert size is not None
         factor = options.fault.size or robot.config.scenarios.faults.get(
-            "overspeed", FaultConfig()).size or float(size.default)
+            "overspeed", FaultConfig()).size or \
+            overspeed_factor(float(size.default), peak,
+                             None if settings is None else settings.joint_speed)
         task = replace(task, trajectory=time_scaled(task.trajectory, factor),
                        speed=task.speed * factor)
         fault = Fault("overspeed", 0.0, size=factor)
@@ -277,15 +308,6 @@ def plan_scenario(robot: CableRobot, options: RunOptions | str | None = None, *,
                               f"({duration:g} s)", key="--fault-time", value=fault.time)
     x0 = offset_start(robot, reference, options.objective) if sc.offset_start else None
     pulse = disturbance_pulse(robot, reference, task.span) if sc.pulse else None
-    settings = None
-    if options.safety and robot.config.safety.enabled:
-        nominal = sampled_reference(robot, prescribed.trajectory,
-                                    int(round(prescribed.span / dtc)) + 1, dtc)
-        ref_speed = np.abs(nominal.dtheta)  # the nominal task: the limits' floors
-        settings = resolve_settings(robot, reference=nominal, dt=dtc,
-                                    task_speed=ref_speed.max(axis=0),
-                                    encoder_step=Encoder(robot.n_cables,
-                                                         **options.encoder.as_kwargs()).step)
     runs: list[PlannedRun] = []
     for factor in sc.mass_factors:
         plant_robot = robot if factor == 1.0 else robot.scaled(factor)

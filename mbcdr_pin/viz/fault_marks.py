@@ -5,7 +5,8 @@ A run with injected faults (:mod:`mbcdr_pin.sim.faults`) or with the supervisor
 
 * ``meta.faults``: one dict per fault, ``{"kind", "t_s", "cable", "cable_index",
   "size", "injected_s"}`` (``injected_s`` None: never applied, e.g. after the run's end);
-* ``meta.safety``: ``{"events", "trip_time_s", "stop_time_s", "final_state", ...}``;
+* ``meta.safety``: ``{"events", "trip_time_s", "stop_time_s", "final_state",
+  "diagnosis", ...}``;
 * ``arrays["safety_state"]`` (K,): the supervisor's state per tick, codes indexing
   :data:`mbcdr_pin.safety.states.STATES`.
 
@@ -76,6 +77,8 @@ class FaultMarks:
         trip_s: the supervisor's trip time [s] (None: it never tripped, or was off).
         trip_reason: the trip's monitor and source, e.g. ``"tension, heel"`` ("" if none).
         stop_s: the time the limb came to rest after the trip [s] (None: never).
+        diagnosis: the fault class the supervisor blamed, e.g. ``"motor-loss of heel"``
+            ("" if none).
         states: ``(time [s], state)`` at the start of the record and at each change.
     """
 
@@ -84,6 +87,7 @@ class FaultMarks:
     trip_reason: str = ""
     stop_s: float | None = None
     states: tuple[tuple[float, str], ...] = ()
+    diagnosis: str = ""
 
     @property
     def empty(self) -> bool:
@@ -104,7 +108,8 @@ class FaultMarks:
         out = [f"fault: {f.label}" for f in self.faults]
         if self.trip_s is not None:
             why = f" ({self.trip_reason})" if self.trip_reason else ""
-            out.append(f"supervisor trip at {self.trip_s:.3f} s{why}")
+            out.append(f"supervisor trip at {self.trip_s:.3f} s{why}"
+                       + (f"; diagnosis: {self.diagnosis}" if self.diagnosis else ""))
         if self.states:
             out.append("supervisor states: " + " \u2192 ".join(
                 f"{state} since {since(t)}" for t, state in self.states))
@@ -189,6 +194,9 @@ def fault_marks(result: Result, *, states: bool = True) -> FaultMarks:
                     and _number(e.get("t")) == trip:
                 reason = ", ".join(str(e[k]) for k in ("kind", "source") if e.get(k))
                 break
+    d = safety.get("diagnosis")
+    diagnosis = "" if not isinstance(d, Mapping) or not d.get("kind") else \
+        str(d["kind"]) + (f" of {d['cable']}" if d.get("cable") else "")
     return FaultMarks(faults=_faults(meta), trip_s=trip, trip_reason=reason,
                       stop_s=_number(safety.get("stop_time_s")),
-                      states=_states(result, safety) if states else ())
+                      states=_states(result, safety) if states else (), diagnosis=diagnosis)

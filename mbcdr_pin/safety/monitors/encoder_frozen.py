@@ -21,7 +21,8 @@ def rows(ctx: MonitorContext) -> list[MonitorBlock]:
 
 def detail(z: dict[str, Any], ch: int, s: Any) -> str:
     d = z["dq"][ch] - z["dq_d"][ch]
-    return f"rate {d:+.3f} rad/s off the commanded (limit {s.frozen_rate:g}): frozen"
+    return f"estimated rate {d:+.3f} rad/s off the commanded {z['dq_d'][ch]:+.3f} rad/s " \
+           f"(limit {s.frozen_rate:g} rad/s): the reading stopped, or the winch runs away"
 
 
 MONITOR = MONITORS.register(MonitorSpec(

@@ -20,8 +20,12 @@ def rows(ctx: MonitorContext) -> list[MonitorBlock]:
 
 
 def detail(z: dict[str, Any], ch: int, s: Any) -> str:
+    # the quantity compared with the limit: the reading's change beyond the commanded
+    # motion over the tick
     dq = z["q"][ch] - z["q_prev"][ch]
-    return f"reading moved {dq:.4g} rad in one tick (limit {s.encoder_jump[ch]:.4g})"
+    planned = z["dq_d"][ch] * float(z["dt"])
+    return f"reading moved {dq:+.4g} rad in one tick, {dq - planned:+.4g} rad beyond the " \
+           f"commanded {planned:+.4g} rad (limit {s.encoder_jump[ch]:.4g} rad)"
 
 
 MONITOR = MONITORS.register(MonitorSpec(

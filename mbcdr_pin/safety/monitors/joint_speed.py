@@ -19,7 +19,9 @@ def rows(ctx: MonitorContext) -> list[MonitorBlock]:
 
 def detail(z: dict[str, Any], ch: int, s: Any) -> str:
     n = len(s.joint_speed)
-    return f"speed {z['x'][n + ch]:.3f}, limit {s.joint_speed[ch]:.3f}"
+    unit = s.joint_units[ch] if ch < len(s.joint_units) else "rad"
+    return f"estimated speed {z['x'][n + ch]:+.3f} {unit}/s, limit " \
+           f"{s.joint_speed[ch]:.3f} {unit}/s"
 
 
 MONITOR = MONITORS.register(MonitorSpec(

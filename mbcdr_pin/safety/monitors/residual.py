@@ -23,7 +23,7 @@ def rows(ctx: MonitorContext) -> list[MonitorBlock]:
 
 def detail(z: dict[str, Any], ch: int, s: Any) -> str:
     return f"forward-kinematics residual {z['r'][ch]:.3g} m (limit " \
-           f"{s.residual:g}): an encoder or a load cell disagrees"
+           f"{s.residual:g} m): an encoder or a load cell disagrees"
 
 
 MONITOR = MONITORS.register(MonitorSpec(

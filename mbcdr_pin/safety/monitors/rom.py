@@ -17,8 +17,9 @@ def rows(ctx: MonitorContext) -> list[MonitorBlock]:
 
 
 def detail(z: dict[str, Any], ch: int, s: Any) -> str:
-    return f"estimate {z['x'][ch]:.4f}, outside [{s.rom_lower[ch]:.4f}, " \
-           f"{s.rom_upper[ch]:.4f}]"
+    unit = s.joint_units[ch] if ch < len(s.joint_units) else "rad"
+    return f"estimate {z['x'][ch]:.4f} {unit}, outside its range of motion " \
+           f"[{s.rom_lower[ch]:.4f}, {s.rom_upper[ch]:.4f}] {unit}"
 
 
 MONITOR = MONITORS.register(MonitorSpec(

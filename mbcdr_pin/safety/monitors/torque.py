@@ -17,7 +17,7 @@ def rows(ctx: MonitorContext) -> list[MonitorBlock]:
 
 
 def detail(z: dict[str, Any], ch: int, s: Any) -> str:
-    return f"torque {z['tau'][ch]:.3f} N m saturated"
+    return f"commanded torque {z['tau'][ch]:+.3f} N m, at its motor's limit (saturated)"
 
 
 MONITOR = MONITORS.register(MonitorSpec(

@@ -18,7 +18,7 @@ def rows(ctx: MonitorContext) -> list[MonitorBlock]:
 
 
 def detail(z: dict[str, Any], ch: int, s: Any) -> str:
-    return f"winch speed {z['dq'][ch]:.2f} rad/s, limit {s.winch_speed[ch]:.2f}"
+    return f"winch speed {z['dq'][ch]:+.2f} rad/s, limit {s.winch_speed[ch]:.2f} rad/s"
 
 
 MONITOR = MONITORS.register(MonitorSpec(
