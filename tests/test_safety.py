@@ -13,6 +13,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from judged import check_fault_report
 from problems import MODELS, generic_robot, leg_robot
 
 from mbcdr_pin import CableRobot
@@ -21,6 +22,7 @@ from mbcdr_pin.report.outputs import EVENT_KEYS, events_jsonl, write_outputs
 from mbcdr_pin.safety import STATES, Supervisor, resolve_settings
 from mbcdr_pin.sim.options import merge_options
 from mbcdr_pin.sim.scenarios import SCENARIOS, make_controller, run_scenario
+from mbcdr_pin.variants import FAULTS
 
 LEG_6C = MODELS / "leg_6c.yaml"
 
@@ -38,9 +40,8 @@ def leg():
 
 @pytest.fixture(scope="module")
 def leg_faults(leg):
-    names = ("cable-break", "encoder-freeze", "encoder-glitch", "load-cell-bias",
-             "motor-loss", "e-stop", "overspeed")
-    return {name: fault_run(leg, name) for name in names}
+    return {spec.name: fault_run(leg, spec.name) for spec in FAULTS    # every built-in
+            if not spec.name.startswith("test-")}
 
 
 # ----------------------------------------------------------------------------------------
@@ -59,7 +60,7 @@ def test_each_fault_is_detected_by_its_monitor(leg_faults, scenario, monitors, w
                                                capsys):
     res, s, _ = leg_faults[scenario]
     first = next(e for e in res.meta["safety"]["events"]
-                 if e["kind"] not in ("state", "overrun", "blame"))
+                 if e["kind"] not in ("state", "overrun", "blame", "diagnosis"))
     with capsys.disabled():
         print(f"\n{scenario}: {first['kind']} ({first['source']}) after "
               f"{s['detection_latency_s'] * 1e3:.1f} ms, at rest "
@@ -71,17 +72,25 @@ def test_each_fault_is_detected_by_its_monitor(leg_faults, scenario, monitors, w
     assert s["protective_stop_s"] >= s["fault_time_s"] - 1e-9     # never before the fault
 
 
+@pytest.mark.parametrize("kind", [s.name for s in FAULTS if not s.name.startswith("test-")])
+def test_the_diagnosis_names_the_injected_fault_on_the_leg(leg_faults, kind):
+    """The supervisor's diagnosis names every built-in fault and its cable, and the
+    summary's final state is the one the logged arrays show (tests/judged.py)."""
+    res, s, _ = leg_faults[kind]
+    check_fault_report(res, s, kind)
+
+
 def test_overspeed_trips_the_speed_monitor(leg_faults):
     res, s, _ = leg_faults["overspeed"]
     first = next(e for e in res.meta["safety"]["events"] if e["kind"] not in
-                 ("state", "overrun", "blame"))
+                 ("state", "overrun", "blame", "diagnosis"))
     assert first["kind"] == "joint_speed"
     # the trip happens once a joint is faster than its limit (the true speed at the trip)
     limits = np.array(res.meta["safety"]["settings"]["joint_speed"])
     a = res.arrays
     k = int(np.searchsorted(a["t"], s["protective_stop_s"] - 1e-9))
     assert np.any(np.abs(a["dtheta"][k - 5:k + 1]) > 0.95 * limits)
-    assert s["final_state"] == "stopped"
+    assert s["supervisor_state"] == "stopped"
 
 
 @pytest.mark.parametrize("scenario", ["nominal", "noise", "mass-mismatch"])
@@ -182,7 +191,8 @@ def test_state_machine_transitions(leg_faults):
                  "controlled_descent": 2, "stopped": 3}
         assert all(order[a] < order[b] for a, b in zip(seq, seq[1:], strict=False))
         events = res.meta["safety"]["events"]
-        trip = next(e for e in events if e["kind"] not in ("state", "overrun", "blame"))
+        trip = next(e for e in events
+                    if e["kind"] not in ("state", "overrun", "blame", "diagnosis"))
         assert trip["state"] == "protective_stop"
 
 
