@@ -116,6 +116,9 @@ def test_a_failed_check_is_exit_status_one(tmp_path):
     job = run_job(robot, {"scenario": "cable-break", "duration": 0.05,
                           "fault": {"time": 0.02}}, out=None, outputs=QUIET)
     assert job.exit_status == 1
-    assert job.failures == ["smc-reentry: the limb is not at rest by the end of the run"]
+    (line,) = job.failures
+    assert line.startswith("smc-reentry: the limb is not at rest by the end of the run: "
+                           "joint ")            # the fastest joint, its speed, the time
+    assert line.endswith("rad/s at t = 0.050 s")
     assert Path(str(job.result.meta.get("urdf") if isinstance(job.result.meta, dict)
                     else job.result.meta.urdf)).name == "planar_2r.urdf"

@@ -493,9 +493,11 @@ class Supervisor:
                 if self._rest_ticks * self.dt >= REST_HOLD:
                     self.state = STOPPED
                     self.stop_time = float(t)
+                    unit = "/".join(sorted(set(self.settings.joint_units))) or "rad"
                     self._event(t, "state", "supervisor",
                                 f"at rest: every joint slower than "
-                                f"{self.settings.rest_speed:g} for {REST_HOLD * 1e3:.0f} ms")
+                                f"{self.settings.rest_speed:g} {unit}/s for "
+                                f"{REST_HOLD * 1e3:.0f} ms")
             else:
                 self._rest_ticks = 0
         return tau
