@@ -120,6 +120,7 @@ class SafetySettings:
         rest_speed: [rad/s or m/s]; stop_duration: [s].
         encoder_step: one encoder count [rad] (0: an ideal encoder), for the diagnosis.
         joint_units: each joint's unit, ``rad`` or ``m``, for the messages.
+        torque_max: each motor's torque limit [N m], for the messages.
     """
 
     enabled: bool
@@ -141,6 +142,7 @@ class SafetySettings:
     stop_duration: float = 0.3
     encoder_step: float = 0.0
     joint_units: tuple[str, ...] = ()
+    torque_max: tuple[float, ...] = ()
 
     def describe(self) -> dict[str, Any]:
         """JSON-ready, for the Result's metadata."""
@@ -230,4 +232,5 @@ def resolve_settings(robot: CableRobot, *, dt: float, task_speed: np.ndarray,
         rest_speed=float(v.get("rest_speed", 0.05)),
         stop_duration=float(v.get("stop_duration", 0.3)),
         encoder_step=0.0 if encoder_step is None else float(encoder_step),
-        joint_units=tuple("m" if kind == "prismatic" else "rad" for kind in robot.joint_kinds))
+        joint_units=tuple("m" if kind == "prismatic" else "rad" for kind in robot.joint_kinds),
+        torque_max=tuple(float(x) for x in np.asarray(robot.winch.torque_max, float)))

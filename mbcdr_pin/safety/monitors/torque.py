@@ -17,7 +17,8 @@ def rows(ctx: MonitorContext) -> list[MonitorBlock]:
 
 
 def detail(z: dict[str, Any], ch: int, s: Any) -> str:
-    return f"commanded torque {z['tau'][ch]:+.3f} N m, at its motor's limit (saturated)"
+    lim = f"±{s.torque_max[ch]:g} N m" if ch < len(s.torque_max) else "its motor's limit"
+    return f"commanded torque {z['tau'][ch]:+.3f} N m, at {lim} (saturated)"
 
 
 MONITOR = MONITORS.register(MonitorSpec(
