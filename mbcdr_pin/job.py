@@ -13,6 +13,10 @@ a device) call in their own way::
     summarise_run     the summary of one run, with its failed checks
     write_run         one run's files (result file, summary, events, CSV)
 
+A device session (``mbcdr control``) uses the same pieces: :func:`plan_device_run` (the
+options, the preflight and the plan of the one run) and :func:`run_device_job` (the
+session in place of ``run_plan``, then ``summarise_run`` and ``write_run``).
+
 A refused request raises :class:`~mbcdr_pin.exceptions.RefusedError` or
 :class:`~mbcdr_pin.exceptions.ConfigError` (exit status 2 on the command line) before
 anything is written; a run that is done but fails a check returns ``exit_status`` 1.
@@ -37,7 +41,8 @@ if TYPE_CHECKING:
     from .sim.result import Result
     from .sim.scenarios import Checks, PlannedRun, ScenarioRun
 
-__all__ = ["JobPlan", "JobResult", "JobRun", "Outputs", "check_meshes", "check_request",
+__all__ = ["DEVICE_KEYS", "DeviceJob", "JobPlan", "JobResult", "JobRun", "Outputs",
+           "check_meshes", "check_request", "plan_device_run", "run_device_job",
            "job_options", "plan_job", "run_job", "run_plan", "summarise_run", "write_run"]
 
 #: A callback for what a job tells the person who started it: ``(kind, text)``, with
@@ -384,3 +389,112 @@ def _collect(plan: JobPlan, runs: Sequence[ScenarioRun], baseline: Sequence[Scen
             dest.add(write_playback_html(r.result, run_folder(plan, dest.path, r.label)
                                          / "playback.html", robot=robot))
     return got
+
+
+# --------------------------------------------------------------------------------------
+# A device: the plant served by `mbcdr emulator`, the controller run by `mbcdr control`
+# --------------------------------------------------------------------------------------
+#: The summary keys a device session adds (:func:`run_device_job`).
+DEVICE_KEYS = ("ticks", "deadline_misses", "latency_us_p50", "latency_us_p99",
+               "latency_us_p999", "packets_lost", "packets_rejected", "watchdog_trips")
+
+
+def plan_device_run(robot: CableRobot, options: Mapping[str, Any] | RunOptions | None,
+                    task: Task, notify: Notify | None = None) -> PlannedRun:
+    """The one planned run of a device session or an emulator: the same controller,
+    reference, supervisor, plant, sensors and faults as ``mbcdr run`` with these options
+    (the preflight included; a scenario of several plants is refused)."""
+    merged = job_options(robot, options)
+    if merged.compare:
+        raise RefusedError("a device session runs one controller: drop --compare")
+    pre = check_request(robot, merged, task, notify=notify)
+    plan = plan_job(robot, pre.options or merged, task, pre.forced)
+    if len(plan.runs) != 1:
+        raise RefusedError(f"the scenario {plan.options.scenario} has "
+                           f"{len(plan.runs)} plants; a device is one")
+    return plan.runs[0]
+
+
+@dataclass
+class DeviceJob:
+    """What a device session did (:func:`run_device_job`).
+
+    Attributes:
+        summary: the ``summary.json`` dict (the simulation's keys, then
+            :data:`DEVICE_KEYS` and the session's other figures under ``device``).
+        failures: one line per failed check (the link lost, the scenario's checks).
+        out: the output folder; files: the files written.
+        interrupted: the session ended on Ctrl-C (exit status 130).
+        histogram: ticks per latency microsecond (``device.session.HIST_US`` + 1 bins).
+    """
+
+    summary: dict[str, Any]
+    failures: list[str]
+    out: Path
+    files: list[Path]
+    interrupted: bool
+    histogram: Any
+
+    @property
+    def exit_status(self) -> int:
+        """130: interrupted; 1: a check failed; 0: every check passed."""
+        return 130 if self.interrupted else (1 if self.failures else 0)
+
+
+def run_device_job(run: PlannedRun, session: Any, out: str | Path = "out", *,
+                   outputs: Outputs | None = None,
+                   notify: Callable[[str], None] | None = None) -> DeviceJob:
+    """Run a session against a device (:func:`~mbcdr_pin.device.session.run_session`
+    with ``session``, its :class:`~mbcdr_pin.device.session.SessionOptions`) and write
+    the same output folder as :func:`run_job`: the result file, the summary, the events,
+    the figures, the playback and the manifest."""
+    from .device.session import run_session
+    from .report.outputs import RESULT_FILE, OutputDir
+
+    outputs = Outputs() if outputs is None else outputs
+    if outputs.playback:
+        check_meshes(run.robot)
+    dest = OutputDir(Path(out)).prepare()
+    try:
+        done = run_session(run, session, dest.path / RESULT_FILE, notify=notify)
+    except BaseException:
+        dest.release()
+        raise
+    jr = JobRun(run.label, done.result, run.checks)
+    summary = summarise_run(jr)
+    stats = done.stats
+    summary.update({k: stats[k] for k in DEVICE_KEYS})
+    summary["device"] = {k: v for k, v in stats.items() if k not in DEVICE_KEYS}
+    failures = list(summary["checks_failed"])
+    if done.link_lost:
+        trip = stats.get("link_trip") or {}
+        failures.append(f"link lost: no sensor datagram for {trip.get('silent_ms', 0):.1f} "
+                        "ms, the device was told to stop")
+    summary["checks_failed"] = failures
+    from .report.provenance import provenance
+
+    summary["provenance"] = provenance(done.result, _argv(outputs))
+    dest.add(write_run(dest.path, jr, summary, outputs))
+    figures = None
+    if outputs.figures:
+        from .viz.figure_pool import WarmWorkers, figures_written
+
+        figures = WarmWorkers("mbcdr_pin.viz.plots:warm_up", "mbcdr_pin.viz.plots:figure_jobs")
+        figures.submit([(str(dest.path / RESULT_FILE), str(dest.path / "figures"), None)])
+        try:
+            if outputs.playback:
+                from .viz.static_html import write_playback_html
+
+                dest.add(write_playback_html(done.result, dest.path / "playback.html",
+                                             robot=run.robot))
+        finally:
+            dest.add(figures_written(*figures.wait()))
+    elif outputs.playback:
+        from .viz.static_html import write_playback_html
+
+        dest.add(write_playback_html(done.result, dest.path / "playback.html",
+                                     robot=run.robot))
+    dest.finish({"command": _argv(outputs), "failures": [f"{run.label}: {f}"
+                                                         for f in failures]})
+    return DeviceJob(summary, failures, dest.path, list(dest.files), done.interrupted,
+                     done.histogram)

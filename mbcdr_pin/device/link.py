@@ -10,12 +10,18 @@ from __future__ import annotations
 import ipaddress
 import select
 import socket
+import struct
+import time
 
 from ..exceptions import ConfigError
 
 __all__ = ["UdpLink", "parse_address"]
 
 Address = tuple[str, int]
+
+#: Linux's option for the kernel's receive time of each datagram (a ``timespec``).
+SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35)
+_TIMESPEC = struct.Struct("qq")
 
 
 def parse_address(text: str, *, key: str = "address") -> Address:
@@ -46,9 +52,12 @@ class UdpLink:
         bind: the local address (port 0: any free port, see :attr:`address`).
         peer: where :meth:`send` goes; ``None`` until :meth:`connect` or the first
             datagram received with ``learn_peer=True``.
+        timestamps: ask the kernel for each datagram's receive time
+            (:meth:`recv_stamped`; Linux, else the time the call returns).
     """
 
-    def __init__(self, bind: Address, peer: Address | None = None) -> None:
+    def __init__(self, bind: Address, peer: Address | None = None, *,
+                 timestamps: bool = False) -> None:
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
             self.sock.bind(bind)
@@ -59,6 +68,14 @@ class UdpLink:
         self.sock.setblocking(False)
         self.peer = peer
         self.sender: Address | None = None
+        self.kernel_stamps = False
+        if timestamps:
+            try:
+                self.sock.setsockopt(socket.SOL_SOCKET, SO_TIMESTAMPNS, 1)
+                self.kernel_stamps = True
+            except OSError:
+                pass
+        self._iov: list[bytearray] = []
 
     @property
     def address(self) -> Address:
@@ -95,6 +112,26 @@ class UdpLink:
         if learn_peer:
             self.peer = sender
         return n
+
+    def recv_stamped(self, buffer: bytearray) -> tuple[int, int] | None:
+        """Receive one waiting datagram into ``buffer``: ``(length, arrival)``, the
+        arrival on ``time.time_ns``'s clock (the kernel's stamp with ``timestamps``);
+        None if none waits. The sender is kept in :attr:`sender`."""
+        if not self.kernel_stamps:
+            got = self.recv_into(buffer)
+            return None if got is None else (got, time.time_ns())
+        if not self._iov or self._iov[0] is not buffer:
+            self._iov = [buffer]
+        try:
+            n, anc, _, sender = self.sock.recvmsg_into(self._iov, 64)
+        except (BlockingIOError, ConnectionRefusedError):
+            return None
+        self.sender = sender
+        for level, kind, data in anc:
+            if level == socket.SOL_SOCKET and kind == SO_TIMESTAMPNS and len(data) >= 16:
+                sec, nsec = _TIMESPEC.unpack_from(data)
+                return n, sec * 1_000_000_000 + nsec
+        return n, time.time_ns()
 
     def wait(self, timeout: float) -> bool:
         """Block up to ``timeout`` [s] until a datagram waits; True if one does."""

@@ -25,6 +25,8 @@ monitor             trips when, for longer than its hold time
                     the motor or the encoder of that winch is wrong
 ``e_stop``          the external emergency stop
 ``overrun``         a tick took longer than ``overrun`` (``warn``: an event only)
+``link``            a device session's link: no fresh sensor datagram for the link
+                    timeout (:meth:`Supervisor.link_lost`; the device is told to stop)
 ==================  =================================================================
 
 Every monitor is a set of linear inequalities on one vector of the tick's readings,
@@ -267,6 +269,43 @@ class Supervisor:
     def e_stop(self) -> None:
         """The external emergency stop (from the next check on)."""
         self._e_stop = True
+
+    def link_timeout(self) -> float:
+        """The link monitor's hold [s] (the settings' ``holds["link"]``, else its own)."""
+        spec = self._specs.get("link")
+        default = 0.0 if spec is None else spec.hold
+        return float(self.settings.holds.get("link", default))
+
+    def link_lost(self, t: float, age: float) -> None:
+        """The link monitor tripped at ``t`` [s]: no fresh sensor datagram for ``age`` [s].
+
+        Nothing is measured any more, so no reaction can be computed here: the state is
+        ``protective_stop`` and the session hands the stop to the device (it brakes);
+        :meth:`device_stopped` ends it once the device reports its brakes on.
+        """
+        if self.state in (PROTECTIVE_STOP, STOPPED) and self.reaction is None:
+            return
+        self.state = PROTECTIVE_STOP
+        self.reaction = None
+        self.trip_time = float(t)
+        self._event(t, "link", "device", f"no fresh sensor datagram for {age * 1e3:.1f} ms "
+                    f"(link timeout {self.link_timeout() * 1e3:.0f} ms): protective stop "
+                    "handed to the device")
+
+    def skip(self, ticks: int) -> None:
+        """``ticks`` ticks were not checked (their readings were lost on a device's link):
+        the carried reading moves on at its carried rate, so that the next tick's
+        one-tick checks (the encoder jump) compare it over one tick, not ``ticks`` + 1."""
+        if ticks > 0:
+            c, m = self._carry, self.m
+            c[m:2 * m] += (ticks * self.dt) * c[2 * m:3 * m]
+
+    def device_stopped(self, t: float) -> None:
+        """The device reports every brake on after :meth:`link_lost`: ``stopped``."""
+        if self.state == PROTECTIVE_STOP and self.reaction is None:
+            self.state = STOPPED
+            self.stop_time = float(t)
+            self._event(t, "state", "device", "the device reports its brakes on")
 
     @property
     def state_name(self) -> str:

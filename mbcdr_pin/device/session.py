@@ -1,0 +1,573 @@
+r"""A control session: the estimator, the controller and the supervisor against a device.
+
+:func:`run_session` is what ``mbcdr control`` runs. It takes a planned run
+(:func:`~mbcdr_pin.sim.scenarios.plan_scenario`: the same controller, reference and
+supervisor as ``mbcdr run``; its plant is not used) and drives the device at the control
+rate over the wire protocol (``docs/protocol.md``):
+
+1. **Connect**: it sends ``HOLD`` commands until the device's first valid sensor datagram
+   (the device learns the controller's address from them); that datagram is tick 0.
+2. **Each tick**: wait for the next sensor datagram (sleep, then spin from
+   :data:`~mbcdr_pin.device.realtime.DEFAULT_SPIN_NS` before it is due), validate it,
+   run the controller's tick and the supervisor's check on its readings, send the
+   command (``RUN`` and the efforts), then record the tick. The sensor datagram's
+   sequence number gives the tick: a lost datagram's tick is run on the last readings
+   (its command is not sent: the device has held the previous one) so that the
+   controller's filters keep their period.
+3. **The link monitor**: no fresh sensor datagram for the link timeout → the supervisor
+   trips (:meth:`~mbcdr_pin.safety.supervisor.Supervisor.link_lost`) and every command
+   from then on is ``PROTECTIVE_STOP``; the device brakes (or its own watchdog does, if
+   the link stays down). The session then runs to its end and fails its check.
+4. **The end**: at ``duration``, or Ctrl-C (a ``PROTECTIVE_STOP`` is sent, the files are
+   written whole): the last commands ask the device to hold (``HOLD``).
+
+**Timing.** The latency of a tick is the time from the sensor datagram's arrival (the
+kernel's receive stamp, ``SO_TIMESTAMPNS``) to its command's send; a tick whose command
+left later than ``deadline`` after its datagram arrived (default half a tick: the
+emulator's command window), or whose datagram was lost, misses its deadline. The loop
+allocates no array: the messages, the recorder's rows and the latency histogram are
+preallocated; the garbage collector is frozen and off (:class:`~mbcdr_pin.device.
+realtime.Realtime`); the rows go to the result file through another process
+(:class:`~mbcdr_pin.device.writer.ProcessWriter`).
+
+**What the result file holds.** The controller side never sees the plant. ``theta``
+and ``dtheta`` are the estimator's (the same as ``theta_hat``, ``dtheta_hat``); ``q``
+and ``q_meas`` are the device's ``position``; ``dq`` its ``velocity``; ``T`` and
+``T_meas`` its ``tension``; ``tau`` the command sent (clipped to ±torque_max); ``attach``
+and ``ee`` are the estimate's kinematics. The emulator's ``truth.npz`` holds the plant's
+own state for a comparison.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Final
+
+import numpy as np
+
+from ..exceptions import ConfigError, RefusedError
+from .link import Address, UdpLink
+from .protocol import CommandMessage, DeviceStatus, Mode, SensorMessage
+from .realtime import DEFAULT_SPIN_NS, Realtime, now_ns, wait_until
+from .validator import Validator
+
+if TYPE_CHECKING:
+    from ..sim.result import Result
+    from ..sim.scenarios import PlannedRun
+
+__all__ = ["DEFAULT_CONNECT_TIMEOUT", "HIST_US", "SessionOptions", "SessionResult",
+           "percentile_us", "run_session"]
+
+#: How long the session waits for the device's first sensor datagram [s].
+DEFAULT_CONNECT_TIMEOUT: Final = 10.0
+#: The latency histogram's bins: 1 us each up to this, the last one open [us].
+HIST_US: Final = 20_000
+#: The fields of a device session's result file that are estimates (module docs).
+ESTIMATED: Final = ("theta", "dtheta", "theta_hat", "dtheta_hat", "attach", "ee")
+#: The fields that are the device's readings.
+MEASURED: Final = ("q", "q_meas", "dq", "T", "T_meas")
+
+
+@dataclass(frozen=True)
+class SessionOptions:
+    """How a session runs.
+
+    Attributes:
+        device: the device's address.
+        bind: the controller's address (port 0: any free port).
+        duration: the session's length [s] (ticks at 0, dt, ..., duration).
+        link_timeout: the link monitor's timeout [s] (None: the monitor's default).
+        deadline: a command later than this after its datagram misses its deadline [s]
+            (None: half a tick).
+        connect_timeout: the wait for the device's first datagram [s].
+        realtime: the process's real-time settings.
+        spin_ns: the spinning stretch before a datagram is due [ns].
+    """
+
+    device: Address
+    bind: Address = ("127.0.0.1", 0)
+    duration: float = 10.0
+    link_timeout: float | None = None
+    deadline: float | None = None
+    connect_timeout: float = DEFAULT_CONNECT_TIMEOUT
+    realtime: Realtime = field(default_factory=Realtime)
+    spin_ns: int = DEFAULT_SPIN_NS
+
+
+@dataclass
+class SessionResult:
+    """What a session did.
+
+    Attributes:
+        result: the Result (its file, read lazily).
+        stats: the session's figures (the summary's device keys, :func:`run_session`).
+        histogram: (HIST_US + 1,) ticks per latency microsecond (the last bin: more).
+        interrupted: it ended on Ctrl-C.
+        link_lost: the link monitor tripped.
+    """
+
+    result: Result
+    stats: dict[str, Any]
+    histogram: np.ndarray
+    interrupted: bool = False
+    link_lost: bool = False
+
+
+def percentile_us(hist: np.ndarray, q: float) -> float | None:
+    """The q-th percentile [us] of a histogram of 1-us bins (the bin's upper edge)."""
+    total = int(hist.sum())
+    if total == 0:
+        return None
+    rank = max(1, int(math.ceil(q / 100.0 * total)))
+    return float(np.searchsorted(np.cumsum(hist), rank) + 1)
+
+
+def _estimate_of(run: PlannedRun) -> Any:
+    est = getattr(run.controller, "estimator", None)
+    if est is None and run.supervisor is not None:
+        est = run.supervisor.estimator
+    return est
+
+
+def run_session(run: PlannedRun, opts: SessionOptions, record_to: str | Path,
+                notify: Callable[[str], None] | None = None) -> SessionResult:
+    """Drive the device of ``opts`` with ``run``'s controller and supervisor (module docs)
+    and record every tick to ``record_to`` (a result file).
+
+    Raises:
+        RefusedError: no valid sensor datagram within ``connect_timeout`` (nothing is
+            written), or the device has another number of winches.
+    """
+    from ..sim.recorder import Recorder, RecordLayout
+    from ..sim.result import Result
+    from ..sim.run_meta import RunMeta
+    from .writer import ProcessWriter
+
+    robot, ctrl, sup, ref = run.robot, run.controller, run.supervisor, run.reference
+    n, m = robot.n_dof, robot.n_cables
+    dt = float(run.dt_control)
+    duration = float(opts.duration)
+    if not 0.0 < duration <= run.duration + 1e-9:
+        raise ConfigError(f"the session's duration must be in (0, {run.duration:g}] s",
+                          key="--duration", value=duration)
+    K = int(round(duration / dt)) + 1
+    link_timeout = opts.link_timeout if opts.link_timeout is not None else (
+        sup.link_timeout() if sup is not None else 0.02)
+    if not link_timeout > dt:
+        raise ConfigError(f"the link timeout must be longer than a tick ({dt * 1e3:g} ms)",
+                          key="--link-timeout", value=link_timeout)
+    deadline_ns = int(round((opts.deadline if opts.deadline is not None else 0.5 * dt) * 1e9))
+    link = UdpLink(opts.bind, opts.device, timestamps=True)
+    sensor, cmd = SensorMessage(m), CommandMessage(m)
+    gate = Validator(sensor)
+    est = _estimate_of(run)
+    ctrl.match_rate_filter(dt, run.encoder.cutoff_hz)
+    ctrl.reset()
+    t0 = float(np.asarray(ref.t)[0])
+    layout = RecordLayout(K, n, m, end_effector=robot.end_effector is not None,
+                          estimate=getattr(ctrl, "estimator", None) is not None)
+    rec = Recorder(layout, t0=t0, dt=dt, reference=ref)
+    labels = {"joint_names": list(robot.joint_names), "cable_names": list(robot.cable_names)}
+    writer = ProcessWriter(rec, record_to, labels)   # forked before the loop's first tick
+    loop = _Loop(run, opts, link, sensor, cmd, gate, rec, writer, est, K, t0, dt,
+                 link_timeout, deadline_ns)
+    try:
+        _connect(link, gate, cmd, opts.connect_timeout)    # Ctrl-C here: nothing written
+        loop.prime()
+        if notify is not None:
+            notify(f"device {opts.device[0]}:{opts.device[1]} answered; session of "
+                   f"{duration:g} s from {link.address[0]}:{link.address[1]}")
+        opts.realtime.enter()
+        try:
+            loop.run()
+        except KeyboardInterrupt:
+            loop.interrupted = True
+        finally:
+            opts.realtime.leave()
+        loop.stop_device(Mode.PROTECTIVE_STOP if loop.interrupted or loop.link_lost
+                         else Mode.HOLD)
+        writer.hand(loop.done)
+        meta = loop.metadata()
+        run_meta = RunMeta.from_dict(meta)
+        arrays = writer.finish(run_meta)
+    except BaseException:
+        writer.discard()
+        raise
+    finally:
+        link.close()
+    result = Result(arrays=arrays, meta=run_meta)
+    return SessionResult(result, loop.stats(), loop.hist, loop.interrupted, loop.link_lost)
+
+
+def _connect(link: UdpLink, gate: Validator, cmd: CommandMessage, timeout: float) -> None:
+    """Send HOLD every 10 ms until a valid sensor datagram comes (it stays in the gate)."""
+    cmd.mode = int(Mode.HOLD)
+    cmd.effort[:] = 0.0
+    end = now_ns() + int(timeout * 1e9)
+    while now_ns() < end:
+        cmd.advance()
+        cmd.stamp_ns = now_ns()
+        link.send(cmd.encode())
+        if link.wait(0.01):
+            while True:
+                got = link.recv_into(gate.buffer)
+                if got is None:
+                    break
+                if gate.submit(got):
+                    return
+    counts = {k: v for k, v in gate.counts().items() if v}
+    raise RefusedError(f"no valid sensor datagram from {link.peer[0]}:{link.peer[1]} "  # type: ignore[index]
+                       f"within {timeout:g} s"
+                       + (f" (rejected: {counts})" if gate.rejected else "")
+                       + ": is the device (mbcdr emulator) running at that address, "
+                       "with the same robot?")
+
+
+class _Loop:
+    """The session's loop and its counters (:func:`run_session`)."""
+
+    def __init__(self, run: PlannedRun, opts: SessionOptions, link: UdpLink,
+                 sensor: SensorMessage, cmd: CommandMessage, gate: Validator, rec: Any,
+                 writer: Any, est: Any, K: int, t0: float, dt: float, link_timeout: float,
+                 deadline_ns: int) -> None:
+        self.plan, self.opts, self.link = run, opts, link
+        self.sensor, self.cmd, self.gate = sensor, cmd, gate
+        self.rec, self.writer, self.est = rec, writer, est
+        self.K, self.t0, self.dt = K, t0, dt
+        self.link_timeout = link_timeout
+        self.deadline_ns = deadline_ns
+        self.hist = np.zeros(HIST_US + 1, dtype=np.int64)
+        self.done = 0                  # ticks recorded
+        self.sent = 0
+        self.misses = 0
+        self.lost_ticks = 0
+        self.watchdog_trips = 0
+        self.interrupted = False
+        self.link_lost = False
+        self.link_trip: dict[str, float] | None = None
+        self.device_modes: dict[str, int] = {}
+        self.wall = 0.0
+        self.compute_ns = np.zeros(0, dtype=np.int64)
+        self.supervisor_ns = np.zeros(0, dtype=np.int64)
+
+    # ----------------------------------------------------------------------------------
+    def prime(self) -> None:
+        """Start the supervisor and the controller on the readings of the connection: the
+        device holds its plant still until the first RUN command, so they are tick 0's
+        (their set-up, the supervisor's bases along the plan included, is not timed)."""
+        sensor, sup, ctrl = self.sensor, self.plan.supervisor, self.plan.controller
+        q, dq, T = (sensor.position.copy(), sensor.velocity.copy(), sensor.tension.copy())
+        if sup is not None:
+            sup.reset(q, dq, T, sensor.effort.copy())
+        ctrl.start(q, dq, T)
+
+    def stop_device(self, mode: Mode) -> None:
+        """Send ``mode`` (a stop or a hold) a few times: the last commands of the session."""
+        cmd = self.cmd
+        cmd.mode = int(mode)
+        cmd.effort[:] = 0.0
+        for _ in range(3):
+            cmd.advance()
+            cmd.stamp_ns = now_ns()
+            self.link.send(cmd.encode())
+
+    def run(self) -> None:  # noqa: C901 - the hot loop, in one piece on purpose
+        run, rec, writer = self.plan, self.rec, self.writer
+        robot, ctrl, sup = run.robot, run.controller, run.supervisor
+        sensor, cmd, gate, link = self.sensor, self.cmd, self.gate, self.link
+        sock = link.sock
+        n, m, K, dt, t0 = robot.n_dof, robot.n_cables, self.K, self.dt, self.t0
+        dt_ns = int(round(dt * 1e9))
+        spin_ns = self.opts.spin_ns
+        timeout_ns = int(round(self.link_timeout * 1e9))
+        deadline_ns = self.deadline_ns
+        hist, top = self.hist, HIST_US
+        torque_max = np.asarray(robot.winch.torque_max, float) * np.ones(m)
+        neg_torque_max = -torque_max
+        q_meas, dq_est, T_meas, effort = np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(m)
+        tau_sat = np.zeros(m)
+        z = np.zeros(2 * (n + m))
+        est = self.est = _estimate_of(run)    # after prime(): start() may make it anew
+        no_estimate = np.full(2 * n, np.nan)
+        has_ee = robot.end_effector is not None
+        ee_name = str(robot.end_effector)
+        tick, record, task_q = ctrl.tick, rec.record, ctrl.task_q
+        clock, cpu, wall_ns = now_ns, time.thread_time_ns, time.time_ns
+        watchdog_bit, brake_bit = int(DeviceStatus.WATCHDOG), int(DeviceStatus.BRAKE)
+        estop_bit = int(DeviceStatus.ESTOP_INPUT)
+        RUN, STOP = int(Mode.RUN), int(Mode.PROTECTIVE_STOP)
+        last_row = np.zeros(rec.rows.shape[1])
+        last = [0, 0]
+        compute = np.zeros(K, dtype=np.int64)
+        supervising = np.zeros(K, dtype=np.int64)
+        self.compute_ns, self.supervisor_ns = compute, supervising
+
+        def take() -> None:
+            np.copyto(q_meas, sensor.position)
+            np.copyto(dq_est, sensor.velocity)
+            np.copyto(T_meas, sensor.tension)
+            np.copyto(effort, sensor.effort)
+
+        def step(k: int, send: bool, arrival_rt: int) -> None:
+            """Tick k on the readings held; its command sent when ``send``."""
+            i = k - rec.offset
+            tk = t0 + k * dt
+            p0 = cpu()
+            c0 = clock()
+            mode = RUN
+            tau = ctrl.tau
+            if self.link_lost:
+                tau = tick(k, tk, q_meas, dq_est, T_meas)   # the estimate goes on
+                mode = STOP
+                source: Any = ctrl
+                c1 = clock()
+            elif sup is None:
+                tau = tick(k, tk, q_meas, dq_est, T_meas)
+                source = ctrl
+                c1 = clock()
+            else:
+                if sup.state == 0:
+                    tau = tick(k, tk, q_meas, dq_est, T_meas)
+                c1 = clock()
+                tau = sup.check(k, tk - t0, q_meas, dq_est, T_meas, tau, effort, cpu() - p0)
+                source = ctrl if sup.reaction is None else sup.reaction
+            np.minimum(tau, torque_max, out=tau_sat)
+            np.maximum(tau_sat, neg_torque_max, out=tau_sat)
+            if mode == STOP:
+                tau_sat[:] = 0.0
+            if send:
+                cmd.effort[:] = tau_sat
+                cmd.mode = mode
+                cmd.ack = sensor.seq
+                cmd.advance()
+                cmd.stamp_ns = clock()
+                link.send(cmd.encode())
+                lat = wall_ns() - arrival_rt
+                self.sent += 1
+                us = lat // 1000
+                hist[us if 0 <= us < top else top] += 1
+                if lat > deadline_ns:
+                    self.misses += 1
+            c2 = clock()
+            compute[k] = c2 - c0
+            supervising[k] = c2 - c1
+            # the record (after the command: it does not delay it)
+            x = est.x if est is not None else no_estimate
+            z[:n] = x[:n]
+            z[n:n + m] = q_meas
+            z[n + m:2 * n + m] = x[n:]
+            z[2 * n + m:] = dq_est
+            theta = x[:n]
+            B = robot.attachment_points(theta)
+            ee = robot.frame_position(ee_name, theta) if has_ee else None
+            record(k, z, q_meas, tau_sat, (T_meas, B, ee), source, T_meas, task_q(k))
+            rec.status[i] = ctrl.status
+            rec.tick_ns[i] = c2 - c0
+            rec.supervisor_ns[i] = c2 - c1
+            rec.safety[i] = 0 if sup is None else sup.state
+            np.copyto(last_row, rec.rows[i])
+            last[0], last[1] = rec.status[i], rec.safety[i]
+            self.done = k + 1
+            if rec.full(k) and k + 1 < K:
+                writer.hand(k + 1)
+
+        def hold(k: int) -> None:
+            """Tick k's row, for a lost datagram: the last tick's values."""
+            i = k - rec.offset
+            np.copyto(rec.rows[i], last_row)
+            rec.status[i], rec.safety[i] = last[0], last[1]
+            rec.tick_ns[i] = rec.supervisor_ns[i] = 0
+            self.done = k + 1
+            if rec.full(k) and k + 1 < K:
+                writer.hand(k + 1)
+
+        # tick 0: the next datagram, answered at once (the device starts on it)
+        start_wall = time.perf_counter()
+        while True:
+            if not wait_until(sock, clock() + timeout_ns, spin_ns):
+                raise RefusedError("the device stopped sending after it answered")
+            stamp = 0
+            while True:
+                r = link.recv_stamped(gate.buffer)
+                if r is None:
+                    break
+                if gate.submit(r[0]):
+                    stamp = r[1]
+            if stamp:
+                break
+        arrival = clock() - (wall_ns() - stamp)
+        seq0 = sensor.seq
+        take()
+        self._status(sensor.status, 0)
+        step(0, True, stamp)
+        k_last = 0
+        started = False
+        end_ns = arrival + int(round((K - 1) * dt_ns)) + timeout_ns + 4 * dt_ns
+        while k_last + 1 < K:
+            # wait for the next datagram: sleep, spin around when it is due, then sleep
+            # again until the link monitor's deadline
+            due = arrival + dt_ns
+            limit = arrival + timeout_ns if not self.link_lost else min(
+                clock() + dt_ns, end_ns)
+            got = wait_until(sock, min(due + spin_ns, limit), spin_ns)
+            if not got:
+                got = wait_until(sock, limit, 0)
+            if not got:
+                now = clock()
+                if now >= end_ns:
+                    break
+                if not self.link_lost and now - arrival >= timeout_ns:
+                    self._trip(now, arrival, k_last)
+                if self.link_lost:                 # keep asking the device to stop
+                    self.stop_device(Mode.PROTECTIVE_STOP)
+                continue
+            fresh = False
+            stamp = 0
+            while True:
+                r = link.recv_stamped(gate.buffer)
+                if r is None:
+                    break
+                if gate.submit(r[0]):
+                    fresh, stamp = True, r[1]
+                    if not started:
+                        break                  # one at a time: the first RUN is tick 1
+            if not fresh:
+                continue                          # only rejected datagrams: nothing changed
+            arrival = clock() - (wall_ns() - stamp)
+            if not started:
+                if sensor.mode != RUN:         # tick 0's command not applied yet: again
+                    cmd.ack = sensor.seq
+                    cmd.advance()
+                    cmd.stamp_ns = clock()
+                    link.send(cmd.encode())
+                    continue
+                started = True                 # the device ran one tick on tick 0's command
+                seq0 = (sensor.seq - 1) & 0xFFFFFFFF
+            k = (sensor.seq - seq0) & 0xFFFFFFFF
+            if k >= K:
+                k = K - 1
+                if k <= k_last:
+                    break
+            gap = k - k_last - 1                  # lost datagrams: their ticks are skipped
+            if gap > 0:
+                self.lost_ticks += gap
+                self.misses += gap
+                if sup is not None:
+                    sup.skip(gap)
+            self._status(sensor.status, k)
+            take()
+            if sup is not None and sensor.status & estop_bit:
+                sup.e_stop()
+            if self.link_lost and sup is not None and sensor.status & brake_bit:
+                sup.device_stopped(k * dt)
+            if sensor.status & watchdog_bit and not self._wd:
+                self.watchdog_trips += 1
+            self._wd = bool(sensor.status & watchdog_bit)
+            for j in range(k_last + 1, k):         # the skipped ticks' rows: the last one's
+                hold(j)
+            step(k, True, stamp)
+            k_last = k
+        self.wall = time.perf_counter() - start_wall
+
+    _wd = False
+
+    def _status(self, status: int, k: int) -> None:
+        if k == 0:
+            self._wd = bool(status & DeviceStatus.WATCHDOG)
+            self.watchdog_trips += int(self._wd)
+
+    def _trip(self, now: int, arrival: int, k_last: int) -> None:
+        self.link_lost = True
+        age = (now - arrival) * 1e-9
+        t = k_last * self.dt + age
+        self.link_trip = {"t_s": t, "silent_ms": age * 1e3,
+                          "timeout_ms": self.link_timeout * 1e3}
+        sup = self.plan.supervisor
+        if sup is not None:
+            sup.link_lost(t, age)
+        self.stop_device(Mode.PROTECTIVE_STOP)
+
+    # ----------------------------------------------------------------------------------
+    def stats(self) -> dict[str, Any]:
+        counts = self.gate.counts()
+        return {
+            "ticks": self.done,
+            "commands_sent": self.sent,
+            "deadline_misses": self.misses,
+            "latency_us_p50": percentile_us(self.hist, 50.0),
+            "latency_us_p99": percentile_us(self.hist, 99.0),
+            "latency_us_p999": percentile_us(self.hist, 99.9),
+            "latency_us_max": None if not self.hist.any() else
+            float(np.flatnonzero(self.hist)[-1] + 1),
+            "packets_lost": int(counts["lost"]),
+            "packets_rejected": int(self.gate.rejected),
+            "rejected_by_class": {k: v for k, v in counts.items()
+                                  if k not in ("accepted", "lost")},
+            "watchdog_trips": self.watchdog_trips,
+            "link_lost": self.link_lost,
+            "link_trip": self.link_trip,
+            "writer_stalls": self.writer.stalls,
+            "kernel_stamps": self.link.kernel_stamps,
+        }
+
+    def metadata(self) -> dict[str, Any]:
+        from ..sim.fields import CONVERGENCE_TOL, SLACK_TENSION
+
+        run = self.plan
+        robot, ctrl, sup = run.robot, run.controller, run.supervisor
+        done = self.done
+        compute = self.compute_ns[:done]
+        tick_us = float(np.median(compute)) / 1e3 if done else 0.0
+        info: dict[str, Any] = {
+            "scenario": None,
+            "joint_names": list(robot.joint_names),
+            "cable_names": list(robot.cable_names),
+            "t_min": np.asarray(robot.t_min).tolist(),
+            "t_max": np.asarray(robot.t_max).tolist(),
+            "torque_max": np.asarray(robot.winch.torque_max).tolist(),
+            "anchors": np.asarray(robot.anchors).tolist(),
+            "end_effector": robot.end_effector,
+            "urdf": str(robot.urdf_path),
+            "cables": None if robot.config.file is None else str(robot.config.file),
+            "controller": ctrl.describe(),
+            "dt_control": self.dt,
+            "dt_plant": None,
+            "integrator": None,
+            "duration": (self.K - 1) * self.dt,
+            "encoder": run.encoder.describe(),
+            "load_cell": run.load_cell.describe(),
+            "x0": None,
+            "controller_tick_us_median": tick_us,
+            "wall_time_s": self.wall,
+            "realtime_factor": done * self.dt / self.wall if self.wall > 0 else None,
+            "convergence_tol_rad": CONVERGENCE_TOL,
+            "slack_tension_n": SLACK_TENSION,
+            "diverged": False,
+            "diverged_at_s": None,
+            "controller_events": ctrl.events(),
+            "faults": [],
+        }
+        info.update(run.info)
+        info["faults"] = []
+        if sup is not None:
+            info["safety"] = sup.describe()
+            info["supervisor_us_median"] = float(np.median(self.supervisor_ns[:done])) / 1e3 \
+                if done else None
+        opts = self.opts
+        info["device"] = {
+            "address": f"{opts.device[0]}:{opts.device[1]}",
+            "bind": f"{self.link.address[0]}:{self.link.address[1]}",
+            "link_timeout_s": self.link_timeout,
+            "deadline_s": self.deadline_ns * 1e-9,
+            "realtime": opts.realtime.describe(),
+            "estimated_fields": list(ESTIMATED),
+            "measured_fields": list(MEASURED),
+            "interrupted": self.interrupted,
+            "planned_faults": [f.describe() for f in run.faults],
+            **self.stats(),
+        }
+        return info
