@@ -443,11 +443,13 @@ class DeviceJob:
 
 def run_device_job(run: PlannedRun, session: Any, out: str | Path = "out", *,
                    outputs: Outputs | None = None,
-                   notify: Callable[[str], None] | None = None) -> DeviceJob:
+                   notify: Callable[[str], None] | None = None,
+                   on_connect: Callable[[Any], None] | None = None) -> DeviceJob:
     """Run a session against a device (:func:`~mbcdr_pin.device.session.run_session`
     with ``session``, its :class:`~mbcdr_pin.device.session.SessionOptions`) and write
     the same output folder as :func:`run_job`: the result file, the summary, the events,
-    the figures, the playback and the manifest."""
+    the figures, the playback and the manifest (``on_connect``: given the controller's
+    address once the device answered)."""
     from .device.session import run_session
     from .report.outputs import RESULT_FILE, OutputDir
 
@@ -456,7 +458,8 @@ def run_device_job(run: PlannedRun, session: Any, out: str | Path = "out", *,
         check_meshes(run.robot)
     dest = OutputDir(Path(out)).prepare()
     try:
-        done = run_session(run, session, dest.path / RESULT_FILE, notify=notify)
+        done = run_session(run, session, dest.path / RESULT_FILE, notify=notify,
+                           on_connect=on_connect)
     except BaseException:
         dest.release()
         raise

@@ -102,7 +102,7 @@ def main(args: argparse.Namespace) -> int:
     outputs = Outputs(figures=not args.no_figures, playback=not args.no_playback,
                       argv=getattr(args, "argv", sys.argv[1:]))
     job = run_device_job(run, session, args.out, outputs=outputs,
-                         notify=None if args.quiet else print)
+                         notify=None if args.quiet else lambda text: print(text, flush=True))
     s = job.summary
     print(f"wrote {job.out}/ ({len(job.files)} files, listed in manifest.json)")
     print(json.dumps({k: s[k] for k in ("ticks", "deadline_misses", "latency_us_p50",

@@ -80,8 +80,12 @@ def register(command: Command) -> None:
     sp.add_argument("--watchdog", type=number(0.0, 10.0, open_lo=True, unit="ms"),
                     metavar="MS", default=DEFAULT_WATCHDOG * 1e3,
                     help="no valid command for this long: motors off, brakes on, latched "
-                    f"[ms] (default {DEFAULT_WATCHDOG * 1e3:g}); a command is awaited for "
-                    f"{COMMAND_WINDOW:g} of each tick")
+                    f"[ms] (default {DEFAULT_WATCHDOG * 1e3:g})")
+    sp.add_argument("--window", type=number(0.0, 10_000.0, open_lo=True, unit="ms"),
+                    metavar="MS", help="each tick waits this long for its command, then holds "
+                    f"the last one [ms] (default: {COMMAND_WINDOW:g} of a tick); longer than "
+                    "a tick, the device waits for a late controller (a loaded machine), and "
+                    "must stay below the controller's link timeout")
     g = sp.add_argument_group("link faults (seeded)")
     g.add_argument("--packet-loss", type=number(0.0, 1.0, unit=""), metavar="P", default=0.0,
                    help="each datagram, either way, is lost with probability P in [0, 1)")
@@ -120,7 +124,8 @@ def main(args: argparse.Namespace) -> int:
                           notify=lambda kind, text: print(f"note: {text}")
                           if kind == "note" else None)
     emu = Emulator(run, listen, peer=peer, watchdog=args.watchdog * 1e-3, link=faults,
-                   duration=args.duration, wait=args.wait, record=args.out is not None)
+                   duration=args.duration, wait=args.wait, record=args.out is not None,
+                   window=None if args.window is None else args.window * 1e-3)
     host, port = emu.address
     print(f"emulator: listening on {host}:{port} ({run.robot.n_cables} winches, "
           f"{1.0 / run.dt_control:g} Hz)", flush=True)

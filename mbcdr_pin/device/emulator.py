@@ -9,8 +9,9 @@ to the tick):
 1. it samples the plant (encoders, load cells) and sends a sensor datagram to the
    controller (the sender of the first valid command, or the given peer);
 2. it waits for the command that answers that datagram (``ack`` = its ``seq``) until
-   :data:`COMMAND_WINDOW` of the tick has passed; a command that comes later, or not at
-   all, leaves the last valid one in force for this tick (counted as ``late``);
+   its window has passed (default :data:`COMMAND_WINDOW` of the tick); a command that
+   comes later, or not at all, leaves the last valid one in force for this tick (counted
+   as ``late``);
 3. its watchdog, armed by the first ``RUN`` command (before it the plant is braked
    anyway): no valid command for ``watchdog`` [s] (default :data:`DEFAULT_WATCHDOG`) →
    motors off, brakes on, status bit ``WATCHDOG``, mode ``IDLE``, latched for the rest
@@ -129,6 +130,7 @@ class EmulatorReport:
     braked: bool = True
     link_faults: dict[str, Any] = field(default_factory=dict)
     watchdog_s: float = DEFAULT_WATCHDOG
+    window_s: float = 0.0
     interrupted: bool = False
 
     def to_dict(self) -> dict[str, Any]:
@@ -144,17 +146,24 @@ class Emulator:
         peer: where the sensor datagrams go; None: the sender of the first valid command.
         watchdog: the watchdog time [s].
         link: the link faults.
-        duration: stop this long after the session's start [s] (None: run until
+        duration: stop after this much session time [s]: its ticks times the period,
+            which is the wall's time unless the clock slipped (None: run until
             interrupted).
         wait: stop this long after launch if no session started [s] (None: wait).
         record: keep the plant's truth at every session tick (:meth:`truth`).
+        window: how long each tick waits for its command [s] (None: :data:`COMMAND_WINDOW`
+            of a tick). A longer window than the tick makes the device wait for a late
+            controller (its clock slips), which keeps a session on a loaded machine in
+            step with the in-process loop; it must stay below the controller's link
+            timeout.
         spin_ns: the spinning stretch before each deadline [ns].
     """
 
     def __init__(self, run: PlannedRun, listen: Address, *, peer: Address | None = None,
                  watchdog: float = DEFAULT_WATCHDOG, link: LinkFaults | None = None,
                  duration: float | None = None, wait: float | None = None,
-                 record: bool = False, spin_ns: int = DEFAULT_SPIN_NS) -> None:
+                 record: bool = False, window: float | None = None,
+                 spin_ns: int = DEFAULT_SPIN_NS) -> None:
         if not watchdog > 0.0:
             raise ConfigError("must be > 0 [s]", key="--watchdog", value=watchdog)
         self.run = run
@@ -165,6 +174,10 @@ class Emulator:
         self.nsub = int(round(self.dt / self.plant.dt))
         self.n, self.m = run.robot.n_dof, run.robot.n_cables
         self.watchdog = float(watchdog)
+        self.window = COMMAND_WINDOW * self.dt if window is None else float(window)
+        if not 0.0 < self.window < self.watchdog:
+            raise ConfigError(f"the command window must be in (0, {self.watchdog * 1e3:g}) "
+                              "ms (the watchdog)", key="--window", value=window)
         self.link_faults = LinkFaults() if link is None else link
         self.duration, self.wait = duration, wait
         self.record = record
@@ -172,7 +185,7 @@ class Emulator:
         self.link = UdpLink(listen, peer)
         self.address = self.link.address
         self.report = EmulatorReport(link_faults=self.link_faults.describe(),
-                                     watchdog_s=self.watchdog)
+                                     watchdog_s=self.watchdog, window_s=self.window)
         self._blocks: list[np.ndarray] = []
         self._rows = 0
 
@@ -266,7 +279,7 @@ class Emulator:
         started, tripped, rejected_since = False, False, False
         estop_input = False
         dt_ns = int(round(self.dt * 1e9))
-        window_ns = int(COMMAND_WINDOW * dt_ns)
+        window_ns = int(round(self.window * 1e9))
         watchdog_ns = int(round(self.watchdog * 1e9))
         delayed: collections.deque[tuple[int, bytes]] = collections.deque()
         held_back: bytes | None = None
@@ -278,7 +291,8 @@ class Emulator:
         width = 2 + 2 * n + 4 * m
 
         def session_t() -> float:
-            return (now_ns() - session0) * 1e-9 if started else -1.0
+            """The device's time since the first RUN (its ticks: a slipped clock's too)."""
+            return rep.session_ticks * self.dt if started else -1.0
 
         def link_down(t: float) -> bool:
             if lf.drop is not None and lf.drop[0] <= t < lf.drop[0] + lf.drop[1]:
@@ -333,8 +347,8 @@ class Emulator:
             if stop is not None and stop():
                 break
             if started and self.duration is not None and \
-                    now - session0 >= self.duration * 1e9:
-                break
+                    rep.session_ticks * self.dt >= self.duration - 1e-9:
+                break                                  # the device's time, not the wall's
             if not started and self.wait is not None and now - launch >= self.wait * 1e9:
                 break
             if now - next_tick > dt_ns:
@@ -417,7 +431,7 @@ class Emulator:
                 else:
                     plant.set_torque(np.zeros(m))
                 if self.record:
-                    self._keep(width, plant, mode)
+                    self._keep(width, plant, Mode.IDLE if tripped else mode)
                 rep.session_ticks += 1
                 if run_now:
                     for _ in range(nsub):

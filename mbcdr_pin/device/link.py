@@ -22,6 +22,8 @@ Address = tuple[str, int]
 #: Linux's option for the kernel's receive time of each datagram (a ``timespec``).
 SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35)
 _TIMESPEC = struct.Struct("qq")
+#: The receive buffer asked for [bytes].
+RCVBUF = 1 << 20
 
 
 def parse_address(text: str, *, key: str = "address") -> Address:
@@ -66,6 +68,10 @@ class UdpLink:
             raise ConfigError(f"cannot bind UDP {bind[0]}:{bind[1]}: {exc.strerror}",
                               key="bind", value=f"{bind[0]}:{bind[1]}") from None
         self.sock.setblocking(False)
+        try:    # room for a burst while the loop computes (the kernel may cap it lower)
+            self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RCVBUF)
+        except OSError:
+            pass
         self.peer = peer
         self.sender: Address | None = None
         self.kernel_stamps = False

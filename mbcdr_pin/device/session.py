@@ -10,14 +10,18 @@ rate over the wire protocol (``docs/protocol.md``):
 2. **Each tick**: wait for the next sensor datagram (sleep, then spin from
    :data:`~mbcdr_pin.device.realtime.DEFAULT_SPIN_NS` before it is due), validate it,
    run the controller's tick and the supervisor's check on its readings, send the
-   command (``RUN`` and the efforts), then record the tick. The sensor datagram's
-   sequence number gives the tick: a lost datagram's tick is run on the last readings
-   (its command is not sent: the device has held the previous one) so that the
-   controller's filters keep their period.
+   command (``RUN`` and the efforts), then record the tick. Datagrams are taken one at
+   a time, in order; the sensor datagram's sequence number gives the tick. A lost
+   datagram's tick is still run, before the next one, on the last readings carried on
+   at their rates (its command is not sent: the device held the previous one), so that
+   the controller's filters and the supervisor's one-tick checks keep their period.
 3. **The link monitor**: no fresh sensor datagram for the link timeout → the supervisor
    trips (:meth:`~mbcdr_pin.safety.supervisor.Supervisor.link_lost`) and every command
    from then on is ``PROTECTIVE_STOP``; the device brakes (or its own watchdog does, if
-   the link stays down). The session then runs to its end and fails its check.
+   the link stays down). The controller is not run any more (its estimate stays where
+   it was); the session records the readings until the device has reported its brakes
+   on for :data:`STOPPED_TICKS` ticks (or has sent nothing for 2 s), then fails its
+   check.
 4. **The end**: at ``duration``, or Ctrl-C (a ``PROTECTIVE_STOP`` is sent, the files are
    written whole): the last commands ask the device to hold (``HOLD``).
 
@@ -40,9 +44,12 @@ own state for a comparison.
 
 from __future__ import annotations
 
+import contextlib
 import math
+import signal
+import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Final
@@ -66,6 +73,10 @@ __all__ = ["DEFAULT_CONNECT_TIMEOUT", "HIST_US", "SessionOptions", "SessionResul
 DEFAULT_CONNECT_TIMEOUT: Final = 10.0
 #: The latency histogram's bins: 1 us each up to this, the last one open [us].
 HIST_US: Final = 20_000
+#: After a link trip, the session ends once the device has reported its brakes on in this
+#: many sensor datagrams (its stop recorded), or when it sends nothing for LOST_WAIT_NS.
+STOPPED_TICKS: Final = 100
+LOST_WAIT_NS: Final = 2_000_000_000
 #: The fields of a device session's result file that are estimates (module docs).
 ESTIMATED: Final = ("theta", "dtheta", "theta_hat", "dtheta_hat", "attach", "ee")
 #: The fields that are the device's readings.
@@ -134,9 +145,12 @@ def _estimate_of(run: PlannedRun) -> Any:
 
 
 def run_session(run: PlannedRun, opts: SessionOptions, record_to: str | Path,
-                notify: Callable[[str], None] | None = None) -> SessionResult:
+                notify: Callable[[str], None] | None = None,
+                on_connect: Callable[[Address], None] | None = None) -> SessionResult:
     """Drive the device of ``opts`` with ``run``'s controller and supervisor (module docs)
-    and record every tick to ``record_to`` (a result file).
+    and record every tick to ``record_to`` (a result file). ``notify`` is told when tick
+    0's command is out; ``on_connect`` gets the controller's own address once the device
+    answered.
 
     Raises:
         RefusedError: no valid sensor datagram within ``connect_timeout`` (nothing is
@@ -178,22 +192,29 @@ def run_session(run: PlannedRun, opts: SessionOptions, record_to: str | Path,
     try:
         _connect(link, gate, cmd, opts.connect_timeout)    # Ctrl-C here: nothing written
         loop.prime()
-        if notify is not None:
-            notify(f"device {opts.device[0]}:{opts.device[1]} answered; session of "
-                   f"{duration:g} s from {link.address[0]}:{link.address[1]}")
-        opts.realtime.enter()
         try:
-            loop.run()
+            if on_connect is not None:
+                on_connect(link.address)
+            if notify is not None:
+                loop.on_started = lambda: notify(
+                    f"device {opts.device[0]}:{opts.device[1]} answered; session of "
+                    f"{duration:g} s from {link.address[0]}:{link.address[1]}")
+            opts.realtime.enter()
+            try:
+                loop.run()
+            finally:
+                opts.realtime.leave()
         except KeyboardInterrupt:
             loop.interrupted = True
-        finally:
-            opts.realtime.leave()
-        loop.stop_device(Mode.PROTECTIVE_STOP if loop.interrupted or loop.link_lost
-                         else Mode.HOLD)
-        writer.hand(loop.done)
-        meta = loop.metadata()
-        run_meta = RunMeta.from_dict(meta)
-        arrays = writer.finish(run_meta)
+            if loop.done == 0:                  # before the first tick: nothing to write
+                loop.stop_device(Mode.PROTECTIVE_STOP)
+                raise
+        with _no_interrupt():                   # the files are written whole
+            loop.stop_device(Mode.PROTECTIVE_STOP if loop.interrupted or loop.link_lost
+                             else Mode.HOLD)
+            writer.hand(loop.done)
+            run_meta = RunMeta.from_dict(loop.metadata())
+            arrays = writer.finish(run_meta)
     except BaseException:
         writer.discard()
         raise
@@ -201,6 +222,19 @@ def run_session(run: PlannedRun, opts: SessionOptions, record_to: str | Path,
         link.close()
     result = Result(arrays=arrays, meta=run_meta)
     return SessionResult(result, loop.stats(), loop.hist, loop.interrupted, loop.link_lost)
+
+
+@contextlib.contextmanager
+def _no_interrupt() -> Iterator[None]:
+    """Ctrl-C is ignored inside (main thread only): the session's last files are whole."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
 
 
 def _connect(link: UdpLink, gate: Validator, cmd: CommandMessage, timeout: float) -> None:
@@ -251,6 +285,7 @@ class _Loop:
         self.link_trip: dict[str, float] | None = None
         self.device_modes: dict[str, int] = {}
         self.wall = 0.0
+        self.on_started: Callable[[], None] | None = None
         self.compute_ns = np.zeros(0, dtype=np.int64)
         self.supervisor_ns = np.zeros(0, dtype=np.int64)
 
@@ -300,8 +335,6 @@ class _Loop:
         watchdog_bit, brake_bit = int(DeviceStatus.WATCHDOG), int(DeviceStatus.BRAKE)
         estop_bit = int(DeviceStatus.ESTOP_INPUT)
         RUN, STOP = int(Mode.RUN), int(Mode.PROTECTIVE_STOP)
-        last_row = np.zeros(rec.rows.shape[1])
-        last = [0, 0]
         compute = np.zeros(K, dtype=np.int64)
         supervising = np.zeros(K, dtype=np.int64)
         self.compute_ns, self.supervisor_ns = compute, supervising
@@ -320,8 +353,7 @@ class _Loop:
             c0 = clock()
             mode = RUN
             tau = ctrl.tau
-            if self.link_lost:
-                tau = tick(k, tk, q_meas, dq_est, T_meas)   # the estimate goes on
+            if self.link_lost:                 # the device stops: no controller any more
                 mode = STOP
                 source: Any = ctrl
                 c1 = clock()
@@ -369,18 +401,6 @@ class _Loop:
             rec.tick_ns[i] = c2 - c0
             rec.supervisor_ns[i] = c2 - c1
             rec.safety[i] = 0 if sup is None else sup.state
-            np.copyto(last_row, rec.rows[i])
-            last[0], last[1] = rec.status[i], rec.safety[i]
-            self.done = k + 1
-            if rec.full(k) and k + 1 < K:
-                writer.hand(k + 1)
-
-        def hold(k: int) -> None:
-            """Tick k's row, for a lost datagram: the last tick's values."""
-            i = k - rec.offset
-            np.copyto(rec.rows[i], last_row)
-            rec.status[i], rec.safety[i] = last[0], last[1]
-            rec.tick_ns[i] = rec.supervisor_ns[i] = 0
             self.done = k + 1
             if rec.full(k) and k + 1 < K:
                 writer.hand(k + 1)
@@ -404,22 +424,23 @@ class _Loop:
         take()
         self._status(sensor.status, 0)
         step(0, True, stamp)
+        if self.on_started is not None:
+            self.on_started()                         # told once tick 0's command is out
         k_last = 0
         started = False
-        end_ns = arrival + int(round((K - 1) * dt_ns)) + timeout_ns + 4 * dt_ns
+        braked = 0                                 # datagrams with the brakes on, after a trip
         while k_last + 1 < K:
             # wait for the next datagram: sleep, spin around when it is due, then sleep
             # again until the link monitor's deadline
             due = arrival + dt_ns
-            limit = arrival + timeout_ns if not self.link_lost else min(
-                clock() + dt_ns, end_ns)
+            limit = arrival + timeout_ns if not self.link_lost else clock() + dt_ns
             got = wait_until(sock, min(due + spin_ns, limit), spin_ns)
             if not got:
                 got = wait_until(sock, limit, 0)
             if not got:
                 now = clock()
-                if now >= end_ns:
-                    break
+                if self.link_lost and now - arrival >= LOST_WAIT_NS:
+                    break                          # the device does not come back
                 if not self.link_lost and now - arrival >= timeout_ns:
                     self._trip(now, arrival, k_last)
                 if self.link_lost:                 # keep asking the device to stop
@@ -433,8 +454,7 @@ class _Loop:
                     break
                 if gate.submit(r[0]):
                     fresh, stamp = True, r[1]
-                    if not started:
-                        break                  # one at a time: the first RUN is tick 1
+                    break                      # one at a time, in order
             if not fresh:
                 continue                          # only rejected datagrams: nothing changed
             arrival = clock() - (wall_ns() - stamp)
@@ -452,25 +472,27 @@ class _Loop:
                 k = K - 1
                 if k <= k_last:
                     break
-            gap = k - k_last - 1                  # lost datagrams: their ticks are skipped
-            if gap > 0:
-                self.lost_ticks += gap
-                self.misses += gap
-                if sup is not None:
-                    sup.skip(gap)
+            for j in range(k_last + 1, k):         # lost datagrams: their ticks, unsent,
+                self.lost_ticks += 1                # on readings carried on at their rates
+                self.misses += 1
+                if not self.link_lost:
+                    q_meas += dt * dq_est
+                step(j, False, stamp)
             self._status(sensor.status, k)
             take()
             if sup is not None and sensor.status & estop_bit:
                 sup.e_stop()
-            if self.link_lost and sup is not None and sensor.status & brake_bit:
-                sup.device_stopped(k * dt)
+            if self.link_lost and sensor.status & brake_bit:
+                braked += 1
+                if sup is not None:
+                    sup.device_stopped(k * dt)
             if sensor.status & watchdog_bit and not self._wd:
                 self.watchdog_trips += 1
             self._wd = bool(sensor.status & watchdog_bit)
-            for j in range(k_last + 1, k):         # the skipped ticks' rows: the last one's
-                hold(j)
             step(k, True, stamp)
             k_last = k
+            if braked >= STOPPED_TICKS:
+                break                              # stopped, and recorded so for a while
         self.wall = time.perf_counter() - start_wall
 
     _wd = False

@@ -292,14 +292,6 @@ class Supervisor:
                     f"(link timeout {self.link_timeout() * 1e3:.0f} ms): protective stop "
                     "handed to the device")
 
-    def skip(self, ticks: int) -> None:
-        """``ticks`` ticks were not checked (their readings were lost on a device's link):
-        the carried reading moves on at its carried rate, so that the next tick's
-        one-tick checks (the encoder jump) compare it over one tick, not ``ticks`` + 1."""
-        if ticks > 0:
-            c, m = self._carry, self.m
-            c[m:2 * m] += (ticks * self.dt) * c[2 * m:3 * m]
-
     def device_stopped(self, t: float) -> None:
         """The device reports every brake on after :meth:`link_lost`: ``stopped``."""
         if self.state == PROTECTIVE_STOP and self.reaction is None:
