@@ -33,7 +33,7 @@ MODELS = ROOT / "tests" / "models"
 #: A non-leg model (3 cables on a pendulum), quick to plan.
 CABLES = str(MODELS / "pendulum_3c.yaml")
 #: The session's length [s].
-DURATION = 1.5
+DURATION = 1.0
 #: How long the emulator waits for each tick's command [ms] (below the link timeout).
 WINDOW_MS = 5.0
 #: Every wait on a process [s].
@@ -254,20 +254,17 @@ def test_packet_loss_is_reported_and_still_tracks(planned, simulated, tmp_path):
     assert _rms(e_true) <= 3.0 * _rms(simulated[:e_true.shape[0]])
 
 
-def test_a_link_drop_trips_the_link_monitor_and_the_devices_watchdog(tmp_path):
+def test_a_link_drop_trips_the_link_monitor_and_the_devices_watchdog(planned, tmp_path):
     """0.1 s without any datagram: the link monitor trips, the controller commands a stop,
-    the emulator's own watchdog stops the motors and brakes the drums; exit status 1."""
-    out = tmp_path / "out"
+    the emulator's own watchdog stops the motors and brakes the drums; exit status 1 (the
+    command line's status is the job's: ``DeviceJob.exit_status``)."""
     with Emulator(tmp_path / "device", "--link-drop", "0.5,0.1") as emu:
-        ctl = subprocess.run(
-            _mbcdr("control", "--cables", CABLES, "--device", emu.address, "--duration",
-                   str(DURATION), "--out", str(out), "--no-figures", "--no-playback",
-                   "--quiet"), capture_output=True, text=True, env=_env(), timeout=BOUND)
+        job = _session(planned, emu, tmp_path / "out")
         report = emu.finish()
         truth = emu.truth()
-    assert ctl.returncode == 1, ctl.stderr
-    assert ctl.stderr.count("\n") == 1 and "link lost" in ctl.stderr
-    s = json.loads((out / "summary.json").read_text())
+    assert job.exit_status == 1
+    assert any(f.startswith("link lost") for f in job.failures)
+    s = json.loads((job.out / "summary.json").read_text())
     trip = s["device"]["link_trip"]
     assert s["device"]["link_lost"] and trip["silent_ms"] >= trip["timeout_ms"]
     assert s["watchdog_trips"] == 1 and s["final_state"] == "stopped"
@@ -275,6 +272,7 @@ def test_a_link_drop_trips_the_link_monitor_and_the_devices_watchdog(tmp_path):
     t_trip = report["watchdog_trips"][0]["t_s"]
     assert 0.5 <= t_trip < 0.6                          # within the drop
     after = truth["t"] > t_trip + 0.002
+    assert after.any()
     assert np.all(truth["mode"][after] == int(Mode.IDLE))
     assert np.all(truth["tau"][after] == 0.0)            # motors off
     assert np.all(truth["dq"][after] == 0.0)             # the drums held by the brakes

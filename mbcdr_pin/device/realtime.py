@@ -2,10 +2,9 @@
 
 * :func:`now_ns` is the monotonic clock (``CLOCK_MONOTONIC``: never steps back, not
   slewed by NTP jumps), the one every deadline of the loops is measured on.
-* :func:`wait_until` sleeps, then spins, to a deadline: ``select`` on the socket until
-  ``spin`` before it (the kernel wakes a sleeping thread tens of microseconds late on a
-  loaded machine), then polls until the deadline. A datagram that arrives meanwhile ends
-  the wait at once.
+* :func:`wait_until` sleeps, then spins: ``select`` on the socket until the spin starts
+  (the kernel wakes a sleeping thread tens of microseconds late on a loaded machine),
+  then polls until the deadline. A datagram that arrives meanwhile ends the wait at once.
 * :class:`Realtime` holds the optional CPU affinity and scheduling priority of the
   process, and keeps the garbage collector out of the loop: the objects made while
   building it are frozen (:func:`gc.freeze`, the collector never walks them again) and
@@ -33,13 +32,16 @@ DEFAULT_SPIN_NS: Final = 200_000
 now_ns = time.monotonic_ns
 
 
-def wait_until(sock: socket.socket, deadline_ns: int, spin_ns: int = DEFAULT_SPIN_NS) -> bool:
+def wait_until(sock: socket.socket, deadline_ns: int, spin_ns: int = DEFAULT_SPIN_NS,
+               spin_from_ns: int | None = None) -> bool:
     """Wait for a datagram on ``sock`` until ``deadline_ns`` (:func:`now_ns`); True if one
-    waits (it is not read), False at the deadline."""
+    waits (it is not read), False at the deadline. It sleeps until ``spin_from_ns``
+    (default: ``spin_ns`` before the deadline), then polls."""
     rlist = (sock,)
-    left = deadline_ns - now_ns()
-    if left > spin_ns:
-        ready, _, _ = select.select(rlist, (), (), (left - spin_ns) * 1e-9)
+    spin_from = deadline_ns - spin_ns if spin_from_ns is None else spin_from_ns
+    left = spin_from - now_ns()
+    if left > 0:
+        ready, _, _ = select.select(rlist, (), (), left * 1e-9)
         if ready:
             return True
     while now_ns() < deadline_ns:

@@ -275,6 +275,7 @@ class _Loop:
         self.link_timeout = link_timeout
         self.deadline_ns = deadline_ns
         self.hist = np.zeros(HIST_US + 1, dtype=np.int64)
+        self.wake = np.zeros(HIST_US + 1, dtype=np.int64)   # its part before the loop has it
         self.done = 0                  # ticks recorded
         self.sent = 0
         self.misses = 0
@@ -320,10 +321,16 @@ class _Loop:
         spin_ns = self.opts.spin_ns
         timeout_ns = int(round(self.link_timeout * 1e9))
         deadline_ns = self.deadline_ns
-        hist, top = self.hist, HIST_US
+        hist, top, wake = self.hist, HIST_US, self.wake
         torque_max = np.asarray(robot.winch.torque_max, float) * np.ones(m)
         neg_torque_max = -torque_max
         q_meas, dq_est, T_meas, effort = np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(m)
+
+        def carry_on() -> None:
+            """The readings one tick on, for a datagram that did not come: the angles at
+            their rates, the rest held."""
+            q_meas[:] += dt * dq_est
+
         tau_sat = np.zeros(m)
         z = np.zeros(2 * (n + m))
         est = self.est = _estimate_of(run)    # after prime(): start() may make it anew
@@ -377,8 +384,11 @@ class _Loop:
                 cmd.ack = sensor.seq
                 cmd.advance()
                 cmd.stamp_ns = clock()
-                link.send(cmd.encode())
+                datagram = cmd.encode()
+                # the command is out when the kernel has it (on loopback the send call
+                # goes on to deliver it to the device, which is the device's time)
                 lat = wall_ns() - arrival_rt
+                link.send(datagram)
                 self.sent += 1
                 us = lat // 1000
                 hist[us if 0 <= us < top else top] += 1
@@ -429,12 +439,12 @@ class _Loop:
         k_last = 0
         started = False
         braked = 0                                 # datagrams with the brakes on, after a trip
+        due = arrival + dt_ns                      # when the next datagram is expected
         while k_last + 1 < K:
             # wait for the next datagram: sleep, spin around when it is due, then sleep
             # again until the link monitor's deadline
-            due = arrival + dt_ns
             limit = arrival + timeout_ns if not self.link_lost else clock() + dt_ns
-            got = wait_until(sock, min(due + spin_ns, limit), spin_ns)
+            got = wait_until(sock, min(due + spin_ns, limit), spin_ns, due - spin_ns)
             if not got:
                 got = wait_until(sock, limit, 0)
             if not got:
@@ -457,7 +467,10 @@ class _Loop:
                     break                      # one at a time, in order
             if not fresh:
                 continue                          # only rejected datagrams: nothing changed
-            arrival = clock() - (wall_ns() - stamp)
+            waited = wall_ns() - stamp                # kernel stamp -> the loop has it
+            arrival = clock() - waited
+            us = waited // 1000
+            wake[us if 0 <= us < top else top] += 1
             if not started:
                 if sensor.mode != RUN:         # tick 0's command not applied yet: again
                     cmd.ack = sensor.seq
@@ -468,6 +481,7 @@ class _Loop:
                 started = True                 # the device ran one tick on tick 0's command
                 seq0 = (sensor.seq - 1) & 0xFFFFFFFF
             k = (sensor.seq - seq0) & 0xFFFFFFFF
+            due = arrival + dt_ns
             if k >= K:
                 k = K - 1
                 if k <= k_last:
@@ -476,7 +490,7 @@ class _Loop:
                 self.lost_ticks += 1                # on readings carried on at their rates
                 self.misses += 1
                 if not self.link_lost:
-                    q_meas += dt * dq_est
+                    carry_on()
                 step(j, False, stamp)
             self._status(sensor.status, k)
             take()
@@ -525,6 +539,12 @@ class _Loop:
             "latency_us_p999": percentile_us(self.hist, 99.9),
             "latency_us_max": None if not self.hist.any() else
             float(np.flatnonzero(self.hist)[-1] + 1),
+            "wake_us_p50": percentile_us(self.wake, 50.0),
+            "wake_us_p99": percentile_us(self.wake, 99.0),
+            "compute_us_p50": float(np.median(self.compute_ns[:self.done])) / 1e3
+            if self.done else None,
+            "compute_us_p99": float(np.percentile(self.compute_ns[:self.done], 99)) / 1e3
+            if self.done else None,
             "packets_lost": int(counts["lost"]),
             "packets_rejected": int(self.gate.rejected),
             "rejected_by_class": {k: v for k, v in counts.items()
