@@ -67,7 +67,8 @@ def same_numbers(a, b, path=""):
         assert a == b, path
 
 
-TIMING = {"controller_tick_us_median", "realtime_factor", "supervisor_us_median"}  # clocks
+TIMING = {"controller_tick_us_median", "realtime_factor", "supervisor_us_median",
+          "loop_split_us_median", "loop_us_per_plant_step"}  # clocks
 
 
 @pytest.mark.parametrize("model,scenario,cli", [

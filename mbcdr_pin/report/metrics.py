@@ -110,6 +110,13 @@ METRICS: Final = {
     "controller_tick_us_median": "median wall time of one controller tick, the "
                                  "supervisor's check included [us]",
     "realtime_factor": "simulated time over the loop's wall time",
+    "loop_split_us_median": "median wall time per tick of each part of the loop [us]: "
+                            "controller (alone), supervisor (its check while running; "
+                            "null without one), plant (the torque's hold, the sub-steps, "
+                            "the observation), sensors (encoders, load cells), recorder "
+                            "(the row, the divergence guard)",
+    "loop_us_per_plant_step": "the loop's wall time per plant step [us] (to hold beside "
+                              "a simulator's step, bench_plant_vs_mujoco.py)",
 }
 SUMMARY_KEYS: Final = tuple(METRICS)
 #: Keys present only where they apply: an end effector, a pulse, a re-planning controller.
@@ -272,6 +279,9 @@ def summarize(result: Result, *, block_rows: int | None = None) -> dict[str, Any
         "controller_tick_us_median": float(_given(meta.controller_tick_us_median,
                                                   float("nan"))),
         "realtime_factor": float(_given(meta.realtime_factor, float("nan"))),
+        "loop_split_us_median": None if meta.loop_split_us_median is None else
+        dict(meta.loop_split_us_median),
+        "loop_us_per_plant_step": meta.loop_us_per_plant_step,
     })
     order = {k: i for i, k in enumerate(SUMMARY_KEYS)}
     return {k: _json(out[k]) for k in sorted(out, key=lambda k: order.get(k, len(order)))}

@@ -53,9 +53,12 @@ from .result_file import CHUNK_ROWS, FileSink, MemorySink, ResultSink
 from .run_meta import RunMeta
 from .sensors import Encoder, LoadCell
 
-__all__ = ["CONVERGENCE_TOL", "GUARD_EVERY", "TENSION_LIMIT_FACTOR", "DivergenceGuard",
-           "LoopParts", "simulate"]
+__all__ = ["CONVERGENCE_TOL", "GUARD_EVERY", "LOOP_SPLIT", "TENSION_LIMIT_FACTOR",
+           "DivergenceGuard", "LoopParts", "simulate"]
 
+#: The parts of the loop's in-loop split (``loop_split_us_median`` of the run record),
+#: in the order the summary prints them.
+LOOP_SPLIT: Final = ("controller", "supervisor", "plant", "sensors", "recorder")
 #: The guard looks at the recorded rows this often [ticks].
 GUARD_EVERY: Final = 10
 #: A tension above this many times the cable's t_max is not physical: the run diverged.
@@ -294,13 +297,17 @@ def _run(loop: _Loop, rec: Recorder) -> Result:
     start = controller.start
     set_torque = plant.set_torque
     observe = plant.observe
-    step = plant.step
+    advance = plant.advance
     record = rec.record
     task_q = controller.task_q
     z = plant.z
     checked = 0
     done = K
+    tick_ns, supervisor_ns, safety_codes, status = rec.tick_ns, rec.supervisor_ns, \
+        rec.safety, rec.status
+    split = rec.split_ns
     wall0 = time.perf_counter()
+    t_end = clock()
     for k in range(K):
         i = k - rec.offset                    # the tick's row in the recorder's buffer
         tk = t0 + k * dt_control              # the tick's time
@@ -308,18 +315,19 @@ def _run(loop: _Loop, rec: Recorder) -> Result:
             fault = pending.pop(0)
             inject(fault, plant, encoder, load_cell, supervisor)
             injected.append({**fault.describe(), "injected_s": tk - t0})
-        q_meas, dq_est = measure(plant.q)
         obs = observe()                       # the plant's state at t_k (not the torque)
-        T = obs[0]
-        T_meas = weigh(T)
+        s1 = clock()
+        q_meas, dq_est = measure(plant.q)
+        T_meas = weigh(obs[0])
         if k == 0:                            # the first readings (not timed)
             if supervisor is not None:
                 supervisor.reset(q_meas, dq_est, T_meas, plant.tau)
             start(q_meas, dq_est, T_meas)
+            s1 = clock()
         c0 = clock()
         if supervisor is None:
             tau = tick(k, tk, q_meas, dq_est, T_meas)
-            rec.tick_ns[i] = clock() - c0
+            c1 = c2 = clock()
             source: Any = controller
         else:
             # the overrun monitor reads the tick's CPU time: on a shared machine the wall
@@ -331,14 +339,15 @@ def _run(loop: _Loop, rec: Recorder) -> Result:
             tau = supervisor.check(k, tk - t0, q_meas, dq_est, T_meas, tau,
                                    plant.tau, cpu() - p0)
             c2 = clock()
-            rec.tick_ns[i] = c2 - c0
-            rec.supervisor_ns[i] = c2 - c1
-            rec.safety[i] = supervisor.state
+            supervisor_ns[i] = c2 - c1
+            safety_codes[i] = supervisor.state
             source = controller if supervisor.reaction is None else supervisor.reaction
+        tick_ns[i] = c2 - c0
         tau_sat = set_torque(tau)
+        r0 = clock()
         record(k, z, q_meas, tau_sat, obs, source, T_meas, task_q(k))
-        rec.status[i] = controller.status
-        full = rec.full(k)
+        status[i] = controller.status
+        full = k + 1 - rec.offset >= rec.capacity          # rec.full(k)
         if k + 1 - checked >= GUARD_EVERY or k + 1 == K or full:
             if guard.check(rec, checked, k + 1):
                 done = guard.index if guard.index is not None else k
@@ -346,11 +355,19 @@ def _run(loop: _Loop, rec: Recorder) -> Result:
             checked = k + 1
         if full and k + 1 < K:               # checked: hand the buffer to the sink
             rec.flush(k + 1)
+            i = k - rec.offset               # the flush emptied the buffer: a spare row
+        r1 = clock()
         if k + 1 < K:
-            for _ in range(nsub):
-                step()
+            advance(nsub)                     # the sub-steps, and the next observation
         if bar is not None and k % 100 == 99:
             bar.update(100)
+        t_plant = t_end
+        t_end = clock()
+        row = split[i]        # (after a flush, a spare row: that tick is not counted)
+        row[0] = c1 - c0                      # the controller (SPLIT's order)
+        row[1] = (s1 - t_plant) + (r0 - c2) + (t_end - r1)
+        row[2] = c0 - s1
+        row[3] = r1 - r0
     wall = time.perf_counter() - wall0
     if bar is not None:
         bar.update(max(0, done - bar.n))
@@ -365,6 +382,7 @@ def _run(loop: _Loop, rec: Recorder) -> Result:
                               overwrite_input=True)) / 1e3
     del tick_ns
     info = _metadata(loop, tick_us, done, wall)
+    split_us: dict[str, float | None] = rec.split_medians_us()
     info["load_cell"] = load_cell.describe()
     info["controller_events"] = controller.events()
     info["faults"] = injected + [{**f.describe(), "injected_s": None} for f in pending]
@@ -379,6 +397,9 @@ def _run(loop: _Loop, rec: Recorder) -> Result:
         info["supervisor_us_median"] = \
             float(np.median(running, overwrite_input=True)) / 1e3 if running.size else None
         del running
+    split_us["supervisor"] = info.get("supervisor_us_median")
+    info["loop_split_us_median"] = {name: split_us.get(name) for name in LOOP_SPLIT}
+    info["loop_us_per_plant_step"] = wall / (done * loop.nsub) * 1e6 if done else None
     if guard.index is not None:
         info.update({"diverged": True, "diverged_at_s": (t0 + guard.index * dt_control) - t0,
                      "divergence": guard.cause})

@@ -122,6 +122,7 @@ import pinocchio as pin
 
 from ..config.sections import INTEGRATORS
 from ..exceptions import ConfigError
+from ..model import chain_kernel
 from ..model.robot import CableRobot
 from ..model.winch import COULOMB_VELOCITY
 from . import plant_kernel
@@ -326,10 +327,17 @@ class Plant:
         }[integrator]
         self._accel: Callable[[np.ndarray, np.ndarray, float, np.ndarray], None] = \
             self._accel_reference
+        #: the compiled chain is in use (module docs, "Hot path"): the steps of
+        #: :meth:`advance` and the observation run in one compiled call
+        self.batched = False
         if self.kernel == "numba":
             self._accel = self._accel_numba
             if integrator == "verlet":
                 self._step_impl = self._compiled_verlet_step()
+                if self._chain is not None:
+                    self.batched = True
+                    self._accel = self._accel_chain
+                    self._step_impl = self._chain_step
 
     # ----------------------------------------------------------------------------------
     # The fast kernels' set-up (module docs, "Hot path")
@@ -382,7 +390,64 @@ class Plant:
         self._kout_obs = np.zeros(4 * m + n)       # observe()'s own outputs
         self._B_obs = self._kout_obs[:3 * m].reshape(m, 3)
         self._acc_obs = np.zeros(n + m)
+        self._held_on = np.ones(m)                 # 0.0 for a disabled motor
+        self._setup_chain()
         return ""
+
+    def _setup_chain(self) -> None:
+        """The compiled chain (:mod:`mbcdr_pin.model.chain_kernel`), when the model is
+        one it handles: its own placements X, motion columns J and work space, so that
+        no Pinocchio call is left on the hot path; every array of the compiled tick is a
+        view of one buffer (:func:`~mbcdr_pin.sim.plant_kernel.chain_layout`)."""
+        robot, n, m = self.robot, self.n, self.m
+        model = robot.model
+        packed = chain_kernel.pack_chain(model)
+        self._chain: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._observed = False                     # the observation buffers hold the state
+        if isinstance(packed, str):
+            return
+        jf, ji, grav = packed
+        lay = plant_kernel.chain_layout(n, m, self._pp.shape)
+        F = np.zeros(sum(int(np.prod(sh)) for _, sh in lay.values()))
+
+        def part(name: str, value: np.ndarray | None = None) -> np.ndarray:
+            o, shape = lay[name]
+            view = F[o:o + int(np.prod(shape))].reshape(shape)
+            if value is not None:
+                view[...] = value
+            return view
+
+        self._F = F
+        self._I = np.concatenate([[n, m, *self._pp.shape], [o for o, _ in lay.values()],
+                                  self._ci, ji.reshape(-1)]).astype(np.int64)
+        self.z = part("z", self.z)
+        self._acc = part("acc", self._acc)
+        self._vp = part("vp", self._vp)
+        self._tau = part("tau", self._tau)
+        self._cf = part("cf", self._cf)
+        self._chain = (part("jf", jf), ji, part("grav", grav))
+        X = part("X")
+        X[0, [0, 4, 8]] = 1.0                      # the universe: the identity
+        self._Xc = X
+        self._Jc = part("J")
+        self._kout = part("ko")
+        self._B = self._kout[:3 * m].reshape(m, 3)
+        self._work = part("work")
+        self._wk = part("wk")
+        self._pp = part("pp", self._pp)
+        self._kout_obs = part("ko_obs")
+        self._B_obs = self._kout_obs[:3 * m].reshape(m, 3)
+        self._acc_obs = part("acc_obs")
+        self._eef = part("eef", np.array([-1.0, 0.0, 0.0, 0.0]))
+        if self._ee_frame is not None:
+            fr = model.frames[self._ee_frame]
+            self._eef[0] = fr.parentJoint
+            self._eef[1:] = fr.placement.translation
+        self._ee_c = part("ee")
+        self._no_ext = np.zeros((1, n))
+        self._no_steps = np.zeros((0, n))
+        self._ext1 = np.zeros(n)
+        self._ext_steps: dict[int, np.ndarray] = {}
 
     def _set_cable_constants(self) -> None:
         """The per-cable constants of the kernel in use, from k_eff and c_eff (in place:
@@ -469,6 +534,10 @@ class Plant:
         integrator is corrected exactly (it is affine in tau).
         """
         m, n = self.m, self.n
+        if self.kernel == "numba":
+            self._nk["hold_torque"](tau, self.torque_max, self._held_on, self._tau, self._acc,
+                                    self._inv_inertia, n)
+            return self._tau
         new = self._tmp[:m]
         np.minimum(tau, self.torque_max, out=new)          # saturation (np.clip is slower)
         np.maximum(new, self._neg_torque_max, out=new)
@@ -567,6 +636,28 @@ class Plant:
             np.add(U, self.tau_ext(t), out=U)
         out[:n] = pin.aba(model, data, th, np.ascontiguousarray(V[:n]), U)
 
+    def _accel_chain(self, P: np.ndarray, V: np.ndarray, t: float, out: np.ndarray) -> None:
+        """:meth:`_accel_reference` with the compiled chain (``batched``)."""
+        chain = self._chain
+        assert chain is not None
+        jf, ji, grav = chain
+        ext = self._ext1
+        if self.tau_ext is not None:
+            np.copyto(ext, self.tau_ext(t))
+        self._observed = False
+        self._nk["chain_accel"](P, V, self._tau, self._cf, self._ci, jf, ji, grav, self._Xc,
+                                self._Jc, self._kout, out, self._work, self._wk, self._pp, ext)
+        self.T = self._kout[3 * self.m:4 * self.m]
+
+    def _chain_step(self) -> None:
+        self.advance(1, observe=False)
+
+    def _chain_observe(self) -> None:
+        self._nk["chain_tick"](self._F, self._I, self._no_steps, self.dt, True, self._fresh)
+        self._fresh = True
+        self._T_obs[:] = self._kout_obs[3 * self.m:4 * self.m]
+        self._observed = True
+
     def derivative(self, x: np.ndarray, tau: np.ndarray | None = None,
                    t: float | None = None) -> np.ndarray:
         """dx/dt in the public layout, for a state x and a torque (saturated); for tests.
@@ -591,6 +682,28 @@ class Plant:
     def step(self) -> None:
         """Advance the state by ``dt`` with the held torque."""
         self._step_impl()
+
+    def advance(self, steps: int, observe: bool = True) -> None:
+        """``steps`` steps of :meth:`step` (a control tick's), in one compiled call when
+        ``batched``, which with ``observe`` also computes the next :meth:`observe`."""
+        if not self.batched:
+            for _ in range(steps):
+                self._step_impl()
+            return
+        h = self.dt
+        if self.tau_ext is None:
+            ext = self._no_ext if steps == 1 else self._ext_steps.get(steps)
+            if ext is None:
+                ext = self._ext_steps[steps] = np.zeros((steps, self.n))
+        else:                                    # the external torque at each step's end
+            ext = np.array([self.tau_ext(self.t + (s + 1) * h) for s in range(steps)],
+                           dtype=float).reshape(steps, self.n)
+        self._nk["chain_tick"](self._F, self._I, ext, h, observe, self._fresh)
+        self.t += steps * h
+        self._fresh = True
+        self._observed = observe
+        if observe:
+            self._T_obs[:] = self._kout_obs[3 * self.m:4 * self.m]
 
     def _step_verlet(self) -> None:
         h = self.dt
@@ -716,6 +829,8 @@ class Plant:
         self.motor_enabled = _frozen(self.motor_enabled, j, bool(enabled))
         off = np.flatnonzero(~self.motor_enabled)
         self._motor_off = off if off.size else None
+        if self.kernel == "numba":
+            self._held_on[:] = self.motor_enabled
         if not enabled and self._tau[j] != 0.0:
             self._acc[self.n + j] -= self._tau[j] * self._inv_inertia[j]  # affine in tau
             self._tau[j] = 0.0
@@ -737,6 +852,11 @@ class Plant:
         call (and by the next step); ``ee`` is ``None`` without an end effector.
         """
         n = self.n
+        if self.batched:
+            if not self._observed:
+                self._chain_observe()
+            return self._T_obs, self._B_obs, self._ee_c if self._ee_frame is not None \
+                else None
         P, V = self.z[:self._np], self.z[self._np:]
         if self.kernel != "reference":
             return self._observe_fast(P, V)

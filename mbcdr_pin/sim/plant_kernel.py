@@ -37,13 +37,17 @@ argument on every call (:func:`pack_constants` documents the layout).
 from __future__ import annotations
 
 import math
+import types
 import warnings
 from typing import Any
 
 import numpy as np
 
-__all__ = ["CF_COLUMNS", "cable_pass", "compiled", "numba_status", "pack_constants",
-           "verlet_drift", "verlet_kick"]
+from ..model.chain_kernel import WK_COLUMNS, chain_aba, chain_fk
+
+__all__ = ["CF_COLUMNS", "cable_pass", "chain_accel", "chain_advance", "chain_observe",
+           "compiled", "hold_torque", "numba_status", "pack_constants", "verlet_drift",
+           "verlet_kick"]
 
 #: Columns of the per-cable float constants ``cf`` (m, 16).
 CF_COLUMNS = ("px", "py", "pz", "ax", "ay", "az", "rho0", "r", "k", "c", "inertia",
@@ -211,11 +215,155 @@ def verlet_kick(z, acc, ddth, h):
         z[npos + i] = z[npos + i] + acc[i] * hh
 
 
+def hold_torque(tau, tmax, on, held, acc, inv_inertia, n):
+    """:meth:`~mbcdr_pin.sim.plant.Plant.set_torque`: ``held = on * clip(tau, ±tmax)``
+    (``on`` is 1.0, or 0.0 for a disabled motor), and the cached winch accelerations
+    ``acc[n:]`` follow the change of torque exactly (they are affine in it)."""
+    for j in range(held.shape[0]):
+        t = tau[j]
+        b = tmax[j]
+        if t > b:
+            t = b
+        if t < -b:
+            t = -b
+        if on[j] == 0.0:
+            t = 0.0
+        d = t - held[j]
+        held[j] = t
+        acc[n + j] += d * inv_inertia[j]
+
+
+def _end_effector(X, eef, ee):
+    """The end effector's position from its joint's placement: ``eef = [joint, p (3)]``
+    (joint -1: none)."""
+    jid = int(eef[0])
+    if jid < 0:
+        return
+    px = eef[1]
+    py = eef[2]
+    pz = eef[3]
+    for r in range(3):
+        ee[r] = X[jid, r] * px + X[jid, 3 + r] * py + X[jid, 6 + r] * pz + X[jid, 9 + r]
+
+
+def chain_accel(P, V, tau, cf, ci, jf, ji, grav, X, J, ko, acc, work, wk, pp, ext):
+    """One evaluation with the chain in compiled code (:mod:`mbcdr_pin.model.
+    chain_kernel`): the kinematics at P, :func:`cable_pass`, then the joint
+    accelerations of eq. (18) under U = J_c^T T + tau_passive + ext, into ``acc[:n]``."""
+    n = jf.shape[0]
+    m = tau.shape[0]
+    chain_fk(P, jf, ji, wk, X, J)
+    cable_pass(P, V, X, J, tau, cf, ci, ko, acc, work, pp)
+    for i in range(n):
+        ko[4 * m + i] += ext[i]
+    chain_aba(V, ko[4 * m:], jf, ji, grav, wk, acc)
+
+
+def chain_advance(z, acc, vp, tau, cf, ci, jf, ji, grav, X, J, ko, work, wk, pp, ext, h):
+    """``ext.shape[0]`` velocity-Verlet steps (:meth:`~mbcdr_pin.sim.plant.Plant.step`,
+    the same operations in the same order as :func:`verlet_drift`, the evaluation and
+    :func:`verlet_kick`), ``ext[s]`` the external joint torque of step s."""
+    n = jf.shape[0]
+    m = tau.shape[0]
+    npos = n + m
+    P = z[:npos]
+    hh = 0.5 * h
+    for s in range(ext.shape[0]):
+        for i in range(npos):
+            half = acc[i] * hh
+            v = z[npos + i] + half
+            z[npos + i] = v
+            z[i] = z[i] + v * h
+            vp[i] = v + half
+        chain_fk(P, jf, ji, wk, X, J)
+        cable_pass(P, vp, X, J, tau, cf, ci, ko, acc, work, pp)
+        for i in range(n):
+            ko[4 * m + i] += ext[s, i]
+        chain_aba(vp, ko[4 * m:], jf, ji, grav, wk, acc)
+        for i in range(npos):
+            z[npos + i] = z[npos + i] + acc[i] * hh
+
+
+def chain_observe(z, tau, cf, ci, jf, ji, X, J, ko, acc, work, wk, pp, eef, ee, fresh):
+    """The tensions, attachment points (into ``ko``) and end effector (into ``ee``) at
+    the state z; the kinematics are recomputed unless ``fresh``."""
+    n = jf.shape[0]
+    m = tau.shape[0]
+    npos = n + m
+    if not fresh:
+        chain_fk(z[:npos], jf, ji, wk, X, J)
+    cable_pass(z[:npos], z[npos:], X, J, tau, cf, ci, ko, acc, work, pp)
+    _end_effector(X, eef, ee)
+
+
+#: The parts of the compiled chain's one buffer, in order (:func:`chain_layout`).
+BLOB_PARTS = ("z", "acc", "vp", "tau", "cf", "jf", "grav", "X", "J", "ko", "work", "wk", "pp",
+              "ko_obs", "acc_obs", "eef", "ee")
+
+
+def chain_layout(n: int, m: int, pp_shape: tuple[int, int]) -> dict[str, tuple[int, tuple]]:
+    """Where each part of :data:`BLOB_PARTS` lies in the compiled chain's float buffer:
+    ``name -> (offset, shape)``. One buffer (and one of integers) because Numba's
+    dispatcher pays for every array argument of every call."""
+    shapes = {"z": (2 * (n + m),), "acc": (n + m,), "vp": (n + m,), "tau": (m,),
+              "cf": (m, len(CF_COLUMNS)), "jf": (n, 51), "grav": (3,), "X": (n + 1, 12),
+              "J": (6, n), "ko": (4 * m + n,), "work": (2 * n, 6), "wk": (n, WK_COLUMNS),
+              "pp": tuple(pp_shape), "ko_obs": (4 * m + n,), "acc_obs": (n + m,),
+              "eef": (4,), "ee": (3,)}
+    out, o = {}, 0
+    for name in BLOB_PARTS:
+        shape = shapes[name]
+        out[name] = (o, shape)
+        o += int(np.prod(shape))
+    return out
+
+
+def chain_tick(F, I, ext, h, observe, fresh):
+    """``ext.shape[0]`` plant steps (:func:`chain_advance`), then, with ``observe``, the
+    observation (:func:`chain_observe`), on the parts of the buffer F that the integers
+    I locate: ``I = [n, m, pp rows, pp columns, the offsets of BLOB_PARTS, ci, ji]``."""
+    n = I[0]
+    m = I[1]
+    o = I[4:4 + 17]
+    npos = n + m
+    z = F[o[0]:o[0] + 2 * npos]
+    acc = F[o[1]:o[1] + npos]
+    vp = F[o[2]:o[2] + npos]
+    tau = F[o[3]:o[3] + m]
+    cf = F[o[4]:o[4] + m * 16].reshape((m, 16))
+    jf = F[o[5]:o[5] + n * 51].reshape((n, 51))
+    grav = F[o[6]:o[6] + 3]
+    X = F[o[7]:o[7] + (n + 1) * 12].reshape((n + 1, 12))
+    J = F[o[8]:o[8] + 6 * n].reshape((6, n))
+    ko = F[o[9]:o[9] + 4 * m + n]
+    work = F[o[10]:o[10] + 12 * n].reshape((2 * n, 6))
+    wk = F[o[11]:o[11] + n * WK_COLUMNS].reshape((n, WK_COLUMNS))
+    pp = F[o[12]:o[12] + I[2] * I[3]].reshape((I[2], I[3]))
+    ko_obs = F[o[13]:o[13] + 4 * m + n]
+    acc_obs = F[o[14]:o[14] + npos]
+    eef = F[o[15]:o[15] + 4]
+    ee = F[o[16]:o[16] + 3]
+    b = 4 + 17
+    ci = I[b:b + 2 * m + n]
+    ji = I[b + 2 * m + n:b + 2 * m + 3 * n].reshape((n, 2))
+    if ext.shape[0] > 0:
+        chain_advance(z, acc, vp, tau, cf, ci, jf, ji, grav, X, J, ko, work, wk, pp, ext, h)
+        fresh = True
+    if observe:
+        chain_observe(z, tau, cf, ci, jf, ji, X, J, ko_obs, acc_obs, work, wk, pp, eef, ee,
+                      fresh)
+
+
 # --------------------------------------------------------------------------------------
 # Compilation
 # --------------------------------------------------------------------------------------
 _KERNELS = {"cable_pass": cable_pass, "verlet_drift": verlet_drift,
-            "verlet_kick": verlet_kick}
+            "verlet_kick": verlet_kick, "hold_torque": hold_torque, "chain_fk": chain_fk,
+            "chain_aba": chain_aba, "_end_effector": _end_effector}
+#: the kernels that call the ones above (compiled against their compiled forms)
+_FUSED = {"chain_accel": chain_accel, "chain_advance": chain_advance,
+          "chain_observe": chain_observe}
+_FUSED2 = {"chain_tick": chain_tick}
 _COMPILED: dict[str, Any] | None = None
 _STATUS = "not tried"
 
@@ -247,6 +395,17 @@ def compiled() -> dict[str, Any] | None:
 
 def _compile(numba: Any, *, cache: bool) -> dict[str, Any]:
     out = {name: numba.njit(cache=cache, nogil=True)(f) for name, f in _KERNELS.items()}
+    # a fused kernel is a copy of its function whose globals name the compiled kernels
+    scope = {**globals(), **out}
+    for name, f in _FUSED.items():
+        g = types.FunctionType(f.__code__, scope, f.__name__, f.__defaults__, f.__closure__)
+        g.__module__, g.__qualname__, g.__doc__ = f.__module__, f.__qualname__, f.__doc__
+        out[name] = numba.njit(cache=cache, nogil=True)(g)
+    scope = {**globals(), **out}
+    for name, f in _FUSED2.items():
+        g = types.FunctionType(f.__code__, scope, f.__name__, f.__defaults__, f.__closure__)
+        g.__module__, g.__qualname__, g.__doc__ = f.__module__, f.__qualname__, f.__doc__
+        out[name] = numba.njit(cache=cache, nogil=True)(g)
     _warm_up(out)
     return out
 
@@ -271,6 +430,34 @@ def _warm_up(k: dict[str, Any]) -> None:
     pp[:n, 4] = 1.0
     k["cable_pass"](z[:n + m], z[n + m:], X, J, np.zeros(m), cf, ci, out, acc,
                     np.zeros((2 * n, 6)), pp)
+    k["hold_torque"](np.zeros(m), np.ones(m), np.ones(m), np.zeros(m), acc, np.ones(m), n)
+    # a one-joint revolute chain about z, unit inertia
+    jf = np.zeros((n, 51))
+    jf[0, 2] = 1.0
+    jf[0, 3:12] = np.eye(3).reshape(9)
+    jf[0, 15:51] = np.eye(6).reshape(36)
+    ji = np.zeros((n, 2), dtype=np.int64)
+    ji[0, 0] = -1
+    grav = np.array([0.0, 0.0, -9.81])
+    Xc = np.zeros((n + 1, 12))
+    Jc = np.asfortranarray(np.zeros((6, n)))
+    wk = np.zeros((n, WK_COLUMNS))
+    work = np.zeros((2 * n, 6))
+    k["chain_accel"](z[:n + m], z[n + m:], np.zeros(m), cf, ci, jf, ji, grav, Xc, Jc, out,
+                     acc, work, wk, pp, np.zeros(n))
+    k["chain_advance"](z, acc, vp, np.zeros(m), cf, ci, jf, ji, grav, Xc, Jc, out, work, wk,
+                       pp, np.zeros((2, n)), 1e-3)
+    k["chain_observe"](z, np.zeros(m), cf, ci, jf, ji, Xc, Jc, out, acc, work, wk, pp,
+                       np.array([-1.0, 0.0, 0.0, 0.0]), np.zeros(3), False)
+    lay = chain_layout(n, m, pp.shape)
+    F = np.zeros(sum(int(np.prod(sh)) for _, sh in lay.values()))
+    for name, value in (("cf", cf), ("jf", jf), ("grav", grav), ("pp", pp),
+                        ("eef", np.array([-1.0, 0.0, 0.0, 0.0]))):
+        o, sh = lay[name]
+        F[o:o + value.size] = value.reshape(-1)
+    I = np.concatenate([[n, m, *pp.shape], [o for o, _ in lay.values()], ci, ji.reshape(-1)]
+                       ).astype(np.int64)
+    k["chain_tick"](F, I, np.zeros((1, n)), 1e-3, True, False)
 
 
 def numba_status() -> str:

@@ -20,7 +20,17 @@ import numpy as np
 
 from .result_file import CHUNK_ROWS, MemorySink, ResultSink
 
-__all__ = ["RecordLayout", "Recorder"]
+__all__ = ["SPLIT", "SPLIT_BIN_NS", "RecordLayout", "Recorder"]
+
+#: The parts of a tick whose wall time the loop keeps (:attr:`Recorder.split_ns`):
+#: the controller alone, the plant (the torque's hold, the sub-steps, the observation),
+#: the sensors (encoders and load cells) and the recorder (the row, the divergence guard,
+#: the buffer's flush). The supervisor's check is in ``supervisor_ns``.
+SPLIT = ("controller", "plant", "sensors", "recorder")
+#: The resolution of the split's medians [ns]: the times are counted in bins this wide,
+#: so that a run of any length keeps a fixed histogram instead of a column per part.
+SPLIT_BIN_NS = 50
+_SPLIT_BINS = 40_000                 # 2 ms: a part that takes longer counts in the last bin
 
 
 @dataclass(frozen=True)
@@ -87,6 +97,9 @@ class Recorder:
         self.safety = np.zeros(rows, dtype=np.int8)
         self.tick_ns = np.zeros(rows, dtype=np.int64)
         self.supervisor_ns = np.zeros(rows, dtype=np.int64)
+        #: the wall time of each part of :data:`SPLIT` per buffered tick [ns]
+        self.split_ns = np.zeros((rows, len(SPLIT)), dtype=np.int64)
+        self._split_hist = np.zeros((len(SPLIT), _SPLIT_BINS), dtype=np.int64)
         #: the absolute tick of buffer row 0
         self.offset = 0
         #: the most rows the buffer ever held (it never exceeds ``capacity``)
@@ -135,8 +148,25 @@ class Recorder:
         after ``stop`` are dropped: a run that diverged ends at its last sound tick)."""
         stop = max(stop, self.offset)
         self.peak_rows = max(self.peak_rows, stop - self.offset)
+        bins = np.minimum(self.split_ns[:stop - self.offset] // SPLIT_BIN_NS, _SPLIT_BINS - 1)
+        for i in range(len(SPLIT)):
+            self._split_hist[i] += np.bincount(np.maximum(bins[:, i], 0),
+                                               minlength=_SPLIT_BINS)
         self.sink.append(self.fields(self.offset, stop))
         self.offset = stop
+
+    def split_medians_us(self) -> dict[str, float | None]:
+        """The median wall time of each part of :data:`SPLIT` over the flushed ticks [us]
+        (to :data:`SPLIT_BIN_NS`; None before any tick)."""
+        out: dict[str, float | None] = {}
+        for name, hist in zip(SPLIT, self._split_hist, strict=True):
+            total = int(hist.sum())
+            if total == 0:
+                out[name] = None
+                continue
+            b = int(np.searchsorted(np.cumsum(hist), (total + 1) // 2))
+            out[name] = (b + 0.5) * SPLIT_BIN_NS / 1e3
+        return out
 
     def fields(self, start: int, stop: int) -> dict[str, np.ndarray]:
         """The Result's fields of buffered ticks [start, stop) (copies), with the

@@ -54,6 +54,14 @@ class RunMeta:
         controller_events: what the controller did (re-entries planned).
         controller_tick_us_median, supervisor_us_median [us], wall_time_s [s],
             realtime_factor [-]: measured on the wall clock.
+        loop_split_us_median: the median wall time per tick of each part of the loop
+            [us]: ``controller`` (alone), ``supervisor`` (its check while running, None
+            without one), ``plant`` (the torque's hold, the sub-steps and the
+            observation of the state), ``sensors`` (encoders and load cells) and
+            ``recorder`` (the row, the divergence guard); None for a record older than
+            the split.
+        loop_us_per_plant_step: the loop's wall time over its plant steps [us] (the
+            figure to hold beside a simulator's step).
         convergence_tol_rad [rad], slack_tension_n [N]: the thresholds of the metrics.
         diverged, diverged_at_s [s], divergence: the divergence guard's verdict.
         extra: keys given by a caller that the record does not know (kept as they are).
@@ -92,6 +100,8 @@ class RunMeta:
     supervisor_us_median: float | None = None
     wall_time_s: float | None = None
     realtime_factor: float | None = None
+    loop_split_us_median: Block | None = None
+    loop_us_per_plant_step: float | None = None
     convergence_tol_rad: float | None = None
     slack_tension_n: float | None = None
     diverged: bool = False
