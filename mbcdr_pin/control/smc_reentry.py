@@ -52,6 +52,7 @@ from ..model.winch import COULOMB_VELOCITY
 from ..plan.reentry import D_MAX, Reentry, plan_reentry
 from ..plan.reference import reference_from_samples
 from ..tension import TensionSolver
+from . import tick_kernel
 from .gains import SMCGains
 from .smc import SlidingModeController
 
@@ -329,6 +330,11 @@ class ReentrySMC(SlidingModeController):
         sub, matmul, add, concat = np.subtract, np.matmul, np.add, np.concatenate
         minimum, maximum, sign, tanh = np.minimum, np.maximum, np.sign, np.tanh
         win, R = self._win, self.period
+        # the compiled form of finish (tick_kernel), with the closed-form tension solve
+        cst = getattr(self.solver, "kernel_constants", None)
+        compiled = tick_kernel.compiled() if cst is not None and \
+            getattr(self.solver, "_kernel", None) is not None else None
+        kernel = None if compiled is None else compiled["reentry_finish"]
 
         def tick(k: int, q_meas: np.ndarray, dq_est: np.ndarray,
                  T_meas: np.ndarray) -> np.ndarray:
@@ -347,6 +353,10 @@ class ReentrySMC(SlidingModeController):
         def finish(j: int, q_meas: np.ndarray, dq_est: np.ndarray, T_meas: np.ndarray,
                    x: np.ndarray) -> np.ndarray:
             """The tick after the estimate, at table row j."""
+            if kernel is not None and kernel(j, q_meas, dq_est, T_meas, x, X_r, G, U_r, W_r, C,
+                                             L, A, cst, ex, dU, T_d, z, B, tau, sat) == 0:
+                self.status = 0
+                return tau
             sub(X_r[j], x, out=ex)
             matmul(G, ex, out=dU)
             add(dU, U_r[j], out=dU)                             # U_r + K e + D de

@@ -40,7 +40,9 @@ from typing import Final
 import numpy as np
 import pinocchio as pin
 
+from ..model import chain_kernel
 from ..model.robot import CableRobot
+from . import fk_kernel
 from .rate_filter import RateFilter
 
 __all__ = ["EXACT_STEP", "TAUT_TENSION", "ForwardKinematicsEstimator"]
@@ -235,9 +237,37 @@ class ForwardKinematicsEstimator:
             np.concatenate, np.matmul, np.copyto, np.subtract, np.sqrt, np.add, np.multiply)
         ffk = pin.framesForwardKinematics
         limit2, taut_min = EXACT_STEP * EXACT_STEP, TAUT_TENSION
+        # the compiled fast path (fk_kernel), when Numba and the chain allow it
+        fast = fk_kernel.compiled()
+        chain = chain_kernel.pack_chain(model) if fast is not None else "no Numba"
+        qn = None
+        if fast is not None and not isinstance(chain, str):
+            qn = fast["quasi_newton"]
+            jf, ji, _ = chain
+            wk = np.zeros((n, chain_kernel.WK_COLUMNS))
+            Xc = np.zeros((model.njoints, 12))
+            Xc[0, [0, 4, 8]] = 1.0
+            Jc = np.zeros((6, n))
+            cab = fk_kernel.cable_table(robot)
+            limits = np.array([limit2, taut_min])
 
         def update(q_meas: np.ndarray, T_meas: np.ndarray,
                    pinv: np.ndarray | None) -> np.ndarray:
+            if qn is not None and pinv is not None and self.ignored is None:
+                code = qn(T_meas, q_meas, H, z, out, T_prev, F, x, w, pinv, jf, ji, wk, Xc,
+                          Jc, cab, rho, f, step, G, th_buf, limits)
+                if code == fk_kernel.DONE:
+                    self.taut = m
+                    self.iterations = 1
+                    return x
+                if code == fk_kernel.LONG_STEP:
+                    self.taut = m
+                    self.iterations = 1
+                    th = th_buf
+                else:                                    # a slack cable
+                    th = th_buf
+                    copyto(th, w_th)
+                return self._finish_update(th, T_meas)
             concat((delta, T_meas, T_prev, q_meas, one), out=z)
             matmul(H, z, out=out)                        # the stretch and rho* (docs)
             copyto(T_prev, T_meas)
@@ -262,6 +292,10 @@ class ForwardKinematicsEstimator:
             else:
                 th = th_buf
                 copyto(th, w_th)
+            return finish(th, T_meas)
+
+        def finish(th: np.ndarray, T_meas: np.ndarray) -> np.ndarray:
+            """The exact iterations from th, then the estimate and its rate."""
             self._iterate(th, T_meas)
             if self.taut < n:
                 return self._dead_reckoning(T_meas)
@@ -270,6 +304,7 @@ class ForwardKinematicsEstimator:
             add(x, w, out=x)
             return x
 
+        self._finish_update = finish
         return update
 
     def _dead_reckoning(self, T_meas: np.ndarray) -> np.ndarray:

@@ -31,11 +31,13 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from ..exceptions import ConfigError
 from ..variants import OBJECTIVES as OBJECTIVE_REGISTRY
+from . import kernels
 from .closed_form import INFEASIBLE, RANK_DEFICIENT, ClosedForm, box_margin, residual
 from .fallback import active_set_qp, closest_admissible
 from .workspace import ProxQPWorkspace
@@ -209,6 +211,15 @@ class TensionSolver:
         self._lo_list = lo.tolist()
         self._hi_list = hi.tolist()
         self._mid_list = self.t_ref.tolist()
+        # the compiled closed form of the paper's case (n = 3, m = 4) for solve_into
+        self._kernel: Any = None
+        self.kernel_constants = kernels.constants(lo, hi, self._c, self.feasibility_tol) \
+            if n == 3 and m == 4 else None
+        self._kernel_cst = self.kernel_constants
+        if self._use_closed_form and self._kernel_cst is not None:
+            compiled = kernels.compiled()
+            if compiled is not None:
+                self._kernel = compiled["solve_3x4"]
         self._qp = ProxQPWorkspace(n, m, self._c, lo, hi, eps_abs=eps_abs, max_iter=max_iter,
                                    max_iter_in=max_iter_in)
 
@@ -239,7 +250,10 @@ class TensionSolver:
         ``out`` (m,); returns whether they are feasible (``status == "optimal"``). With
         the closed form it builds no result object and reads no clock (about 1 us of a
         5 us solve); any other case goes through :meth:`solve`."""
-        if self._use_closed_form:
+        if self._kernel is not None:
+            if self._kernel(W, U, self._kernel_cst, out) == 0:
+                return True
+        elif self._use_closed_form:
             assert self._cf is not None
             r = self._cf.solve(W, U)
             if r is not RANK_DEFICIENT and r is not INFEASIBLE:
