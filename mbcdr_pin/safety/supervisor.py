@@ -55,6 +55,7 @@ import pinocchio as pin
 
 from ..estimation import ForwardKinematicsEstimator
 from ..variants import MONITORS, MonitorBlock, MonitorContext, MonitorSpec
+from . import check_kernel
 from .reactions import StopController
 from .states import DESCENT, PROTECTIVE_STOP, RUNNING, SAFE_HOLD, STATES, STOPPED
 
@@ -302,6 +303,10 @@ class Supervisor:
         p, overrun_ns = self.p, self.settings.overrun * 1e9
         concat, matmul = np.concatenate, np.matmul
         react, violations = self._react, self._violations
+        # the compiled evaluation (check_kernel), when the buffers are the ones it reads
+        compiled = check_kernel.compiled()
+        evaluate = None if compiled is None or not p or Z.ndim != 3 else compiled["evaluate"]
+        n_check = self._n_check
 
         def check(k: int, t: float, q_meas: np.ndarray, dq_est: np.ndarray,
                   T_meas: np.ndarray, tau: np.ndarray, tau_applied: np.ndarray,
@@ -312,11 +317,16 @@ class Supervisor:
             j = k - a + R if a <= k < win[1] else k % R     # the plan's row (row(k))
             if own:
                 est_update(q_meas, dq_est, T_meas, P[j])
-            if p:
-                matmul(Z[j], f, out=r)
-            concat((T_meas, q_meas, dq_est, x, r, tau, tau_applied, c_rest, dq_ref, one),
-                   out=z)
-            matmul(S, z, out=y)                           # every monitor (module docs)
+            if evaluate is not None:                      # every monitor (module docs)
+                low = evaluate(Z[j], f, r, T_meas, q_meas, dq_est, x, tau, tau_applied,
+                               c_rest, dq_ref, S, z, y, n_check)
+            else:
+                if p:
+                    matmul(Z[j], f, out=r)
+                concat((T_meas, q_meas, dq_est, x, r, tau, tau_applied, c_rest, dq_ref,
+                        one), out=z)
+                matmul(S, z, out=y)                       # every monitor (module docs)
+                low = y_check.min()
             if self._first:              # no previous tick: no jump, no winch model yet
                 self._first = False
                 c[3 * self.m:] = 0.0
@@ -328,7 +338,7 @@ class Supervisor:
                 self._overrun(k, t, tick_ns)
                 if self.state:
                     return react(k, t, q_meas, dq_est, T_meas)
-            if y_check.min() >= 0.0:
+            if low >= 0.0:
                 if self._counters:
                     self._counters.clear()
                 return tau

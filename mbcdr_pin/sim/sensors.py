@@ -44,6 +44,7 @@ import numpy as np
 
 from ..estimation.rate_filter import RateFilter
 from ..exceptions import ConfigError
+from . import sensor_kernel
 
 __all__ = ["DEFAULT_CUTOFF_HZ", "Encoder", "LoadCell", "RateFilter"]
 
@@ -92,6 +93,7 @@ class Encoder:
         self._rng = np.random.default_rng(self.seed)
         self.q_meas = np.zeros(self.m)
         self._ideal_read = self.step is None and self.noise_std == 0.0
+        self._kernel: tuple | None = None
         self._noise = np.zeros(self.m)
         self.filter: RateFilter | None = None
         self.dq_est = np.zeros(self.m)
@@ -165,6 +167,10 @@ class Encoder:
         self._read(q_true, self.q_meas)
         self.filter.reset(self.q_meas, dq0)
         self._first = True
+        k = sensor_kernel.compiled()
+        f = self.filter
+        self._kernel = None if k is None else \
+            (k["encoder_update"], f._prev, f.rate, f._v, f._inv_dt, float(f.alpha))
 
     def measure(self, q_true: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """One sample: the reading and the rate estimate (buffers, overwritten).
@@ -176,6 +182,14 @@ class Encoder:
         if self._first:
             self._first = False
             return self.q_meas, self.dq_est
+        kernel = self._kernel
+        if kernel is not None:                   # sensor_kernel: the same operations
+            ideal = self._ideal_read
+            if not ideal:
+                self._read(q_true, self.q_meas)
+            update, prev, rate, v, inv_dt, alpha = kernel
+            update(q_true, ideal, self.q_meas, prev, rate, v, inv_dt, alpha)
+            return self.q_meas, rate
         self._read(q_true, self.q_meas)
         return self.q_meas, self.filter.update(self.q_meas)
 
@@ -228,6 +242,8 @@ class LoadCell:
         self._noise = np.zeros(self.m)
         self._ideal = self.noise_std == 0.0 and not np.any(b) and self.resolution is None
         self._has_bias = bool(np.any(b))
+        k = sensor_kernel.compiled()
+        self._kernel = None if k is None else k["load_cell_update"]
 
     def describe(self) -> dict:
         """JSON-ready parameters."""
@@ -256,6 +272,9 @@ class LoadCell:
     def measure(self, T_true: np.ndarray) -> np.ndarray:
         """One sample (a buffer, overwritten by the next call) [N]."""
         y = self._y
+        if self._ideal and self._kernel is not None:   # sensor_kernel: the same operations
+            self._kernel(T_true, y, self.T_meas, self._alpha)
+            return self.T_meas
         if self._alpha == 1.0:
             np.copyto(y, T_true)
         else:
