@@ -17,6 +17,11 @@ Prints one JSON object:
 * ``plant_step_us`` (one velocity-Verlet step, one derivative, with the kernel that
   ``Plant`` picks: ``plant_kernel``), ``plant_step_us_reference_kernel`` (the same step
   with the reference kernel) and ``plant_derivative_us`` [us].
+* ``loop_split_us_median``: the nominal run's in-loop split (median per tick of the
+  controller, the supervisor, the plant, the sensors and the recorder, the summary's),
+  ``loop_us_per_plant_step`` (the loop's wall time per plant step) and
+  ``loop_ratio_to_plant_step`` (over ``plant_step_us``, timed in this run; MuJoCo's
+  ``mj_step`` beside it: ``bench_plant_vs_mujoco.py``).
 * ``realtime_factor_nominal``: simulated seconds per wall second of the ``nominal``
   scenario's loop (7.5 s of gait, controller at 1 kHz, plant at 0.5 ms, encoders and
   recording included); target >= 10. ``nominal_wall_s_total`` adds the set-up (the
@@ -126,13 +131,20 @@ def main(argv: list[str] | None = None) -> None:
         "plant_derivative_us": deriv_us,
         "plant": f"{run.result.meta['integrator']}, dt_plant {run.result.meta['dt_plant']} s, "
                  f"dt_control {run.result.meta['dt_control']} s",
+        "loop_split_us_median": summary.get("loop_split_us_median"),
+        "loop_us_per_plant_step": summary.get("loop_us_per_plant_step"),
+        "loop_ratio_to_plant_step": (summary["loop_us_per_plant_step"] / step_us
+                                     if summary.get("loop_us_per_plant_step") else None),
         "realtime_factor_nominal": summary["realtime_factor"],
-        "target_realtime_factor": 10.0,
+        "target_realtime_factor": 25.0,
         "nominal_simulated_s": run.result.duration,
         "nominal_wall_s_loop": run.result.meta["wall_time_s"],
         "nominal_wall_s_total": total,
     }
     result = {k: (round(v, 3) if isinstance(v, float) else v) for k, v in result.items()}
+    if isinstance(result["loop_split_us_median"], dict):
+        result["loop_split_us_median"] = {k: None if v is None else round(v, 3)
+                                          for k, v in result["loop_split_us_median"].items()}
     print(json.dumps(result, indent=1))
     write_markdown(markdown, result, f"benchmarks/{Path(__file__).name}")
 

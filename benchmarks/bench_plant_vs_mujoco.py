@@ -37,6 +37,15 @@ stops the benchmark without a ratio.
 Machines are shared and noisy: the two are timed in alternation in one process, in
 blocks of 200 steps; the ratio is the median of the per-round ratios, and the ratio of
 the fastest blocks (the least disturbed) is printed beside it, with the load average.
+
+The whole loop beside ``mj_step``: the default run (``mbcdr run`` on the defaults: the
+``nominal`` scenario with its sensors, the default controller, the supervisor, the
+recorder streaming to a result file) is run :data:`LOOP_ROUNDS` times, each between two
+series of ``mj_step`` blocks; ``loop_us_per_plant_step`` is the loop's wall time over its
+plant steps (two per control tick), ``ratio_loop_over_mujoco`` the median of the rounds'
+ratios to the ``mj_step`` around them (target: 5), ``ratio_loop_over_mujoco_fastest``
+the fastest round's over the fastest block, and ``loop_split_us_median`` that round's
+in-loop split (the summary's).
 """
 
 from __future__ import annotations
@@ -67,6 +76,8 @@ STEPS = 200                  # steps per timed block (0.1 s of motion)
 ROUNDS = 31                  # blocks per contender, in alternation
 TOL = 1e-8                   # agreement of the two models (relative)
 DTHETA0 = np.array([0.6, -0.8, 0.5])   # [rad/s] joint rates at the start: the leg moves
+LOOP_ROUNDS = 3              # whole default loops, each between series of mj_step blocks
+LOOP_MJ_BLOCKS = 11          # mj_step blocks before and after each loop
 
 
 from _timing import dumps, take_markdown_option  # noqa: E402  (benchmarks/ is on sys.path)
@@ -213,6 +224,38 @@ def _block(fn, steps: int) -> float:
     return (time.perf_counter_ns() - t0) / steps / 1e3
 
 
+def _whole_loop(robot, reset_mj, mj_step) -> dict:
+    """The default run's loop per plant step beside mj_step (module docs)."""
+    import tempfile
+
+    from mbcdr_pin.sim.options import merge_options
+    from mbcdr_pin.sim.scenarios import plan_scenario, run_planned
+
+    (planned,) = plan_scenario(robot, merge_options(robot, "nominal"))
+    rounds = []
+    with tempfile.TemporaryDirectory() as tmp:
+        run_planned(planned, Path(tmp) / "warm.h5")          # compiles the kernels
+        for r in range(LOOP_ROUNDS):
+            reset_mj()
+            mj = [_block(mj_step, STEPS) for _ in range(LOOP_MJ_BLOCKS)]
+            meta = run_planned(planned, Path(tmp) / f"run{r}.h5").result.meta
+            reset_mj()
+            mj += [_block(mj_step, STEPS) for _ in range(LOOP_MJ_BLOCKS)]
+            rounds.append((float(meta.loop_us_per_plant_step), median(mj), min(mj),
+                           dict(meta.loop_split_us_median or {}), float(meta.realtime_factor)))
+    best = min(rounds, key=lambda r: r[0])
+    return {
+        "loop_us_per_plant_step": median(r[0] for r in rounds),
+        "loop_mj_step_us": median(r[1] for r in rounds),
+        "ratio_loop_over_mujoco": median(r[0] / r[1] for r in rounds),
+        "ratio_loop_over_mujoco_fastest": round(best[0] / min(r[2] for r in rounds), 3),
+        "ratio_loop_over_mujoco_by_round": [round(r[0] / r[1], 3) for r in rounds],
+        "loop_split_us_median": {k: None if v is None else round(v, 3)
+                                 for k, v in best[3].items()},
+        "loop_realtime_factor": median(r[4] for r in rounds),
+    }
+
+
 def main() -> None:
     robot = problems.leg_robot()
     ref = problems.leg_reference(np.array([0.0]), robot)
@@ -266,6 +309,7 @@ def main() -> None:
             ratios[name].append(t / t_mj)
     finite = all(np.all(np.isfinite(p.x)) for p in plants.values()) and \
         bool(np.all(np.isfinite(mjd.qpos)))
+    loop = _whole_loop(robot, reset_mj, mj_step)
     result = {
         "robot": f"default leg ({robot.n_dof} DOF, {robot.n_cables} cables and winches)",
         "dt_s": f"{DT:g}",
@@ -283,6 +327,8 @@ def main() -> None:
         "ratio_by_kernel": {name: round(median(ratios[name]), 3) for name in plants
                             if name != "auto"},
         "target_ratio": 3.0,
+        **loop,
+        "target_ratio_loop": 5.0,
         "mujoco_version": mujoco.__version__,
         "mujoco_model": "MJCF from our robot: hinge chain, sites, spatial tendons with "
                         "springlength dead band (one-way), sliding-anchor winches with motors",

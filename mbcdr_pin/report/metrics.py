@@ -119,13 +119,15 @@ METRICS: Final = {
                               "a simulator's step, bench_plant_vs_mujoco.py)",
 }
 SUMMARY_KEYS: Final = tuple(METRICS)
-#: Keys present only where they apply: an end effector, a pulse, a re-planning controller.
+#: Keys present only where they apply: an end effector, a pulse, a re-planning controller,
+#: a record that has the loop's split.
 CONDITIONAL_KEYS: Final = frozenset({
     "ee_rms_error_m", "recovery_time_s", "recovery_time_winch_s", "reentries",
     "reentry_durations_s", "reentry_infeasible", "first_infeasible_reentry", "fault_time_s",
     "fault", "protective_stop_s", "trip_cause", "detection_latency_s", "stop_time_s",
     "max_joint_excursion_beyond_rom_rad", "tension_max_after_fault_n", "final_state",
-    "supervisor_us_median", "slack_events_before_fault"})
+    "supervisor_us_median", "slack_events_before_fault", "loop_split_us_median",
+    "loop_us_per_plant_step"})
 
 
 def convergence_index(err_inf: np.ndarray, tol: float = CONVERGENCE_TOL) -> int | None:
@@ -279,10 +281,10 @@ def summarize(result: Result, *, block_rows: int | None = None) -> dict[str, Any
         "controller_tick_us_median": float(_given(meta.controller_tick_us_median,
                                                   float("nan"))),
         "realtime_factor": float(_given(meta.realtime_factor, float("nan"))),
-        "loop_split_us_median": None if meta.loop_split_us_median is None else
-        dict(meta.loop_split_us_median),
-        "loop_us_per_plant_step": meta.loop_us_per_plant_step,
     })
+    if meta.loop_split_us_median is not None:     # not in a record older than the split
+        out["loop_split_us_median"] = dict(meta.loop_split_us_median)
+        out["loop_us_per_plant_step"] = meta.loop_us_per_plant_step
     order = {k: i for i, k in enumerate(SUMMARY_KEYS)}
     return {k: _json(out[k]) for k in sorted(out, key=lambda k: order.get(k, len(order)))}
 

@@ -306,6 +306,7 @@ def _run(loop: _Loop, rec: Recorder) -> Result:
     tick_ns, supervisor_ns, safety_codes, status = rec.tick_ns, rec.supervisor_ns, \
         rec.safety, rec.status
     split = rec.split_ns
+    rec.prepare()                             # the result file's datasets, before the clock
     wall0 = time.perf_counter()
     t_end = clock()
     for k in range(K):

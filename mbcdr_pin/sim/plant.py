@@ -437,6 +437,7 @@ class Plant:
         self._pp = part("pp", self._pp)
         self._kout_obs = part("ko_obs")
         self._B_obs = self._kout_obs[:3 * m].reshape(m, 3)
+        self._T_obs = self._kout_obs[3 * m:4 * m]       # observe()'s tensions
         self._acc_obs = part("acc_obs")
         self._eef = part("eef", np.array([-1.0, 0.0, 0.0, 0.0]))
         if self._ee_frame is not None:
@@ -655,7 +656,6 @@ class Plant:
     def _chain_observe(self) -> None:
         self._nk["chain_tick"](self._F, self._I, self._no_steps, self.dt, True, self._fresh)
         self._fresh = True
-        self._T_obs[:] = self._kout_obs[3 * self.m:4 * self.m]
         self._observed = True
 
     def derivative(self, x: np.ndarray, tau: np.ndarray | None = None,
@@ -702,8 +702,6 @@ class Plant:
         self.t += steps * h
         self._fresh = True
         self._observed = observe
-        if observe:
-            self._T_obs[:] = self._kout_obs[3 * self.m:4 * self.m]
 
     def _step_verlet(self) -> None:
         h = self.dt

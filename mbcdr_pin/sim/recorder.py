@@ -139,6 +139,11 @@ class Recorder:
             parts = (*parts, controller.estimator.x)
         np.concatenate(parts, out=self.rows[k - self.offset])
 
+    def prepare(self) -> None:
+        """Hand the sink an empty block, so that it makes its datasets before the run
+        (a result file's first flush then only writes rows)."""
+        self.sink.append(self.fields(self.offset, self.offset))
+
     def full(self, k: int) -> bool:
         """Tick k filled the buffer's last row."""
         return k + 1 - self.offset >= self.capacity
