@@ -240,3 +240,29 @@ def test_a_run_with_every_kernel_is_the_run_without(monkeypatch):
     steps = (len(fast.result.arrays["t"]) - 1) * round(meta.dt_control / meta.dt_plant)
     assert sa["loop_us_per_plant_step"] * steps == pytest.approx(
         meta.wall_time_s * 1e6, rel=0.01)
+
+
+def test_chunks_compressed_off_the_loop_read_back_as_written(tmp_path):
+    # whole chunks go through _encode and write_direct_chunk, a partial one through
+    # h5py; any HDF5 reader (h5py here) decompresses both with the datasets' filters
+    import h5py
+
+    from mbcdr_pin.sim.result_file import FileSink
+
+    rng = np.random.default_rng(9)
+    blocks = [{"t": rng.normal(size=rows), "attach": rng.normal(size=(rows, 4, 3)),
+               "status": rng.integers(0, 3, rows).astype(np.int8),
+               "tick_ns": rng.integers(0, 10**6, rows)} for rows in (16, 8, 5)]
+    sink = FileSink(tmp_path / "r.h5", chunk_rows=8)
+    for b in blocks:
+        sink.append(b)
+    np.testing.assert_array_equal(sink.column("t")[:24],
+                                  np.concatenate([b["t"] for b in blocks[:2]]))
+    sink.finish({"joint_names": []})
+    with h5py.File(tmp_path / "r.h5", "r") as f:
+        for name in ("t", "attach", "status"):
+            ds = f[name]
+            assert ds.compression == "gzip" and ds.shuffle
+            np.testing.assert_array_equal(ds[()], np.concatenate([b[name] for b in blocks]))
+        np.testing.assert_array_equal(f["timing/tick_ns"][()],
+                                      np.concatenate([b["tick_ns"] for b in blocks]))

@@ -15,6 +15,12 @@ by appending and read back by slice, and every scientific stack reads it (h5py, 
 The file is written under a temporary name in its folder and renamed into place when
 the run ends (:mod:`mbcdr_pin.files`): an interrupted run leaves no partial result.
 
+A block that fills whole chunks is compressed off the loop's thread: its chunks are
+shuffled and deflated as HDF5's filters would (:func:`_encode`; zlib releases the GIL,
+so a free core does it while the loop goes on) and written as raw chunks
+(``write_direct_chunk``) at the next block or at the end. The file is the same: any HDF5
+reader decompresses those chunks with the datasets' own filters.
+
 :class:`MemorySink` and :class:`FileSink` receive the recorder's blocks of rows;
 :class:`FileArrays` reads a saved file lazily (a field is read when it is asked for, and
 :meth:`FileArrays.read` reads a slice of rows).
@@ -25,7 +31,9 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+import zlib
 from collections.abc import Iterator, Mapping
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any, Final, Protocol
 
@@ -48,7 +56,17 @@ VERSION: Final = 2
 CHUNK_ROWS: Final = 4096
 #: Per-tick timings (not Result fields): kept in the file's ``timing`` group.
 TIMING: Final = ("tick_ns", "supervisor_ns")
-_COMPRESSION: Final = {"compression": "gzip", "compression_opts": 1, "shuffle": True}
+_LEVEL: Final = 1
+_COMPRESSION: Final = {"compression": "gzip", "compression_opts": _LEVEL, "shuffle": True}
+
+
+def _encode(chunk: np.ndarray) -> bytes:
+    """One full chunk through the datasets' filters: HDF5's shuffle (byte k of every
+    element, then byte k + 1) and deflate at the datasets' level."""
+    raw = np.ascontiguousarray(chunk)
+    size = raw.dtype.itemsize
+    data = raw.view(np.uint8).reshape(-1, size).T.tobytes() if size > 1 else raw.tobytes()
+    return zlib.compress(data, _LEVEL)
 
 
 def _h5py() -> Any:
@@ -159,6 +177,9 @@ class FileSink:
         self._file.attrs["format"] = FORMAT
         self._file.attrs["version"] = VERSION
         self._sets: dict[str, Any] = {}
+        self._pool: ThreadPoolExecutor | None = None
+        #: chunks being compressed: (dataset, first row, the compressed bytes)
+        self._pending: list[tuple[Any, int, Future[bytes]]] = []
 
     def _dataset(self, name: str, block: np.ndarray) -> Any:
         ds = self._sets.get(name)
@@ -178,22 +199,41 @@ class FileSink:
     def append(self, block: Mapping[str, np.ndarray]) -> None:
         if not block:
             return
+        self._write_pending()
         rows = next(iter(block.values())).shape[0]
         a, b = self.rows, self.rows + rows
+        c = self.chunk_rows
+        direct = b > a and a % c == 0 and rows % c == 0      # whole chunks (module docs)
+        if direct and self._pool is None:
+            self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="result-file")
         for name, arr in block.items():
             ds = self._dataset(name, arr)       # made on the first block, even an empty one
             if b > a:
                 ds.resize(b, axis=0)
-                ds[a:b] = arr
+                if direct and self._pool is not None and ds.chunks[0] == c:
+                    for r in range(0, rows, c):
+                        chunk = np.ascontiguousarray(arr[r:r + c], dtype=ds.dtype)
+                        self._pending.append((ds, a + r, self._pool.submit(_encode, chunk)))
+                else:
+                    ds[a:b] = arr
         self.rows = b
+
+    def _write_pending(self) -> None:
+        """Write the chunks compressed so far (waits for them)."""
+        pending, self._pending = self._pending, []
+        for ds, row, future in pending:
+            ds.id.write_direct_chunk((row,) + (0,) * (ds.ndim - 1), future.result())
 
     def column(self, name: str) -> np.ndarray:
         """One field over the rows written so far (read back from the file)."""
+        self._write_pending()
         ds = self._sets.get(name)
         return np.zeros(0) if ds is None else np.asarray(ds[()])
 
     def finish(self, meta: Mapping[str, Any] | RunMeta) -> FileArrays:
         """Write the metadata, close, rename the file into place; the file's arrays."""
+        self._write_pending()
+        self._close_pool()
         self._file.attrs["meta"] = meta_json(meta.to_dict() if isinstance(meta, RunMeta)
                                              else meta)
         self._file.close()
@@ -203,7 +243,14 @@ class FileSink:
             self.tmp.unlink(missing_ok=True)
         return FileArrays(self.path)
 
+    def _close_pool(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
     def discard(self) -> None:
+        self._pending = []
+        self._close_pool()
         try:
             self._file.close()
         finally:
