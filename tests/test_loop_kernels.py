@@ -266,3 +266,36 @@ def test_chunks_compressed_off_the_loop_read_back_as_written(tmp_path):
             np.testing.assert_array_equal(ds[()], np.concatenate([b[name] for b in blocks]))
         np.testing.assert_array_equal(f["timing/tick_ns"][()],
                                       np.concatenate([b["tick_ns"] for b in blocks]))
+
+
+@pytest.mark.parametrize("busy", [True, False])
+def test_the_overrun_monitor_reads_cpu_time_not_waits(busy):
+    # a tick that computes for 3 ms overruns its 1 ms; one that waits 3 ms does not (the
+    # loop reads the CPU clock only when the wall time could be over the limit)
+    import time as _time
+
+    from mbcdr_pin.sim.scenarios import plan_scenario, run_planned
+
+    robot = problems.leg_robot()
+    (planned,) = plan_scenario(robot, "nominal")
+    planned = planned.__class__(**{**planned.__dict__, "duration": 0.02})
+    ctrl = planned.controller
+    inner = ctrl.tick
+
+    def slow_tick(k, t, q, dq, T):
+        if k == 5:
+            if busy:
+                end = _time.thread_time() + 3e-3
+                while _time.thread_time() < end:
+                    pass
+            else:
+                _time.sleep(3e-3)
+        return inner(k, t, q, dq, T)
+
+    ctrl.tick = slow_tick
+    try:
+        res = run_planned(planned).result
+    finally:
+        del ctrl.tick
+    overruns = [e for e in res.meta.safety["events"] if e["kind"] == "overrun"]
+    assert len(overruns) == (1 if busy else 0), overruns

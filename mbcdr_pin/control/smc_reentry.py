@@ -331,10 +331,8 @@ class ReentrySMC(SlidingModeController):
         minimum, maximum, sign, tanh = np.minimum, np.maximum, np.sign, np.tanh
         win, R = self._win, self.period
         # the compiled form of finish (tick_kernel), with the closed-form tension solve
-        cst = getattr(self.solver, "kernel_constants", None)
-        compiled = tick_kernel.compiled() if cst is not None and \
-            getattr(self.solver, "_kernel", None) is not None else None
-        kernel = None if compiled is None else compiled["reentry_finish"]
+        packed = getattr(self, "_kernel", None)
+        kernel, KB, KI = (None, None, None) if packed is None else packed
 
         def tick(k: int, q_meas: np.ndarray, dq_est: np.ndarray,
                  T_meas: np.ndarray) -> np.ndarray:
@@ -353,8 +351,8 @@ class ReentrySMC(SlidingModeController):
         def finish(j: int, q_meas: np.ndarray, dq_est: np.ndarray, T_meas: np.ndarray,
                    x: np.ndarray) -> np.ndarray:
             """The tick after the estimate, at table row j."""
-            if kernel is not None and kernel(j, q_meas, dq_est, T_meas, x, X_r, G, U_r, W_r, C,
-                                             L, A, cst, ex, dU, T_d, z, B, tau, sat) == 0:
+            if kernel is not None and kernel(j, q_meas, dq_est, T_meas, x, X_r, U_r, W_r, C,
+                                             KB, KI, sat) == 0:
                 self.status = 0
                 return tau
             sub(X_r[j], x, out=ex)
@@ -439,7 +437,37 @@ class ReentrySMC(SlidingModeController):
         self.q_d = B[qd * m:(qd + 1) * m]
         self.dq_d = B[dqd * m:(dqd + 1) * m]
         self.dq_d_est = B[dqe * m:(dqe + 1) * m]
+        self._pack_kernel()
         self._tick = self._make_tick()
+
+    def _pack_kernel(self) -> None:
+        """The compiled tick's buffers in one array (tick_kernel.pack), when the tension
+        solve is the compiled closed form: the tick's own buffers become its views."""
+        cst = getattr(self.solver, "kernel_constants", None)
+        self._kernel: tuple[Any, np.ndarray, np.ndarray] | None = None
+        if cst is None or getattr(self.solver, "_kernel", None) is None:
+            return
+        compiled = tick_kernel.compiled()
+        if compiled is None:
+            return
+        m = self.m
+        K, KI, v = tick_kernel.pack({"G": self._G, "L": self._L, "A": self._A, "cst": cst,
+                                     "ex": self._ex, "dU": self._dU, "T_d": self.T_d,
+                                     "z": self._z, "B": self._B, "tau": self.tau})
+        self._kernel = (compiled["reentry_finish_packed"], K, KI)
+        self._ex, self._dU, self.T_d, self._z, self.tau = v["ex"], v["dU"], v["T_d"], \
+            v["z"], v["tau"]
+        B = self._B = v["B"]
+        # the views of B, as above
+        self._B_law = B[:7 * m]
+        self._B_sw, self._B_th = B[2 * m:3 * m], B[4 * m:5 * m]
+        self._B_prev = B[11 * m:]
+        self.ddq_d = B[:m]
+        self.s = B[3 * m:4 * m]
+        self.e = B[7 * m:8 * m]
+        self.q_d = B[8 * m:9 * m]
+        self.dq_d = B[9 * m:10 * m]
+        self.dq_d_est = B[10 * m:11 * m]
 
     def _pack_fused(self, q_ref: np.ndarray, T_plan: np.ndarray, dq_d_est: np.ndarray,
                     ddq_d: np.ndarray, dq_d: np.ndarray) -> np.ndarray:

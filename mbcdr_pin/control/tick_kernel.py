@@ -20,7 +20,7 @@ import numpy as np
 from ..model.jit import compile_kernels
 from ..tension import kernels as tension_kernels
 
-__all__ = ["compiled", "reentry_finish"]
+__all__ = ["PARTS", "compiled", "pack", "reentry_finish", "reentry_finish_packed"]
 
 
 def reentry_finish(j, q, dq, Tm, x, X_r, G, U_r, W_r, C, L, A, cst, ex, dU, T_d, z, B, tau,
@@ -75,6 +75,50 @@ def reentry_finish(j, q, dq, Tm, x, X_r, G, U_r, W_r, C, L, A, cst, ex, dU, T_d,
     return 0
 
 
+#: The parts of the controller's one float buffer, in order (:func:`pack`).
+PARTS = ("G", "L", "A", "cst", "ex", "dU", "T_d", "z", "B", "tau")
+
+
+def pack(parts: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray,
+                                                dict[str, np.ndarray]]:
+    """One float buffer holding ``parts`` (copied in), the integers that locate them
+    (``[n, m, rows of L, columns of L, offsets]``) and a view per part: Numba's
+    dispatcher pays for every array argument, so the tick passes eleven, not twenty."""
+    sizes = [int(np.asarray(parts[k]).size) for k in PARTS]
+    offsets = np.cumsum([0, *sizes])
+    K = np.zeros(int(offsets[-1]))
+    views = {}
+    for k, o in zip(PARTS, offsets[:-1], strict=True):
+        a = np.asarray(parts[k], dtype=float)
+        v = K[int(o):int(o) + a.size].reshape(a.shape)
+        v[...] = a
+        views[k] = v
+    n, m = parts["G"].shape[0], parts["tau"].shape[0]
+    KI = np.concatenate([[n, m, *parts["L"].shape], offsets[:-1]]).astype(np.int64)
+    return K, KI, views
+
+
+def reentry_finish_packed(j, q, dq, Tm, x, X_r, U_r, W_r, C, K, KI, sat):
+    """:func:`reentry_finish` on the parts of K that KI locates (:func:`pack`)."""
+    n = KI[0]
+    m = KI[1]
+    lr = KI[2]
+    lc = KI[3]
+    o = KI[4:4 + 10]
+    G = K[o[0]:o[0] + 2 * n * n].reshape((n, 2 * n))
+    L = K[o[1]:o[1] + lr * lc].reshape((lr, lc))
+    A = K[o[2]:o[2] + 7 * m * m].reshape((m, 7 * m))
+    cst = K[o[3]:o[4]]
+    ex = K[o[4]:o[4] + 2 * n]
+    dU = K[o[5]:o[5] + n]
+    T_d = K[o[6]:o[6] + m]
+    z = K[o[7]:o[7] + lc]
+    B = K[o[8]:o[8] + lr]
+    tau = K[o[9]:o[9] + m]
+    return reentry_finish(j, q, dq, Tm, x, X_r, G, U_r, W_r, C, L, A, cst, ex, dU, T_d, z,
+                          B, tau, sat)
+
+
 _COMPILED: dict[str, Any] | None = None
 _TRIED = False
 
@@ -86,8 +130,10 @@ def compiled() -> dict[str, Any] | None:
         _TRIED = True
         tk = tension_kernels.compiled()
         if tk is not None:
-            _COMPILED = compile_kernels({"reentry_finish": reentry_finish}, calls=tk,
-                                        warm_up=_warm_up, what="controller kernels")
+            _COMPILED = compile_kernels({"reentry_finish": reentry_finish,
+                                         "reentry_finish_packed": reentry_finish_packed},
+                                        calls=tk, warm_up=_warm_up,
+                                        what="controller kernels")
     return _COMPILED
 
 
@@ -108,3 +154,10 @@ def _warm_up(k: dict[str, Any]) -> None:
                         np.zeros((13 * m, 11 * m)), np.zeros((m, 7 * m)), cst,
                         np.zeros(2 * n), np.zeros(n), np.zeros(m), np.zeros(11 * m),
                         np.zeros(13 * m), np.zeros(m), True)
+    K, KI, _ = pack({"G": np.zeros((n, 2 * n)), "L": np.zeros((13 * m, 11 * m)),
+                     "A": np.zeros((m, 7 * m)), "cst": cst, "ex": np.zeros(2 * n),
+                     "dU": np.zeros(n), "T_d": v.copy(), "z": np.zeros(11 * m),
+                     "B": np.zeros(13 * m), "tau": v.copy()})
+    k["reentry_finish_packed"](1, v, v.copy(), v.copy(), np.zeros(2 * n),
+                               np.zeros((2, 2 * n)), np.zeros((2, n)), W,
+                               np.zeros((2, 5 * m)), K, KI, True)

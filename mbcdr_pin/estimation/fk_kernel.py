@@ -21,7 +21,8 @@ import numpy as np
 from ..model import chain_kernel
 from ..model.jit import compile_kernels
 
-__all__ = ["DONE", "LONG_STEP", "SLACK", "compiled", "quasi_newton"]
+__all__ = ["DONE", "LONG_STEP", "PARTS", "SLACK", "compiled", "pack", "quasi_newton",
+           "quasi_newton_packed"]
 
 #: Codes of :func:`quasi_newton`: the estimate is written; the step is long (``th`` holds
 #: the prediction plus the step); a cable reads less than the taut tension.
@@ -91,6 +92,61 @@ def quasi_newton(T_meas, q_meas, H, z, out, T_prev, F, x, w, pinv, jf, ji, wk, X
     return DONE
 
 
+#: The parts of the estimator's one float buffer, in order (:func:`pack`).
+PARTS = ("H", "z", "out", "T_prev", "F", "x", "w", "jf", "wk", "X", "J", "cab", "rho", "f",
+         "step", "G", "th", "limits")
+
+
+def pack(parts: dict[str, np.ndarray], ji: np.ndarray) -> tuple[np.ndarray, np.ndarray,
+                                                                  dict[str, np.ndarray]]:
+    """One float buffer E holding ``parts`` (each copied in), the integers EI that locate
+    them (``[n, m, rows of H, columns of H, offsets, ji]``), and a view of E per part:
+    Numba's dispatcher pays for every array argument, so the tick passes five."""
+    sizes = {k: int(np.asarray(parts[k]).size) for k in PARTS}
+    offsets = np.cumsum([0] + [sizes[k] for k in PARTS])
+    E = np.zeros(int(offsets[-1]))
+    views = {}
+    for k, o in zip(PARTS, offsets[:-1], strict=True):
+        a = np.asarray(parts[k], dtype=float)
+        v = E[int(o):int(o) + a.size].reshape(a.shape)
+        v[...] = a
+        views[k] = v
+    n, m = parts["x"].shape[0] // 2, parts["T_prev"].shape[0]
+    EI = np.concatenate([[n, m, *parts["H"].shape], offsets[:-1], ji.reshape(-1)]
+                        ).astype(np.int64)
+    return E, EI, views
+
+
+def quasi_newton_packed(T_meas, q_meas, pinv, E, EI):
+    """:func:`quasi_newton` on the parts of E that EI locates (:func:`pack`)."""
+    n = EI[0]
+    m = EI[1]
+    hr = EI[2]
+    hc = EI[3]
+    o = EI[4:4 + 18]
+    H = E[o[0]:o[0] + hr * hc].reshape((hr, hc))
+    z = E[o[1]:o[1] + hc]
+    out = E[o[2]:o[2] + 2 * m]
+    T_prev = E[o[3]:o[3] + m]
+    F = E[o[4]:o[4] + 4 * n * n].reshape((2 * n, 2 * n))
+    x = E[o[5]:o[5] + 2 * n]
+    w = E[o[6]:o[6] + 2 * n]
+    jf = E[o[7]:o[7] + n * chain_kernel.JF_COLUMNS].reshape((n, chain_kernel.JF_COLUMNS))
+    wk = E[o[8]:o[8] + n * chain_kernel.WK_COLUMNS].reshape((n, chain_kernel.WK_COLUMNS))
+    X = E[o[9]:o[10]].reshape((-1, 12))
+    J = E[o[10]:o[10] + 6 * n].reshape((6, n))
+    cab = E[o[11]:o[11] + 7 * m].reshape((m, 7))
+    rho = E[o[12]:o[12] + m]
+    f = E[o[13]:o[13] + m]
+    step = E[o[14]:o[14] + n]
+    G = E[o[15]:o[15] + 2 * n * n].reshape((2 * n, n))
+    th = E[o[16]:o[16] + n]
+    limits = E[o[17]:o[17] + 2]
+    ji = EI[4 + 18:4 + 18 + 2 * n].reshape((n, 2))
+    return quasi_newton(T_meas, q_meas, H, z, out, T_prev, F, x, w, pinv, jf, ji, wk, X, J,
+                        cab, rho, f, step, G, th, limits)
+
+
 def cable_table(robot: Any) -> np.ndarray:
     """``cab`` of :func:`quasi_newton` for a robot: (m, 7) [joint, p_j (3), A_j (3)]."""
     model = robot.model
@@ -114,7 +170,8 @@ def compiled() -> dict[str, Any] | None:
     if not _TRIED:
         _TRIED = True
         _COMPILED = compile_kernels(
-            {"chain_fk": chain_kernel.chain_fk, "quasi_newton": quasi_newton},
+            {"chain_fk": chain_kernel.chain_fk, "quasi_newton": quasi_newton,
+             "quasi_newton_packed": quasi_newton_packed},
             warm_up=_warm_up, what="estimator kernel")
     return _COMPILED
 
@@ -139,3 +196,12 @@ def _warm_up(k: dict[str, Any]) -> None:
                       np.zeros((n, chain_kernel.WK_COLUMNS)), np.zeros((n + 1, 12)),
                       np.zeros((6, n)), cab, np.zeros(m), np.zeros(m), np.zeros(n),
                       np.zeros((2 * n, n)), np.zeros(n), np.array([1e-6, 2.0]))
+    parts = {"H": np.zeros((2 * m, 4 * m + 1)), "z": np.zeros(4 * m + 1),
+             "out": np.zeros(2 * m), "T_prev": np.zeros(m), "F": np.eye(2 * n),
+             "x": np.zeros(2 * n), "w": np.zeros(2 * n), "jf": jf,
+             "wk": np.zeros((n, chain_kernel.WK_COLUMNS)), "X": np.zeros((n + 1, 12)),
+             "J": np.zeros((6, n)), "cab": cab, "rho": np.zeros(m), "f": np.zeros(m),
+             "step": np.zeros(n), "G": np.zeros((2 * n, n)), "th": np.zeros(n),
+             "limits": np.array([1e-6, 2.0])}
+    E, EI, _ = pack(parts, ji)
+    k["quasi_newton_packed"](np.ones(m) * 50.0, np.zeros(m), np.zeros((n, m)), E, EI)

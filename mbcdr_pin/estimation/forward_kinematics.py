@@ -242,20 +242,31 @@ class ForwardKinematicsEstimator:
         chain = chain_kernel.pack_chain(model) if fast is not None else "no Numba"
         qn = None
         if fast is not None and not isinstance(chain, str):
-            qn = fast["quasi_newton"]
+            qn = fast["quasi_newton_packed"]
             jf, ji, _ = chain
-            wk = np.zeros((n, chain_kernel.WK_COLUMNS))
             Xc = np.zeros((model.njoints, 12))
             Xc[0, [0, 4, 8]] = 1.0
-            Jc = np.zeros((6, n))
-            cab = fk_kernel.cable_table(robot)
-            limits = np.array([limit2, taut_min])
+            # the kernel's arrays in one buffer (fk_kernel.pack); the estimator's own
+            # buffers become views of it, before anything else holds them
+            E, EI, v = fk_kernel.pack(
+                {"H": H, "z": z, "out": out, "T_prev": T_prev, "F": F, "x": x, "w": w,
+                 "jf": jf, "wk": np.zeros((n, chain_kernel.WK_COLUMNS)), "X": Xc,
+                 "J": np.zeros((6, n)), "cab": fk_kernel.cable_table(robot),
+                 "rho": np.zeros(m), "f": f, "step": step, "G": G, "th": th_buf,
+                 "limits": np.array([limit2, taut_min])}, ji)
+            x, w, z, out, T_prev = v["x"], v["w"], v["z"], v["out"], v["T_prev"]
+            step, f, th_buf = v["step"], v["f"], v["th"]
+            self.x, self._w, self._z, self._out, self._T_prev = x, w, z, out, T_prev
+            self._step, self._f, self._th = step, f, th_buf
+            self.theta, self.dtheta = x[:n], x[n:]
+            self.delta, self._target = out[:m], out[m:]
+            delta, target = self.delta, self._target
+            w_th = w[:n]
 
         def update(q_meas: np.ndarray, T_meas: np.ndarray,
                    pinv: np.ndarray | None) -> np.ndarray:
             if qn is not None and pinv is not None and self.ignored is None:
-                code = qn(T_meas, q_meas, H, z, out, T_prev, F, x, w, pinv, jf, ji, wk, Xc,
-                          Jc, cab, rho, f, step, G, th_buf, limits)
+                code = qn(T_meas, q_meas, pinv, E, EI)
                 if code == fk_kernel.DONE:
                     self.taut = m
                     self.iterations = 1

@@ -30,6 +30,7 @@ output files (:mod:`mbcdr_pin.report.outputs`) sit above it.
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from collections.abc import Mapping, Sequence
@@ -59,6 +60,8 @@ __all__ = ["CONVERGENCE_TOL", "GUARD_EVERY", "LOOP_SPLIT", "TENSION_LIMIT_FACTOR
 #: The parts of the loop's in-loop split (``loop_split_us_median`` of the run record),
 #: in the order the summary prints them.
 LOOP_SPLIT: Final = ("controller", "supervisor", "plant", "sensors", "recorder")
+#: Below the overrun limit less this, a tick's wall time stands for its CPU time [ns].
+CPU_CLOCK_MARGIN_NS: Final = 10_000
 #: The guard looks at the recorded rows this often [ticks].
 GUARD_EVERY: Final = 10
 #: A tension above this many times the cable's t_max is not physical: the run diverged.
@@ -306,6 +309,8 @@ def _run(loop: _Loop, rec: Recorder) -> Result:
     tick_ns, supervisor_ns, safety_codes, status = rec.tick_ns, rec.supervisor_ns, \
         rec.safety, rec.status
     split = rec.split_ns
+    cpu_exact_ns = math.inf if supervisor is None else \
+        float(supervisor.settings.overrun) * 1e9 - CPU_CLOCK_MARGIN_NS
     rec.prepare()                             # the result file's datasets, before the clock
     wall0 = time.perf_counter()
     t_end = clock()
@@ -337,8 +342,12 @@ def _run(loop: _Loop, rec: Recorder) -> Result:
             if supervisor.state == 0:           # running: the controller is in charge
                 tau = tick(k, tk, q_meas, dq_est, T_meas)
             c1 = clock()
+            # a tick's CPU time is at most its wall time: within the limit (less a margin
+            # for the clock reads) the wall time decides the same, without a second
+            # reading of the CPU clock (a system call)
+            busy = c1 - c0
             tau = supervisor.check(k, tk - t0, q_meas, dq_est, T_meas, tau,
-                                   plant.tau, cpu() - p0)
+                                   plant.tau, busy if busy < cpu_exact_ns else cpu() - p0)
             c2 = clock()
             supervisor_ns[i] = c2 - c1
             safety_codes[i] = supervisor.state
