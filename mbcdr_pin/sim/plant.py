@@ -445,6 +445,9 @@ class Plant:
             self._eef[0] = fr.parentJoint
             self._eef[1:] = fr.placement.translation
         self._ee_c = part("ee")
+        part("tmax", self.torque_max)
+        self._held_on = part("on", self._held_on)
+        part("inv_I", self._inv_inertia)
         self._no_ext = np.zeros((1, n))
         self._no_steps = np.zeros((0, n))
         self._ext1 = np.zeros(n)
@@ -535,6 +538,9 @@ class Plant:
         integrator is corrected exactly (it is affine in tau).
         """
         m, n = self.m, self.n
+        if self.batched:
+            self._nk["chain_hold"](self._F, self._I, tau)
+            return self._tau
         if self.kernel == "numba":
             self._nk["hold_torque"](tau, self.torque_max, self._held_on, self._tau, self._acc,
                                     self._inv_inertia, n)

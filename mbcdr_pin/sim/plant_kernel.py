@@ -45,8 +45,9 @@ import numpy as np
 
 from ..model.chain_kernel import WK_COLUMNS, chain_aba, chain_fk
 
-__all__ = ["CF_COLUMNS", "cable_pass", "chain_accel", "chain_advance", "chain_observe",
-           "compiled", "hold_torque", "numba_status", "pack_constants", "verlet_drift",
+__all__ = ["BLOB_PARTS", "CF_COLUMNS", "cable_pass", "chain_accel", "chain_advance",
+           "chain_hold", "chain_layout", "chain_observe", "chain_tick", "compiled",
+           "hold_torque", "numba_status", "pack_constants", "verlet_drift",
            "verlet_kick"]
 
 #: Columns of the per-cable float constants ``cf`` (m, 16).
@@ -298,7 +299,7 @@ def chain_observe(z, tau, cf, ci, jf, ji, X, J, ko, acc, work, wk, pp, eef, ee, 
 
 #: The parts of the compiled chain's one buffer, in order (:func:`chain_layout`).
 BLOB_PARTS = ("z", "acc", "vp", "tau", "cf", "jf", "grav", "X", "J", "ko", "work", "wk", "pp",
-              "ko_obs", "acc_obs", "eef", "ee")
+              "ko_obs", "acc_obs", "eef", "ee", "tmax", "on", "inv_I")
 
 
 def chain_layout(n: int, m: int, pp_shape: tuple[int, int]) -> dict[str, tuple[int, tuple]]:
@@ -309,7 +310,7 @@ def chain_layout(n: int, m: int, pp_shape: tuple[int, int]) -> dict[str, tuple[i
               "cf": (m, len(CF_COLUMNS)), "jf": (n, 51), "grav": (3,), "X": (n + 1, 12),
               "J": (6, n), "ko": (4 * m + n,), "work": (2 * n, 6), "wk": (n, WK_COLUMNS),
               "pp": tuple(pp_shape), "ko_obs": (4 * m + n,), "acc_obs": (n + m,),
-              "eef": (4,), "ee": (3,)}
+              "eef": (4,), "ee": (3,), "tmax": (m,), "on": (m,), "inv_I": (m,)}
     out, o = {}, 0
     for name in BLOB_PARTS:
         shape = shapes[name]
@@ -318,13 +319,23 @@ def chain_layout(n: int, m: int, pp_shape: tuple[int, int]) -> dict[str, tuple[i
     return out
 
 
+def chain_hold(F, I, tau):
+    """:func:`hold_torque` on the parts of the buffer F that I locates (:func:`chain_tick`):
+    the torque limits, the motors' flags and the winches' inverse inertias are there."""
+    n = I[0]
+    m = I[1]
+    o = I[4:4 + 20]
+    hold_torque(tau, F[o[17]:o[17] + m], F[o[18]:o[18] + m], F[o[3]:o[3] + m],
+                F[o[1]:o[1] + n + m], F[o[19]:o[19] + m], n)
+
+
 def chain_tick(F, I, ext, h, observe, fresh):
     """``ext.shape[0]`` plant steps (:func:`chain_advance`), then, with ``observe``, the
     observation (:func:`chain_observe`), on the parts of the buffer F that the integers
     I locate: ``I = [n, m, pp rows, pp columns, the offsets of BLOB_PARTS, ci, ji]``."""
     n = I[0]
     m = I[1]
-    o = I[4:4 + 17]
+    o = I[4:4 + 20]
     npos = n + m
     z = F[o[0]:o[0] + 2 * npos]
     acc = F[o[1]:o[1] + npos]
@@ -343,7 +354,7 @@ def chain_tick(F, I, ext, h, observe, fresh):
     acc_obs = F[o[14]:o[14] + npos]
     eef = F[o[15]:o[15] + 4]
     ee = F[o[16]:o[16] + 3]
-    b = 4 + 17
+    b = 4 + 20
     ci = I[b:b + 2 * m + n]
     ji = I[b + 2 * m + n:b + 2 * m + 3 * n].reshape((n, 2))
     if ext.shape[0] > 0:
@@ -363,7 +374,7 @@ _KERNELS = {"cable_pass": cable_pass, "verlet_drift": verlet_drift,
 #: the kernels that call the ones above (compiled against their compiled forms)
 _FUSED = {"chain_accel": chain_accel, "chain_advance": chain_advance,
           "chain_observe": chain_observe}
-_FUSED2 = {"chain_tick": chain_tick}
+_FUSED2 = {"chain_tick": chain_tick, "chain_hold": chain_hold}
 _COMPILED: dict[str, Any] | None = None
 _STATUS = "not tried"
 
@@ -458,6 +469,7 @@ def _warm_up(k: dict[str, Any]) -> None:
     I = np.concatenate([[n, m, *pp.shape], [o for o, _ in lay.values()], ci, ji.reshape(-1)]
                        ).astype(np.int64)
     k["chain_tick"](F, I, np.zeros((1, n)), 1e-3, True, False)
+    k["chain_hold"](F, I, np.zeros(m))
 
 
 def numba_status() -> str:
