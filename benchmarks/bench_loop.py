@@ -19,7 +19,8 @@ Prints one JSON object:
   with the reference kernel) and ``plant_derivative_us`` [us].
 * ``loop_split_us_median``: the nominal run's in-loop split (median per tick of the
   controller, the supervisor, the plant, the sensors and the recorder, the summary's),
-  ``loop_us_per_plant_step`` (the loop's wall time per plant step) and
+  ``loop_us_per_plant_step`` (the loop's wall time per plant step; ``_median``: the
+  median tick's, without the ticks a shared machine preempted) and
   ``loop_ratio_to_plant_step`` (over ``plant_step_us``, timed in this run; MuJoCo's
   ``mj_step`` beside it: ``bench_plant_vs_mujoco.py``).
 * ``realtime_factor_nominal``: simulated seconds per wall second of the ``nominal``
@@ -133,6 +134,7 @@ def main(argv: list[str] | None = None) -> None:
                  f"dt_control {run.result.meta['dt_control']} s",
         "loop_split_us_median": summary.get("loop_split_us_median"),
         "loop_us_per_plant_step": summary.get("loop_us_per_plant_step"),
+        "loop_us_per_plant_step_median": summary.get("loop_us_per_plant_step_median"),
         "loop_ratio_to_plant_step": (summary["loop_us_per_plant_step"] / step_us
                                      if summary.get("loop_us_per_plant_step") else None),
         "realtime_factor_nominal": summary["realtime_factor"],

@@ -45,7 +45,9 @@ series of ``mj_step`` blocks; ``loop_us_per_plant_step`` is the loop's wall time
 plant steps (two per control tick), ``ratio_loop_over_mujoco`` the median of the rounds'
 ratios to the ``mj_step`` around them (target: 5), ``ratio_loop_over_mujoco_fastest``
 the fastest round's over the fastest block, and ``loop_split_us_median`` that round's
-in-loop split (the summary's).
+in-loop split (the summary's). The wall time counts the ticks during which a shared
+machine ran another process; ``ratio_loop_median_over_mujoco`` holds the median tick
+(``loop_us_per_plant_step_median``) beside the median ``mj_step`` instead.
 """
 
 from __future__ import annotations
@@ -241,8 +243,13 @@ def _whole_loop(robot, reset_mj, mj_step) -> dict:
             meta = run_planned(planned, Path(tmp) / f"run{r}.h5").result.meta
             reset_mj()
             mj += [_block(mj_step, STEPS) for _ in range(LOOP_MJ_BLOCKS)]
-            rounds.append((float(meta.loop_us_per_plant_step), median(mj), min(mj),
-                           dict(meta.loop_split_us_median or {}), float(meta.realtime_factor)))
+            per_step = meta.get("loop_us_per_plant_step") or (     # a record without it
+                meta.wall_time_s * 1e6 / (round(meta.duration / meta.dt_control + 1)
+                                          * round(meta.dt_control / meta.dt_plant)))
+            rounds.append((float(per_step), median(mj), min(mj),
+                           dict(meta.get("loop_split_us_median") or {}),
+                           float(meta.realtime_factor),
+                           meta.get("loop_us_per_plant_step_median")))
     best = min(rounds, key=lambda r: r[0])
     return {
         "loop_us_per_plant_step": median(r[0] for r in rounds),
@@ -252,6 +259,11 @@ def _whole_loop(robot, reset_mj, mj_step) -> dict:
         "ratio_loop_over_mujoco_by_round": [round(r[0] / r[1], 3) for r in rounds],
         "loop_split_us_median": {k: None if v is None else round(v, 3)
                                  for k, v in best[3].items()},
+        # the median tick (a shared machine's preempted ticks left out) beside mj_step
+        "loop_us_per_plant_step_median": None if best[5] is None else
+        median(r[5] for r in rounds),
+        "ratio_loop_median_over_mujoco": None if best[5] is None else
+        median(r[5] / r[1] for r in rounds),
         "loop_realtime_factor": median(r[4] for r in rounds),
     }
 

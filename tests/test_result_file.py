@@ -68,7 +68,8 @@ def same_numbers(a, b, path=""):
 
 
 TIMING = {"controller_tick_us_median", "realtime_factor", "supervisor_us_median",
-          "loop_split_us_median", "loop_us_per_plant_step"}  # clocks
+          "loop_split_us_median", "loop_us_per_plant_step",
+          "loop_us_per_plant_step_median"}  # clocks
 
 
 @pytest.mark.parametrize("model,scenario,cli", [

@@ -117,6 +117,9 @@ METRICS: Final = {
                             "(the row, the divergence guard)",
     "loop_us_per_plant_step": "the loop's wall time per plant step [us] (to hold beside "
                               "a simulator's step, bench_plant_vs_mujoco.py)",
+    "loop_us_per_plant_step_median": "the median wall time of one whole tick per plant "
+                                     "step [us]: the loop's cost without the ticks a "
+                                     "shared machine preempted",
 }
 SUMMARY_KEYS: Final = tuple(METRICS)
 #: Keys present only where they apply: an end effector, a pulse, a re-planning controller,
@@ -127,7 +130,7 @@ CONDITIONAL_KEYS: Final = frozenset({
     "fault", "protective_stop_s", "trip_cause", "detection_latency_s", "stop_time_s",
     "max_joint_excursion_beyond_rom_rad", "tension_max_after_fault_n", "final_state",
     "supervisor_us_median", "slack_events_before_fault", "loop_split_us_median",
-    "loop_us_per_plant_step"})
+    "loop_us_per_plant_step", "loop_us_per_plant_step_median"})
 
 
 def convergence_index(err_inf: np.ndarray, tol: float = CONVERGENCE_TOL) -> int | None:
@@ -285,6 +288,7 @@ def summarize(result: Result, *, block_rows: int | None = None) -> dict[str, Any
     if meta.loop_split_us_median is not None:     # not in a record older than the split
         out["loop_split_us_median"] = dict(meta.loop_split_us_median)
         out["loop_us_per_plant_step"] = meta.loop_us_per_plant_step
+        out["loop_us_per_plant_step_median"] = meta.loop_us_per_plant_step_median
     order = {k: i for i, k in enumerate(SUMMARY_KEYS)}
     return {k: _json(out[k]) for k in sorted(out, key=lambda k: order.get(k, len(order)))}
 

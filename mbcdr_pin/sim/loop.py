@@ -378,6 +378,7 @@ def _run(loop: _Loop, rec: Recorder) -> Result:
         row[1] = (s1 - t_plant) + (r0 - c2) + (t_end - r1)
         row[2] = c0 - s1
         row[3] = r1 - r0
+        row[4] = t_end - t_plant              # the whole tick
     wall = time.perf_counter() - wall0
     if bar is not None:
         bar.update(max(0, done - bar.n))
@@ -410,6 +411,8 @@ def _run(loop: _Loop, rec: Recorder) -> Result:
     split_us["supervisor"] = info.get("supervisor_us_median")
     info["loop_split_us_median"] = {name: split_us.get(name) for name in LOOP_SPLIT}
     info["loop_us_per_plant_step"] = wall / (done * loop.nsub) * 1e6 if done else None
+    tick_med = split_us.get("tick")
+    info["loop_us_per_plant_step_median"] = None if tick_med is None else tick_med / loop.nsub
     if guard.index is not None:
         info.update({"diverged": True, "diverged_at_s": (t0 + guard.index * dt_control) - t0,
                      "divergence": guard.cause})

@@ -25,8 +25,9 @@ __all__ = ["SPLIT", "SPLIT_BIN_NS", "RecordLayout", "Recorder"]
 #: The parts of a tick whose wall time the loop keeps (:attr:`Recorder.split_ns`):
 #: the controller alone, the plant (the torque's hold, the sub-steps, the observation),
 #: the sensors (encoders and load cells) and the recorder (the row, the divergence guard,
-#: the buffer's flush). The supervisor's check is in ``supervisor_ns``.
-SPLIT = ("controller", "plant", "sensors", "recorder")
+#: the buffer's flush), and the whole tick (all of them and the loop's own bookkeeping).
+#: The supervisor's check is in ``supervisor_ns``.
+SPLIT = ("controller", "plant", "sensors", "recorder", "tick")
 #: The resolution of the split's medians [ns]: the times are counted in bins this wide,
 #: so that a run of any length keeps a fixed histogram instead of a column per part.
 SPLIT_BIN_NS = 50

@@ -62,6 +62,9 @@ class RunMeta:
             the split.
         loop_us_per_plant_step: the loop's wall time over its plant steps [us] (the
             figure to hold beside a simulator's step).
+        loop_us_per_plant_step_median: the median wall time of a whole tick over its
+            plant steps [us]: the same cost without the ticks a shared machine
+            preempted.
         convergence_tol_rad [rad], slack_tension_n [N]: the thresholds of the metrics.
         diverged, diverged_at_s [s], divergence: the divergence guard's verdict.
         extra: keys given by a caller that the record does not know (kept as they are).
@@ -102,6 +105,7 @@ class RunMeta:
     realtime_factor: float | None = None
     loop_split_us_median: Block | None = None
     loop_us_per_plant_step: float | None = None
+    loop_us_per_plant_step_median: float | None = None
     convergence_tol_rad: float | None = None
     slack_tension_n: float | None = None
     diverged: bool = False
