@@ -28,6 +28,8 @@ ROWS = {
     "infeasible_ticks": ("infeasible ticks", "", 1.0, "d"),
     "torque_max_nm": ("largest motor torque", "N m", 1.0, ".2f"),
     "controller_tick_us_median": ("controller tick, median", "µs", 1.0, ".1f"),
+    "loop_us_per_plant_step_median": ("whole loop per plant step, median tick", "µs", 1.0,
+                                      ".1f"),
     "realtime_factor": ("real-time factor", "", 1.0, ".2f"),
 }
 
