@@ -132,7 +132,7 @@ def main(argv: list[str] | None = None) -> None:
         "plant_derivative_us": deriv_us,
         "plant": f"{run.result.meta['integrator']}, dt_plant {run.result.meta['dt_plant']} s, "
                  f"dt_control {run.result.meta['dt_control']} s",
-        "loop_split_us_median": summary.get("loop_split_us_median"),
+        "loop_split_us_median": run.result.meta.loop_split_us_median,
         "loop_us_per_plant_step": summary.get("loop_us_per_plant_step"),
         "loop_us_per_plant_step_median": summary.get("loop_us_per_plant_step_median"),
         "loop_ratio_to_plant_step": (summary["loop_us_per_plant_step"] / step_us
@@ -144,7 +144,7 @@ def main(argv: list[str] | None = None) -> None:
         "nominal_wall_s_total": total,
     }
     result = {k: (round(v, 3) if isinstance(v, float) else v) for k, v in result.items()}
-    if isinstance(result["loop_split_us_median"], dict):
+    if result["loop_split_us_median"] is not None:
         result["loop_split_us_median"] = {k: None if v is None else round(v, 3)
                                           for k, v in result["loop_split_us_median"].items()}
     print(json.dumps(result, indent=1))

@@ -16,7 +16,9 @@ from mbcdr_pin.exceptions import ConfigError, RefusedError
 PLANAR = (ROOT / "tests/models/planar_2r.urdf", ROOT / "tests/models/planar_2r.yaml")
 #: Fields measured on the wall clock (they differ from one run to the next).
 TIMING = {"controller_tick_us_median", "realtime_factor", "supervisor_us_median",
-          "loop_split_us_median", "loop_us_per_plant_step", "loop_us_per_plant_step_median"}
+          "loop_us_per_plant_step", "loop_us_per_plant_step_median",
+          "split_controller_us_median", "split_supervisor_us_median", "split_plant_us_median",
+          "split_sensors_us_median", "split_recorder_us_median"}
 QUIET = Outputs(figures=False, playback=False)
 
 

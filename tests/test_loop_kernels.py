@@ -20,7 +20,7 @@ import pytest
 from mbcdr_pin.control import tick_kernel
 from mbcdr_pin.estimation import fk_kernel
 from mbcdr_pin.model import chain_kernel
-from mbcdr_pin.report.metrics import summarize
+from mbcdr_pin.report.metrics import SPLIT_KEYS, summarize
 from mbcdr_pin.safety import check_kernel
 from mbcdr_pin.sim import plant_kernel, sensor_kernel
 from mbcdr_pin.sim.loop import LOOP_SPLIT
@@ -233,9 +233,9 @@ def test_a_run_with_every_kernel_is_the_run_without(monkeypatch):
     for key in ("rms_error_theta_rad", "tension_min_n", "tension_max_n", "torque_max_nm"):
         assert sa[key] == pytest.approx(sb[key], rel=1e-8), key
     # the in-loop split: every part timed, and the loop's cost per plant step
-    split = sa["loop_split_us_median"]
-    assert list(split) == list(LOOP_SPLIT)
-    assert all(split[part] > 0.0 for part in LOOP_SPLIT)
+    assert list(SPLIT_KEYS) == list(LOOP_SPLIT)
+    assert all(sa[SPLIT_KEYS[part]] > 0.0 for part in LOOP_SPLIT)
+    assert list(fast.result.meta.loop_split_us_median) == list(LOOP_SPLIT)
     meta = fast.result.meta
     steps = (len(fast.result.arrays["t"]) - 1) * round(meta.dt_control / meta.dt_plant)
     assert sa["loop_us_per_plant_step"] * steps == pytest.approx(

@@ -68,8 +68,9 @@ def same_numbers(a, b, path=""):
 
 
 TIMING = {"controller_tick_us_median", "realtime_factor", "supervisor_us_median",
-          "loop_split_us_median", "loop_us_per_plant_step",
-          "loop_us_per_plant_step_median"}  # clocks
+          "loop_us_per_plant_step", "loop_us_per_plant_step_median",
+          "split_controller_us_median", "split_supervisor_us_median", "split_plant_us_median",
+          "split_sensors_us_median", "split_recorder_us_median"}  # clocks
 
 
 @pytest.mark.parametrize("model,scenario,cli", [

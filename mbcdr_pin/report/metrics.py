@@ -110,11 +110,15 @@ METRICS: Final = {
     "controller_tick_us_median": "median wall time of one controller tick, the "
                                  "supervisor's check included [us]",
     "realtime_factor": "simulated time over the loop's wall time",
-    "loop_split_us_median": "median wall time per tick of each part of the loop [us]: "
-                            "controller (alone), supervisor (its check while running; "
-                            "null without one), plant (the torque's hold, the sub-steps, "
-                            "the observation), sensors (encoders, load cells), recorder "
-                            "(the row, the divergence guard)",
+    # the in-loop split: the median wall time per tick of each part of the loop [us]
+    "split_controller_us_median": "in the loop, the controller alone, per tick [us]",
+    "split_supervisor_us_median": "in the loop, the supervisor's check while running, per "
+                                  "tick [us] (null without a supervisor)",
+    "split_plant_us_median": "in the loop, the plant: the torque's hold, the sub-steps and "
+                             "the observation, per tick [us]",
+    "split_sensors_us_median": "in the loop, the encoders and the load cells, per tick [us]",
+    "split_recorder_us_median": "in the loop, the recorder: the row, the divergence guard, "
+                                "per tick [us]",
     "loop_us_per_plant_step": "the loop's wall time per plant step [us] (to hold beside "
                               "a simulator's step, bench_plant_vs_mujoco.py)",
     "loop_us_per_plant_step_median": "the median wall time of one whole tick per plant "
@@ -129,8 +133,12 @@ CONDITIONAL_KEYS: Final = frozenset({
     "reentry_durations_s", "reentry_infeasible", "first_infeasible_reentry", "fault_time_s",
     "fault", "protective_stop_s", "trip_cause", "detection_latency_s", "stop_time_s",
     "max_joint_excursion_beyond_rom_rad", "tension_max_after_fault_n", "final_state",
-    "supervisor_us_median", "slack_events_before_fault", "loop_split_us_median",
-    "loop_us_per_plant_step", "loop_us_per_plant_step_median"})
+    "supervisor_us_median", "slack_events_before_fault", "split_controller_us_median",
+    "split_supervisor_us_median", "split_plant_us_median", "split_sensors_us_median",
+    "split_recorder_us_median", "loop_us_per_plant_step", "loop_us_per_plant_step_median"})
+#: The summary's keys of the in-loop split, by part (sim.loop.LOOP_SPLIT's names).
+SPLIT_KEYS: Final = {part: f"split_{part}_us_median" for part in
+                     ("controller", "supervisor", "plant", "sensors", "recorder")}
 
 
 def convergence_index(err_inf: np.ndarray, tol: float = CONVERGENCE_TOL) -> int | None:
@@ -286,7 +294,8 @@ def summarize(result: Result, *, block_rows: int | None = None) -> dict[str, Any
         "realtime_factor": float(_given(meta.realtime_factor, float("nan"))),
     })
     if meta.loop_split_us_median is not None:     # not in a record older than the split
-        out["loop_split_us_median"] = dict(meta.loop_split_us_median)
+        out.update({f"split_{part}_us_median": value
+                    for part, value in meta.loop_split_us_median.items()})
         out["loop_us_per_plant_step"] = meta.loop_us_per_plant_step
         out["loop_us_per_plant_step_median"] = meta.loop_us_per_plant_step_median
     order = {k: i for i, k in enumerate(SUMMARY_KEYS)}
