@@ -202,10 +202,11 @@ def test_sensor_kernels_match_the_numpy_forms(monkeypatch):
     slow_e, slow_c = Encoder(m, cutoff_hz=120.0), LoadCell(m, cutoff_hz=300.0)
     for e in (fast_e, slow_e):
         e.reset(np.zeros(m), 1e-3)
-    slow_e._kernel = None
-    slow_c._kernel = None
     for c in (fast_c, slow_c):
         c.reset(np.full(m, 50.0), 1e-3)
+    assert fast_e._kernel is not None and fast_c._kernel is not None
+    slow_e._kernel = None                                # the numpy forms
+    slow_c._kernel = None
     rng = np.random.default_rng(8)
     for _ in range(200):
         q = rng.normal(size=m)

@@ -445,7 +445,7 @@ class ReentrySMC(SlidingModeController):
         solve is the compiled closed form: the tick's own buffers become its views."""
         cst = getattr(self.solver, "kernel_constants", None)
         self._kernel: tuple[Any, np.ndarray, np.ndarray] | None = None
-        if cst is None or getattr(self.solver, "_kernel", None) is None:
+        if cst is None or not getattr(self.solver, "_use_closed_form", False):
             return
         compiled = tick_kernel.compiled()
         if compiled is None:

@@ -242,8 +242,7 @@ class LoadCell:
         self._noise = np.zeros(self.m)
         self._ideal = self.noise_std == 0.0 and not np.any(b) and self.resolution is None
         self._has_bias = bool(np.any(b))
-        k = sensor_kernel.compiled()
-        self._kernel = None if k is None else k["load_cell_update"]
+        self._kernel = None                 # sensor_kernel's, from the first reset()
 
     def describe(self) -> dict:
         """JSON-ready parameters."""
@@ -267,6 +266,8 @@ class LoadCell:
         self._alpha = 1.0 if self.cutoff_hz is None else \
             1.0 - math.exp(-2.0 * math.pi * self.cutoff_hz * dt)
         np.copyto(self._y, T_true)
+        k = sensor_kernel.compiled()
+        self._kernel = None if k is None else k["load_cell_update"]
         return self._output()
 
     def measure(self, T_true: np.ndarray) -> np.ndarray:

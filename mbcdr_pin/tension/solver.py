@@ -212,14 +212,12 @@ class TensionSolver:
         self._hi_list = hi.tolist()
         self._mid_list = self.t_ref.tolist()
         # the compiled closed form of the paper's case (n = 3, m = 4) for solve_into
-        self._kernel: Any = None
         self.kernel_constants = kernels.constants(lo, hi, self._c, self.feasibility_tol) \
             if n == 3 and m == 4 else None
         self._kernel_cst = self.kernel_constants
-        if self._use_closed_form and self._kernel_cst is not None:
-            compiled = kernels.compiled()
-            if compiled is not None:
-                self._kernel = compiled["solve_3x4"]
+        # looked up at the first solve_into (Numba loads only where a loop runs)
+        self._kernel: Any = None
+        self._kernel_pending = self._use_closed_form and self._kernel_cst is not None
         self._qp = ProxQPWorkspace(n, m, self._c, lo, hi, eps_abs=eps_abs, max_iter=max_iter,
                                    max_iter_in=max_iter_in)
 
@@ -250,6 +248,10 @@ class TensionSolver:
         ``out`` (m,); returns whether they are feasible (``status == "optimal"``). With
         the closed form it builds no result object and reads no clock (about 1 us of a
         5 us solve); any other case goes through :meth:`solve`."""
+        if self._kernel_pending:
+            self._kernel_pending = False
+            compiled = kernels.compiled()
+            self._kernel = None if compiled is None else compiled["solve_3x4"]
         if self._kernel is not None:
             if self._kernel(W, U, self._kernel_cst, out) == 0:
                 return True
