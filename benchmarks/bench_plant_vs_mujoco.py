@@ -37,6 +37,17 @@ stops the benchmark without a ratio.
 Machines are shared and noisy: the two are timed in alternation in one process, in
 blocks of 200 steps; the ratio is the median of the per-round ratios, and the ratio of
 the fastest blocks (the least disturbed) is printed beside it, with the load average.
+
+The whole loop beside ``mj_step``: the default run (``mbcdr run`` on the defaults: the
+``nominal`` scenario with its sensors, the default controller, the supervisor, the
+recorder streaming to a result file) is run :data:`LOOP_ROUNDS` times, each between two
+series of ``mj_step`` blocks; ``loop_us_per_plant_step`` is the loop's wall time over its
+plant steps (two per control tick), ``ratio_loop_over_mujoco`` the median of the rounds'
+ratios to the ``mj_step`` around them (target: 5), ``ratio_loop_over_mujoco_fastest``
+the fastest round's over the fastest block, and ``loop_split_us_median`` that round's
+in-loop split (the summary's). The wall time counts the ticks during which a shared
+machine ran another process; ``ratio_loop_median_over_mujoco`` holds the median tick
+(``loop_us_per_plant_step_median``) beside the median ``mj_step`` instead.
 """
 
 from __future__ import annotations
@@ -67,6 +78,8 @@ STEPS = 200                  # steps per timed block (0.1 s of motion)
 ROUNDS = 31                  # blocks per contender, in alternation
 TOL = 1e-8                   # agreement of the two models (relative)
 DTHETA0 = np.array([0.6, -0.8, 0.5])   # [rad/s] joint rates at the start: the leg moves
+LOOP_ROUNDS = 3              # whole default loops, each between series of mj_step blocks
+LOOP_MJ_BLOCKS = 11          # mj_step blocks before and after each loop
 
 
 from _timing import dumps, take_markdown_option  # noqa: E402  (benchmarks/ is on sys.path)
@@ -213,6 +226,48 @@ def _block(fn, steps: int) -> float:
     return (time.perf_counter_ns() - t0) / steps / 1e3
 
 
+def _whole_loop(robot, reset_mj, mj_step) -> dict:
+    """The default run's loop per plant step beside mj_step (module docs)."""
+    import tempfile
+
+    from mbcdr_pin.sim.options import merge_options
+    from mbcdr_pin.sim.scenarios import plan_scenario, run_planned
+
+    (planned,) = plan_scenario(robot, merge_options(robot, "nominal"))
+    rounds = []
+    with tempfile.TemporaryDirectory() as tmp:
+        run_planned(planned, Path(tmp) / "warm.h5")          # compiles the kernels
+        for r in range(LOOP_ROUNDS):
+            reset_mj()
+            mj = [_block(mj_step, STEPS) for _ in range(LOOP_MJ_BLOCKS)]
+            meta = run_planned(planned, Path(tmp) / f"run{r}.h5").result.meta
+            reset_mj()
+            mj += [_block(mj_step, STEPS) for _ in range(LOOP_MJ_BLOCKS)]
+            per_step = meta.get("loop_us_per_plant_step") or (     # a record without it
+                meta.wall_time_s * 1e6 / (round(meta.duration / meta.dt_control + 1)
+                                          * round(meta.dt_control / meta.dt_plant)))
+            rounds.append((float(per_step), median(mj), min(mj),
+                           dict(meta.get("loop_split_us_median") or {}),
+                           float(meta.realtime_factor),
+                           meta.get("loop_us_per_plant_step_median")))
+    best = min(rounds, key=lambda r: r[0])
+    return {
+        "loop_us_per_plant_step": median(r[0] for r in rounds),
+        "loop_mj_step_us": median(r[1] for r in rounds),
+        "ratio_loop_over_mujoco": median(r[0] / r[1] for r in rounds),
+        "ratio_loop_over_mujoco_fastest": round(best[0] / min(r[2] for r in rounds), 3),
+        "ratio_loop_over_mujoco_by_round": [round(r[0] / r[1], 3) for r in rounds],
+        "loop_split_us_median": {k: None if v is None else round(v, 3)
+                                 for k, v in best[3].items()},
+        # the median tick (a shared machine's preempted ticks left out) beside mj_step
+        "loop_us_per_plant_step_median": None if best[5] is None else
+        median(r[5] for r in rounds),
+        "ratio_loop_median_over_mujoco": None if best[5] is None else
+        median(r[5] / r[1] for r in rounds),
+        "loop_realtime_factor": median(r[4] for r in rounds),
+    }
+
+
 def main() -> None:
     robot = problems.leg_robot()
     ref = problems.leg_reference(np.array([0.0]), robot)
@@ -266,6 +321,7 @@ def main() -> None:
             ratios[name].append(t / t_mj)
     finite = all(np.all(np.isfinite(p.x)) for p in plants.values()) and \
         bool(np.all(np.isfinite(mjd.qpos)))
+    loop = _whole_loop(robot, reset_mj, mj_step)
     result = {
         "robot": f"default leg ({robot.n_dof} DOF, {robot.n_cables} cables and winches)",
         "dt_s": f"{DT:g}",
@@ -283,6 +339,8 @@ def main() -> None:
         "ratio_by_kernel": {name: round(median(ratios[name]), 3) for name in plants
                             if name != "auto"},
         "target_ratio": 3.0,
+        **loop,
+        "target_ratio_loop": 5.0,
         "mujoco_version": mujoco.__version__,
         "mujoco_model": "MJCF from our robot: hinge chain, sites, spatial tendons with "
                         "springlength dead band (one-way), sliding-anchor winches with motors",
