@@ -108,6 +108,7 @@ from mbcdr_pin.control.gains import model_gains
 from mbcdr_pin.control.smc_reentry import default_joint_gains
 from mbcdr_pin.exceptions import MbcdrError
 from mbcdr_pin.plan.joint_trajectory import JointTrajectory
+from mbcdr_pin.plan.min_time import plan_min_time
 from mbcdr_pin.plan.reentry import plan_reentry, quintic_decay
 from mbcdr_pin.plan.reference import sampled_reference
 from mbcdr_pin.plan.task import task_trajectory
@@ -600,19 +601,31 @@ def main(argv: list[str] | None = None) -> int:
     margin = joint_gains.margin
     plan0 = plan_reentry(robot, traj, t0, theta0, dtheta0, np.zeros(n), margin=0.0)
     plan_d = plan_reentry(robot, traj, t0, theta0, dtheta0, np.zeros(n), margin=margin)
-    duration = args.guess_duration if args.guess_duration is not None else (
-        plan0.duration if plan0.feasible else 0.1)
-    guess = quintic_guess(robot, traj, t0, theta0, dtheta0, duration, args.intervals,
-                          options.objective)
-    tf_max = max(1.0, 4.0 * duration)
-    f_th, f_dth, fit_err = reference_functions(traj, t0, tf_max)
-    sol = solve_min_time(dyn.residual, theta0, dtheta0, f_th, f_dth, robot.lower,
-                         robot.upper, robot.t_min, robot.t_max, guess, args.intervals,
-                         tf_max=tf_max, max_iter=args.max_iter)
-    th_f, dth_f = forward_check(robot, sol)
-    th_ref, dth_ref, _ = traj.evaluate(np.array([t0 + sol.tf]))
-    err = float(np.max(np.abs(th_f - th_ref[0])))
-    err_rate = float(np.max(np.abs(dth_f - dth_ref[0])))
+    f_th, f_dth, fit_err = reference_functions(
+        traj, t0, max(1.0, 4.0 * max(plan0.duration, plan_d.duration)))
+
+    def bound(mu: float, plan: Any) -> tuple[Solution, float, float, float]:
+        """The minimum time with the box shrunk by mu on both sides; its forward check."""
+        duration = args.guess_duration if args.guess_duration is not None else (
+            plan.duration if plan.feasible else 0.1)
+        lo, hi = robot.t_min + mu, robot.t_max - mu
+        guess = quintic_guess(robot, traj, t0, theta0, dtheta0, duration, args.intervals,
+                              options.objective)
+        sol = solve_min_time(dyn.residual, theta0, dtheta0, f_th, f_dth, robot.lower,
+                             robot.upper, lo, hi, guess, args.intervals,
+                             tf_max=max(1.0, 4.0 * duration), max_iter=args.max_iter)
+        th_f, dth_f = forward_check(robot, sol)
+        th_ref, dth_ref, _ = traj.evaluate(np.array([t0 + sol.tf]))
+        return (sol, duration, float(np.max(np.abs(th_f - th_ref[0]))),
+                float(np.max(np.abs(dth_f - dth_ref[0]))))
+
+    sol, duration, err, err_rate = bound(0.0, plan0)
+    sol_m, _, err_m, err_rate_m = bound(margin, plan_d)
+    # the default controller's own planner (mbcdr_pin.plan.min_time) at its margin, with
+    # its tick and its added-acceleration bound, from the same start
+    shaped = plan_min_time(robot.clone(), traj.evaluate, t0, theta0, dtheta0, np.zeros(n),
+                           margin=margin, dt=dt, d_max=plan_d.duration,
+                           accel_max=joint_gains.accel_max)
 
     out: dict[str, Any] = {
         "model": str(cables),
@@ -632,6 +645,13 @@ def main(argv: list[str] | None = None) -> int:
         "ipopt_iterations": sol.iterations,
         "solve_wall_s": sol.wall_s,
         "initial_guess_s": duration,
+        "min_reentry_time_s_default_margin": sol_m.tf,
+        "ipopt_status_default_margin": sol_m.status,
+        "forward_check_final_error_default_margin": err_m,
+        "forward_check_final_rate_error_default_margin": err_rate_m,
+        "planner_reentry_s_default_margin": None if shaped is None else shaped.duration,
+        "planner_ratio_to_bound": None if shaped is None else shaped.duration / sol_m.tf,
+        "planner_wall_s": None if shaped is None else shaped.wall_s,
         "quintic_reentry_s_margin0": plan0.duration,
         "quintic_reentry_s_default_margin": plan_d.duration,
         "default_margin_n": margin,
@@ -645,12 +665,13 @@ def main(argv: list[str] | None = None) -> int:
         "wall_s_total": time.perf_counter() - wall0,
     }
     print(json.dumps(out, indent=1))
-    if not sol.success:
-        return _fail(f"IPOPT did not converge: {sol.status} after {sol.iterations} "
-                     "iterations", 1)
-    if not err <= args.final_tol:
-        return _fail(f"the found tensions, integrated forward, end {err:.3g} from the "
-                     f"reference (more than --final-tol {args.final_tol:g})", 1)
+    for label, sl, e in (("zero margin", sol, err), ("the default margin", sol_m, err_m)):
+        if not sl.success:
+            return _fail(f"IPOPT did not converge at {label}: {sl.status} after "
+                         f"{sl.iterations} iterations", 1)
+        if not e <= args.final_tol:
+            return _fail(f"the found tensions at {label}, integrated forward, end {e:.3g} "
+                         f"from the reference (more than --final-tol {args.final_tol:g})", 1)
     return 0
 
 

@@ -309,6 +309,11 @@ class Controller(ABC):
         self._dq_d_est_plan[:P] = self._filtered_table(q_plan, self._dq_d[0],
                                                        self._rate_filter.alpha)
 
+    def match_sensors(self, noise: Any) -> None:  # noqa: B027 (a hook)
+        """The sensors' noise settings (:class:`~mbcdr_pin.estimation.noise.SensorNoise`),
+        before :meth:`match_rate_filter`: a controller that estimates the state derives
+        its estimator's noise models from them. Default: nothing."""
+
     def _filtered_table(self, x: np.ndarray, rate0: np.ndarray, alpha: float) -> np.ndarray:
         """A matched filter's output along the table rows x (P, ...): from rate0 at row 0,
         or for a cyclic reference its periodic steady state (the filter run over enough

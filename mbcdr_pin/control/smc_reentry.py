@@ -37,6 +37,7 @@ The winch law itself is the paper's (:class:`SlidingModeController`'s, same gain
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
 from typing import Any, Final
@@ -45,20 +46,46 @@ import numpy as np
 import pinocchio as pin
 
 from ..estimation.forward_kinematics import ForwardKinematicsEstimator
+from ..estimation.noise import SensorNoise, kalman_gain
 from ..estimation.rate_filter import filtered_rates, settle_ticks
 from ..exceptions import ConfigError
 from ..model.robot import CableRobot
 from ..model.winch import COULOMB_VELOCITY
+from ..plan.min_time import ShapedReentry, plan_min_time
 from ..plan.reentry import D_MAX, Reentry, plan_reentry
 from ..plan.reference import reference_from_samples
 from ..tension import TensionSolver
 from .gains import SMCGains
 from .smc import SlidingModeController
 
-__all__ = ["START_TRIGGER", "JointGains", "ReentrySMC", "default_joint_gains"]
+__all__ = ["ACCEL_SHARE", "PLANNERS", "START_TRIGGER", "TRACKING_SHARE", "JointGains",
+           "ReentrySMC", "default_joint_gains", "tension_accel_limit"]
 
 #: At the start a re-entry is planned when the estimate is this far off [rad or m].
 START_TRIGGER: Final = 1e-3
+#: The re-entry planners: ``min-time`` (:mod:`mbcdr_pin.plan.min_time`, the quintic as
+#: its fallback) and ``quintic`` (:mod:`mbcdr_pin.plan.reentry` alone).
+PLANNERS: Final = ("min-time", "quintic")
+#: The share of ``accel_max`` the min-time plan may use (the rest is the tracking
+#: transient's: the light distal links follow a fast plan with some overshoot).
+ACCEL_SHARE: Final = 0.75
+#: The share of the re-entry margin the tick's tension solve keeps from the box (what is
+#: left of the margin is the joint feedback's; this share is the winch tracking error's).
+TRACKING_SHARE: Final = 0.25
+
+
+def tension_accel_limit(robot: CableRobot, t_max: np.ndarray) -> np.ndarray:
+    r"""The largest tension acceleration each winch can produce [N/s²] (m,).
+
+    The cable's tension follows its stretch, :math:`T = k(\rho - \rho_0 - r q)`, so
+    :math:`\ddot T \approx -k r \ddot q` while the limb moves slowly compared with the
+    drum, and the drum accelerates by at most :math:`(\tau_{\max} - r t_{\max} -
+    F_s)/I_m` with the cable at its largest tension (eqs. 10, 11)."""
+    w = robot.winch
+    head = np.asarray(w.torque_max, float) - np.asarray(w.r, float) * t_max \
+        - np.asarray(w.coulomb, float)
+    qdd = np.maximum(head, 0.0) / np.asarray(w.inertia, float)
+    return qdd * np.asarray(robot.stiffness, float) * np.asarray(w.r, float)
 
 
 @dataclass(frozen=True)
@@ -151,12 +178,16 @@ class ReentrySMC(SlidingModeController):
                  stretch_compensation: bool = True,
                  tension_solver: TensionSolver | None = None,
                  coulomb_velocity: float = COULOMB_VELOCITY,
-                 estimator_iterations: int = 3) -> None:
+                 estimator_iterations: int = 3, planner: str = "min-time") -> None:
         super().__init__(robot, reference, gains, switching=switching, law="corrected",
                          stretch_compensation=stretch_compensation,
                          tension_solver=tension_solver, coulomb_velocity=coulomb_velocity)
         self.joint = joint if joint is not None else default_joint_gains(robot, self.gains)
         self.joint.check()
+        if planner not in PLANNERS:
+            raise ConfigError(f"must be one of {PLANNERS}", key="controller.reentry_planner",
+                              value=planner)
+        self.planner = planner
         n, m = self.n, self.m
         # the task's joint reference, one row per reference row (never re-planned)
         self._task = (np.asarray(reference.theta, float), np.asarray(reference.dtheta, float),
@@ -164,6 +195,17 @@ class ReentrySMC(SlidingModeController):
         # the tracked joint reference [theta_r, its rate through the estimator's filter]
         # and J_c^+ along it
         self._X_r = np.ascontiguousarray(np.hstack([self._task[0], self._task[1]]))
+        # the dynamics along the reference for a fusing estimator (match_sensors): zeros
+        # until the sensors are noisy
+        self._Am = np.zeros((self.period, n, m))
+        self._ba = np.zeros((self.period, n))
+        self._noise: SensorNoise | None = None
+        #: the feedforward cancels the planned tensions instead of the load cells' reading
+        #: (noisy load cells, :meth:`match_sensors`)
+        self.planned_feedforward = False
+        self._acc = np.zeros(n)
+        self._acc_prev = np.zeros(n)
+        self._acc_mid = np.zeros(n)
         self._P = np.ascontiguousarray(np.linalg.pinv(self._W.transpose(0, 2, 1)))
         own = robot.clone()
         M0 = own.mass_matrix(self._task[0][0])
@@ -174,6 +216,13 @@ class ReentrySMC(SlidingModeController):
         self._plan_solver = TensionSolver(n, m, self.solver.t_min, self.solver.t_max,
                                           objective=self.solver.objective,
                                           method=self.solver.method)
+        # the tick's solve keeps a share of the margin from the box: the tracking error's
+        allow = TRACKING_SHARE * self.joint.margin
+        lo, hi = self.solver.t_min + allow, self.solver.t_max - allow
+        self._tick_solver = TensionSolver(n, m, lo, hi, objective=self.solver.objective,
+                                          method=self.solver.method) \
+            if allow > 0 and np.all(lo < hi) else self.solver
+        self._tension_accel = tension_accel_limit(robot, self.solver.t_max)
         self.estimator_iterations = int(estimator_iterations)
         self.estimator = ForwardKinematicsEstimator(robot, self.dt, None,
                                                     max_iter=self.estimator_iterations)
@@ -189,7 +238,9 @@ class ReentrySMC(SlidingModeController):
         self._min_gap = max(1, int(round(self.joint.min_interval / self.dt)))
         self._last_plan = -self._min_gap
         self._request = False
-        self.reentries: list[Reentry] = []
+        self.reentries: list[Reentry | ShapedReentry] = []
+        #: per re-entry: the planner used and, after a fallback, why (for the events)
+        self.plan_notes: list[dict[str, Any]] = []
         #: the joint speeds a re-entry stays under (n,) (the supervisor sets 0.8 of its
         #: limits), or None
         self.speed_limit: np.ndarray | None = None
@@ -197,18 +248,53 @@ class ReentrySMC(SlidingModeController):
         self.replan_listeners: list[Callable[[int], None]] = []
 
     # ----------------------------------------------------------------------------------
-    _TABLES = (*SlidingModeController._TABLES, "_X_r", "_P", "_C")
+    _TABLES = (*SlidingModeController._TABLES, "_X_r", "_P", "_C", "_Am", "_ba")
+
+    def match_sensors(self, noise: SensorNoise) -> None:
+        """Noisy sensors: the estimator fuses the dynamics (a Kalman filter, :mod:`mbcdr_pin.
+        estimation.noise`) from the next :meth:`match_rate_filter` on."""
+        self._noise = noise
+
+    def _dynamics_rows(self, theta: np.ndarray, dtheta: np.ndarray,
+                       W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        r"""Per row: :math:`M^{-1}W` (rows, n, m) and :math:`M^{-1}(\tau_p - N)` (rows,
+        n), so that the measured tensions give the joint acceleration
+        :math:`a = M^{-1}(W T_{meas} + \tau_p - N)` (eqs. 12, 16) by one product."""
+        own = self._plan_robot
+        Am = np.empty((theta.shape[0], self.n, self.m))
+        ba = np.empty((theta.shape[0], self.n))
+        for i in range(theta.shape[0]):
+            M = own.mass_matrix(theta[i])
+            rhs = np.column_stack([W[i], own.passive_torque(theta[i], dtheta[i])
+                                   - own.nonlinear_effects(theta[i], dtheta[i])])
+            sol = np.linalg.solve(M, rhs)
+            Am[i], ba[i] = sol[:, :self.m], sol[:, self.m]
+        return Am, ba
 
     def match_rate_filter(self, dt: float, cutoff_hz: float | None) -> None:
         super().match_rate_filter(dt, cutoff_hz)
         self.estimator = ForwardKinematicsEstimator(self.robot, dt, cutoff_hz,
                                                     max_iter=self.estimator_iterations)
-        # the estimator's rate filter along theta_r: the joint rate error is then the
-        # filter applied to the true one (no lag bias, as Controller.match_rate_filter
-        # does for the winches)
         n, P = self.n, self.period
-        self._X_r[:P, n:] = self._filtered_table(self._task[0], self._task[1][0],
-                                                 self.estimator.alpha)
+        noise = self._noise
+        if noise is not None and not noise.ideal:
+            th, dth = self._task[0], self._task[1]
+            self._Am[:P], self._ba[:P] = self._dynamics_rows(th, dth, self._W[:P])
+            own = self._plan_robot
+            g = np.linalg.solve(own.mass_matrix(th[0]), own.gravity_torque(th[0]))
+            w = self.robot.winch
+            self.estimator.use_kalman(kalman_gain(
+                noise, dt=dt, pinv=self._P[0], accel_map=self._Am[0], gravity_accel=g,
+                r=w.r, k=self.robot.stiffness, c=self.robot.damping))
+            # the filter has no lag: the joint rate error uses the reference's own rate
+            self._X_r[:P, n:] = dth
+        else:
+            # the estimator's rate filter along theta_r: the joint rate error is then the
+            # filter applied to the true one (no lag bias, as Controller.match_rate_filter
+            # does for the winches)
+            self._X_r[:P, n:] = self._filtered_table(self._task[0], self._task[1][0],
+                                                     self.estimator.alpha)
+        self.planned_feedforward = noise is not None and noise.load_cell_var > 0.0
         self._build_fused()
         self._C[:P] = self._pack_fused(self._q_ref[:P], self.T_plan[:P],
                                        self._dq_d_est_plan[:P], self._ddq_d[:P],
@@ -225,9 +311,10 @@ class ReentrySMC(SlidingModeController):
                       rates0: dict[str, np.ndarray]) -> None:
         super()._window_rates(win, ticks, rates0)
         n, X = self.n, win["_X_r"]
-        rate0 = rates0.get("joint", self._task[1][ticks[0] % self.period])
-        X[:, n:] = filtered_rates(X[:, :n], rate0, self.estimator.alpha, self.dt,
-                                  np.empty((X.shape[0], n)))
+        if self.estimator.kalman is None:
+            rate0 = rates0.get("joint", self._task[1][ticks[0] % self.period])
+            X[:, n:] = filtered_rates(X[:, :n], rate0, self.estimator.alpha, self.dt,
+                                      np.empty((X.shape[0], n)))
         win["_C"] = self._pack_fused(win["_q_ref"], win["T_plan"], win["_dq_d_est_plan"],
                                      win["_ddq_d"], win["_dq_d"])
 
@@ -237,7 +324,9 @@ class ReentrySMC(SlidingModeController):
 
     def reset(self) -> None:
         super().reset()                       # the window of a re-plan is closed
+        self._tick_solver.reset()
         self.reentries = []
+        self.plan_notes = []
         self._B[:] = 0.0
         self._last_plan = -self._min_gap
         self._request = False
@@ -248,13 +337,17 @@ class ReentrySMC(SlidingModeController):
         e = self._X_r[self.row(0), :self.n] - self.estimator.theta
         if float(e @ e) > START_TRIGGER ** 2:
             self._replan(0, T_meas, dq_est)
+        j = self.row(0)
+        np.matmul(self._Am[j], T_meas, out=self._acc_prev)
+        self._acc_prev += self._ba[j]
 
     def reenter(self) -> None:
         """Re-plan at the next tick (after a pause: the state is wherever it stopped)."""
         self._request = True
 
     def events(self) -> list[dict[str, Any]]:
-        return [{"kind": "reentry", **r.describe()} for r in self.reentries]
+        return [{"kind": "reentry", **r.describe(), **note}
+                for r, note in zip(self.reentries, self.plan_notes, strict=True)]
 
     # ----------------------------------------------------------------------------------
     def _desired(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -274,10 +367,39 @@ class ReentrySMC(SlidingModeController):
         ddth0 = pin.aba(own.model, data, th0, dth0,
                         Jc.T @ T_meas + own.passive_torque(th0, dth0))
         t0 = self._t0 + k * self.dt
-        plan = plan_reentry(own, self._desired, t0, th0, dth0, ddth0,
-                            margin=self.joint.margin, d_min=self.joint.d_min, dt=self.dt,
-                            accel_max=self.joint.accel_max, speed_max=self.speed_limit)
+        wall0 = time.perf_counter()
+        quintic = plan_reentry(own, self._desired, t0, th0, dth0, ddth0,
+                               margin=self.joint.margin, d_min=self.joint.d_min, dt=self.dt,
+                               accel_max=self.joint.accel_max, speed_max=self.speed_limit)
+        plan: Reentry | ShapedReentry = quintic
+        note: dict[str, Any] = {"planner": "quintic"}
+        if self.planner == "min-time":
+            if k > 0:
+                # a plan takes far longer than the 1 ms tick: during the run it would be
+                # late, so the quintic (planned within the tick budget of the old
+                # planner) is kept, and the events say so
+                note["fallback"] = "min-time plan would be late (the run is under way)"
+            elif not quintic.feasible:
+                note["fallback"] = "no tension-feasible quintic to start the search from"
+            else:
+                try:
+                    shaped = plan_min_time(
+                        own, self._desired, t0, th0, dth0, ddth0, margin=self.joint.margin,
+                        dt=self.dt, d_max=quintic.duration,
+                        accel_max=ACCEL_SHARE * self.joint.accel_max,
+                        speed_max=self.speed_limit, T0=T_meas,
+                        tension_accel=self._tension_accel)
+                except (ValueError, np.linalg.LinAlgError) as exc:  # a failed plan
+                    shaped = None
+                    note["fallback"] = f"min-time plan failed: {exc}"
+                if shaped is not None:
+                    plan, note = shaped, {"planner": "min-time"}
+                else:
+                    note.setdefault("fallback", "min-time plan found nothing shorter than "
+                                    "the quintic that passes the exact check")
+        note["plan_wall_s"] = time.perf_counter() - wall0
         self.reentries.append(plan)
+        self.plan_notes.append(note)
         self._last_plan = k
         steps = int(round(plan.duration / self.dt))
         k1 = min(self.n_ticks, k + steps + 1)
@@ -293,15 +415,39 @@ class ReentrySMC(SlidingModeController):
             res = solver.solve(ref.W[i], ref.U[i])
             T[i] = res.T
             status[i] = 0 if res.status == "optimal" else 1
-        splice = {"_W": ref.W, "_U": ref.U, "_q_ref": ref.q, "_dq_ref": ref.dq,
+        q_r, dq_r = self._damping_lead(ref.q, ref.dq, T)
+        splice = {"_W": ref.W, "_U": ref.U, "_q_ref": q_r, "_dq_ref": dq_r,
                   "_ddq_ref": ref.ddq, "T_plan": T, "plan_status": status,
                   "_X_r": np.hstack([ref.theta, ref.dtheta]),
                   "_P": np.linalg.pinv(ref.W.transpose(0, 2, 1))}
+        if self.estimator.kalman is not None:
+            splice["_Am"], splice["_ba"] = self._dynamics_rows(ref.theta, ref.dtheta, ref.W)
         # the rates follow in the window: the stretch's from the splice, the matched
         # filters' from the estimate's and the encoders' rates
         self._open_window(k, k1, splice, {"winch": dq_est, "joint": dth0})
         for listener in self.replan_listeners:
             listener(k)
+
+    def _damping_lead(self, q: np.ndarray, dq: np.ndarray,
+                      T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        r"""A re-plan's winch angles and rates with the cables' damping (copies).
+
+        The plant's cable pulls with :math:`T = k\delta + c\dot\delta`
+        (:mod:`mbcdr_pin.sim.plant`), so a tension that changes at :math:`\dot T` needs
+        the stretch :math:`\delta = (T - \tau_c\dot T)/k`, :math:`\tau_c = c/k`, to
+        first order, not :math:`T/k`: the winch pays out :math:`\tau_c\dot T/(kr)` more
+        (and its rate :math:`\tau_c\ddot T/(kr)` more), by differences of the
+        re-planned tensions. A re-entry changes its tensions fast enough for this to
+        matter (tens of newtons per millisecond); the task's slow tensions do not get it.
+        The acceleration's share, :math:`\tau_c\dddot T/(kr)`, is left out: the third
+        difference of the planned tensions amplifies their kinks where a bound becomes
+        active."""
+        c = np.asarray(self.robot.damping, float) / self.stiffness * self._inv_kr
+        if not self.stretch_compensation or T.shape[0] < 3 or not np.any(c > 0):
+            return q.copy(), dq.copy()
+        d1 = np.gradient(T, self.dt, axis=0, edge_order=2)
+        d2 = np.gradient(d1, self.dt, axis=0, edge_order=2)
+        return q + c * d1, dq + c * d2
 
     # ----------------------------------------------------------------------------------
     def tick(self, k: int, t: float, q_meas: np.ndarray, dq_est: np.ndarray,
@@ -318,10 +464,15 @@ class ReentrySMC(SlidingModeController):
         (:meth:`_build_fused`); the arrays a re-plan changes are changed in place."""
         n = self.n
         est_update = self.estimator.update
+        fuse = self.estimator.kalman is not None
+        mul, copyto = np.multiply, np.copyto
+        planned_ff = self.planned_feedforward
+        Am, ba, acc, acc_prev, acc_mid = self._Am, self._ba, self._acc, self._acc_prev, \
+            self._acc_mid
         X_r, P, ex, G, dU, U_r, W_r = self._X_r, self._P, self._ex, self._G, self._dU, \
             self._U, self._W
         eth = ex[:n]
-        solve_into = self.solver.solve_into
+        solve_into = self._tick_solver.solve_into
         T_d, C, B_prev, z, L, B = self.T_d, self._C, self._B_prev, self._z, self._L, self._B
         sw, th, A, B_law, tau, s = self._B_sw, self._B_th, self._A, self._B_law, self.tau, \
             self.s
@@ -334,7 +485,16 @@ class ReentrySMC(SlidingModeController):
                  T_meas: np.ndarray) -> np.ndarray:
             a = win[0]
             j = k - a + R if a <= k < win[1] else k % R        # the tick's row (self.row)
-            x = est_update(q_meas, dq_est, T_meas, P[j])
+            if fuse:
+                # the acceleration the load cells give, averaged over the sample
+                matmul(Am[j], T_meas, out=acc)
+                add(acc, ba[j], out=acc)
+                add(acc, acc_prev, out=acc_mid)
+                mul(acc_mid, 0.5, out=acc_mid)
+                copyto(acc_prev, acc)
+                x = est_update(q_meas, dq_est, T_meas, P[j], acc_mid)
+            else:
+                x = est_update(q_meas, dq_est, T_meas, P[j])
             sub(X_r[j], x, out=ex)
             if self._request or (eth.dot(eth) > trigger2
                                  and k - self._last_plan >= self._min_gap):
@@ -351,7 +511,12 @@ class ReentrySMC(SlidingModeController):
             matmul(G, ex, out=dU)
             add(dU, U_r[j], out=dU)                             # U_r + K e + D de
             self.status = 0 if solve_into(W_r[j], dU, T_d) else 1   # eq. (20), corrected
-            concat((q_meas, dq_est, T_meas, T_d, C[j], B_prev), out=z)
+            if planned_ff:
+                # noisy load cells: the feedforward cancels the planned tensions, as the
+                # paper's law does (module docs, item 4)
+                concat((q_meas, dq_est, T_d, T_d, C[j], B_prev), out=z)
+            else:
+                concat((q_meas, dq_est, T_meas, T_d, C[j], B_prev), out=z)
             matmul(L, z, out=B)                                 # every linear term (docs)
             if sat:
                 minimum(sw, 1.0, out=sw)                        # sat(s / phi)
@@ -438,6 +603,8 @@ class ReentrySMC(SlidingModeController):
 
     def describe(self) -> dict[str, Any]:
         d = super().describe()
-        d.update({"joint": self.joint.as_dict(), "estimator": self.estimator.describe(),
+        est = self.estimator.describe()
+        d.update({"joint": self.joint.as_dict(), "estimator": est,
+                  "reentry_planner": self.planner,
                   "load_cell_feedforward": True, "replans": True})
         return d

@@ -41,6 +41,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..model.robot import CableRobot
+from .noise import KalmanGain
 from .rate_filter import RateFilter
 
 __all__ = ["EXACT_STEP", "TAUT_TENSION", "ForwardKinematicsEstimator"]
@@ -128,10 +129,24 @@ class ForwardKinematicsEstimator:
         self._f = np.zeros(m)
         self._step = np.zeros(n)
         self._same_sample = False
+        #: the steady-state Kalman filter when the sensors are noisy (:meth:`use_kalman`),
+        #: else None (the rate filter's gain G)
+        self.kalman: KalmanGain | None = None
+        self._Ba = np.vstack([0.5 * self.dt * self.dt * eye_n, self.dt * eye_n])
+        self._wa = np.zeros(2 * n)
         self.iterations = 0
         self.taut = m
         #: channels (m,) whose encoder or load cell is no longer trusted (None: all are)
         self.ignored: np.ndarray | None = None
+        self._update = self._make_update()
+
+    def use_kalman(self, gain: KalmanGain) -> None:
+        r"""Fuse the dynamics: predict with the acceleration the measured tensions give
+        and correct with the steady-state Kalman gain (:mod:`mbcdr_pin.estimation.noise`)
+        instead of the rate filter's G. The rate is then the filter's, without the rate
+        filter's lag."""
+        self.kalman = gain
+        self._G = np.ascontiguousarray(gain.K)
         self._update = self._make_update()
 
     def ignore(self, j: int) -> None:
@@ -191,7 +206,8 @@ class ForwardKinematicsEstimator:
         return step
 
     def update(self, q_meas: np.ndarray, dq_est: np.ndarray, T_meas: np.ndarray,
-               pinv: np.ndarray | None = None) -> np.ndarray:
+               pinv: np.ndarray | None = None,
+               accel: np.ndarray | None = None) -> np.ndarray:
         r"""One tick: the posture that explains the readings. Returns :attr:`x`
         ``[theta, dtheta]`` (a buffer).
 
@@ -211,14 +227,17 @@ class ForwardKinematicsEstimator:
             T_meas: the load cells' readings (m,) [N].
             pinv: a pseudo-inverse of J_c near the posture (n, m) for the quasi-Newton
                 step (class docs), or None for exact steps.
+            accel: the joint acceleration over the sample (n,), with :meth:`use_kalman`:
+                the prediction becomes :math:`F x + B a` (:mod:`~mbcdr_pin.estimation.
+                noise`); ignored without it.
         """
         if self._same_sample:             # the readings initialise() already used
             self._same_sample = False
             return self.x
-        return self._update(q_meas, T_meas, pinv)
+        return self._update(q_meas, T_meas, pinv, accel)
 
-    def _make_update(self) -> Callable[[np.ndarray, np.ndarray, np.ndarray | None],
-                                       np.ndarray]:
+    def _make_update(self) -> Callable[[np.ndarray, np.ndarray, np.ndarray | None,
+                                        np.ndarray | None], np.ndarray]:
         """:meth:`update`'s body as a closure over the buffers (the hot path: an attribute
         lookup costs about 40 ns, and a tick has about sixty of them otherwise), with the
         lengths pass of :meth:`~mbcdr_pin.model.robot.CableRobot.update_lengths` inlined."""
@@ -235,13 +254,18 @@ class ForwardKinematicsEstimator:
             np.concatenate, np.matmul, np.copyto, np.subtract, np.sqrt, np.add, np.multiply)
         ffk = pin.framesForwardKinematics
         limit2, taut_min = EXACT_STEP * EXACT_STEP, TAUT_TENSION
+        fuse = self.kalman is not None
+        Ba, wa = self._Ba, self._wa
 
-        def update(q_meas: np.ndarray, T_meas: np.ndarray,
-                   pinv: np.ndarray | None) -> np.ndarray:
+        def update(q_meas: np.ndarray, T_meas: np.ndarray, pinv: np.ndarray | None,
+                   accel: np.ndarray | None) -> np.ndarray:
             concat((delta, T_meas, T_prev, q_meas, one), out=z)
             matmul(H, z, out=out)                        # the stretch and rho* (docs)
             copyto(T_prev, T_meas)
             matmul(F, x, out=w)                          # the prediction
+            if fuse and accel is not None:
+                matmul(Ba, accel, out=wa)                # ... through the dynamics
+                add(w, wa, out=w)
             if pinv is not None and self.ignored is None and \
                     min(T_meas.tolist()) >= taut_min:
                 self.taut = m
@@ -321,6 +345,10 @@ class ForwardKinematicsEstimator:
         return float(math.sqrt(float(np.mean(f[taut] ** 2))))
 
     def describe(self) -> dict:
-        return {"kind": "forward_kinematics", "max_iter": self.max_iter, "tol": self.tol,
-                "taut_tension_n": TAUT_TENSION, "exact_step_above": EXACT_STEP,
-                "cutoff_hz": self._filter.cutoff_hz}
+        d = {"kind": "forward_kinematics", "max_iter": self.max_iter, "tol": self.tol,
+             "taut_tension_n": TAUT_TENSION, "exact_step_above": EXACT_STEP,
+             "cutoff_hz": self._filter.cutoff_hz,
+             "fusion": "rate_filter" if self.kalman is None else "kalman"}
+        if self.kalman is not None:
+            d["kalman"] = self.kalman.describe()
+        return d

@@ -63,9 +63,9 @@ def quintic_decay(s: np.ndarray, D: float, e0: np.ndarray, de0: np.ndarray,
     ddH = (-60 * s + 180 * s2 - 120 * s3, -36 * s + 96 * s2 - 60 * s3,
            0.5 * (2 - 18 * s + 36 * s2 - 20 * s3))
     c = (e0, D * de0, D * D * dde0)
-    e = sum(h * ci for h, ci in zip(H, c, strict=True))
-    de = sum(h * ci for h, ci in zip(dH, c, strict=True)) / D
-    dde = sum(h * ci for h, ci in zip(ddH, c, strict=True)) / (D * D)
+    e = np.asarray(H[0] * c[0] + H[1] * c[1] + H[2] * c[2])
+    de = np.asarray(dH[0] * c[0] + dH[1] * c[1] + dH[2] * c[2]) / D
+    dde = np.asarray(ddH[0] * c[0] + ddH[1] * c[1] + ddH[2] * c[2]) / (D * D)
     return e, de, dde
 
 

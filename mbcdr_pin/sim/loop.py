@@ -41,6 +41,7 @@ import numpy as np
 
 from ..config import validators
 from ..control.base import Controller
+from ..estimation.noise import SensorNoise
 from ..exceptions import ConfigError
 from ..model.robot import CableRobot
 from ..safety.supervisor import Supervisor
@@ -273,6 +274,8 @@ def _run(loop: _Loop, rec: Recorder) -> Result:
     dt_control = loop.dt_control
     n, m = robot.n_dof, robot.n_cables
     guard = DivergenceGuard(TENSION_LIMIT_FACTOR * np.asarray(robot.t_max, float))
+    controller.match_sensors(SensorNoise(encoder.step, encoder.noise_std, load_cell.noise_std,
+                                         load_cell.resolution))
     controller.match_rate_filter(dt_control, encoder.cutoff_hz)
     controller.reset()
     pending = sorted(faults, key=lambda f: f.time)

@@ -27,6 +27,9 @@ REENTRY_KEYS = (
         help="joint error that triggers a re-entry", default_text=_JG),
     Key("reentry_min_interval", "float", unit="s", range=(0.0, 100.0),
         help="shortest time between two re-entries", default_text=_JG),
+    Key("reentry_planner", "str", default="min-time", choices=("min-time", "quintic"),
+        help="re-entry planner: the shortest tension-feasible shape (the quintic as its "
+        "fallback), or the quintic alone"),
 )
 
 
@@ -35,10 +38,12 @@ def build(ctx: ControllerContext) -> Any:
 
     o = ctx.options
     gains = ctx.smc_gains.with_values(ctx.given)
+    planner = ctx.given.get("reentry_planner")
     return ReentrySMC(ctx.robot, ctx.reference, gains,
                       joint=default_joint_gains(ctx.robot, gains).with_values(ctx.given),
                       switching=o.switching, stretch_compensation=o.stretch_compensation,
-                      tension_solver=ctx.tension_solver)
+                      tension_solver=ctx.tension_solver,
+                      planner="min-time" if planner is None else str(planner))
 
 
 CONTROLLER = CONTROLLERS.register(ControllerSpec(
