@@ -51,10 +51,13 @@ solver. **Check of the result**: the found tensions are integrated forward with
 ``pin.aba`` by RK4 at a fine step (:data:`FORWARD_SUBSTEPS` per interval), and the final
 state is compared with the reference.
 
-For comparison, the shortest tension-feasible quintic re-entry that our planner finds,
-:func:`~mbcdr_pin.plan.reentry.plan_reentry`, with no margin and with the default
-controller's margin (5 % of the smallest :math:`t_{\max} - t_{\min}`,
-:func:`~mbcdr_pin.control.smc_reentry.default_joint_gains`).
+The bound is solved twice: with the full box (zero margin) and with the box narrowed by
+the default controller's margin (5 % of the smallest :math:`t_{\max} - t_{\min}`,
+:func:`~mbcdr_pin.control.smc_reentry.default_joint_gains`) on both sides, the bound the
+controller's convergence is judged against. For comparison, the shortest
+tension-feasible quintic re-entry, :func:`~mbcdr_pin.plan.reentry.plan_reentry`, with no
+margin and with the default margin, and the default controller's own planner,
+:func:`~mbcdr_pin.plan.min_time.plan_min_time`, with its settings.
 
 Usage::
 
@@ -67,6 +70,11 @@ Prints one JSON object:
 * ``min_reentry_time_s``: the minimum re-entry time [s]; ``collocation``,
   ``collocation_intervals``, ``interval_s`` (h), ``ipopt_status``, ``ipopt_iterations``,
   ``solve_wall_s`` (``Opti.solve``, CasADi's set-up of the derivatives included);
+* ``min_reentry_time_s_default_margin`` (and ``ipopt_status_default_margin``,
+  ``forward_check_final_error_default_margin``,
+  ``forward_check_final_rate_error_default_margin``): the bound at the default margin;
+  ``planner_reentry_s_default_margin``, ``planner_ratio_to_bound``, ``planner_wall_s``:
+  the controller's planner's duration, its ratio to that bound, its wall time;
 * ``quintic_reentry_s_margin0``, ``quintic_reentry_s_default_margin`` (and
   ``default_margin_n``, ``quintic_feasible``): the planner's quintic re-entries [s];
   ``reentry_controller_d_min_s``: the shortest re-entry the re-entry controller plans
@@ -105,7 +113,7 @@ except ImportError:  # main() exits 2 with the install command
 from mbcdr_pin import CableRobot
 from mbcdr_pin.config.resources import default_cables
 from mbcdr_pin.control.gains import model_gains
-from mbcdr_pin.control.smc_reentry import default_joint_gains
+from mbcdr_pin.control.smc_reentry import ACCEL_SHARE, default_joint_gains, tension_accel_limit
 from mbcdr_pin.exceptions import MbcdrError
 from mbcdr_pin.plan.joint_trajectory import JointTrajectory
 from mbcdr_pin.plan.min_time import plan_min_time
@@ -622,10 +630,14 @@ def main(argv: list[str] | None = None) -> int:
     sol, duration, err, err_rate = bound(0.0, plan0)
     sol_m, _, err_m, err_rate_m = bound(margin, plan_d)
     # the default controller's own planner (mbcdr_pin.plan.min_time) at its margin, with
-    # its tick and its added-acceleration bound, from the same start
+    # its settings (ReentrySMC._replan), from the same start and its pretension
+    q0 = x0[2 * n:2 * n + m]
+    T0 = robot.stiffness * np.maximum(
+        robot.cable_lengths(theta0) - (robot.winch.rho0 + robot.winch.r * q0), 0.0)
     shaped = plan_min_time(robot.clone(), traj.evaluate, t0, theta0, dtheta0, np.zeros(n),
-                           margin=margin, dt=dt, d_max=plan_d.duration,
-                           accel_max=joint_gains.accel_max)
+                           margin=margin, dt=dt, d_max=max(plan_d.duration, joint_gains.d_min),
+                           accel_max=ACCEL_SHARE * joint_gains.accel_max, T0=T0,
+                           tension_accel=tension_accel_limit(robot, robot.t_max))
 
     out: dict[str, Any] = {
         "model": str(cables),

@@ -16,6 +16,8 @@ import pytest
 from problems import generic_robot, leg_robot
 
 from mbcdr_pin.estimation import ForwardKinematicsEstimator
+from mbcdr_pin.estimation.noise import SensorNoise, kalman_gain
+from mbcdr_pin.sim.options import merge_options
 from mbcdr_pin.sim.scenarios import run_scenario
 from mbcdr_pin.sim.sensors import Encoder, LoadCell
 
@@ -157,3 +159,84 @@ def test_ideal_load_cell_reads_the_truth():
     cell = LoadCell(2)
     cell.reset(np.array([3.0, 4.0]), 1e-3)
     np.testing.assert_array_equal(cell.measure(np.array([5.0, 6.0])), [5.0, 6.0])
+
+
+# --------------------------------------------------------------------------------------
+# Noisy sensors: the noise models and the Kalman filter (mbcdr_pin/estimation/noise.py)
+# --------------------------------------------------------------------------------------
+def test_noise_models_match_sampled_sensor_noise():
+    """The encoders' error variance and the stretch filter's stationary gain, against
+    the sensors and the estimator themselves, sampled."""
+    robot, a = _recorded("leg")
+    m = robot.n_cables
+    step, std = 2.0 * math.pi / 4096, 0.5 * 2.0 * math.pi / 4096
+    noise = SensorNoise(step, std, 0.5, None)
+    enc = Encoder(m, resolution=4096, noise_std=std, cutoff_hz=None, seed=5)
+    q = a["q"][0] + np.linspace(0.0, 3.0, 10000)[:, None] * np.ones(m)   # a slow sweep
+    enc.reset(q[0], 1e-3)
+    err = np.array([enc.measure(qk)[0] - qk for qk in q[1:]])
+    assert np.var(err) == pytest.approx(noise.encoder_var, rel=0.05)
+    # the stretch filter of the estimator on constant tensions with 0.5 N of noise
+    est = ForwardKinematicsEstimator(robot, 1e-3, None)
+    T0 = a["T"][0]
+    est.reset(a["theta"][0], None, T0)
+    rng = np.random.default_rng(7)
+    pinv = np.linalg.pinv(robot.cable_jacobian(a["theta"][0]))
+    out = []
+    for _ in range(6000):
+        est.update(a["q_meas"][0], a["dq"][0], T0 + rng.normal(0.0, 0.5, m), pinv)
+        out.append(est.delta - T0 / robot.stiffness)
+    s_delta = np.std(np.array(out)[100:], axis=0)
+    only_cells = SensorNoise(None, 0.0, 0.5, None)
+    predicted = only_cells.length_std(robot.winch.r, robot.stiffness, robot.damping, 1e-3)
+    np.testing.assert_allclose(s_delta, predicted, rtol=0.05)
+    # and both together are what the lengths carry
+    both = noise.length_std(robot.winch.r, robot.stiffness, robot.damping, 1e-3)
+    np.testing.assert_allclose(both ** 2, (robot.winch.r ** 2) * noise.encoder_var
+                               + predicted ** 2, rtol=1e-12)
+
+
+@pytest.mark.parametrize("index", [0.01, 0.3, 3.0])
+def test_kalman_gain_is_the_alpha_beta_closed_form(index):
+    """One joint, one length: the steady state of the piecewise-constant white
+    acceleration model is the alpha-beta filter of tracking index
+    lam = sigma_a dt^2 / sigma_z (Kalata 1984): alpha = -(lam^2 + 8 lam - (lam + 4)
+    sqrt(lam^2 + 8 lam))/8, beta = (lam^2 + 4 lam - lam sqrt(lam^2 + 8 lam))/4."""
+    dt, s_z = 1e-3, 1e-4
+    s_a = index * s_z / dt ** 2
+    # a posture noise s_z from one cable of unit arm: J_c^+ = [1], sigma_rho = s_z
+    noise = SensorNoise(None, s_z, s_a, None)      # r = 1: sigma_q = s_z; M^-1 W = [1]
+    g = kalman_gain(noise, dt=dt, pinv=np.ones((1, 1)), accel_map=np.ones((1, 1)),
+                    gravity_accel=np.zeros(1), r=np.ones(1), k=np.full(1, 1e30),
+                    c=np.zeros(1))
+    lam = index
+    root = math.sqrt(lam * lam + 8.0 * lam)
+    alpha = -(lam * lam + 8.0 * lam - (lam + 4.0) * root) / 8.0
+    beta = (lam * lam + 4.0 * lam - lam * root) / 4.0
+    np.testing.assert_allclose(g.K[:, 0], [alpha, beta / dt], rtol=1e-6)
+    assert np.all(np.linalg.eigvalsh(g.P) > 0)
+
+
+@pytest.mark.parametrize("name", ["leg", "arm2_6c", "prismatic_revolute"])
+def test_kalman_filter_meets_its_covariance_and_beats_the_lengths(name, capsys):
+    """The noise scenario's sensors with the default controller: the logged estimate's
+    error matches the filter's posterior standard deviation, and is smaller than the
+    error of the posture the lengths alone give (the rate filter's estimate, run on the
+    same logged readings)."""
+    robot = leg_robot() if name == "leg" else generic_robot(name)
+    opts = merge_options(robot, "noise", {"duration": 0.6, "safety": False})
+    res = run_scenario(robot, opts)[0].result
+    est = res.meta.controller["estimator"]
+    assert est["fusion"] == "kalman"
+    a = res.arrays
+    skip = 150
+    rms = np.sqrt(np.mean((a["theta_hat"] - a["theta"])[skip:] ** 2, axis=0))
+    std = np.array(est["kalman"]["theta_std"])
+    lengths_only, _ = _estimate(robot, a, a["q_meas"], a["T_meas"], quasi=True)
+    rms_fk = np.sqrt(np.mean((lengths_only - a["theta"])[skip:] ** 2, axis=0))
+    with capsys.disabled():
+        print(f"\n{name}, noisy sensors: RMS estimate error {np.array2string(rms, precision=2)}"
+              f", filter's sigma {np.array2string(std, precision=2)}, lengths alone "
+              f"{np.array2string(rms_fk, precision=2)}")
+    assert np.all(rms <= 1.5 * std) and np.all(rms >= 0.5 * std)
+    assert np.all(rms < 0.8 * rms_fk)

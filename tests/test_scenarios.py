@@ -84,13 +84,6 @@ def after_convergence(r):
 # --------------------------------------------------------------------------------------
 # convergence: the paper's claim (about 0.075 s) and the state after it
 # --------------------------------------------------------------------------------------
-@pytest.mark.xfail(strict=True, reason=(
-    "not met yet: the default controller (smc-reentry) converges in 0.138 s in winch space "
-    "and 0.097 s in joint space, not <= 0.1 s in winch space (the paper's SMC as published: "
-    "0.255 s). 1e-3 rad of winch error is 25 um of cable or 1.25 N of tension error, so the "
-    "leg itself must be on its reference; the tension box allows a re-entry of no less "
-    "than about 0.1 s at a 14.5 N margin (benchmarks/min_reentry_time.py gives the rigid "
-    "time-optimal bound). strict: remove this mark when it passes."))
 def test_convergence_time_matches_the_paper(convergence, capsys):
     show(capsys, "convergence (default controller)", convergence.summary)
     conv = convergence.summary["convergence_time_s"]

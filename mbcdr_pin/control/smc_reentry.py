@@ -241,6 +241,8 @@ class ReentrySMC(SlidingModeController):
         self.reentries: list[Reentry | ShapedReentry] = []
         #: per re-entry: the planner used and, after a fallback, why (for the events)
         self.plan_notes: list[dict[str, Any]] = []
+        #: per re-entry: the wall time its planning took [s] (for :meth:`describe`)
+        self.plan_walls: list[float] = []
         #: the joint speeds a re-entry stays under (n,) (the supervisor sets 0.8 of its
         #: limits), or None
         self.speed_limit: np.ndarray | None = None
@@ -327,6 +329,7 @@ class ReentrySMC(SlidingModeController):
         self._tick_solver.reset()
         self.reentries = []
         self.plan_notes = []
+        self.plan_walls = []
         self._B[:] = 0.0
         self._last_plan = -self._min_gap
         self._request = False
@@ -397,7 +400,8 @@ class ReentrySMC(SlidingModeController):
                 else:
                     note.setdefault("fallback", "min-time plan found nothing shorter than "
                                     "the quintic that passes the exact check")
-        note["plan_wall_s"] = time.perf_counter() - wall0
+        # the wall time is not part of the event (a run repeated is the same run)
+        self.plan_walls.append(time.perf_counter() - wall0)
         self.reentries.append(plan)
         self.plan_notes.append(note)
         self._last_plan = k
@@ -606,5 +610,6 @@ class ReentrySMC(SlidingModeController):
         est = self.estimator.describe()
         d.update({"joint": self.joint.as_dict(), "estimator": est,
                   "reentry_planner": self.planner,
+                  "reentry_plan_wall_s": list(self.plan_walls),
                   "load_cell_feedforward": True, "replans": True})
         return d

@@ -156,10 +156,10 @@ def kalman_gain(noise: SensorNoise, *, dt: float, pinv: np.ndarray, accel_map: n
     B = np.vstack([0.5 * dt * dt * eye, dt * eye])
     H = np.hstack([eye, zero])
     Q = B @ Sa @ B.T
-    # a floor of 1e-18 relative keeps the Riccati equation regular with ideal sensors
+    # a floor of 1e-15 relative keeps the Riccati equation regular (Q has rank n)
     scale = max(float(np.max(np.abs(Q))), float(np.max(np.abs(R))), 1e-30)
-    Qr = Q + 1e-12 * scale * np.eye(2 * n)
-    Rr = R + 1e-12 * scale * np.eye(n)
+    Qr = Q + 1e-15 * scale * np.eye(2 * n)
+    Rr = R + 1e-15 * scale * np.eye(n)
     P_prior = scipy.linalg.solve_discrete_are(F.T, H.T, Qr, Rr)
     S = H @ P_prior @ H.T + Rr
     K = np.linalg.solve(S.T, (P_prior @ H.T).T).T

@@ -135,7 +135,7 @@ class ShapedReentry:
         return {"shape": self.kind, "t0_s": self.t0, "duration_s": self.duration,
                 "margin_n": self.margin if math.isfinite(self.margin) else None,
                 "required_margin_n": self.required, "feasible": self.feasible,
-                "evaluations": self.evaluations, "plan_wall_s": self.wall_s,
+                "evaluations": self.evaluations,
                 "e0": self.e0.tolist()}
 
 

@@ -70,6 +70,15 @@ METRICS: Final = {
     "recovery_time_winch_s": "the same in winch space, max_j |q_j - q_d,j| [s]",
     "reentries": "re-entries the controller planned (smc-reentry)",
     "reentry_durations_s": "their durations D [s]",
+    "reentry_planners": "the planner each one used: min-time, or quintic (the planner "
+                        "chosen, or the fallback of a failed or late min-time plan; "
+                        "events.jsonl says why)",
+    "reentry_plan_wall_s": "the wall time each plan took [s] (this machine's, with the "
+                           "fallback's quintic; not deterministic)",
+    "convergence_time_counted_s": "convergence_time_s plus the wall time of the plans "
+                                  "made before the run's clock started (a start "
+                                  "re-entry: the leg held at rest while it is planned) "
+                                  "[s]; not deterministic",
     "reentry_infeasible": "re-entries whose tension margin could not be kept at any "
                           "duration up to 2 s (then the run fails its checks)",
     "first_infeasible_reentry": "the first of them: its start t0_s, the best margin_n "
@@ -115,7 +124,9 @@ SUMMARY_KEYS: Final = tuple(METRICS)
 #: Keys present only where they apply: an end effector, a pulse, a re-planning controller.
 CONDITIONAL_KEYS: Final = frozenset({
     "ee_rms_error_m", "recovery_time_s", "recovery_time_winch_s", "reentries",
-    "reentry_durations_s", "reentry_infeasible", "first_infeasible_reentry", "fault_time_s",
+    "reentry_durations_s", "reentry_planners", "reentry_plan_wall_s",
+    "convergence_time_counted_s", "reentry_infeasible", "first_infeasible_reentry",
+    "fault_time_s",
     "fault", "protective_stop_s", "trip_cause", "detection_latency_s", "stop_time_s",
     "max_joint_excursion_beyond_rom_rad", "tension_max_after_fault_n", "final_state",
     "supervisor_us_median", "slack_events_before_fault"})
@@ -248,6 +259,15 @@ def summarize(result: Result, *, block_rows: int | None = None) -> dict[str, Any
     if events or ctrl.get("replans", meta.controller_name == "smc-reentry"):
         out["reentries"] = len(events)
         out["reentry_durations_s"] = [float(e["duration_s"]) for e in events]
+        if events:
+            out["reentry_planners"] = [str(e.get("planner", "quintic")) for e in events]
+            listed = list(ctrl.get("reentry_plan_wall_s") or [])
+            walls = [listed[i] if i < len(listed) else None for i in range(len(events))]
+            out["reentry_plan_wall_s"] = [None if w is None else float(w) for w in walls]
+            before = sum(float(w) for e, w in zip(events, walls, strict=True)
+                         if w is not None and float(e["t0_s"]) <= t_first + 1e-12)
+            conv = out.get("convergence_time_s")
+            out["convergence_time_counted_s"] = None if conv is None else conv + before
         out["reentry_infeasible"] = sum(1 for e in events if not e.get("feasible", True))
         bad = next((e for e in events if not e.get("feasible", True)), None)
         out["first_infeasible_reentry"] = None if bad is None else {

@@ -176,7 +176,7 @@ def write_outputs(out_dir: str | Path, result: Result,
         paths["csv"] = result.to_csv(out / "result.csv", every=csv_every)
     paths["summary"] = atomic_write_text(out / "summary.json",
                                          json.dumps(clean, indent=1, allow_nan=False) + "\n")
-    if result.meta.safety is not None:
+    if result.meta.safety is not None or result.meta.controller_events:
         paths["events"] = atomic_write_text(out / "events.jsonl", events_jsonl(result))
     return paths
 
@@ -185,11 +185,33 @@ def write_outputs(out_dir: str | Path, result: Result,
 EVENT_KEYS = ("t", "kind", "source", "detail", "state")
 
 
+def _reentry_detail(e: Mapping[str, Any], wall: Any) -> str:
+    """One line on a planned re-entry: its planner, duration and margin, the wall time
+    its planning took, and why a fallback fell back."""
+    margin = e.get("margin_n")
+    text = f"{e.get('planner', 'quintic')} re-entry of {float(e['duration_s']):.3f} s, " + \
+        ("margin -" if margin is None else f"margin {float(margin):.1f} N")
+    if wall is not None:
+        text += f", planned in {float(wall):.3f} s of wall time"
+    if e.get("fallback"):
+        text += f"; fallback to the quintic: {e['fallback']}"
+    return text
+
+
 def events_jsonl(result: Result) -> str:
     """One JSON object per line: the injected faults (kind ``fault:<kind>``, state
-    ``running``) and the supervisor's events, in time order (:data:`EVENT_KEYS`)."""
+    ``running``), the controller's re-entries (kind ``reentry``, source ``controller``:
+    the planner used, and after a fallback to the quintic, why) and the supervisor's
+    events, in time order (:data:`EVENT_KEYS`)."""
     safety = result.meta.safety or {}
     lines: list[dict[str, Any]] = []
+    ctrl = result.meta.controller if isinstance(result.meta.controller, Mapping) else {}
+    walls = list(ctrl.get("reentry_plan_wall_s") or [])
+    reentries = [e for e in result.meta.controller_events if e.get("kind") == "reentry"]
+    for i, e in enumerate(reentries):
+        lines.append({"t": float(e["t0_s"]), "kind": "reentry", "source": "controller",
+                      "detail": _reentry_detail(e, walls[i] if i < len(walls) else None),
+                      "state": "running"})
     for f in result.meta.injected_faults:
         what = f"{f['kind']}" + (f" of {f['cable']}" if f.get("cable") else "") + \
             (f", size {f['size']:g}" if f.get("size") is not None else "")

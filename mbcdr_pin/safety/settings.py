@@ -83,8 +83,8 @@ if TYPE_CHECKING:
     from ..model.robot import CableRobot
     from ..plan.reference import Reference
 
-__all__ = ["NEED_FACTOR", "ROM_MARGIN_PRISMATIC", "ROM_MARGIN_REVOLUTE", "ROM_TASK_HEADROOM",
-           "SafetySettings", "resolve_settings"]
+__all__ = ["NEED_FACTOR", "RESIDUAL_SIGMAS", "ROM_MARGIN_PRISMATIC", "ROM_MARGIN_REVOLUTE",
+           "ROM_TASK_HEADROOM", "SafetySettings", "resolve_settings"]
 
 #: The default range of motion's margin inside the URDF's limits [rad], [m].
 ROM_MARGIN_REVOLUTE: Final = math.radians(2.0)
@@ -102,6 +102,9 @@ NEED_FACTOR: Final = 1.25
 #: The derived range of motion holds the task's joint range plus this [rad], [m] (within
 #: the URDF's limits).
 ROM_TASK_HEADROOM: Final = (0.01, 0.001)
+#: The residual monitor's limit is at least this many standard deviations of a measured
+#: length (a false trip under the sensors' own noise is then a 6-sigma event per tick).
+RESIDUAL_SIGMAS: Final = 6.0
 
 
 @dataclass(frozen=True)
@@ -118,6 +121,10 @@ class SafetySettings:
         holds: how long each monitor's violation must last, by monitor name [s].
         overrun: [s]; overrun_action: ``warn`` or ``stop``.
         rest_speed: [rad/s or m/s]; stop_duration: [s].
+        length_std: the standard deviation of a measured cable length under the
+            sensors' noise [m] (:meth:`~mbcdr_pin.estimation.noise.SensorNoise.
+            length_std`, the largest over the cables; 0 for ideal sensors): the
+            residual monitor's limit is never below :data:`RESIDUAL_SIGMAS` of it.
     """
 
     enabled: bool
@@ -137,6 +144,7 @@ class SafetySettings:
     overrun_action: str = "warn"
     rest_speed: float = 0.05
     stop_duration: float = 0.3
+    length_std: float = 0.0
 
     def describe(self) -> dict[str, Any]:
         """JSON-ready, for the Result's metadata."""
@@ -149,7 +157,8 @@ class SafetySettings:
 
 def resolve_settings(robot: CableRobot, *, dt: float, task_speed: np.ndarray,
                      encoder_step: float | None,
-                     reference: Reference | None = None) -> SafetySettings:
+                     reference: Reference | None = None,
+                     length_std: float = 0.0) -> SafetySettings:
     """The robot's ``safety:`` section over the defaults (module docs).
 
     Args:
@@ -160,6 +169,7 @@ def resolve_settings(robot: CableRobot, *, dt: float, task_speed: np.ndarray,
         reference: the nominal task's reference (its postures θ_d and planned winch
             speeds q̇_d): the floors of the module docs. Without it, the winch speed
             bound is taken at home only and the floors use ``task_speed`` alone.
+        length_std: :attr:`SafetySettings.length_std` [m].
     """
     cfg = robot.config.safety
     v = cfg.values
@@ -224,4 +234,4 @@ def resolve_settings(robot: CableRobot, *, dt: float, task_speed: np.ndarray,
         winch_model_hz=float(v.get("winch_model_hz", 20.0)), holds=holds,
         overrun=float(v.get("overrun", dt)), overrun_action=cfg.overrun_action,
         rest_speed=float(v.get("rest_speed", 0.05)),
-        stop_duration=float(v.get("stop_duration", 0.3)))
+        stop_duration=float(v.get("stop_duration", 0.3)), length_std=float(length_std))

@@ -44,6 +44,7 @@ import numpy as np
 from ..config.sections import FaultConfig
 from ..control.base import Controller
 from ..control.gains import model_gains
+from ..estimation.noise import SensorNoise
 from ..exceptions import ConfigError
 from ..model.robot import CableRobot
 from ..plan.motion_prep import time_scaled
@@ -282,10 +283,15 @@ def plan_scenario(robot: CableRobot, options: RunOptions | str | None = None, *,
         nominal = sampled_reference(robot, prescribed.trajectory,
                                     int(round(prescribed.span / dtc)) + 1, dtc)
         ref_speed = np.abs(nominal.dtheta)  # the nominal task: the limits' floors
+        encoder = Encoder(robot.n_cables, **options.encoder.as_kwargs())
+        load_cell = LoadCell(robot.n_cables, **options.load_cell.as_kwargs())
+        noise = SensorNoise(encoder.step, encoder.noise_std, load_cell.noise_std,
+                            load_cell.resolution)
+        length_std = float(np.max(noise.length_std(robot.winch.r, robot.stiffness,
+                                                   robot.damping, dtc)))
         settings = resolve_settings(robot, reference=nominal, dt=dtc,
                                     task_speed=ref_speed.max(axis=0),
-                                    encoder_step=Encoder(robot.n_cables,
-                                                         **options.encoder.as_kwargs()).step)
+                                    encoder_step=encoder.step, length_std=length_std)
     runs: list[PlannedRun] = []
     for factor in sc.mass_factors:
         plant_robot = robot if factor == 1.0 else robot.scaled(factor)
