@@ -216,13 +216,17 @@ class ReentrySMC(SlidingModeController):
         self._plan_solver = TensionSolver(n, m, self.solver.t_min, self.solver.t_max,
                                           objective=self.solver.objective,
                                           method=self.solver.method)
-        # the tick's solve keeps a share of the margin from the box: the tracking error's
+        # during a re-entry the tick's solve keeps a share of the margin from the box (the
+        # tracking error's); on the task it uses the box the task's tensions were planned
+        # in, so that it gives them back exactly (min_norm plans on t_min)
         allow = TRACKING_SHARE * self.joint.margin
         lo, hi = self.solver.t_min + allow, self.solver.t_max - allow
         self._tick_solver = TensionSolver(n, m, lo, hi, objective=self.solver.objective,
                                           method=self.solver.method) \
             if allow > 0 and np.all(lo < hi) else self.solver
         self._tension_accel = tension_accel_limit(robot, self.solver.t_max)
+        #: [whether the open window is a re-plan's] (the filters' start-up is not)
+        self._replanned = [False]
         self.estimator_iterations = int(estimator_iterations)
         self.estimator = ForwardKinematicsEstimator(robot, self.dt, None,
                                                     max_iter=self.estimator_iterations)
@@ -330,6 +334,7 @@ class ReentrySMC(SlidingModeController):
         self.reentries = []
         self.plan_notes = []
         self.plan_walls = []
+        self._replanned[0] = False
         self._B[:] = 0.0
         self._last_plan = -self._min_gap
         self._request = False
@@ -429,6 +434,7 @@ class ReentrySMC(SlidingModeController):
         # the rates follow in the window: the stretch's from the splice, the matched
         # filters' from the estimate's and the encoders' rates
         self._open_window(k, k1, splice, {"winch": dq_est, "joint": dth0})
+        self._replanned[0] = True
         for listener in self.replan_listeners:
             listener(k)
 
@@ -476,7 +482,8 @@ class ReentrySMC(SlidingModeController):
         X_r, P, ex, G, dU, U_r, W_r = self._X_r, self._P, self._ex, self._G, self._dU, \
             self._U, self._W
         eth = ex[:n]
-        solve_into = self._tick_solver.solve_into
+        solve_into = self.solver.solve_into
+        narrow_into, replanned = self._tick_solver.solve_into, self._replanned
         T_d, C, B_prev, z, L, B = self.T_d, self._C, self._B_prev, self._z, self._L, self._B
         sw, th, A, B_law, tau, s = self._B_sw, self._B_th, self._A, self._B_law, self.tau, \
             self.s
@@ -514,7 +521,9 @@ class ReentrySMC(SlidingModeController):
             sub(X_r[j], x, out=ex)
             matmul(G, ex, out=dU)
             add(dU, U_r[j], out=dU)                             # U_r + K e + D de
-            self.status = 0 if solve_into(W_r[j], dU, T_d) else 1   # eq. (20), corrected
+            # eq. (20), corrected; in a window (a re-entry) in the narrowed box
+            solve = narrow_into if j >= R and replanned[0] else solve_into
+            self.status = 0 if solve(W_r[j], dU, T_d) else 1
             if planned_ff:
                 # noisy load cells: the feedforward cancels the planned tensions, as the
                 # paper's law does (module docs, item 4)
