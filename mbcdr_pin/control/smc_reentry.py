@@ -7,11 +7,17 @@ the sensors report (never from the plant's state):
 1. **Estimate** (:class:`~mbcdr_pin.estimation.ForwardKinematicsEstimator`):
    :math:`\hat\theta, \hat{\dot\theta}` from the encoders, with the cable stretch from the
    load cells, one quasi-Newton step per tick along the controller's own reference.
-2. **Re-entry** (:func:`~mbcdr_pin.plan.reentry.plan_reentry`): at the start, and whenever
+2. **Re-entry** (:func:`~mbcdr_pin.plan.reentry.plan_reentry`,
+   :func:`~mbcdr_pin.plan.min_time.plan_min_time`): at the start, and whenever
    :math:`\|\hat\theta - \theta_r\|` exceeds ``trigger`` (a disturbance), or on request
    (:meth:`ReentrySMC.reenter`, after a pause), the controller re-plans its reference
    from the estimated state: :math:`\theta_r = \theta_d + e(t)`, a quintic error decay of
-   the shortest duration whose planned tensions keep the margin. The window's joint,
+   the shortest duration whose planned tensions keep the margin, and at the start (the
+   limb held at rest while it is planned) the shortest error decay of optimised shape
+   (``planner="min-time"``), the quintic its fallback (:meth:`ReentrySMC._replan`). The
+   re-plan's winch reference carries the cables' damping (:meth:`ReentrySMC.
+   _damping_lead`), and the tick's tension solve keeps :data:`TRACKING_SHARE` of the
+   margin from the box inside the re-plan's window. The window's joint,
    cable and winch samples, planned tensions, stretch-compensated rates and matched
    filter rates go into the window of the controller's plan tables (the "Plan tables"
    of :mod:`mbcdr_pin.control.base`), then the task's rows until the filters have
@@ -29,7 +35,11 @@ the sensors report (never from the plant's state):
    compensation, :mod:`mbcdr_pin.control.base`).
 4. **Load-cell feedforward**: the equivalent control cancels the tension the drum
    actually feels, :math:`-R\,T_{meas}` instead of :math:`-R\,T_d` (eq. 28 corrected):
-   the winch loop then sees a double integrator, not the cable's tension error.
+   the winch loop then sees a double integrator, not the cable's tension error. With
+   noisy load cells (:meth:`ReentrySMC.match_sensors`) it cancels :math:`-R\,T_d`: the
+   reading's noise would enter the torque unfiltered, and a filter's lag on a tension
+   the drum feels directly makes the winch loop ring; the estimate then fuses the
+   dynamics (a Kalman filter, :mod:`mbcdr_pin.estimation.noise`).
 
 The winch law itself is the paper's (:class:`SlidingModeController`'s, same gains).
 """
@@ -447,8 +457,8 @@ class ReentrySMC(SlidingModeController):
         the stretch :math:`\delta = (T - \tau_c\dot T)/k`, :math:`\tau_c = c/k`, to
         first order, not :math:`T/k`: the winch pays out :math:`\tau_c\dot T/(kr)` more
         (and its rate :math:`\tau_c\ddot T/(kr)` more), by differences of the
-        re-planned tensions. A re-entry changes its tensions fast enough for this to
-        matter (tens of newtons per millisecond); the task's slow tensions do not get it.
+        re-planned tensions. A re-entry changes its tensions on its own time scale, far
+        faster than the task's, where this matters; the task's rows do not get it.
         The acceleration's share, :math:`\tau_c\dddot T/(kr)`, is left out: the third
         difference of the planned tensions amplifies their kinks where a bound becomes
         active."""

@@ -27,13 +27,16 @@ shape (sequential linear programming, :data:`SLP_ITERATIONS` at most):
 
 at :data:`SAMPLES` points :math:`s_k` (eq. 20 corrected, :math:`W = J_c^T` and
 :math:`Z_k` a basis of its null space, :math:`U = M\ddot\theta + N - \tau_p`, eq. 12,
-with Pinocchio's RNEA derivatives), with the joint limits, the added acceleration bound
-and the speed limits as linear constraints on c at the same points, and a trust region
-on :math:`\delta c`. **The shortest duration** is found by bisection on D between a
-duration that fails and one that passes (the quintic's, which the caller plans first:
-it is the fallback). The plan found is then checked exactly, at every controller tick,
-with the exact margins of :func:`~mbcdr_pin.tension.margins.tension_margins`; a plan
-that fails the check is not returned (the caller keeps the quintic).
+with Pinocchio's RNEA derivatives), with the joint limits, the joint acceleration
+bound (the larger of ``accel_max`` and the task's own), the speed limits and, when
+given, the drums' tension acceleration (``tension_accel``: the second differences of
+the tensions between samples, from the start's measured tensions held at rest) as
+linear constraints at the same points, and a trust region on :math:`\delta c`. **The
+shortest duration** is found by bisection on D between a duration that fails and one
+that passes (the quintic's, which the caller plans first: it is the fallback). The plan
+found is then checked exactly, at every controller tick, with the exact margins of
+:func:`~mbcdr_pin.tension.margins.tension_margins`; a plan that fails the check is not
+returned (the caller keeps the quintic).
 
 What this bounds: rigid cables, tensions as inputs, the margin kept at every sample.
 It is the same problem as ``benchmarks/min_reentry_time.py``'s (with the smoothness
