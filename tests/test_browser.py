@@ -80,6 +80,7 @@ def _cable_mask(img: np.ndarray) -> np.ndarray:
     return blue | red
 
 
+@pytest.mark.slow
 def test_playback_plays_in_headless_chromium(driver, leg, tmp_path):
     from selenium.webdriver.support.ui import WebDriverWait
 

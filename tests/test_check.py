@@ -40,6 +40,7 @@ def test_shipped_layout_is_tensionable_over_the_gait(leg, gait):
     assert np.all(report.force_closure)
 
 
+@pytest.mark.slow
 def test_tension_margin_matches_lp_and_decides_feasibility(rng):
     t_min, t_max = np.full(4, 10.0), np.full(4, 300.0)
     W = rng.normal(size=(60, 3, 4)) * 0.1
@@ -59,6 +60,7 @@ def test_tension_margin_matches_lp_and_decides_feasibility(rng):
             assert not res.feasible
 
 
+@pytest.mark.slow
 def test_tensions_are_continuous_along_the_gait(leg):
     traj = gait_trajectory(leg)
     ref = build_reference(leg, traj, np.arange(0.0, traj.period, 1e-3))
@@ -116,6 +118,7 @@ def _mbcdr(*args: str) -> subprocess.CompletedProcess:
                           text=True, timeout=120)
 
 
+@pytest.mark.slow
 def test_cli_check_exit_status(tmp_path):
     ok = _mbcdr("check", "--json", str(tmp_path / "check.json"))
     assert ok.returncode == 0, ok.stdout + ok.stderr

@@ -77,6 +77,7 @@ def test_segment_distance_analytic_cases(p0, p1, q0, q1, expected):
     assert _both(q1, q0, p1, p0)[0] == pytest.approx(expected, abs=1e-12)
 
 
+@pytest.mark.slow
 def test_segment_distance_against_brute_force(rng):
     """Nearly parallel, crossing and skew segments: the exact distance is never above the
     brute-force minimum over 2001 x 2001 sampled points, and within its resolution."""
@@ -256,6 +257,7 @@ def _excursion_check(robot):
     return ref, check_reference(robot, ref)
 
 
+@pytest.mark.slow
 def test_check_names_touching_cables_on_a_pendulum():
     """pendulum_3c with back_high's winch moved low behind the rod: its cable (from the
     rod's middle back) now crosses back_low's in the plane y = 0; the tensions stay
@@ -300,6 +302,7 @@ def _mbcdr(*args: str, cwd=None) -> subprocess.CompletedProcess:
                           text=True, timeout=300, cwd=cwd)
 
 
+@pytest.mark.slow
 def test_cli_check_verdict_names_the_touching_cables(tmp_path):
     out = _mbcdr("check", "--cables", str(LEG_TOUCHING), "--json", str(tmp_path / "c.json"))
     assert out.returncode == 1, out.stdout + out.stderr
@@ -311,6 +314,7 @@ def test_cli_check_verdict_names_the_touching_cables(tmp_path):
     assert data["feasible_samples"] == data["samples"] == data["contact_samples"]
 
 
+@pytest.mark.slow
 def test_run_refuses_touching_cables_unless_forced(tmp_path):
     args = ("run", "--cables", str(LEG_TOUCHING), "--duration", "0.1", "--no-figures",
             "--no-playback")
@@ -326,6 +330,7 @@ def test_run_refuses_touching_cables_unless_forced(tmp_path):
 # --------------------------------------------------------------------------------------
 # The design's constraint
 # --------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_design_crossing_constraint_counts_the_diameters():
     """A frame that moves nothing: the crossing violation is the mean over samples of
     max(0, clearance_min - (distance - (d_i + d_j)/2)), so thicker cables add exactly
@@ -351,6 +356,7 @@ def test_design_crossing_constraint_counts_the_diameters():
 # --------------------------------------------------------------------------------------
 # The shipped layouts
 # --------------------------------------------------------------------------------------
+@pytest.mark.slow
 @pytest.mark.parametrize("path", [ROOT / "cables.yaml", ROOT / "urdf" / "human_left_leg.yaml"])
 def test_shipped_layouts_are_physically_valid(path):
     """Over the normative gait (every 0.01 s): no cable-limb interference, no two cables

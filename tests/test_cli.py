@@ -19,6 +19,7 @@ def run_cli(capsys, *args: str) -> tuple[int, str, str]:
     return code, out.out, out.err
 
 
+@pytest.mark.slow
 def test_run_writes_every_output(tmp_path, capsys):
     out = tmp_path / "out"
     code, stdout, err = run_cli(capsys, "run", "--duration", "0.3", "--quiet", "--csv",
@@ -43,6 +44,7 @@ def test_run_writes_every_output(tmp_path, capsys):
     assert listed == on_disk - {"manifest.json"}
 
 
+@pytest.mark.slow
 def test_run_every_n_exports_every_nth_tick(tmp_path, capsys):
     out = tmp_path / "out"
     code, _, err = run_cli(capsys, "run", "--duration", "0.2", "--quiet", "--every", "10",
@@ -53,6 +55,7 @@ def test_run_every_n_exports_every_nth_tick(tmp_path, capsys):
     assert t == pytest.approx([0.01 * i for i in range(21)], abs=1e-9)   # 201 ticks
 
 
+@pytest.mark.slow
 def test_run_compare_writes_both_controllers(tmp_path, capsys):
     out = tmp_path / "cmp"
     code, stdout, err = run_cli(capsys, "run", "--duration", "0.2", "--quiet", "--compare",
@@ -97,6 +100,7 @@ def test_bad_input_prints_no_traceback_from_the_entry_point(tmp_path):
     assert "Traceback" not in res.stderr and res.stderr.count("\n") == 1
 
 
+@pytest.mark.slow
 def test_patient_then_run_on_it(tmp_path, capsys):
     urdf = tmp_path / "p.urdf"
     code, stdout, err = run_cli(capsys, "patient", "--height", "1.60", "--mass", "55",
@@ -109,6 +113,7 @@ def test_patient_then_run_on_it(tmp_path, capsys):
     assert (tmp_path / "out" / "playback.html").is_file()
 
 
+@pytest.mark.slow
 def test_sweep_of_three_patients(tmp_path, capsys):
     code, stdout, err = run_cli(capsys, "sweep", "--heights", "1.6,1.75,1.9", "--masses",
                                 "70", "--sexes", "male", "--duration", "0.3", "--jobs", "1",

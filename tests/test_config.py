@@ -182,6 +182,7 @@ def test_every_shipped_urdf_loads_and_steps():
         assert len(robot.robot.joints) >= 1, path
 
 
+@pytest.mark.slow
 def test_shipped_data_found_from_an_installed_wheel(tmp_path):
     """Build a wheel, install it into a fresh target dir, and locate the data from there."""
     pytest.importorskip("hatchling")

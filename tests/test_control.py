@@ -220,6 +220,7 @@ def reaching_solution(t, e0, s0, lam, K, beta, phi):
     return np.where(t < t1, e_out(t), e_in), s, t1
 
 
+@pytest.mark.slow
 def test_smc_closed_loop_is_the_reaching_law():
     # eqs. (26), (28) corrected: with T = T_d the closed loop is s' = -K sat(s/phi) - beta
     # s. Outside the layer V = s^2 / 2 falls at V' = -K |s| - beta s^2 (eq. 31) and s
@@ -258,6 +259,7 @@ def test_smc_closed_loop_is_the_reaching_law():
     assert np.all(np.diff(V[:k_all + 1]) < 0.0)
 
 
+@pytest.mark.slow
 def test_smc_sign_switching_reaches_in_finite_time_and_chatters_by_one_tick():
     # eq. (27): with sign(s), s' = -K sign(s) - beta s reaches s = 0 at
     # t1 = ln(1 + beta |s0| / K) / beta < |s0| / K; the sampled loop then chatters by

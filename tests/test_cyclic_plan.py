@@ -44,6 +44,7 @@ def test_settle_ticks_is_the_shortest_forgetting_time(settle):
         assert L == 1
 
 
+@pytest.mark.slow
 def test_sampled_reference_of_a_periodic_task_holds_one_period():
     robot = generic_robot("planar_2r")
     traj = task_trajectory(robot).trajectory
@@ -81,6 +82,7 @@ def _scale(a):
     return 1e-9 * max(1.0, float(np.max(np.abs(a))))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["planar_2r", "leg"])
 def test_cyclic_tables_equal_the_whole_run_tables(name):
     """Every tick reads the same plan from one period as from the whole run, before and
@@ -109,6 +111,7 @@ def test_cyclic_tables_equal_the_whole_run_tables(name):
     assert cyc.T_plan.shape[0] < 2 * P + math.ceil(3.0 / opts.dt_control)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["arm2_6c", "leg"])
 def test_window_rates_continue_the_filter_to_the_end(name):
     """After a re-plan the matched filters' outputs, window and table alike, are the
@@ -129,6 +132,7 @@ def test_window_rates_continue_the_filter_to_the_end(name):
     assert cyc._win[1] < K                           # the window closed before the end
 
 
+@pytest.mark.slow
 def test_a_run_on_one_period_equals_the_run_on_every_tick(monkeypatch):
     """The closed loop (smc-reentry, re-planned at the start, supervisor on) on the cyclic
     reference against the same run on the reference evaluated at every tick."""
@@ -148,6 +152,7 @@ def test_a_run_on_one_period_equals_the_run_on_every_tick(monkeypatch):
                                    err_msg=name)
 
 
+@pytest.mark.slow
 def test_plan_memory_does_not_grow_with_the_run():
     """The controller's tables for 30 periods are those for 3 (one period and a window)."""
     robot = generic_robot("arm2_6c")

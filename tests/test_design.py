@@ -121,6 +121,7 @@ def _as_robot(problem: DesignProblem, x: np.ndarray, template: Path, tmp: Path
     return CableRobot.from_files(None, path)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("which", ["leg", "arm"])
 def test_evaluation_matches_the_robot_and_coal(which, poor_leg, poor_arm, tmp_path, rng):
     """Margins, interference and crossings of random candidates, against the cable file
@@ -159,6 +160,7 @@ def test_evaluation_matches_the_robot_and_coal(which, poor_leg, poor_arm, tmp_pa
 # --------------------------------------------------------------------------------------
 # The search
 # --------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_design_makes_a_poor_leg_layout_feasible(poor_leg, tmp_path):
     robot = CableRobot.from_files(None, poor_leg)
     task, fine = _fine(robot)
@@ -185,6 +187,7 @@ def test_design_makes_a_poor_leg_layout_feasible(poor_leg, tmp_path):
     assert not report.below_floor
 
 
+@pytest.mark.slow
 def test_design_makes_a_poor_arm_layout_feasible(poor_arm, tmp_path):
     robot = CableRobot.from_files(None, poor_arm)
     assert not robot.config.roles  # the generic frame
@@ -199,6 +202,7 @@ def test_design_makes_a_poor_arm_layout_feasible(poor_arm, tmp_path):
     np.testing.assert_allclose(written.anchors[:, 1], robot.anchors[:, 1], atol=1e-12)
 
 
+@pytest.mark.slow
 def test_rails_and_ranges_are_respected(poor_leg, tmp_path):
     """A frame of segments, boxes with fixed axes, a fixed cable and attachment ranges:
     the written layout is on its rails and in its ranges (read back from the file)."""
@@ -241,6 +245,7 @@ def test_rails_and_ranges_are_respected(poor_leg, tmp_path):
     assert outcome.result.parameters == 3 + 2 + 1  # segment + along + offset x, box, box
 
 
+@pytest.mark.slow
 def test_an_impossible_frame_reports_no_feasible_layout(tmp_path):
     """Every anchor on one short rail above the hip: no cable pulls down, and the
     motion cannot be tensionable; status 1, one line naming the binding constraint."""
@@ -258,6 +263,7 @@ def test_an_impossible_frame_reports_no_feasible_layout(tmp_path):
     assert out.is_file() and "NO FEASIBLE LAYOUT" in out.read_text()
 
 
+@pytest.mark.slow
 def test_a_frame_with_an_anchor_in_a_keep_out_box_names_it(tmp_path):
     robot = CableRobot.from_files(None, default_cables())
     task = task_trajectory(robot)
@@ -291,6 +297,7 @@ def test_the_default_frames(poor_arm):
         assert c.anchor is not None and c.anchor.distance(a) == 0.0  # the base is inside
 
 
+@pytest.mark.slow
 def test_cli_design_bad_frame_is_status_2(tmp_path):
     frame = tmp_path / "bad.yaml"
     frame.write_text("cables:\n  - name: thigh_back\n    anchor: {box: {min: [0, 0, 0], "

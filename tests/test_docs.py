@@ -331,6 +331,7 @@ def stale_identifiers(where: str, text: str) -> list[str]:
     return bad
 
 
+@pytest.mark.slow
 def test_docs_name_only_what_exists() -> None:
     bad = []
     for page in doc_pages():

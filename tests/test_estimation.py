@@ -53,6 +53,7 @@ def _estimate(robot, a, q_meas, T_meas, *, quasi: bool):
     return out, est
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("quasi", [False, True], ids=["exact", "quasi-newton"])
 def test_noise_free_estimate_within_1e6(recorded, quasi, capsys):
     name, robot, a = recorded
@@ -74,6 +75,7 @@ def test_redundant_layout_is_covered():
     assert robot.n_cables - robot.n_dof >= 2
 
 
+@pytest.mark.slow
 def test_quantised_encoders_and_noisy_load_cells(capsys):
     """4096 counts/rev and 0.5 N: the error is reported, and it stays within three times
     the RMS that the sensors' resolution predicts through the least-squares map."""
@@ -102,6 +104,7 @@ def test_quantised_encoders_and_noisy_load_cells(capsys):
     assert np.all(rms >= 0.1 * predicted)       # the noise does reach the estimate
 
 
+@pytest.mark.slow
 def test_a_slack_cable_is_left_out():
     """A cable that reads no tension says nothing of the posture: its length is not used,
     and with m - 1 >= n taut cables the estimate stays exact."""
@@ -115,6 +118,7 @@ def test_a_slack_cable_is_left_out():
     assert float(np.abs(th_hat - a["theta"])[START_UP_TICKS:].max()) <= 1e-6
 
 
+@pytest.mark.slow
 def test_load_cell_bias_moves_the_estimate_as_predicted():
     """The estimator uses the readings, not the plant: a bias b on every cell reads as a
     stretch b/k, i.e. a length error, and shifts the estimate by -J_c^+ (b/k) (eq. 17:

@@ -37,6 +37,7 @@ def result3():
     return fabricate_result(duration=3.0)
 
 
+@pytest.mark.slow
 def test_one_draw_gives_savefigs_pixels(result3, tmp_path):
     import matplotlib.image as mpimg
 
@@ -49,6 +50,7 @@ def test_one_draw_gives_savefigs_pixels(result3, tmp_path):
         np.testing.assert_array_equal(mpimg.imread(path), mpimg.imread(buf, format="png"))
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not FORK, reason="fork is not available here")
 def test_parallel_figures_are_the_serial_bytes(result3, tmp_path):
     serial = write_figures(result3, tmp_path / "one", workers=1)
@@ -201,6 +203,7 @@ def test_warm_workers_redo_what_dead_workers_left_and_can_be_dismissed():
     assert all(not p.is_alive() and p.exitcode == 0 for p in procs)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not FORK, reason="fork is not available here")
 def test_warm_figure_workers_write_the_serial_bytes(result3, tmp_path):
     """The figures drawn by warm workers from the saved result (mbcdr run's way) are the

@@ -72,6 +72,7 @@ def _check(fig):
                 assert not t.overlaps(bb), f"the figure's title runs into {a.get_title()!r}"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["leg", "arm2_6c", "leg4_abduction", "planar_2r"])
 def test_no_text_is_clipped_or_overlaps(runs, name):
     res = runs[name]

@@ -70,6 +70,7 @@ def test_gait_cycle_figure_in_degrees_with_the_normative_band(gait_result):
     assert len(actual) == 2
 
 
+@pytest.mark.slow
 def test_every_title_names_scenario_patient_and_source(gait_result, tmp_path):
     paths = plots.write_figures(gait_result, tmp_path)
     assert GAIT_CYCLE_NAME in [p.stem for p in paths]
@@ -83,6 +84,7 @@ def test_every_title_names_scenario_patient_and_source(gait_result, tmp_path):
         assert any(tag in t for t in titles), make.__name__
 
 
+@pytest.mark.slow
 def test_no_gait_figure_without_roles(leg, tmp_path):
     res = fabricate_result(leg, duration=1.0)
     paths = plots.write_figures(res, tmp_path)

@@ -53,6 +53,7 @@ def test_check_on_normal_mot_needs_no_option(capsys):
     assert "tensionable at --speed 1" in out
 
 
+@pytest.mark.slow
 @needs_normal
 def test_run_on_normal_mot_tracks_without_slack(tmp_path, capsys):
     out = tmp_path / "out"
@@ -74,6 +75,7 @@ def test_run_on_normal_mot_tracks_without_slack(tmp_path, capsys):
     assert "theta_knee[rad]" in header and "T_heel[N]" in header
 
 
+@pytest.mark.slow
 def test_check_reports_the_largest_feasible_speed(walk, capsys):
     code, out, err = run_cli(capsys, "check", "--trajectory", walk, "--speed", "3")
     assert code == 1
@@ -100,6 +102,7 @@ def test_generated_file_checks_without_options(walk, capsys):
     assert "gait2392" in out and "columns not used: pelvis_tilt" in out
 
 
+@pytest.mark.slow
 def test_repeat_sets_the_cycles_a_run_plays(walk, tmp_path, capsys):
     code, out, err = run_cli(capsys, "run", "--trajectory", walk, "--repeat", "2",
                              "--speed", "0.8", "--no-playback", "--no-figures", "--quiet",
@@ -149,6 +152,7 @@ def test_bad_preparation_requests_exit_2_with_one_line(walk, capsys, args, words
         assert w in line, line
 
 
+@pytest.mark.slow
 def test_a_recorded_file_on_a_non_leg_model(tmp_path, capsys):
     """The pendulum of tests/models: its own column names, a sign and degrees."""
     t = np.arange(0.0, 2.0 + 1e-9, 0.01)
@@ -172,6 +176,7 @@ def test_a_recorded_file_on_a_non_leg_model(tmp_path, capsys):
     assert not (tmp_path / "o" / "figures" / "gait_cycle.png").exists()  # not a leg
 
 
+@pytest.mark.slow
 def test_a_nearly_closed_joint_csv_is_closed_with_a_line(leg, tmp_path, capsys):
     """The issue's case: the default gait as a joint CSV, its last knee value moved by
     1e-4 rad, was taken as an open motion (forced to rest at both ends) and failed."""

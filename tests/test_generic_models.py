@@ -94,6 +94,7 @@ def test_along_ends_at_the_next_joint_even_when_it_is_locked():
 # --------------------------------------------------------------------------------------
 # check and run from the command line, with and without a trajectory
 # --------------------------------------------------------------------------------------
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ALL)
 def test_check_and_run_with_the_default_task(name, tmp_path, capsys):
     code, out, err = run_cli(capsys, "check", "--cables", MODELS / f"{name}.yaml", "--dt",
@@ -112,6 +113,7 @@ def test_check_and_run_with_the_default_task(name, tmp_path, capsys):
                    "rms_theta": s["rms_error_theta_rad"], "slack": s["slack_events"]}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ALL)
 def test_check_and_run_with_a_trajectory_file(name, tmp_path, capsys):
     # the excursion written as a joint CSV whose times start at 10 s: rebased to 0
@@ -130,6 +132,7 @@ def test_check_and_run_with_a_trajectory_file(name, tmp_path, capsys):
     assert s["slack_events"] == 0 and s["rms_error_theta_rad"] < 1e-3
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ALL)
 def test_convergence_scenario_on_any_model(name, tmp_path, capsys):
     code, out, err = run_cli(capsys, "run", "--cables", MODELS / f"{name}.yaml", "--scenario",
@@ -143,6 +146,7 @@ def test_convergence_scenario_on_any_model(name, tmp_path, capsys):
     TABLE[name]["convergence_slack"] = s["slack_events"]
 
 
+@pytest.mark.slow
 def test_an_infeasible_layout_is_exit_1_and_a_refused_run(tmp_path, capsys):
     raw = load_yaml(MODELS / "arm2_6c.yaml")
     raw["robot"] = str(MODELS / "arm2_6c.urdf")
@@ -161,6 +165,7 @@ def test_an_infeasible_layout_is_exit_1_and_a_refused_run(tmp_path, capsys):
 # --------------------------------------------------------------------------------------
 # The light arm: default gains from the model, and a plant step that resolves it
 # --------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_light_arm_tracks_with_the_model_gains(capsys):
     arm = robot("planar_2r")  # CASPR's 2R planar arm: two 0.1 kg links, 5e4 N/m cables
     out = {}
@@ -176,6 +181,7 @@ def test_light_arm_tracks_with_the_model_gains(capsys):
         assert s["rms_error_theta_rad"] < 1e-4
 
 
+@pytest.mark.slow
 def test_caspr_inertia_needs_a_shorter_plant_step(tmp_path, capsys):
     # CASPR's literal inertia (about 0 on the joint axis): the limb rings at ~270 Hz on its
     # damped cables, which velocity Verlet at 0.5 ms does not resolve.

@@ -59,6 +59,7 @@ def test_unknown_joint_in_joints_is_one_line(tmp_path):
     assert "joints[1]" in msg and "left_knee_Q" in msg and "\n" not in msg
 
 
+@pytest.mark.slow
 def test_human_layout_is_tensionable_and_closes_the_loop(human):
     from mbcdr_pin.analysis.tensionability import check_reference
     from mbcdr_pin.plan.reference import build_reference

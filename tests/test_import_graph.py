@@ -65,6 +65,7 @@ def test_the_package_has_no_import_circle():
     assert _cycles(graph) == []
 
 
+@pytest.mark.slow
 def test_the_layer_contracts_are_kept():
     exe = Path(sys.executable).with_name("lint-imports")
     if not exe.exists():

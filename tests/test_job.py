@@ -33,6 +33,7 @@ def _cli(*args: str) -> int:
     return main(["run", "--quiet", "--no-figures", "--no-playback", *args])
 
 
+@pytest.mark.slow
 def test_leg_in_memory_equals_the_command_line(leg, tmp_path):
     job = run_job(leg, {"duration": 0.2}, out=None, outputs=QUIET)
     assert isinstance(job, JobResult)
@@ -47,6 +48,7 @@ def test_leg_in_memory_equals_the_command_line(leg, tmp_path):
     assert _numbers(job.summaries["smc-reentry"]) == _numbers(written)
 
 
+@pytest.mark.slow
 def test_non_leg_to_a_folder_equals_the_command_line(tmp_path):
     robot = CableRobot.from_files(*PLANAR)
     opts = {"scenario": "mass-mismatch", "duration": 0.1}
@@ -69,6 +71,7 @@ def test_non_leg_to_a_folder_equals_the_command_line(tmp_path):
     assert flat[f"{labels[1]}.tension_max_n"] == job.summaries[labels[1]]["tension_max_n"]
 
 
+@pytest.mark.slow
 def test_non_leg_in_memory_equals_the_folder_run(tmp_path):
     robot = CableRobot.from_files(*PLANAR)
     opts = {"duration": 0.15, "compare": True}
@@ -81,6 +84,7 @@ def test_non_leg_in_memory_equals_the_folder_run(tmp_path):
     assert folder.result.path == tmp_path / "o" / "result.h5"       # streamed
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("options, error", [
     ({"controller": "nope", "duration": 0.1}, ConfigError),
     ({"duration": -1.0}, ConfigError),
@@ -100,6 +104,7 @@ def test_a_bad_request_raises_before_any_file_is_written(tmp_path, options, erro
     assert not (tmp_path / "new").exists()
 
 
+@pytest.mark.slow
 def test_a_refused_preflight_raises_before_any_file_is_written(tmp_path):
     """A layout that is not tensionable along the gait: refused (exit 2), unless forced."""
     robot = CableRobot.from_files(None, FIXTURES / "infeasible_cables.yaml")
@@ -113,6 +118,7 @@ def test_options_must_be_a_mapping():
         run_job(CableRobot.from_files(*PLANAR), ["duration", 1.0], out=None)  # type: ignore[arg-type]
 
 
+@pytest.mark.slow
 def test_a_failed_check_is_exit_status_one(tmp_path):
     """The cable break on the planar arm: detected, but not at rest within the run."""
     robot = CableRobot.from_files(*PLANAR)

@@ -182,6 +182,7 @@ def _stop_potential(d, k, w):
     return float(np.trapezoid(k * _smooth(x / w) * x, x))
 
 
+@pytest.mark.slow
 def test_energy_lost_equals_damping_work_non_leg():
     k, b, w = 3000.0, 0.4, 0.02
     robot = robot_with("planar_2r.yaml", {"stiffness": k, "damping_ratio": 0.4,
@@ -238,6 +239,7 @@ def _riener_edrich(theta):
     return np.array([mh, mk, -ma])
 
 
+@pytest.mark.slow
 def test_logged_run_obeys_the_equation_of_motion_with_passive_moments():
     from mbcdr_pin.sim.options import merge_options
     from mbcdr_pin.sim.scenarios import run_scenario
@@ -281,6 +283,7 @@ def test_reference_torque_subtracts_the_known_passive_moments():
     np.testing.assert_allclose(build_reference(config_unknown, traj, t).U, r0.U, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_unknown_passive_moments_degrade_tracking():
     from mbcdr_pin.report.metrics import summarize
     from mbcdr_pin.sim.options import merge_options

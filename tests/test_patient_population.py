@@ -21,6 +21,7 @@ def many():
     return patient_population(20_000, seed=11)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sex", ["female", "male"])
 def test_draw_has_the_published_percentiles(many, sex):
     h = np.array([p.height for p in many if p.sex == sex]) * 100.0     # [cm]

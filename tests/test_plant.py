@@ -104,6 +104,7 @@ def run_energy(robot, theta0, dtheta0, T0, *, duration=5.0, winch_law="corrected
 # --------------------------------------------------------------------------------------
 # Energy: the proof of the eq. (10) sign decision
 # --------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_energy_conserved_pendulum(pend):
     rel, kmax, tmin = run_energy(pend, np.array([0.3]), np.zeros(1), np.array([50.0, 50.0]))
     assert kmax > 0.2          # it swings: m g l_c (1 - cos 0.3) = 0.22 J at the bottom
@@ -111,6 +112,7 @@ def test_energy_conserved_pendulum(pend):
     assert rel < 1e-4, f"relative energy drift {rel:.2e}"
 
 
+@pytest.mark.slow
 def test_energy_conserved_leg():
     leg = leg_fixed_layout()
     theta0 = np.zeros(3)
@@ -129,6 +131,7 @@ def test_energy_not_conserved_with_paper_sign(pend):
     assert rel > 1.0
 
 
+@pytest.mark.slow
 def test_verlet_is_second_order(pend):
     # Same swing at h and h/2 against an RK4 reference at 10 us: error ratio ~ 4.
     def final(integrator, dt):

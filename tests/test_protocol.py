@@ -183,6 +183,7 @@ def sensor_fields(draw: st.DrawFn) -> dict:
     }
 
 
+@pytest.mark.slow
 @PROPERTY(max_examples=150)
 @given(sensor_fields())
 def test_sensor_round_trip(f: dict) -> None:
@@ -209,6 +210,7 @@ def test_sensor_round_trip(f: dict) -> None:
         assert getattr(r, name).tolist() == list(f[name])
 
 
+@pytest.mark.slow
 @PROPERTY(max_examples=150)
 @given(m=st.integers(1, MAX_WINCHES), seq=st.integers(0, U32 - 1),
        ack=st.integers(0, U32 - 1), stamp=st.integers(0, 2**64 - 1),
@@ -363,6 +365,7 @@ def test_a_rejected_datagram_does_not_advance_the_sequence() -> None:
 
 # --------------------------------------------------------------------------- garbage
 
+@pytest.mark.slow
 def test_twenty_thousand_bad_datagrams_change_nothing() -> None:
     m = 4
     rng = np.random.default_rng(20_000)

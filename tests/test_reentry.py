@@ -82,6 +82,7 @@ def _lp_margin(robot, traj, plan, D, dt):
     return worst
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["leg", "planar_2r"])
 def test_planner_finds_the_shortest_duration_that_keeps_the_margin(name):
     robot = leg_robot() if name == "leg" else generic_robot(name)
@@ -96,6 +97,7 @@ def test_planner_finds_the_shortest_duration_that_keeps_the_margin(name):
     assert _lp_margin(robot, traj, plan, plan.duration - dt, dt) < margin
 
 
+@pytest.mark.slow
 def test_planner_says_so_when_no_duration_keeps_the_margin():
     robot = leg_robot()
     traj, t0, th0 = _start(robot)
@@ -128,6 +130,7 @@ def test_default_controller_is_smc_reentry():
     assert merge_options(leg_robot(), "nominal").controller == "smc-reentry"
 
 
+@pytest.mark.slow
 def test_leg_convergence_targets(leg_convergence, capsys):
     """Issue 11's targets on the convergence scenario, graded against the task."""
     robot, runs = leg_convergence
@@ -161,6 +164,7 @@ def test_convergence_is_graded_against_the_task(leg_convergence):
     assert s["convergence_time_s"] > 0.05
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["planar_2r", "arm5_locked3", "prismatic_revolute"])
 def test_reentry_on_other_models(name):
     """Faster and smoother than the paper's SMC, without slack, on models that are not
@@ -177,6 +181,7 @@ def test_reentry_on_other_models(name):
     assert max(new["peak_accel_rad_s2"]) <= 1.15 * bound
 
 
+@pytest.mark.slow
 def test_reentry_starts_on_the_state_and_reaches_the_task():
     """The spliced reference starts at the estimated posture, at rest, and equals the
     task's reference after the re-entry's duration."""
@@ -213,6 +218,7 @@ def test_default_joint_gains_follow_the_winch_surface():
     assert g.margin == pytest.approx(0.05 * float(np.min(robot.t_max - robot.t_min)))
 
 
+@pytest.mark.slow
 def test_repeated_runs_are_identical(monkeypatch):
     """The controller re-plans into its own arrays; reset() undoes it: two runs of one
     controller (as mass-mismatch does) from the same off-reference start are identical."""
@@ -262,6 +268,7 @@ def test_ctc_tensions_produce_the_computed_torque(name):
     assert checked >= 5
 
 
+@pytest.mark.slow
 def test_ctc_tracks_the_nominal_task():
     robot = generic_robot("planar_2r")
     s = summarize(run_scenario(robot, "nominal", controller="ctc")[0].result)

@@ -88,6 +88,7 @@ def run_cli(argv: list[str]) -> tuple[int, str]:
     return code, out.getvalue()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("cables", [None, MODELS / "arm2_6c.yaml"], ids=["leg", "arm2_6c"])
 def test_outside_controller_and_fault_run(registered: Any, cables: Path | None,
                                           tmp_path: Path) -> None:
@@ -247,6 +248,7 @@ def test_entry_point_plugins_register_once(monkeypatch: pytest.MonkeyPatch,
     sys.modules.pop("outside_widgets", None)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", [f.name for f in FAULTS if not f.name.startswith("test-")])
 def test_each_fault_trips_a_monitor_it_declares(kind: str, tmp_path: Path) -> None:
     """On the leg, the first trip of each built-in fault's scenario is one of the monitors
@@ -265,6 +267,7 @@ def test_each_fault_trips_a_monitor_it_declares(kind: str, tmp_path: Path) -> No
     assert summary["fault"]["kind"] == kind
 
 
+@pytest.mark.slow
 def test_outside_monitor_joins_the_matrix(registered: Any, tmp_path: Path) -> None:
     """A monitor declared here, ordered first, trips on the test's load-cell drop before
     the built-in tension monitor, and names the cable."""

@@ -73,6 +73,7 @@ TIMING = {"controller_tick_us_median", "realtime_factor", "supervisor_us_median"
           "split_sensors_us_median", "split_recorder_us_median"}  # clocks
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model,scenario,cli", [
     ("leg", "nominal", {"duration": 0.6}),
     ("leg", "cable-break", {}),
@@ -126,6 +127,7 @@ def test_the_recorder_holds_one_chunk_whatever_the_run():
     assert firsts == [float(k) for k in range(0, K, chunk)]   # tick k's row holds k
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model,scenario,cli", [
     ("leg", "nominal", {"duration": 5.5}),       # a steady window of one period
     ("leg", "convergence", {}),                  # a transient window and convergence
@@ -180,6 +182,7 @@ def test_summary_independent_of_blocks_and_equal_to_whole_arrays(model, scenario
             assert whole["stop_time_s"] == pytest.approx(t[k] - t0 if moving.size else 0.0)
 
 
+@pytest.mark.slow
 def test_csv_every_n_keeps_samples_across_chunks(arm, tmp_path):
     ((mem, disk),) = runs(arm, "nominal", tmp_path, duration=0.5)
     for every in (1, 7, 40):                      # below, between and above the chunk
@@ -230,6 +233,7 @@ def test_bad_result_files_are_refused(tmp_path):
         Result.load(text)
 
 
+@pytest.mark.slow
 def test_npz_of_earlier_releases_still_loads(arm, tmp_path):
     ((mem, _),) = runs(arm, "nominal", tmp_path, duration=0.2)
     back = Result.load(mem.save(tmp_path / "old.npz"))
@@ -239,6 +243,7 @@ def test_npz_of_earlier_releases_still_loads(arm, tmp_path):
     np.testing.assert_array_equal(h5.theta, mem.theta)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model", ["leg", "arm2_6c"])
 def test_the_playback_of_a_therapy_length_run_stays_within_12_mb(model, tmp_path):
     """30 minutes of a real run's motion (a 2 s run sampled every 20 ms, played over and

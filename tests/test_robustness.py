@@ -1042,6 +1042,7 @@ def _param(case: Case) -> Any:
     return pytest.param(case, id=case.id, marks=marks)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", [_param(c) for c in CASES])
 def test_case(case: Case, launched: dict[str, Future[Outcome]]) -> None:
     outcome = launched[case.id].result()
@@ -1077,6 +1078,7 @@ def _manifest_files(out: Path) -> set[str]:
     return {str(f["path"]) for f in manifest["files"]}
 
 
+@pytest.mark.slow
 def test_out_rerun_leaves_exactly_the_manifest_files(rerun: tuple[Path, list, list]) -> None:
     folder, _, second = rerun
     out = folder / "out"
@@ -1149,6 +1151,7 @@ class _Writes:
         os.close(self.fd)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("jobs", ["1", "2"])
 def test_out_interrupted_sweep_keeps_rows_and_resumes(tmp_path: Path, jobs: str) -> None:
     args = ["sweep", "--heights", ",".join(HEIGHTS), "--masses", "70", "--sexes", "male",
@@ -1235,6 +1238,7 @@ def _tree(folder: Path) -> dict[str, bytes]:
             for p in sorted(folder.rglob("*")) if p.is_file()}
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(os.name != "posix", reason="the folder lock is POSIX flock")
 @pytest.mark.parametrize("args", [run_args(), sweep_args()], ids=["run", "sweep"])
 def test_out_busy_folder_refused_at_once(tmp_path: Path, args: list[str]) -> None:

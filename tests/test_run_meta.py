@@ -91,6 +91,7 @@ def test_unknown_keys_are_kept_and_the_record_is_frozen():
     assert meta.with_values(run="r1").run == "r1" and meta.run is None
 
 
+@pytest.mark.slow
 def test_summarising_and_drawing_a_saved_result_import_no_controller_safety_or_pinocchio():
     """Only the data-only modules of the layers below (the supervisor's state names are
     ``safety/states.py``)."""

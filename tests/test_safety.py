@@ -47,6 +47,7 @@ def leg_faults(leg):
 # ----------------------------------------------------------------------------------------
 # Each fault is detected, by the monitor that watches its signal
 # ----------------------------------------------------------------------------------------
+@pytest.mark.slow
 @pytest.mark.parametrize("scenario,monitors,within", [
     ("cable-break", {"tension"}, 0.005),
     ("encoder-freeze", {"encoder_frozen", "joint_speed", "encoder_jump", "residual"}, 0.010),
@@ -93,6 +94,7 @@ def test_overspeed_trips_the_speed_monitor(leg_faults):
     assert s["supervisor_state"] == "stopped"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scenario", ["nominal", "noise", "mass-mismatch"])
 @pytest.mark.parametrize("model", ["leg", "planar_2r"])
 def test_no_false_alarm_over_three_cycles(scenario, model):
@@ -143,6 +145,7 @@ def test_e_stop_to_rest_within_half_a_second(leg_faults):
     assert not failed_checks(s, checks)
 
 
+@pytest.mark.slow
 def test_six_cable_leg_holds_after_a_cable_break():
     """m - n = 3: losing the heel cable keeps force closure; the supervisor stops the leg
     and holds it, within 0.02 rad of the posture it chose."""
@@ -160,6 +163,7 @@ def test_six_cable_leg_holds_after_a_cable_break():
     assert s["tension_max_after_fault_n"] <= float(np.max(robot.t_max))
 
 
+@pytest.mark.slow
 def test_cable_break_on_a_two_joint_arm(capsys):
     robot = generic_robot("arm2_6c")
     res, s, _ = fault_run(robot, "cable-break")

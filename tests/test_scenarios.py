@@ -84,6 +84,7 @@ def after_convergence(r):
 # --------------------------------------------------------------------------------------
 # convergence: the paper's claim (about 0.075 s) and the state after it
 # --------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_convergence_time_matches_the_paper(convergence, capsys):
     show(capsys, "convergence (default controller)", convergence.summary)
     conv = convergence.summary["convergence_time_s"]
@@ -119,6 +120,7 @@ def test_convergence_then_tracks_without_slack(convergence, robot, capsys):
 # --------------------------------------------------------------------------------------
 # nominal: three cycles, no slack at all
 # --------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_nominal_has_no_slack(robot, capsys):
     (r,) = run(robot, "nominal")
     show(capsys, "nominal (SMC)", r.summary)
@@ -137,6 +139,7 @@ def test_nominal_has_no_slack(robot, capsys):
 # --------------------------------------------------------------------------------------
 # mass-mismatch: the plant +-20 %, the controller nominal (one cycle each)
 # --------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_mass_mismatch_smc_tracks(robot, capsys):
     smc = run(robot, "mass-mismatch", duration=2.5)
     pd = run(robot, "mass-mismatch", duration=2.5, controller="pd")
@@ -156,6 +159,7 @@ def test_mass_mismatch_smc_tracks(robot, capsys):
 # --------------------------------------------------------------------------------------
 # the other presets, briefly
 # --------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_disturbance_is_rejected(robot, capsys):
     (r,) = run(robot, "disturbance", duration=2.5)
     show(capsys, "disturbance (SMC)", r.summary)
@@ -178,6 +182,7 @@ def test_disturbance_is_rejected(robot, capsys):
     assert np.sqrt(np.mean((res.theta - res.theta_d)[late] ** 2)) <= 0.5 * DEG
 
 
+@pytest.mark.slow
 def test_noisy_encoders_still_track(robot, capsys):
     (r,) = run(robot, "noise", duration=1.0)
     show(capsys, "noise (SMC)", r.summary)
@@ -193,6 +198,7 @@ def test_noisy_encoders_still_track(robot, capsys):
     assert r.summary["rms_error_theta_rad"] <= 0.5 * DEG
 
 
+@pytest.mark.slow
 def test_switching_variants_chatter_differently(robot, capsys):
     # docs/paper_corrections.md item 8: sign() chatters in a sampled loop; the boundary
     # layer does not.
@@ -206,6 +212,7 @@ def test_switching_variants_chatter_differently(robot, capsys):
     assert chat["sat"] < 0.5 * chat["sign"]
 
 
+@pytest.mark.slow
 def test_stretch_compensation_on_the_leg(robot, capsys):
     out = {}
     for comp in (True, False):
@@ -238,6 +245,7 @@ def test_paper_law_diverges_on_the_leg(robot):
 # --------------------------------------------------------------------------------------
 # outputs and bad input
 # --------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_write_outputs(robot, tmp_path):
     (r,) = run(robot, "nominal", duration=0.2)
     assert set(FIELDS) <= set(r.result.arrays)  # the leg sets end_effector: ee is there
@@ -293,6 +301,7 @@ def test_bad_yaml_sections_name_the_key(section, raw, key, tmp_path):
     assert str(file) in str(ei.value)
 
 
+@pytest.mark.slow
 def test_mass_mismatch_scales_the_plants_inertia(robot):
     """The two runs' plants are the nominal model with every mass and inertia scaled: the
     logged motion satisfies W T = f (M ddtheta + h) of the nominal M, h, with f = 1.2 and

@@ -87,6 +87,7 @@ def test_margin_at_speed_agrees_with_an_independent_lp(pendulum, swing):
                                     abs=1e-6)
 
 
+@pytest.mark.slow
 def test_largest_feasible_speed_by_bisection(pendulum, swing):
     phases = np.arange(25) / 25
     t = phases * PERIOD

@@ -33,6 +33,7 @@ def _bar(err: str) -> bool:
     return "sweep" in err and f"{len(PATIENTS)}/{len(PATIENTS)}" in err
 
 
+@pytest.mark.slow
 def test_process_pool_rows_are_the_serial_rows(serial_rows, capsys):
     seen = []
     rows = sweep(PATIENTS, duration=DURATION, jobs=2, on_row=seen.append, progress=True)
@@ -41,6 +42,7 @@ def test_process_pool_rows_are_the_serial_rows(serial_rows, capsys):
     assert _bar(capsys.readouterr().err)
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_rows_are_the_serial_rows(serial_rows, capsys):
     pytest.importorskip("distributed")
     seen = []
@@ -60,6 +62,7 @@ def test_missing_dask_is_refused_with_the_install_command(monkeypatch):
             pass
 
 
+@pytest.mark.slow
 def test_unreachable_scheduler_is_refused(monkeypatch):
     pytest.importorskip("distributed")
     monkeypatch.setattr(dask_backend, "CONNECT_TIMEOUT", 1)
@@ -73,6 +76,7 @@ def _rows(path: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(fh))
 
 
+@pytest.mark.slow
 def test_cli_population_on_a_local_cluster_and_resume(tmp_path, capsys):
     pytest.importorskip("distributed")
     args = ["sweep", "--population", "2", "--seed", "4", "--duration", str(DURATION),

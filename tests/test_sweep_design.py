@@ -18,6 +18,7 @@ from mbcdr_pin.plan.task import task_trajectory
 from mbcdr_pin.studies.patient_sweep import COLUMNS
 
 
+@pytest.mark.slow
 def test_sweep_design_on_three_patients(tmp_path):
     out = tmp_path / "sweep"
     res = subprocess.run(

@@ -163,6 +163,7 @@ def leg_instances():
     return leg_tension_instances()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("objective", ["min_norm", "mid_range"])
 def test_leg_gait_instances_agree_with_quadprog(leg_instances, objective):
     # The problems the controller's feedforward solves (and benchmarks/bench_tension.py

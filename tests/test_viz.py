@@ -119,6 +119,7 @@ def test_downsample_short_lines_unchanged_and_shapes_checked():
         downsample_minmax(x, x[:-1])
 
 
+@pytest.mark.slow
 def test_spike_in_result_survives_in_plotted_line(leg):
     res = fabricate_result(leg, duration=10.0, spike=555.0)
     fig = plots.fig_tensions(res)
@@ -136,6 +137,7 @@ def _png_size(path: Path) -> tuple[int, int]:
     return struct.unpack(">II", head[16:24])
 
 
+@pytest.mark.slow
 def test_write_figures_all_names_valid_pngs(result10, tmp_path):
     other = fabricate_result(duration=10.0)
     other.meta = other.meta.with_values(controller="pd")
@@ -155,6 +157,7 @@ def test_write_figures_all_names_valid_pngs(result10, tmp_path):
         assert img[..., :3].std() > 0.05, f"{p.name} looks blank"
 
 
+@pytest.mark.slow
 def test_write_figures_without_compare_and_labels(result10, tmp_path):
     paths = write_figures(result10, tmp_path)
     assert [p.stem for p in paths] == list(FIGURE_NAMES)
@@ -169,6 +172,7 @@ def test_write_figures_without_compare_and_labels(result10, tmp_path):
     assert [ax.get_title() for ax in joints.axes if ax.get_visible()] == ["hip", "knee", "ankle"]
 
 
+@pytest.mark.slow
 def test_write_figures_skips_missing_arrays(result10, tmp_path):
     from mbcdr_pin.sim.result import Result
 

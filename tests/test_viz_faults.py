@@ -207,6 +207,7 @@ def test_live_viewer_draws_the_broken_cable_and_prints_the_fault(faulted, leg, t
     assert "running since 0 s \u2192 protective_stop since 1.207 s" in out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", ["old", "supervisor off", "supervisor quiet"])
 def test_results_without_faults_render_as_before(plain, leg, tmp_path, case):
     arrays, meta = dict(plain.arrays), dict(plain.meta)
@@ -271,6 +272,7 @@ def arm_result(duration: float = 1.0, dt: float = 2e-3) -> tuple[Result, object]
     return Result(arrays=arrays, meta=meta), arm
 
 
+@pytest.mark.slow
 def test_arm_with_a_broken_cable_and_an_e_stop(tmp_path):
     base, arm = arm_result()
     j = base.meta["cable_names"].index("fore_top")

@@ -79,6 +79,7 @@ def test_leg_workspace_with_the_ankle_fixed_matches_the_lp(leg, rng):
     assert 0.05 < ws.feasible_fraction < 0.95  # both kinds of region are on the map
 
 
+@pytest.mark.slow
 def test_leg_workspace_along_the_motion_is_the_worst_case(leg, rng):
     ref = _reference(leg, 30)
     ws = workspace_map(leg, ["hip", "knee"], grid=9, reference=ref)
@@ -135,6 +136,7 @@ def _mbcdr(*args: str) -> subprocess.CompletedProcess:
                           capture_output=True, text=True, timeout=300)
 
 
+@pytest.mark.slow
 def test_cli_workspace_writes_the_picture_and_the_csv(tmp_path):
     out = tmp_path / "ws"
     res = _mbcdr("workspace", "--cables", str(MODELS / "planar_2r.yaml"), "--joints",

@@ -88,6 +88,7 @@ def test_break_grid_in_the_first_cycle(period):
         assert wcb.SETTLE - 1e-12 <= t < wcb.SETTLE + period
 
 
+@pytest.mark.slow
 def test_tiny_search_picks_the_largest_excursion():
     robot = generic_robot("planar_2r")
     period = task_trajectory(robot).span

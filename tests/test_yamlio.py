@@ -299,6 +299,7 @@ def test_expansion_bounded_in_process():
     assert err.reason.startswith(f"expands to more than {yamlio.MAX_NODES:,} nodes")
 
 
+@pytest.mark.slow
 def test_node_count_bounded():
     assert "more than 100,000 nodes" in str(_error("- 1\n" * (yamlio.MAX_NODES + 10)))
 
@@ -359,6 +360,7 @@ def _load_in_child(text: str, timeout: float = HANG_GUARD) -> dict:
     return json.loads(out)
 
 
+@pytest.mark.slow
 def test_deep_nesting_refused_in_a_child_process():
     result = _load_in_child("[" * 20_000)
     assert result["error"] == "nested deeper than 64 levels at line 1"
