@@ -355,6 +355,7 @@ def test_shipped_comments_name_only_what_exists() -> None:
     assert not bad, "stale names in the shipped files' comments:\n" + "\n".join(bad)
 
 
+@pytest.mark.slow
 def test_the_checks_find_stale_names() -> None:
     """Each kind of stale name is found (the old comment of urdf/lower_limb.urdf among
     them), and live ones pass."""

@@ -168,6 +168,7 @@ def test_ideal_load_cell_reads_the_truth():
 # --------------------------------------------------------------------------------------
 # Noisy sensors: the noise models and the Kalman filter (mbcdr_pin/estimation/noise.py)
 # --------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_noise_models_match_sampled_sensor_noise():
     """The encoders' error variance and the stretch filter's stationary gain, against
     the sensors and the estimator themselves, sampled."""
@@ -221,6 +222,7 @@ def test_kalman_gain_is_the_alpha_beta_closed_form(index):
     assert np.all(np.linalg.eigvalsh(g.P) > 0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["leg", "arm2_6c", "prismatic_revolute"])
 def test_kalman_filter_meets_its_covariance_and_beats_the_lengths(name, capsys):
     """The noise scenario's sensors with the default controller: the logged estimate's

@@ -217,6 +217,7 @@ def test_sensor_kernels_match_the_numpy_forms(monkeypatch):
         np.testing.assert_array_equal(fast_c.measure(T), slow_c.measure(T))
 
 
+@pytest.mark.slow
 def test_a_run_with_every_kernel_is_the_run_without(monkeypatch):
     from mbcdr_pin.sim.options import merge_options
     from mbcdr_pin.sim.scenarios import run_scenario
@@ -269,6 +270,7 @@ def test_chunks_compressed_off_the_loop_read_back_as_written(tmp_path):
                                       np.concatenate([b["tick_ns"] for b in blocks]))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("busy", [True, False])
 def test_the_overrun_monitor_reads_cpu_time_not_waits(busy):
     # a tick that computes for 3 ms overruns its 1 ms; one that waits 3 ms does not (the

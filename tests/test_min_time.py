@@ -49,6 +49,7 @@ def _start(robot):
     return traj, float(traj.t0), np.clip(th0, robot.lower, robot.upper)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["planar_2r", "arm5_locked3"])
 def test_min_time_plan_is_shorter_and_keeps_its_margin(name, capsys):
     robot = generic_robot(name)
@@ -97,6 +98,7 @@ def test_min_time_plan_is_shorter_and_keeps_its_margin(name, capsys):
     assert np.all(np.abs(acc).max(axis=0) <= 1.1 * np.maximum(ACCEL_SHARE * ACCEL, task_acc))
 
 
+@pytest.mark.slow
 def test_a_failed_plan_falls_back_to_the_quintic_and_says_so(monkeypatch):
     def broken(*args, **kwargs):
         raise ValueError("the LP solver is unavailable")
@@ -116,6 +118,7 @@ def test_a_failed_plan_falls_back_to_the_quintic_and_says_so(monkeypatch):
     assert len(line) == 1 and "fallback to the quintic" in line[0] and "failed" in line[0]
 
 
+@pytest.mark.slow
 def test_the_quintic_planner_alone_is_a_choice():
     robot = generic_robot("planar_2r")
     opts = merge_options(robot, "convergence", {"duration": 0.15,

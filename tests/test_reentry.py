@@ -152,6 +152,7 @@ def test_leg_convergence_targets(leg_convergence, capsys):
     assert not failed_checks(s)
 
 
+@pytest.mark.slow
 def test_convergence_is_graded_against_the_task(leg_convergence):
     """The re-planned reference starts where the leg is: against it the error is small
     from the first tick, against the task it is 0.05 rad. The metric uses the task's."""

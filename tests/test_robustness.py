@@ -1091,6 +1091,7 @@ def test_out_rerun_leaves_exactly_the_manifest_files(rerun: tuple[Path, list, li
     assert_nothing_nan_written(folder)
 
 
+@pytest.mark.slow
 def test_out_rerun_leaves_no_stale_folder(rerun: tuple[Path, list, list]) -> None:
     folder, _, second = rerun
     out = folder / "out"

@@ -73,6 +73,7 @@ def test_each_fault_is_detected_by_its_monitor(leg_faults, scenario, monitors, w
     assert s["protective_stop_s"] >= s["fault_time_s"] - 1e-9     # never before the fault
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", [s.name for s in FAULTS if not s.name.startswith("test-")])
 def test_the_diagnosis_names_the_injected_fault_on_the_leg(leg_faults, kind):
     """The supervisor's diagnosis names every built-in fault and its cable, and the

@@ -91,6 +91,7 @@ def test_convergence_time_matches_the_paper(convergence, capsys):
     assert conv is not None and conv <= 0.1
 
 
+@pytest.mark.slow
 def test_convergence_time_does_not_regress(convergence):
     # what the corrected SMC achieves now (0.255 s measured); guards against regressions
     conv = convergence.summary["convergence_time_s"]

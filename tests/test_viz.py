@@ -188,6 +188,7 @@ def test_write_figures_skips_missing_arrays(result10, tmp_path):
 ALLOWED_URLS = {"http://www.w3.org/1999/xhtml"}  # XML namespace names, never fetched
 
 
+@pytest.mark.slow
 def test_html_is_self_contained(html10):
     path, html = html10
     viewer_js = (Path(scene_mod.meshcat.__file__).parent / "viewer" / "dist" / "main.min.js")
@@ -342,6 +343,7 @@ def test_serve_missing_or_corrupt_result(tmp_path):
     assert issubclass(ResultError, MbcdrError)
 
 
+@pytest.mark.slow
 def test_live_viewer_local_only_and_plays(leg):
     res = fabricate_result(leg, duration=0.3)
     with LiveViewer() as live:
