@@ -35,7 +35,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import problems  # noqa: E402
 from _timing import median_us  # noqa: E402
 
-from mbcdr_pin.analysis.design import DesignProblem, default_frame  # noqa: E402
+from mbcdr_pin.analysis.design import DesignProblem, SearchSettings, default_frame  # noqa: E402
 from mbcdr_pin.plan.reference import build_reference  # noqa: E402
 from mbcdr_pin.plan.task import task_trajectory  # noqa: E402
 from mbcdr_pin.studies.layout_design import DESIGN_SAMPLES, design_file  # noqa: E402
@@ -68,9 +68,10 @@ def main() -> None:
             reached.append(time.perf_counter() - t0)
 
     with tempfile.TemporaryDirectory() as tmp:
-        outcome = design_file(robot, task, Path(tmp) / "designed.yaml", seed=args.seed,
-                              time_limit=args.time_limit - 2.0, start=False,
-                              progress=progress)
+        outcome = design_file(robot, task, Path(tmp) / "designed.yaml",
+                              search=SearchSettings(seed=args.seed,
+                                                    time_limit=args.time_limit - 2.0,
+                                                    start=False, progress=progress))
     seconds = time.perf_counter() - t0
     res = outcome.result
     print(dumps({

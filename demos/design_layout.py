@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from mbcdr_pin import CableRobot
-from mbcdr_pin.analysis.design import design_layout
+from mbcdr_pin.analysis.design import SearchSettings, design_layout
 from mbcdr_pin.analysis.leg_frame import leg_frame
 from mbcdr_pin.analysis.tensionability import check_reference
 from mbcdr_pin.config.frame import DesignFrame
@@ -85,7 +85,8 @@ def main() -> None:
     frame = common_frame([robot, *[r for r, _ in cases]])
     t0 = time.perf_counter()
     res = design_layout(robot, build_reference(robot, task.trajectory, t), frame,
-                        cases=cases, seed=args.seed, time_limit=args.time_limit)
+                        cases=cases, search=SearchSettings(seed=args.seed,
+                                                           time_limit=args.time_limit))
     print(f"search: seed {res.seed}, {res.evaluations} evaluations, "
           f"{time.perf_counter() - t0:.0f} s ({res.stopped}); worst-case margin "
           f"{res.margin:.2f} N over {1 + len(cases)} patients"

@@ -22,7 +22,7 @@ import yaml
 from problems import MODELS
 
 from mbcdr_pin import CableRobot
-from mbcdr_pin.analysis.design import DesignProblem, default_frame, generic_frame
+from mbcdr_pin.analysis.design import DesignProblem, SearchSettings, default_frame, generic_frame
 from mbcdr_pin.analysis.geometry import (
     interference,
     limb_capsules,
@@ -167,7 +167,7 @@ def test_design_makes_a_poor_leg_layout_feasible(poor_leg, tmp_path):
     before = check_reference(robot, fine)
     assert not before.ok and before.margin.min() < -100.0
     out = tmp_path / "designed.yaml"
-    outcome = design_file(robot, task, out, time_limit=4.0, samples=40)
+    outcome = design_file(robot, task, out, samples=40, search=SearchSettings(time_limit=4.0))
     assert outcome.feasible, outcome.message
     # independently: the written file, read back, passes the check
     written = CableRobot.from_files(None, out)
@@ -193,7 +193,8 @@ def test_design_makes_a_poor_arm_layout_feasible(poor_arm, tmp_path):
     assert not robot.config.roles  # the generic frame
     task, fine = _fine(robot)
     assert check_reference(robot, fine).margin.min() < 0.0
-    outcome = design_file(robot, task, tmp_path / "arm.yaml", time_limit=4.0, samples=30)
+    outcome = design_file(robot, task, tmp_path / "arm.yaml", samples=30,
+                          search=SearchSettings(time_limit=4.0))
     assert outcome.feasible, outcome.message
     written = CableRobot.from_files(None, tmp_path / "arm.yaml")
     report = check_reference(written, _fine(written)[1])
@@ -223,7 +224,8 @@ def test_rails_and_ranges_are_respected(poor_leg, tmp_path):
     robot = CableRobot.from_files(None, poor_leg)
     task = task_trajectory(robot)
     out = tmp_path / "railed.yaml"
-    outcome = design_file(robot, task, out, frame=frame, time_limit=2.0, samples=20)
+    outcome = design_file(robot, task, out, frame=frame, samples=20,
+                          search=SearchSettings(time_limit=2.0))
     raw = load_yaml(out)
     cab = {c["name"]: c for c in raw["cables"]}
     for name, cf in zip(("thigh_back", "shank_front", "toe"), frame.cables):
@@ -272,8 +274,8 @@ def test_a_frame_with_an_anchor_in_a_keep_out_box_names_it(tmp_path):
                       "max": [0.5, 1.0, 0.2]}],
         "cables": [{"name": "thigh_back", "anchor": {"relative_to": "hip",
                                                      "point": [0.0, 0.0, 0.0]}}]})
-    outcome = design_file(robot, task, tmp_path / "k.yaml", frame=frame, time_limit=1.0,
-                          samples=10)
+    outcome = design_file(robot, task, tmp_path / "k.yaml", frame=frame, samples=10,
+                          search=SearchSettings(time_limit=1.0))
     assert not outcome.feasible
     assert "keep-out" in outcome.message
 

@@ -79,8 +79,8 @@ from .geometry import (
     up_direction,
 )
 
-__all__ = ["CONSTRAINTS", "DesignProblem", "DesignResult", "Evaluation", "default_frame",
-           "design_layout", "generic_frame"]
+__all__ = ["CONSTRAINTS", "DesignProblem", "DesignResult", "Evaluation", "SearchSettings",
+           "default_frame", "design_layout", "generic_frame"]
 
 #: The constraints, in the order they are reported.
 CONSTRAINTS: Final = ("interference", "crossing", "anchor_clearance", "floor", "keep_out",
@@ -645,26 +645,11 @@ def _score_chunk(X: np.ndarray) -> np.ndarray:
     return _WORKER_PROBLEM.score(X)
 
 
-def design_layout(robot: CableRobot, reference: Reference,
-                  frame: DesignFrame | None = None, *,
-                  cases: Sequence[tuple[CableRobot, Reference]] = (),
-                  verify: Reference | None = None, seed: int = 0,
-                  time_limit: float = 60.0, maxiter: int = 10_000, popsize: int = 10,
-                  workers: int = 1, start: bool = True, inflate: float = 0.002,
-                  tol: float = 1e-4,
-                  progress: Callable[[int, float, bool], None] | None = None
-                  ) -> DesignResult:
-    """Search the frame for the layout with the largest worst-case tension margin.
+@dataclass(frozen=True)
+class SearchSettings:
+    """How :func:`design_layout` searches (SciPy's differential evolution).
 
-    Args:
-        robot: the robot (its cables' bounds, links and base layout).
-        reference: the motion's samples to design for (its theta and U).
-        frame: what may move (default :func:`default_frame`).
-        cases: more (robot, reference) pairs the same layout must serve (other
-            patients); the worst over all counts.
-        verify: finer samples of the motion (for example every 0.01 s, as ``mbcdr
-            check``): the result's figures are taken there, without ``inflate``; when the
-            layout found fails there, the search goes on over both sample sets, from it.
+    Attributes:
         seed: the optimiser's seed: the search is deterministic for a given seed (when
             the time limit is not reached).
         time_limit: the search stops after this wall time [s].
@@ -677,11 +662,45 @@ def design_layout(robot: CableRobot, reference: Reference,
             optimum sits on its active constraints).
         tol: SciPy's relative convergence tolerance of the population's scores.
         progress: called after each generation with (generation, best margin, feasible).
+    """
+
+    seed: int = 0
+    time_limit: float = 60.0
+    maxiter: int = 10_000
+    popsize: int = 10
+    workers: int = 1
+    start: bool = True
+    inflate: float = 0.002
+    tol: float = 1e-4
+    progress: Callable[[int, float, bool], None] | None = None
+
+
+def design_layout(robot: CableRobot, reference: Reference,
+                  frame: DesignFrame | None = None, *,
+                  cases: Sequence[tuple[CableRobot, Reference]] = (),
+                  verify: Reference | None = None,
+                  search: SearchSettings | None = None) -> DesignResult:
+    """Search the frame for the layout with the largest worst-case tension margin.
+
+    Args:
+        robot: the robot (its cables' bounds, links and base layout).
+        reference: the motion's samples to design for (its theta and U).
+        frame: what may move (default :func:`default_frame`).
+        cases: more (robot, reference) pairs the same layout must serve (other
+            patients); the worst over all counts.
+        verify: finer samples of the motion (for example every 0.01 s, as ``mbcdr
+            check``): the result's figures are taken there, without ``inflate``; when the
+            layout found fails there, the search goes on over both sample sets, from it.
+        search: how the search runs (:class:`SearchSettings`; default its defaults).
 
     Returns:
         the :class:`DesignResult` of the best candidate.
     """
     t0 = time.perf_counter()
+    cfg = search if search is not None else SearchSettings()
+    seed, time_limit, maxiter, popsize = cfg.seed, cfg.time_limit, cfg.maxiter, cfg.popsize
+    workers, start, inflate, tol, progress = cfg.workers, cfg.start, cfg.inflate, cfg.tol, \
+        cfg.progress
     if frame is None:
         frame = default_frame(robot, reference)
     others = list(cases)

@@ -69,6 +69,7 @@ def register(command: Command) -> None:
 
 def main(args: argparse.Namespace) -> int:
     out = check_output("-o", args.output, "file")
+    from ..analysis.design import SearchSettings
     from ..config.frame import load_frame
     from ..studies.layout_design import design_file, summary_lines
 
@@ -86,10 +87,11 @@ def main(args: argparse.Namespace) -> int:
 
     outcome = design_file(robot, task, out, frame=frame,
                           trajectory=Path(args.trajectory).resolve() if args.trajectory
-                          else None, seed=args.seed, time_limit=args.time_limit,
-                          samples=args.samples, popsize=args.popsize, workers=args.workers,
-                          start=not args.from_scratch,
-                          progress=report if progress(args) else None)
+                          else None, samples=args.samples, search=SearchSettings(
+                              seed=args.seed, time_limit=args.time_limit,
+                              popsize=args.popsize, workers=args.workers,
+                              start=not args.from_scratch,
+                              progress=report if progress(args) else None))
     for line in outcome.header[2:]:
         print(line)
     print("\n".join(summary_lines(outcome)))

@@ -15,7 +15,6 @@ and the written file passes the check.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Final
@@ -23,7 +22,7 @@ from typing import Final
 import numpy as np
 
 from .. import __version__
-from ..analysis.design import DesignResult, default_frame, design_layout
+from ..analysis.design import DesignResult, SearchSettings, default_frame, design_layout
 from ..analysis.tensionability import CheckReport, check_reference
 from ..config.frame import DesignFrame
 from ..config.layout_file import layout_text, write_layout
@@ -65,11 +64,8 @@ class DesignOutcome:
 
 def design_file(robot: CableRobot, task: Task, out: str | Path, *,
                 frame: DesignFrame | None = None, template: str | Path | None = None,
-                trajectory: Path | None = None, seed: int = 0, time_limit: float = 60.0,
-                samples: int = DESIGN_SAMPLES, popsize: int = 10, workers: int = 1,
-                start: bool = True, maxiter: int = 10_000,
-                progress: Callable[[int, float, bool], None] | None = None
-                ) -> DesignOutcome:
+                trajectory: Path | None = None, samples: int = DESIGN_SAMPLES,
+                search: SearchSettings | None = None) -> DesignOutcome:
     """Design a layout for ``robot`` and ``task`` in ``frame``, write it to ``out``.
 
     Args:
@@ -80,9 +76,9 @@ def design_file(robot: CableRobot, task: Task, out: str | Path, *,
         frame: what may move (default :func:`~mbcdr_pin.analysis.design.default_frame`).
         template: the base cable file whose sections are kept (default the robot's).
         trajectory: the motion file, written into the new file's ``task:``.
-        seed, time_limit, popsize, workers, start, maxiter: see
-            :func:`~mbcdr_pin.analysis.design.design_layout`.
         samples: samples of the task's span for the search.
+        search: how the search runs (:class:`~mbcdr_pin.analysis.design.
+            SearchSettings`).
     """
     span = task.span
     t_design = np.linspace(0.0, span, samples, endpoint=False) if span > 0 else np.zeros(1)
@@ -92,9 +88,7 @@ def design_file(robot: CableRobot, task: Task, out: str | Path, *,
     fine = build_reference(robot, task.trajectory, t_check)
     if frame is None:
         frame = default_frame(robot, ref)
-    res = design_layout(robot, ref, frame, verify=fine, seed=seed, time_limit=time_limit,
-                        popsize=popsize, workers=workers, start=start, maxiter=maxiter,
-                        progress=progress)
+    res = design_layout(robot, ref, frame, verify=fine, search=search)
     template_path = Path(template) if template is not None else robot.config.file
     if template_path is None:
         raise ValueError("a design needs the base cable file (template)")

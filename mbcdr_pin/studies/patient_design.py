@@ -46,6 +46,7 @@ def design_patient(patient: Patient, cables: str | None, duration: float | None,
 
     Returns the :data:`DESIGN_COLUMNS` (never raises on bad physics: a failure is a note).
     """
+    from ..analysis.design import SearchSettings
     from ..config.resources import default_cables
     from ..model.patient import make_patient_urdf
     from ..model.robot import CableRobot
@@ -64,7 +65,7 @@ def design_patient(patient: Patient, cables: str | None, duration: float | None,
         robot = CableRobot.from_files(urdf, base)
         task = task_trajectory(robot)
         outcome = design_file(robot, task, folder / f"{stem}.yaml", template=base,
-                              seed=seed, time_limit=time_limit)
+                              search=SearchSettings(seed=seed, time_limit=time_limit))
         out["designed_margin_n"] = round(outcome.margin, 3)
         out["designed_layout"] = str(outcome.path)
         out["design_seconds"] = round(time.perf_counter() - t0, 1)
