@@ -73,6 +73,12 @@ class WinchConfig:
         coulomb: Coulomb friction F_s [N m].
         viscous: viscous friction F_v [N m s/rad].
         torque_max: motor torque limit [N m].
+        brake: what the drum does when its motor loses power: ``"fail-safe"`` (default,
+            a spring-applied brake engages) or ``"none"`` (the drum free-wheels).
+        brake_torque: the brake's holding (and slipping) torque [N m]; None: the
+            cable's t_max times r, so that a braked drum pays out before its cable
+            passes t_max (docs/safety.md).
+        engage_time: from the power loss to the brake's engagement [s].
     """
 
     drum_radius: float
@@ -82,6 +88,9 @@ class WinchConfig:
     coulomb: float
     viscous: float
     torque_max: float
+    brake: str = "fail-safe"
+    brake_torque: float | None = None
+    engage_time: float = 0.02
 
     @property
     def r(self) -> float:
@@ -170,6 +179,12 @@ class RobotConfig:
 
 
 _WINCH_KEYS = ("drum_radius", "pitch", "ratio", "inertia", "coulomb", "viscous", "torque_max")
+#: The optional keys of a winch: its brake on a power loss (docs/safety.md).
+_WINCH_BRAKE_KEYS = ("brake", "brake_torque", "engage_time")
+#: The winch brakes: a spring-applied brake that engages on a power loss, or none.
+WINCH_BRAKES = ("fail-safe", "none")
+#: The default engagement time of a fail-safe brake [s] (docs/safety.md).
+BRAKE_ENGAGE_TIME = 0.02
 _TOP_REQUIRED = ("robot", "joints", "cables")
 _TOP_OPTIONAL = ("gravity", "home", "locked", "task", "floor", "end_effector", "roles",
                  "controller", "simulation", "scenarios", "safety", "joints_passive")
@@ -203,8 +218,11 @@ def _parse_attachment(rd: Reader, raw: Any, key: str) -> AttachmentSpec:
 def _parse_cable(rd: Reader, raw: Any, key: str) -> CableConfig:
     m = rd.mapping(raw, key, ("name", "anchor", "attachment", "winch", "bounds", "cable"))
     name = rd.name(m["name"], f"{key}.name")
-    w = rd.mapping(m["winch"], f"{key}.winch", _WINCH_KEYS)
+    w = rd.mapping(m["winch"], f"{key}.winch", _WINCH_KEYS, _WINCH_BRAKE_KEYS)
     wk = f"{key}.winch"
+    brake = w.get("brake", "fail-safe")
+    if brake not in WINCH_BRAKES:
+        raise rd.fail(f"must be one of {', '.join(WINCH_BRAKES)}", f"{wk}.brake", brake)
     winch = WinchConfig(
         drum_radius=rd.positive(w["drum_radius"], f"{wk}.drum_radius"),
         pitch=rd.nonnegative(w["pitch"], f"{wk}.pitch"),
@@ -213,7 +231,14 @@ def _parse_cable(rd: Reader, raw: Any, key: str) -> CableConfig:
         coulomb=rd.nonnegative(w["coulomb"], f"{wk}.coulomb"),
         viscous=rd.nonnegative(w["viscous"], f"{wk}.viscous"),
         torque_max=rd.positive(w["torque_max"], f"{wk}.torque_max"),
+        brake=brake,
+        brake_torque=rd.positive(w["brake_torque"], f"{wk}.brake_torque", unit="N m")
+        if "brake_torque" in w else None,
+        engage_time=rd.nonnegative(w["engage_time"], f"{wk}.engage_time", unit="s")
+        if "engage_time" in w else BRAKE_ENGAGE_TIME,
     )
+    if brake == "none" and ("brake_torque" in w or "engage_time" in w):
+        raise rd.fail("applies to a fail-safe brake only", f"{wk}.brake", brake)
     b = rd.mapping(m["bounds"], f"{key}.bounds", ("t_min", "t_max"))
     t_min = rd.number(b["t_min"], f"{key}.bounds.t_min")
     t_max = rd.number(b["t_max"], f"{key}.bounds.t_max")

@@ -28,6 +28,9 @@ class WinchModel:
         coulomb: F_s [N m].
         viscous: F_v [N m s/rad].
         torque_max: motor torque limit [N m].
+        brake: (m,) bool, a fail-safe brake engages when the motor loses power.
+        brake_torque: the brakes' holding and slipping torque [N m] (0 without one).
+        engage_time: from the power loss to the brake's engagement [s].
     """
 
     r: np.ndarray
@@ -36,15 +39,24 @@ class WinchModel:
     coulomb: np.ndarray
     viscous: np.ndarray
     torque_max: np.ndarray
+    brake: np.ndarray | None = None
+    brake_torque: np.ndarray | None = None
+    engage_time: np.ndarray | None = None
 
     @classmethod
     def from_cables(cls, cables: Sequence[CableConfig], rho0: np.ndarray) -> WinchModel:
         def col(attr: str) -> np.ndarray:
             return np.array([getattr(c.winch, attr) for c in cables], dtype=float)
 
+        brake = np.array([c.winch.brake == "fail-safe" for c in cables], dtype=bool)
+        # the default brake torque holds the cable up to its t_max, and slips above
+        torque = np.array([0.0 if not b else (c.winch.brake_torque if c.winch.brake_torque
+                                              is not None else c.t_max * c.winch.r)
+                           for b, c in zip(brake, cables, strict=True)], dtype=float)
         return cls(r=np.array([c.winch.r for c in cables]), rho0=np.asarray(rho0, float).copy(),
                    inertia=col("inertia"), coulomb=col("coulomb"), viscous=col("viscous"),
-                   torque_max=col("torque_max"))
+                   torque_max=col("torque_max"), brake=brake, brake_torque=torque,
+                   engage_time=col("engage_time"))
 
     @property
     def R(self) -> np.ndarray:

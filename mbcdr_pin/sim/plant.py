@@ -107,6 +107,24 @@ become 0 inside the plant; the elastic energy of a broken cable is 0), and
 inertia, its friction and its cable). Both cost nothing on the hot path: the first
 changes the constants, the second one flag in :meth:`Plant.set_torque`.
 
+Winch brakes
+------------
+A winch with a fail-safe brake (``winch.brake: fail-safe``, the default) has its brake
+engage ``engage_time`` after its motor loses power; until then, and for good with
+``brake: none``, the drum free-wheels. An engaged brake is an elasto-plastic
+(regularised) Coulomb element with holding torque :math:`B` (``brake_torque``): a stiff
+torsional spring and damper to an anchor angle :math:`q_a`, whose torque is capped,
+
+.. math:: \tau_b = \mathrm{clip}\big(-k_b(q - q_a) - c_b\dot q - \tau_{rest},
+          \; -B,\; B\big),
+
+where :math:`\tau_{rest} = I\ddot q_{free}` is every other torque on the drum (cable,
+friction). Below B the brake cancels the rest and the drum sits on the spring at its
+anchor: it holds its angle (to :math:`|\tau_{rest}|/k_b`). At B it slips at the brake
+torque and the anchor follows (:math:`|q - q_a| \le B/k_b` after each step). The spring is
+as stiff as the step resolves: :math:`\omega_b = \sqrt{k_b/I} =`
+:data:`BRAKE_OMEGA_STEP` / dt, critically damped.
+
 Stability: the step must resolve the stiffest cable-winch and cable-link modes;
 :func:`mbcdr_pin.analysis.stability.plant_stability` checks it before a run.
 """
@@ -126,10 +144,14 @@ from ..model.robot import CableRobot
 from ..model.winch import COULOMB_VELOCITY
 from . import plant_kernel
 
-__all__ = ["INTEGRATORS", "KERNELS", "Plant", "PlantState", "static_pretension"]
+__all__ = ["BRAKE_OMEGA_STEP", "INTEGRATORS", "KERNELS", "Plant", "PlantState",
+           "static_pretension"]
 
 #: The forms of the hot path (module docs), fastest first; ``"auto"`` picks one.
 KERNELS = ("numba", "reference")
+#: An engaged brake's spring: its natural frequency times the plant step [-] (module
+#: docs, "Winch brakes"); well inside the explicit step's stability limit of 2.
+BRAKE_OMEGA_STEP = 0.3
 
 
 @dataclass(frozen=True)
@@ -283,6 +305,19 @@ class Plant:
         self._k_eff = self.k.copy()
         self._c_eff = self.c.copy()
         self._motor_off: np.ndarray | None = None     # indices of disabled motors
+        # Brakes (module docs, "Winch brakes"): engaged on a motor loss, after a delay
+        has = np.zeros(m, bool) if w.brake is None else np.asarray(w.brake, bool)
+        self.brake_torque = np.zeros(m) if w.brake_torque is None else \
+            np.where(has, np.asarray(w.brake_torque, float), 0.0)
+        self.brake_engage = np.zeros(m) if w.engage_time is None else \
+            np.asarray(w.engage_time, float).copy()
+        self.has_brake = _frozen(has & (self.brake_torque > 0.0))
+        omega_b = BRAKE_OMEGA_STEP / self.dt
+        self._kb = self.inertia * omega_b * omega_b
+        self._cb = 2.0 * self.inertia * omega_b
+        self._brake_due: dict[int, float] = {}        # winch -> time its brake engages
+        self._brakes: dict[int, float] = {}           # engaged winch -> anchor angle
+        self._brakes_on = False
         # Plain-Python copies of the per-cable constants: for m ~ 4 a Python loop over
         # floats is faster than a dozen numpy calls on 4-vectors (bench_loop).
         self._cab: list[tuple[float, float, float, float]] = []
@@ -330,6 +365,7 @@ class Plant:
             self._accel = self._accel_numba
             if integrator == "verlet":
                 self._step_impl = self._compiled_verlet_step()
+        self._accel_free = self._accel
 
     # ----------------------------------------------------------------------------------
     # The fast kernels' set-up (module docs, "Hot path")
@@ -590,7 +626,59 @@ class Plant:
     # ----------------------------------------------------------------------------------
     def step(self) -> None:
         """Advance the state by ``dt`` with the held torque."""
+        if self._brake_due:
+            self._engage_due()
         self._step_impl()
+        if self._brakes_on:
+            self._follow_anchors()
+
+    # ----------------------------------------------------------------------------------
+    # Brakes (module docs, "Winch brakes")
+    # ----------------------------------------------------------------------------------
+    def _engage_due(self) -> None:
+        """Engage the brakes whose time has come, anchored where their drum is."""
+        due = [j for j, t_on in self._brake_due.items() if self.t >= t_on - 1e-12]
+        if not due:
+            return
+        for j in due:
+            del self._brake_due[j]
+            self._brakes[j] = float(self.q[j])
+        if not self._brakes_on:
+            self._brakes_on = True
+            self._accel = self._accel_braked
+        # the cached acceleration of the Verlet step, again at the current state
+        self._accel(self.z[:self._np], self.z[self._np:], self.t, self._acc)
+        self._fresh = True
+
+    def _apply_brakes(self, P: np.ndarray, V: np.ndarray, acc: np.ndarray) -> None:
+        """Add the engaged brakes' torques to the winch accelerations ``acc[n:]``."""
+        n = self.n
+        for j, qa in self._brakes.items():
+            inertia = self.inertia[j]
+            rest = inertia * acc[n + j]                  # every other torque on the drum
+            need = -self._kb[j] * (P[n + j] - qa) - self._cb[j] * V[n + j] - rest
+            b = self.brake_torque[j]
+            acc[n + j] += (b if need > b else -b if need < -b else need) / inertia
+
+    def _follow_anchors(self) -> None:
+        """A slipping brake's anchor follows its drum: |q - q_a| <= B / k_b."""
+        for j, qa in self._brakes.items():
+            reach = self.brake_torque[j] / self._kb[j]
+            q = float(self.q[j])
+            if q - qa > reach:
+                self._brakes[j] = q - reach
+            elif qa - q > reach:
+                self._brakes[j] = q + reach
+
+    def _accel_braked(self, P: np.ndarray, V: np.ndarray, t: float, out: np.ndarray) -> None:
+        """The accelerations with the engaged brakes."""
+        self._accel_free(P, V, t, out)
+        self._apply_brakes(P, V, out)
+
+    @property
+    def brakes(self) -> dict[int, float]:
+        """The engaged brakes: winch -> anchor angle [rad] (a copy)."""
+        return dict(self._brakes)
 
     def _step_verlet(self) -> None:
         h = self.dt
@@ -628,6 +716,8 @@ class Plant:
             self.t += h
             cjj(model, data, th)
             cable_pass(P, vp, X, J, tau, cf, ci, ko, acc, work, pp)
+            if self._brakes_on:
+                self._apply_brakes(P, vp, acc)
             if self.tau_ext is not None:
                 np.add(U, self.tau_ext(self.t), out=U)
             kick(z, acc, aba(model, data, th, vth, U), h)
@@ -709,11 +799,21 @@ class Plant:
 
         A disabled motor's held torque is 0 at once and :meth:`set_torque` keeps it there
         (one flag per call); the winch still has its inertia, its friction and its cable:
-        :math:`I_j\ddot q_j = -f(\dot q_j) + r_j T_j`. Enabling it again applies the next
-        :meth:`set_torque`; until then the held torque stays 0.
+        :math:`I_j\ddot q_j = -f(\dot q_j) + r_j T_j`, and its fail-safe brake, if it has
+        one, engages ``engage_time`` later (module docs, "Winch brakes"). Enabling it again
+        releases the brake and applies the next :meth:`set_torque`; until then the held
+        torque stays 0.
         """
         j = self._cable_index(j, "set_motor_enabled")
         self.motor_enabled = _frozen(self.motor_enabled, j, bool(enabled))
+        if enabled:                                   # power back: the brake releases
+            self._brake_due.pop(j, None)
+            self._brakes.pop(j, None)
+            if not self._brakes and self._brakes_on:
+                self._brakes_on = False
+                self._accel = self._accel_free
+        elif self.has_brake[j] and j not in self._brakes:
+            self._brake_due[j] = self.t + float(self.brake_engage[j])
         off = np.flatnonzero(~self.motor_enabled)
         self._motor_off = off if off.size else None
         if not enabled and self._tau[j] != 0.0:
