@@ -129,11 +129,11 @@ class Supervisor:
     def _build_monitors(self) -> None:
         s, robot = self.settings, self.robot
         n, m, p = self.n, self.m, self.p
-        # z = [T, q, dq, x_hat (2n), r (p), tau_cmd, tau_prev, q_prev, dq_prev, elc_prev,
-        #      dq_d, 1]
+        # z = [T, q, dq, x_hat (2n), r (p), tau_cmd, tau_prev (applied), q_prev, dq_prev,
+        #      elc_prev, tau_cmd_prev, dq_d, 1]
         names = ("T", "q", "dq", "x", "r", "tau", "tau_prev", "q_prev", "dq_prev", "elc",
-                 "dq_d", "one")
-        sizes = (m, m, m, 2 * n, p, m, m, m, m, m, m, 1)
+                 "tau_cmd_prev", "dq_d", "one")
+        sizes = (m, m, m, 2 * n, p, m, m, m, m, m, m, m, 1)
         zs: dict[str, slice] = {}
         o = 0
         for name, size in zip(names, sizes, strict=True):
@@ -178,12 +178,14 @@ class Supervisor:
         self._blamers = tuple(n_ for n_, sp in self._specs.items() if sp.blames)
         self._n_check = sum(r.shape[0] for r in rows)
         # the state carried to the next tick: tau_prev <- tau applied, q_prev <- q,
-        # dq_prev <- dq, elc <- e_k (a pass-through block after the checks)
-        carry = np.zeros((4 * m, nz))
+        # dq_prev <- dq, elc <- e_k, tau_cmd_prev <- tau_cmd (a pass-through block after
+        # the checks)
+        carry = np.zeros((5 * m, nz))
         for i, src in enumerate(("q", "dq")):                   # q_prev, dq_prev
             carry[(i + 1) * m:(i + 2) * m, zs[src]] = np.eye(m)
         for zname, c in e_coef.items():
-            carry[3 * m:, zs[zname]] += np.diag(c)
+            carry[3 * m:4 * m, zs[zname]] += np.diag(c)
+        carry[4 * m:, zs["tau"]] = np.eye(m)                    # tau_cmd_prev
         self._S = np.ascontiguousarray(np.vstack(rows + [carry]))
         self.monitors = monitors
         self._z = np.zeros(nz)
@@ -192,7 +194,7 @@ class Supervisor:
         self._y = np.zeros(self._S.shape[0])
         self._y_check = self._y[:self._n_check]
         carry_out = self._y[self._n_check:]
-        self._carry = carry_out                       # [tau (filled by the loop), q, dq, e]
+        self._carry = carry_out               # [tau (filled by the loop), q, dq, e, tau_cmd]
         self._r = np.zeros(p)
         self._counters: dict[tuple[int, int], int] = {}
         self._row_owner = np.zeros(self._n_check, dtype=int)
@@ -218,7 +220,8 @@ class Supervisor:
         c[:m] = tau0
         c[m:2 * m] = q0
         c[2 * m:3 * m] = dq0
-        c[3 * m:] = 0.0
+        c[3 * m:4 * m] = 0.0
+        c[4 * m:] = tau0
         self._first = True
         self._last_overrun = -math.inf
         if self._own_estimator:
@@ -319,7 +322,7 @@ class Supervisor:
             matmul(S, z, out=y)                           # every monitor (module docs)
             if self._first:              # no previous tick: no jump, no winch model yet
                 self._first = False
-                c[3 * self.m:] = 0.0
+                c[3 * self.m:4 * self.m] = 0.0
                 return tau
             if self._e_stop:
                 return self._trip(k, t, "e_stop", "input", "the emergency stop was pressed",
@@ -373,7 +376,7 @@ class Supervisor:
         if spec.detail is None:
             return mon.name
         z = {k: self._z[sl] for k, sl in self._zs.items()}
-        z["e"] = self._carry[3 * self.m:]
+        z["e"] = self._carry[3 * self.m:4 * self.m]
         return spec.detail(z, ch, self.settings)
 
     # ----------------------------------------------------------------------------------
@@ -423,7 +426,7 @@ class Supervisor:
         self.reaction = StopController(own, self.settings, self.dt, self._winch,
                                        self._omega, est, self.controller.coulomb_velocity)
         mode = self.reaction.engage(k, self.usable, th, dth, ddth, q_meas,
-                                    self.bad_encoder, self.bad_cell)
+                                    self.bad_encoder, self.bad_cell, T_meas=T_meas)
         self.state = SAFE_HOLD if mode == "hold" else DESCENT
         names = self.robot.cable_names
         out = [c for c, u in zip(names, self.usable, strict=True) if not u]

@@ -16,7 +16,8 @@ def inject(fault: Any, at: FaultTargets) -> None:
 
 FAULT = FAULTS.register(FaultSpec(
     name="motor-loss", help="the winch's motor gives no torque", target="plant",
-    monitors=("encoder_jump", "encoder_frozen", "tension", "winch_model"), inject=inject,
+    monitors=("motor", "encoder_jump", "encoder_frozen", "tension", "winch_model"),
+    inject=inject,
     strike="peak_tension", leg_worst_case=True, order=5))
 SCENARIOS.register(ScenarioSpec(
     name="motor-loss", help="a winch motor gives no torque", fault="motor-loss", cycles=1.0,
