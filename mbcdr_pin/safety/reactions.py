@@ -58,6 +58,16 @@ __all__ = ["HOLD_MARGIN", "YIELD", "StopController"]
 HOLD_MARGIN: Final = 1.0
 #: A braking winch pays out above this fraction of its cable's t_max (a slipping clutch).
 YIELD: Final = 0.9
+#: The descent's tensions keep this fraction of [t_min, t_max] from either bound [-].
+DESCENT_BAND: Final = 0.05
+#: A cable out of use that reads more than this is whole (its motor is lost) [N].
+WHOLE: Final = 1.0
+#: The descent's model advances in this many steps per tick (it resolves the stops).
+DESCENT_SUBSTEPS: Final = 8
+#: The descent lets a cable down to this fraction of its t_min [-].
+DESCENT_FLOOR: Final = 1.0
+#: The descent's braking rate: the joint speeds it asks to decay at [1/s].
+DESCENT_RATE: Final = 10.0
 
 
 class StopController:
@@ -101,6 +111,10 @@ class StopController:
         self.T_d = np.zeros(self.m)
         self.q_d = np.zeros(self.m)
         self.theta_hold = np.zeros(self.n)
+        self.k_v = DESCENT_RATE
+        self._lo = self._hi = np.zeros(0)
+        self._held = np.zeros(self.m, dtype=bool)
+        self._th_s, self._dth_s = np.zeros(self.n), np.zeros(self.n)
         # what the recorder reads of an active controller
         self.s = np.zeros(self.m)
         self.e = np.zeros(self.m)
@@ -119,11 +133,14 @@ class StopController:
     def engage(self, k: int, usable: np.ndarray, theta0: np.ndarray, dtheta0: np.ndarray,
                ddtheta0: np.ndarray, q_meas: np.ndarray,
                bad_encoder: np.ndarray | None = None,
-               bad_cell: np.ndarray | None = None) -> str:
+               bad_cell: np.ndarray | None = None,
+               T_meas: np.ndarray | None = None) -> str:
         """Take over at tick k with the cables ``usable`` (m,) from the estimated state.
         A winch with a ``bad_encoder`` pulls in torque mode (its planned tension, or its
         cell's reading when braking); one with a ``bad_cell`` feeds its planned tension
-        forward instead of the reading. Returns the mode, ``hold`` or ``descent``."""
+        forward instead of the reading; ``T_meas``: the load cells now (a cable out of use
+        that still pulls is whole, and the descent's model keeps it). Returns the mode,
+        ``hold`` or ``descent``."""
         self.usable = np.asarray(usable, bool).copy()
         m = self.m
         self.free = np.zeros(m, dtype=bool) if bad_encoder is None else \
@@ -147,6 +164,17 @@ class StopController:
                                          objective="mid_range", method="auto")
         else:
             self.mode = "descent"
+            self.T_d[:] = 0.0
+            band = DESCENT_BAND * (self.robot.t_max - self.robot.t_min)
+            self._lo = (DESCENT_FLOOR * self.robot.t_min)[self.usable]
+            self._hi = (self.robot.t_max - band)[self.usable]
+            self.T_d[self.usable] = self._lo
+            # a cable out of use that still pulls now is whole (its motor is lost, its
+            # drum held or free): the model keeps it; one that reads nothing is broken
+            pulls = np.zeros(self.m) if T_meas is None else np.asarray(T_meas, float)
+            self._held = ~self.usable & ~self.no_cell & (pulls > WHOLE)
+            self._th_s = np.asarray(theta0, float).copy()
+            self._dth_s = np.asarray(dtheta0, float).copy()
         return self.mode
 
     def tick(self, k: int, q_meas: np.ndarray, dq_est: np.ndarray,
@@ -170,22 +198,7 @@ class StopController:
             dq_s = -(st.J_c @ dth_s) / self.r
             ddq_s = -(st.J_c @ dde) / self.r
         else:
-            # brake every winch where it was: each remaining cable keeps its length and
-            # opposes any motion that would stretch it; no pull can oppose one that
-            # shortens it (module docs)
-            f = self.coulomb * np.tanh(dq_est / self.vs) + self.viscous * dq_est
-            tau = self.tau
-            tau[:] = -self.kp * (q_meas - self.q_hold) - self.kd * dq_est + f \
-                - self.r * T_meas
-            # a slipping clutch: no winch holds more than YIELD x t_max, it pays out
-            np.maximum(tau, f - self.r * self._t_yield, out=tau)
-            # no encoder: hold its cable's tension by torque, as its cell reads it
-            tau[self.free] = np.where(self.no_cell, 0.0, -self.r * T_meas)[self.free]
-            self.T_d[:] = 0.0
-            self.q_d[:] = self.q_hold
-            np.subtract(q_meas, self.q_hold, out=self.e)
-            self.dq_d[:] = 0.0
-            return tau
+            return self._descent(q_meas, dq_est, T_meas, th, dth)
         T = self.T_d
         T[:] = 0.0
         T[u] = T_u
@@ -207,6 +220,85 @@ class StopController:
         tau[torque] = -(self.r * T)[torque]
         tau[self.free & ~u] = 0.0
         return tau
+
+    def _descent(self, q_meas: np.ndarray, dq_est: np.ndarray, T_meas: np.ndarray,
+                 th: np.ndarray, dth: np.ndarray) -> np.ndarray:
+        """The controlled descent's winch torques (module docs): the reference model
+        advances one tick under the braking law's tensions, the winches follow it."""
+        own, u, held = self.robot, self.usable, self._held
+        # the cables out of use that are still whole pull as the plant's one-way law
+        # says, from their drums' measured angles
+        free_len = self.rho0 + self.r * q_meas
+        k_c = 1.0 / (self.inv_kr * self.r)
+        th_s, dth_s = self._th_s, self._dth_s
+        st = own.update(th_s, dth_s)
+        M, J = st.M, st.J_c
+        T_out = np.where(held, np.maximum(k_c * (st.rho - free_len), 0.0), 0.0)
+        # the joint torque of the braking law on the model: M (-K_v dtheta) + N - tau_p
+        U = M @ (-self.k_v * dth_s) + st.N - own.passive_torque(th_s, dth_s) - J.T @ T_out
+        W = J.T[:, u]
+        Minv = np.linalg.inv(M)
+        T_u = self._box_qp(W.T @ Minv @ W, W.T @ Minv @ U, self._lo, self._hi,
+                           self.T_d[u])
+        T = self.T_d
+        T[:] = 0.0
+        T[u] = T_u
+        # the model's motion under these tensions over the tick (eq. 18; substeps that
+        # resolve the end stops)
+        h = self.dt / DESCENT_SUBSTEPS
+        ddth = np.zeros(self.n)
+        for _ in range(DESCENT_SUBSTEPS):
+            st = own.update(th_s, dth_s)
+            T_all = T + np.where(held, np.maximum(k_c * (st.rho - free_len), 0.0), 0.0)
+            ddth = np.linalg.solve(st.M, st.J_c.T @ T_all + own.passive_torque(th_s, dth_s)
+                                   - st.N)
+            dth_s += h * ddth
+            th_s += h * dth_s
+        st = own.update(th_s)
+        J = st.J_c
+        dq_s = -(J @ dth_s) / self.r
+        ddq_s = -(J @ ddth) / self.r
+        q_d = self.q_d
+        np.subtract(st.rho, self.rho0, out=q_d)
+        q_d /= self.r
+        q_d -= T * self.inv_kr                         # R^-1 (rho - rho0) - T/(k r)
+        q_d[~u] = self.q_hold[~u]
+        dq_s[~u] = 0.0
+        ddq_s[~u] = 0.0
+        f = self.coulomb * np.tanh(dq_est / self.vs) + self.viscous * dq_est
+        np.subtract(q_meas, q_d, out=self.e)
+        self.dq_d[:] = dq_s
+        T_ff = np.where(self.no_cell, T, T_meas)
+        tau = self.tau
+        tau[:] = (self.inertia * ddq_s - self.kp * (q_meas - q_d) - self.kd * (dq_est - dq_s)
+                  + f - self.r * T_ff)
+        torque = self.free & u                         # no encoder: pull its tension
+        tau[torque] = -(self.r * T)[torque]
+        tau[self.free & ~u] = 0.0
+        return tau
+
+    @staticmethod
+    def _box_qp(Q: np.ndarray, c: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                x0: np.ndarray, sweeps: int = 30) -> np.ndarray:
+        r"""min 1/2 x^T Q x - c^T x over lo <= x <= hi (Q positive definite): projected
+        Gauss-Seidel, warm-started at x0 (clipped), on plain floats (a few cables)."""
+        k = len(c)
+        Ql = Q.tolist()
+        cl = c.tolist()
+        lol, hil = lo.tolist(), hi.tolist()
+        x = np.clip(x0, lo, hi).tolist()
+        for _ in range(sweeps):
+            moved = 0.0
+            for i in range(k):
+                row = Ql[i]
+                g = cl[i] - sum(row[j] * x[j] for j in range(k))
+                xi = x[i] + g / row[i]
+                xi = lol[i] if xi < lol[i] else hil[i] if xi > hil[i] else xi
+                moved = max(moved, abs(xi - x[i]))
+                x[i] = xi
+            if moved < 1e-6:
+                break
+        return np.asarray(x)
 
     def describe(self) -> dict[str, Any]:
         return {"mode": self.mode, "usable": self.usable.tolist(),
