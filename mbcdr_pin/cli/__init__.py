@@ -1,7 +1,7 @@
 """The ``mbcdr`` command line. It calls the layers below and holds no physics.
 
-One module per command (``run``, ``check``, ``patient``, ``view``, ``sweep``, ``design``,
-``workspace``), each with a ``register(command)`` that adds its parser and a
+One module per command (``run``, ``check``, ``faults``, ``patient``, ``view``, ``sweep``,
+``design``, ``workspace``), each with a ``register(command)`` that adds its parser and a
 ``main(args)`` that runs it. Every command follows one exit-status policy
 (:data:`~mbcdr_pin.cli.common.EXIT_STATUS`, also in ``--help`` and the README), and its
 own ``--help`` says what each status means for it
@@ -30,7 +30,7 @@ from .common import EXIT_STATUS, CheckFailed, _Parser
 __all__ = ["COMMANDS", "EXIT_STATUS", "build_parser", "main"]
 
 #: The commands, in the order of ``--help``.
-COMMANDS = ("run", "check", "patient", "view", "sweep", "design", "workspace")
+COMMANDS = ("run", "check", "faults", "patient", "view", "sweep", "design", "workspace")
 
 
 def build_parser() -> argparse.ArgumentParser:
