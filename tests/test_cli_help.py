@@ -11,7 +11,7 @@ import pytest
 from mbcdr_pin.cli import COMMANDS, build_parser
 
 #: The commands that finish with status 1 when their result fails a check.
-CAN_FAIL = {"run", "check", "sweep", "design", "workspace"}
+CAN_FAIL = {"run", "check", "faults", "sweep", "design", "workspace"}
 
 
 def _subparsers() -> dict[str, argparse.ArgumentParser]:

@@ -5,8 +5,8 @@ extra) must reproduce the reference kernel, the form the physics tests of
 ``test_plant.py`` were written against, to 1e-12 over whole runs on every shipped and
 generic model, in the open loop and in the closed loop. The fault hooks are checked
 against the physics they stand for: a broken cable is a cable that is not there, a
-disabled motor is a motor commanded to zero, and the energy bookkeeping of a break
-closes.
+disabled motor without a brake is a motor commanded to zero, and the energy bookkeeping
+of a break closes.
 """
 
 from __future__ import annotations
@@ -35,12 +35,15 @@ def needs_numba() -> None:
                     f"{plant_kernel.numba_status()}")
 
 
-def pendulum3():
-    """The 1-DOF pendulum with three cables: left, right and below, attached 0.8 m down."""
-    return robot_from(ROOT / "urdf" / "pendulum.urdf", ["joint"],
-                      [cable("left", [-1.0, 0.0, -0.8], "link", [0.0, 0.0, -0.8]),
-                       cable("right", [1.0, 0.0, -0.8], "link", [0.0, 0.0, -0.8]),
-                       cable("down", [0.0, 0.0, -2.0], "link", [0.0, 0.0, -0.8])])
+def pendulum3(brake: str = "fail-safe"):
+    """The 1-DOF pendulum with three cables: left, right and below, attached 0.8 m down;
+    ``brake``: the winches' brake on a motor loss (``none``: the drums free-wheel)."""
+    cables = [cable("left", [-1.0, 0.0, -0.8], "link", [0.0, 0.0, -0.8]),
+              cable("right", [1.0, 0.0, -0.8], "link", [0.0, 0.0, -0.8]),
+              cable("down", [0.0, 0.0, -2.0], "link", [0.0, 0.0, -0.8])]
+    for c in cables:
+        c["winch"]["brake"] = brake
+    return robot_from(ROOT / "urdf" / "pendulum.urdf", ["joint"], cables)
 
 
 def _start(robot):
@@ -241,7 +244,8 @@ def test_energy_bookkeeping_closes_across_a_break(kernel):
     # the break; at the break the energy drops by exactly the broken cable's elastic
     # energy plus its motor's potential (the motor is disabled with it), and it is
     # conserved again after (velocity Verlet: drift far below the 1e-4 of test_plant).
-    robot = pendulum3()
+    # The drums have no brake (a brake would take energy out when it engages).
+    robot = pendulum3(brake="none")
     p = Plant(robot, kernel=kernel, damping=0.0, coulomb=0.0, viscous=0.0)
     th0, T0 = np.array([0.2]), np.array([40.0, 40.0, 30.0])
     q0 = (robot.cable_lengths(th0) - T0 / p.k - p.rho0) / p.r
@@ -278,7 +282,7 @@ def test_energy_bookkeeping_closes_across_a_break(kernel):
 @pytest.mark.parametrize("kernel", HERE)
 def test_disabled_motor_winch_feels_only_friction_and_cable(kernel):
     fs, fv = 0.02, 0.001
-    robot = pendulum3()
+    robot = pendulum3(brake="none")
     p = Plant(robot, kernel=kernel, coulomb=fs, viscous=fv)
     rng = np.random.default_rng(5)
     p.set_motor_enabled(2, False)
@@ -303,7 +307,8 @@ def test_disabled_motor_winch_feels_only_friction_and_cable(kernel):
 
 @pytest.mark.parametrize("kernel", HERE)
 def test_disabled_motor_is_a_motor_commanded_to_zero(kernel):
-    robot = pendulum3()
+    """Without a brake (tests/test_brake.py has the fail-safe brake)."""
+    robot = pendulum3(brake="none")
     th0, T0 = np.array([0.1]), np.array([40.0, 40.0, 30.0])
     rng = np.random.default_rng(2)
     cmds = [-Plant(robot).r * T0 * (1 + 0.3 * rng.standard_normal(3)) for _ in range(100)]

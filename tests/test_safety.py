@@ -51,7 +51,8 @@ def leg_faults(leg):
     ("encoder-freeze", {"encoder_frozen", "joint_speed", "encoder_jump", "residual"}, 0.010),
     ("encoder-glitch", {"encoder_jump"}, 0.010),
     ("load-cell-bias", {"residual", "winch_model"}, 0.05),
-    ("motor-loss", {"encoder_frozen", "encoder_jump", "winch_model", "winch_speed", "tension"},
+    ("motor-loss", {"motor", "encoder_frozen", "encoder_jump", "winch_model", "winch_speed",
+                    "tension"},
      0.010),
     ("e-stop", {"e_stop"}, 0.001),
 ])

@@ -232,7 +232,7 @@ CABLE_KEYS = {
     "attachment": "B_j: {link: LINK, point: [x, y, z]} in the link's frame [m], or "
                   "{link: LINK, along: a, offset: [x, y, z]} (a fraction along the segment "
                   "from the link's origin to its distal joint, plus an offset)",
-    "winch": "the winch: every one of the seven keys below",
+    "winch": "the winch: every one of the seven required keys below, and its brake",
     "bounds": "{t_min, t_max} [N], 0 < t_min < t_max, t_max × r ≤ torque_max",
     "cable": "{stiffness [N/m] > 0, damping [N s/m] ≥ 0}",
 }
@@ -276,11 +276,15 @@ def cable_file_reference() -> str:
     out.append(table(["key", "", "what"], rows))
 
     out.append("\n### The winch (`cables[i].winch`)\n")
-    out.append("There is no default winch: each cable names all seven keys "
-               "(a YAML anchor, `&winch` / `*winch`, spares the repetition).\n")
+    out.append("There is no default winch: each cable names all seven required keys "
+               "(a YAML anchor, `&winch` / `*winch`, spares the repetition). The brake's "
+               "keys are optional (docs/safety.md, \"What a winch does when its motor is "
+               "lost\").\n")
     attrs = _attribute_docs(schema.WinchConfig)
     rows = [[code(k), "required" if _refuses_without(raw, path, ["cables", 0, "winch", k])
              else "optional", cell(attrs.get(k, ""))] for k in schema._WINCH_KEYS]
+    rows += [[code(k), "optional", cell(attrs.get(k, ""))]
+             for k in schema._WINCH_BRAKE_KEYS]
     out.append(table(["key", "", "what"], rows))
 
     out.append("\n### `task`\n")

@@ -52,7 +52,7 @@ def register(command: Command) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from ..studies.fault_table import DEFAULT_KINDS, fault_table
+    from ..studies import fault_table as ft
     from .common import load_robot
 
     check_output("--json", args.json, "file")
@@ -62,8 +62,9 @@ def main(args: argparse.Namespace) -> int:
 
         raise ConfigError("fault times must be >= 0 [s]", key="--times", value=args.times)
     robot = load_robot(args)
-    table = fault_table(robot, moments=args.moments, kinds=tuple(args.kind or DEFAULT_KINDS),
-                        cables=args.cable, times=args.times, jobs=args.jobs)
+    table = ft.fault_table(robot, moments=args.moments,
+                           kinds=tuple(args.kind or ft.DEFAULT_KINDS), cables=args.cable,
+                           times=args.times, jobs=args.jobs, targets=ft.SafeTargets())
     print(f"robot:  {robot.urdf_path}")
     print(f"cables: {robot.config.file}")
     print("\n".join(table.lines()))
