@@ -16,18 +16,23 @@ t_max: the tensions come from the tension QP or the bounded least squares in the
   tensions :math:`W_s' T = U` in the box on the remaining cables (eq. 20 corrected), and
   the winch angles that hold them on the stop's path,
   :math:`q^\star = R^{-1}(\rho(\theta_s) - \rho_0) - T/(k r)`.
-* **Controlled descent** (force closure lost, e.g. one cable of m = n + 1): every
-  winch brakes where it was, so each remaining cable keeps its length and opposes any
-  motion that would stretch it, with the stiffness and damping of the cable; the limb
-  moves only where gravity leads it and the remaining cables cannot pull against (a
-  cable shortened by the motion goes slack: with m = n + 1 one direction of the chain is
-  then free). Tensions stay below what the limb's weight and momentum put on the
-  cables, and each winch slips (pays out) above :data:`YIELD` × t_max. Tried and
-  rejected: tensions of a damping law by bounded least squares realised on the
-  estimated posture, and torque-mode tension loops; both
-  lose the cables to slack within tens of milliseconds (the reflected winch inertia,
-  0.8 kg per cable on the leg, cannot follow the freed limb at a few newtons) and then
-  the estimate, and whip the cables above t_max.
+* **Controlled descent** (force closure lost, e.g. one cable of m = n + 1, or a cable
+  out of use that still pulls: a lost motor's braked drum): a reference model
+  :math:`(\theta_s, \dot\theta_s)` starts at the estimate of the trip and advances each
+  tick, in :data:`DESCENT_SUBSTEPS` substeps (they resolve the end stops), under eq. (18)
+  with the tensions of a braking law: :math:`U = M(-K_v\dot\theta_s) + N -
+  \tau_{passive}` (:math:`K_v` = :data:`DESCENT_RATE`), realised as nearly as the usable
+  cables can, :math:`\min_T (W_u T - U)^T M^{-1} (W_u T - U)` over
+  :math:`t_{min} \le T \le t_{max} - \text{band}` (the error in joint acceleration;
+  projected Gauss-Seidel). A cable out of use that still pulls at the trip is whole: the
+  model keeps it as the plant's one-way spring from its drum's measured angle. The
+  winches follow the model as in the hold, :math:`q^\star = R^{-1}(\rho(\theta_s) -
+  \rho_0) - T/(k r)` with the model's rates fed forward, so the cables stay taut while
+  gravity, the passive moments and the end stops take the limb where no cable can brake
+  it. Tried before and rejected: every winch braking where it was (the cables that the
+  motion shortens go slack, the limb falls freely and snaps them taut again), and a
+  braking law on the estimate itself (a slack cable corrupts the estimate the law
+  needs).
 
 The hold's winch loop is a PD on :math:`q^\star` with the load cells' tension fed
 forward, :math:`\tau = I_m\ddot q^\star - k_p(q - q^\star) - k_d(\dot q - \dot q^\star) +
@@ -51,17 +56,21 @@ if TYPE_CHECKING:
     from ..model.robot import CableRobot
     from .settings import SafetySettings
 
-__all__ = ["HOLD_MARGIN", "YIELD", "StopController"]
+__all__ = ["DESCENT_BAND", "DESCENT_FLOOR", "DESCENT_FOLLOW", "DESCENT_RATE",
+           "DESCENT_SUBSTEPS", "HOLD_MARGIN", "WHOLE", "YIELD", "StopController"]
 
 #: Hold (not descend) when the remaining cables keep this tension margin holding the
 #: limb at rest where it stops [N].
 HOLD_MARGIN: Final = 1.0
-#: A braking winch pays out above this fraction of its cable's t_max (a slipping clutch).
+#: A descending winch pays out above this fraction of its cable's t_max (a slipping
+#: clutch) [-].
 YIELD: Final = 0.9
 #: The descent's tensions keep this fraction of [t_min, t_max] from either bound [-].
 DESCENT_BAND: Final = 0.05
 #: A cable out of use that reads more than this is whole (its motor is lost) [N].
 WHOLE: Final = 1.0
+#: The descent's model is drawn toward a sound estimate at this rate [1/s].
+DESCENT_FOLLOW: Final = 50.0
 #: The descent's model advances in this many steps per tick (it resolves the stops).
 DESCENT_SUBSTEPS: Final = 8
 #: The descent lets a cable down to this fraction of its t_min [-].
@@ -104,7 +113,6 @@ class StopController:
         self.usable = np.ones(self.m, dtype=bool)
         self.free = np.zeros(self.m, dtype=bool)
         self.no_cell = np.zeros(self.m, dtype=bool)
-        self._t_yield = YIELD * np.asarray(robot.t_max, float)
         self._data = self.robot.model.createData()
         self._solver: TensionSolver | None = None
         self.tau = np.zeros(self.m)
@@ -112,6 +120,7 @@ class StopController:
         self.q_d = np.zeros(self.m)
         self.theta_hold = np.zeros(self.n)
         self.k_v = DESCENT_RATE
+        self._t_yield = YIELD * np.asarray(robot.t_max, float)
         self._lo = self._hi = np.zeros(0)
         self._held = np.zeros(self.m, dtype=bool)
         self._th_s, self._dth_s = np.zeros(self.n), np.zeros(self.n)
@@ -157,7 +166,12 @@ class StopController:
         self._dde0 = np.asarray(ddtheta0, float).copy()
         self.q_hold = np.asarray(q_meas, float).copy()
         mu = int(np.count_nonzero(self.usable))
-        if self.can_hold(self.usable, th_h):
+        # a cable out of use that still pulls now is whole (its motor is lost, its drum
+        # braked or free): its length is no longer ours to set, so the descent's model
+        # keeps it; one that reads nothing is broken
+        pulls = np.zeros(self.m) if T_meas is None else np.asarray(T_meas, float)
+        self._held = ~self.usable & ~self.no_cell & (pulls > WHOLE)
+        if not self._held.any() and self.can_hold(self.usable, th_h):
             self.mode = "hold"
             self._solver = TensionSolver(self.n, mu, self.robot.t_min[self.usable],
                                          self.robot.t_max[self.usable],
@@ -169,10 +183,6 @@ class StopController:
             self._lo = (DESCENT_FLOOR * self.robot.t_min)[self.usable]
             self._hi = (self.robot.t_max - band)[self.usable]
             self.T_d[self.usable] = self._lo
-            # a cable out of use that still pulls now is whole (its motor is lost, its
-            # drum held or free): the model keeps it; one that reads nothing is broken
-            pulls = np.zeros(self.m) if T_meas is None else np.asarray(T_meas, float)
-            self._held = ~self.usable & ~self.no_cell & (pulls > WHOLE)
             self._th_s = np.asarray(theta0, float).copy()
             self._dth_s = np.asarray(dtheta0, float).copy()
         return self.mode
@@ -254,6 +264,13 @@ class StopController:
                                    - st.N)
             dth_s += h * ddth
             th_s += h * dth_s
+        # the model follows the limb while the estimate is sound (every usable cable
+        # taut: a slack one gives the forward kinematics a wrong length): the winches
+        # cannot change a tension at once, so the limb leaves the model at first
+        if np.all(T_meas[u] > WHOLE):
+            g = min(1.0, DESCENT_FOLLOW * self.dt)
+            th_s += g * (th - th_s)
+            dth_s += g * (dth - dth_s)
         st = own.update(th_s)
         J = st.J_c
         dq_s = -(J @ dth_s) / self.r
@@ -272,6 +289,8 @@ class StopController:
         tau = self.tau
         tau[:] = (self.inertia * ddq_s - self.kp * (q_meas - q_d) - self.kd * (dq_est - dq_s)
                   + f - self.r * T_ff)
+        # a slipping clutch: no winch holds its cable above YIELD x t_max, it pays out
+        np.maximum(tau, f - self.r * self._t_yield, out=tau)
         torque = self.free & u                         # no encoder: pull its tension
         tau[torque] = -(self.r * T)[torque]
         tau[self.free & ~u] = 0.0

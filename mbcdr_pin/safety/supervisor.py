@@ -23,6 +23,7 @@ monitor             trips when, for longer than its hold time
 ``winch_model``     a load cell disagrees with its winch's equation (eq. 10),
                     :math:`T = (I_m\ddot q - \tau + f(\dot q))/r`, filtered: the cell,
                     the motor or the encoder of that winch is wrong
+``motor``           a drive's applied torque is off the last command (motor lost)
 ``e_stop``          the external emergency stop
 ``overrun``         a tick took longer than ``overrun`` (``warn``: an event only)
 ==================  =================================================================
