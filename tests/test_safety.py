@@ -108,12 +108,12 @@ def test_cable_break_is_detected_within_5_ms(leg_faults):
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "not met: on the shipped leg (m - n = 1) a broken cable leaves one direction of the "
-    "chain that no remaining cable can pull against; the winches brake, and gravity and "
-    "the freed limb's momentum take the ankle out of its range of motion (8.7 rad on the "
-    "worst break, heel at 68 % of the cycle: the plant has no passive joint damping or "
-    "end stops), still swinging after 1.5 s, and the cables the swinging limb snaps taut "
-    "reach 374 N. Remove this mark when it passes."))
+    "not met: on the shipped leg (m - n = 1) a broken heel cable leaves no cable that "
+    "flexes the knee or plantarflexes the ankle; the controlled descent keeps the other "
+    "cables taut while the limb falls onto its end stops, but the foot, pulled only by the "
+    "toe cable, keeps the limb moving past 1 s and the swinging limb loads thigh_back "
+    "above t_max (mbcdr faults, heel at 68 % of the cycle). Remove this mark when it "
+    "passes."))
 def test_cable_break_leg_at_rest_within_1_s_inside_the_range(leg_faults):
     res, s, _ = leg_faults["cable-break"]
     assert s["stop_time_s"] is not None and s["stop_time_s"] <= 1.0
@@ -251,8 +251,10 @@ def test_each_monitor_trips_on_its_signal(model, monitor):
     robot = leg_robot() if model == "leg" else generic_robot(model)
     # a winch rate far off the command is also what the frozen-encoder and winch-model
     # checks see: they are set aside so that the speed check is the one tested
-    b = Bench(robot, **({"frozen_rate": 1e9, "winch_model": 1e9} if monitor == "winch_speed"
-                        else {}))
+    # the bench applies the torque of its first tick throughout, which the motor check
+    # would see as a drive that does not follow its command: it is set aside
+    b = Bench(robot, motor=1e9, **({"frozen_rate": 1e9, "winch_model": 1e9}
+                                   if monitor == "winch_speed" else {}))
     for _ in range(5):
         b.tick()
     assert b.sup.state_name == "running"

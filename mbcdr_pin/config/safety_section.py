@@ -25,6 +25,8 @@ key                      value
 ``winch_model``          [N] load cell against the winch's equation, filtered
 ``winch_model_hz``       [Hz] that filter's cutoff
 ``winch_model_hold``     [s]
+``motor``                [-] a drive's applied torque off its last command by more than
+                         this fraction of its torque_max
 ``overrun``              [s] a controller tick longer than this (wall clock)
 ``overrun_action``       ``warn`` (default: an event only) or ``stop``
 ``rest_speed``           [rad/s or m/s] at rest: every joint slower than this
@@ -55,7 +57,7 @@ _SCALARS: Final = {
     "residual_hold": (False, 10.0, "s"), "winch_model": (True, 1e5, "N"),
     "winch_model_hz": (True, 1e4, "Hz"), "winch_model_hold": (False, 10.0, "s"),
     "overrun": (True, 10.0, "s"), "rest_speed": (True, 100.0, "rad/s or m/s"),
-    "stop_duration": (True, 10.0, "s"),
+    "stop_duration": (True, 10.0, "s"), "motor": (True, 1e9, "fraction of torque_max"),
 }
 #: Keys with one number or one per joint / winch: (per what, largest, unit).
 _VECTORS: Final = {"joint_speed": ("joint", 1e3, "rad/s or m/s"),

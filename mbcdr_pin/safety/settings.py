@@ -118,6 +118,8 @@ class SafetySettings:
         holds: how long each monitor's violation must last, by monitor name [s].
         overrun: [s]; overrun_action: ``warn`` or ``stop``.
         rest_speed: [rad/s or m/s]; stop_duration: [s].
+        motor: a drive's applied torque may be off its last command by this fraction
+            of its torque_max [-].
     """
 
     enabled: bool
@@ -137,6 +139,7 @@ class SafetySettings:
     overrun_action: str = "warn"
     rest_speed: float = 0.05
     stop_duration: float = 0.3
+    motor: float = 0.02
 
     def describe(self) -> dict[str, Any]:
         """JSON-ready, for the Result's metadata."""
@@ -224,4 +227,5 @@ def resolve_settings(robot: CableRobot, *, dt: float, task_speed: np.ndarray,
         winch_model_hz=float(v.get("winch_model_hz", 20.0)), holds=holds,
         overrun=float(v.get("overrun", dt)), overrun_action=cfg.overrun_action,
         rest_speed=float(v.get("rest_speed", 0.05)),
-        stop_duration=float(v.get("stop_duration", 0.3)))
+        stop_duration=float(v.get("stop_duration", 0.3)),
+        motor=float(v.get("motor", 0.02)))

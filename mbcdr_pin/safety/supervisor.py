@@ -306,6 +306,8 @@ class Supervisor:
         p, overrun_ns = self.p, self.settings.overrun * 1e9
         concat, matmul = np.concatenate, np.matmul
         react, violations = self._react, self._violations
+        tmax = np.asarray(self.robot.winch.torque_max, float)
+        tau_sat = np.zeros(self.m)
 
         def check(k: int, t: float, q_meas: np.ndarray, dq_est: np.ndarray,
                   T_meas: np.ndarray, tau: np.ndarray, tau_applied: np.ndarray,
@@ -318,7 +320,11 @@ class Supervisor:
                 est_update(q_meas, dq_est, T_meas, P[j])
             if p:
                 matmul(Z[j], f, out=r)
-            concat((T_meas, q_meas, dq_est, x, r, tau, tau_applied, c_rest, dq_ref, one),
+            # the command as the drive can apply it (the torque monitor sees a saturated
+            # command all the same; the motor monitor compares it with the applied one)
+            np.minimum(tau, tmax, out=tau_sat)
+            np.maximum(tau_sat, -tmax, out=tau_sat)
+            concat((T_meas, q_meas, dq_est, x, r, tau_sat, tau_applied, c_rest, dq_ref, one),
                    out=z)
             matmul(S, z, out=y)                           # every monitor (module docs)
             if self._first:              # no previous tick: no jump, no winch model yet

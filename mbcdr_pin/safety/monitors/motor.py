@@ -2,25 +2,22 @@ r"""``motor``: a winch's drive applied a torque other than the one commanded the
 before (the drive's reported torque, its current, is the plant's applied torque): its
 motor lost power or its drive failed.
 
-:math:`|\tau_{cmd,k-1} - \tau_{applied,k-1}| \le b`, with the band b a fraction
-(:data:`BAND`) of the winch's torque_max (a drive's current loop tracks its command to
-within a few per cent). A saturated command trips the ``torque`` monitor first."""
+:math:`|\mathrm{sat}(\tau_{cmd,k-1}) - \tau_{applied,k-1}| \le b`, with the band b the
+``motor`` setting (a fraction, 2 % by default) of the winch's torque_max: a drive's
+current loop tracks its command to within a few per cent."""
 
 from __future__ import annotations
 
-from typing import Any, Final
+from typing import Any
 
 import numpy as np
 
 from ...variants import MONITORS, MonitorBlock, MonitorContext, MonitorSpec
 
-#: The band, as a fraction of each winch's torque_max [-].
-BAND: Final = 0.02
-
 
 def rows(ctx: MonitorContext) -> list[MonitorBlock]:
     one = np.ones(ctx.m)
-    band = BAND * np.asarray(ctx.robot.winch.torque_max, float)
+    band = ctx.settings.motor * np.asarray(ctx.robot.winch.torque_max, float)
     ch = tuple(ctx.robot.cable_names)
     return [MonitorBlock({"tau_cmd_prev": -one, "tau_prev": one}, band, ch),
             MonitorBlock({"tau_cmd_prev": one, "tau_prev": -one}, band, ch)]
