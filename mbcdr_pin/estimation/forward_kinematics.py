@@ -185,6 +185,8 @@ class ForwardKinematicsEstimator:
         st = self.robot.update(th)
         f = np.subtract(st.rho, target, out=self._f)
         J, fa = (st.J_c, f) if taut.all() else (st.J_c[taut], f[taut])
+        if not (np.all(np.isfinite(fa)) and np.all(np.isfinite(J))):
+            return None                       # a posture no reading explains: no step
         step = np.linalg.lstsq(J, fa, rcond=None)[0]
         th += step
         np.clip(th, self._lo, self._hi, out=th)

@@ -57,7 +57,8 @@ if TYPE_CHECKING:
     from .settings import SafetySettings
 
 __all__ = ["DESCENT_BAND", "DESCENT_FLOOR", "DESCENT_FOLLOW", "DESCENT_RATE",
-           "DESCENT_SUBSTEPS", "HOLD_MARGIN", "WHOLE", "YIELD", "StopController"]
+           "DESCENT_SUBSTEPS", "HOLD_MARGIN", "RUNAWAY", "WHOLE", "YIELD",
+           "StopController"]
 
 #: Hold (not descend) when the remaining cables keep this tension margin holding the
 #: limb at rest where it stops [N].
@@ -65,6 +66,9 @@ HOLD_MARGIN: Final = 1.0
 #: A descending winch pays out above this fraction of its cable's t_max (a slipping
 #: clutch) [-].
 YIELD: Final = 0.9
+#: The descent's model has run away when a joint is this many times faster than the
+#: supervisor's joint speed limit [-].
+RUNAWAY: Final = 10.0
 #: The descent's tensions keep this fraction of [t_min, t_max] from either bound [-].
 DESCENT_BAND: Final = 0.05
 #: A cable out of use that reads more than this is whole (its motor is lost) [N].
@@ -121,6 +125,7 @@ class StopController:
         self.theta_hold = np.zeros(self.n)
         self.k_v = DESCENT_RATE
         self._t_yield = YIELD * np.asarray(robot.t_max, float)
+        self._runaway = RUNAWAY * np.asarray(settings.joint_speed, float)
         self._lo = self._hi = np.zeros(0)
         self._held = np.zeros(self.m, dtype=bool)
         self._th_s, self._dth_s = np.zeros(self.n), np.zeros(self.n)
@@ -271,6 +276,13 @@ class StopController:
             g = min(1.0, DESCENT_FOLLOW * self.dt)
             th_s += g * (th - th_s)
             dth_s += g * (dth - dth_s)
+        if not (np.all(np.isfinite(th_s)) and np.all(np.abs(dth_s) <= self._runaway)) \
+                and np.all(np.isfinite(th)) and np.all(np.isfinite(dth)):
+            # the model ran away (a light limb on stiff cables between two ticks): it
+            # starts again from the estimate
+            th_s[:] = th
+            dth_s[:] = dth
+            ddth[:] = 0.0
         st = own.update(th_s)
         J = st.J_c
         dq_s = -(J @ dth_s) / self.r
