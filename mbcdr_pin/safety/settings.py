@@ -128,6 +128,8 @@ class SafetySettings:
             sensors' noise [m] (:meth:`~mbcdr_pin.estimation.noise.SensorNoise.
             length_std`, the largest over the cables; 0 for ideal sensors): the
             residual monitor's limit is never below :data:`RESIDUAL_SIGMAS` of it.
+        motor: a drive's applied torque may be off its last command by this fraction
+            of its torque_max [-].
     """
 
     enabled: bool
@@ -151,6 +153,7 @@ class SafetySettings:
     joint_units: tuple[str, ...] = ()
     torque_max: tuple[float, ...] = ()
     length_std: float = 0.0
+    motor: float = 0.02
 
     def describe(self) -> dict[str, Any]:
         """JSON-ready, for the Result's metadata."""
@@ -244,4 +247,4 @@ def resolve_settings(robot: CableRobot, *, dt: float, task_speed: np.ndarray,
         encoder_step=0.0 if encoder_step is None else float(encoder_step),
         joint_units=tuple("m" if kind == "prismatic" else "rad" for kind in robot.joint_kinds),
         torque_max=tuple(float(x) for x in np.asarray(robot.winch.torque_max, float)),
-        length_std=float(length_std))
+        length_std=float(length_std), motor=float(v.get("motor", 0.02)))

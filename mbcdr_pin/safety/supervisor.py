@@ -23,6 +23,7 @@ monitor             trips when, for longer than its hold time
 ``winch_model``     a load cell disagrees with its winch's equation (eq. 10),
                     :math:`T = (I_m\ddot q - \tau + f(\dot q))/r`, filtered: the cell,
                     the motor or the encoder of that winch is wrong
+``motor``           a drive's applied torque is off the last command (motor lost)
 ``e_stop``          the external emergency stop
 ``overrun``         a tick took longer than ``overrun`` (``warn``: an event only)
 ``link``            a device session's link: no fresh sensor datagram for the link
@@ -349,6 +350,8 @@ class Supervisor:
         compiled = check_kernel.compiled()
         evaluate = None if compiled is None or not p or Z.ndim != 3 else compiled["evaluate"]
         n_check = self._n_check
+        tmax = np.asarray(self.robot.winch.torque_max, float)
+        tau_sat = np.zeros(self.m)
 
         def check(k: int, t: float, q_meas: np.ndarray, dq_est: np.ndarray,
                   T_meas: np.ndarray, tau: np.ndarray, tau_applied: np.ndarray,
@@ -359,13 +362,17 @@ class Supervisor:
             j = k - a + R if a <= k < win[1] else k % R     # the plan's row (row(k))
             if own:
                 est_update(q_meas, dq_est, T_meas, P[j])
+            # the command as the drive can apply it (the torque monitor sees a saturated
+            # command all the same; the motor monitor compares it with the applied one)
+            np.minimum(tau, tmax, out=tau_sat)
+            np.maximum(tau_sat, -tmax, out=tau_sat)
             if evaluate is not None:                      # every monitor (module docs)
-                low = evaluate(Z[j], f, r, T_meas, q_meas, dq_est, x, tau, tau_applied,
+                low = evaluate(Z[j], f, r, T_meas, q_meas, dq_est, x, tau_sat, tau_applied,
                                c_rest, dq_ref, S, z, y, n_check)
             else:
                 if p:
                     matmul(Z[j], f, out=r)
-                concat((T_meas, q_meas, dq_est, x, r, tau, tau_applied, c_rest, dq_ref,
+                concat((T_meas, q_meas, dq_est, x, r, tau_sat, tau_applied, c_rest, dq_ref,
                         one), out=z)
                 matmul(S, z, out=y)                       # every monitor (module docs)
                 low = y_check.min()
@@ -467,7 +474,7 @@ class Supervisor:
         self.reaction = StopController(own, self.settings, self.dt, self._winch,
                                        self._omega, est, self.controller.coulomb_velocity)
         mode = self.reaction.engage(k, self.usable, th, dth, ddth, q_meas,
-                                    self.bad_encoder, self.bad_cell)
+                                    self.bad_encoder, self.bad_cell, T_meas=T_meas)
         self.state = SAFE_HOLD if mode == "hold" else DESCENT
         names = self.robot.cable_names
         out = [c for c, u in zip(names, self.usable, strict=True) if not u]
