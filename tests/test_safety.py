@@ -120,12 +120,11 @@ def test_cable_break_is_detected_within_5_ms(leg_faults):
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "not met: on the shipped leg (m - n = 1) a broken heel cable leaves no cable that "
-    "flexes the knee or plantarflexes the ankle; the controlled descent keeps the other "
-    "cables taut while the limb falls onto its end stops, but the foot, pulled only by the "
-    "toe cable, keeps the limb moving past 1 s and the swinging limb loads thigh_back "
-    "above t_max (mbcdr faults, heel at 68 % of the cycle). Remove this mark when it "
-    "passes."))
+    "not met: on the shipped leg (m - n = 1) a broken heel cable leaves one direction of "
+    "the chain that no remaining cable can pull against; the winches brake where they "
+    "were, and the limb is not at rest within 1 s inside its range (heel at 68 % of the "
+    "cycle; mbcdr faults gives the figures of every single fault). Remove this mark when "
+    "it passes."))
 def test_cable_break_leg_at_rest_within_1_s_inside_the_range(leg_faults):
     res, s, _ = leg_faults["cable-break"]
     assert s["stop_time_s"] is not None and s["stop_time_s"] <= 1.0

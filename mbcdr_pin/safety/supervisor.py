@@ -474,7 +474,7 @@ class Supervisor:
         self.reaction = StopController(own, self.settings, self.dt, self._winch,
                                        self._omega, est, self.controller.coulomb_velocity)
         mode = self.reaction.engage(k, self.usable, th, dth, ddth, q_meas,
-                                    self.bad_encoder, self.bad_cell, T_meas=T_meas)
+                                    self.bad_encoder, self.bad_cell)
         self.state = SAFE_HOLD if mode == "hold" else DESCENT
         names = self.robot.cable_names
         out = [c for c, u in zip(names, self.usable, strict=True) if not u]
