@@ -267,7 +267,10 @@ def test_a_link_drop_trips_the_link_monitor_and_the_devices_watchdog(planned, tm
     s = json.loads((job.out / "summary.json").read_text())
     trip = s["device"]["link_trip"]
     assert s["device"]["link_lost"] and trip["silent_ms"] >= trip["timeout_ms"]
-    assert s["watchdog_trips"] == 1 and s["final_state"] == "stopped"
+    # the supervisor's own state; the state judged from the session's record is not
+    # asserted: after the link is lost the record holds the last estimate, so what the
+    # limb did is read from the device's truth below
+    assert s["watchdog_trips"] == 1 and s["supervisor_state"] == "stopped"
     assert len(report["watchdog_trips"]) == 1 and report["final_mode"] == "IDLE"
     t_trip = report["watchdog_trips"][0]["t_s"]
     assert 0.5 <= t_trip < 0.6                          # within the drop
