@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any, Final
 from ..exceptions import MbcdrError
 
 if TYPE_CHECKING:
-    from .patient_sweep import Patient
+    from .patients import Patient
 
 __all__ = ["DESIGN_COLUMNS", "DESIGN_TIME", "design_patient", "design_stem"]
 

@@ -31,7 +31,7 @@ from collections.abc import Sequence
 from ..exceptions import ConfigError
 from ..model.anthropometry_data import HEIGHT_RANGE, MASS_RANGE, SEXES
 from ..model.anthropometry_population import BMI, HEIGHT_CM, PERCENTILES, SOURCE
-from .patient_sweep import Patient
+from .patients import Patient
 
 __all__ = ["MAX_POPULATION", "SOURCE", "distribution", "patient_population"]
 

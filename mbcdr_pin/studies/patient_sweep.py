@@ -32,6 +32,7 @@ from typing import Any, Final
 
 from ..exceptions import ConfigError, MbcdrError
 from ..files import atomic_write_text
+from .patients import Patient, csv_number
 
 __all__ = ["COLUMNS", "Patient", "PatientDesign", "SerialExecutor", "SweepCSV",
            "patient_grid", "run_patient", "summarize_rows", "sweep"]
@@ -48,25 +49,6 @@ COLUMNS: Final = ("height_m", "mass_kg", "sex", "feasible", "worst_margin_n",
                   # with design (mbcdr sweep --design, studies/patient_design.py)
                   "designed_margin_n", "design_seconds", "designed_layout",
                   "designed_passed", "design_note")
-
-
-@dataclass(frozen=True)
-class Patient:
-    """One patient of the grid."""
-
-    height: float  # [m]
-    mass: float  # [kg]
-    sex: str
-    side: str = "right"
-
-    @property
-    def key(self) -> tuple[str, str, str]:
-        """The identity of a row in the CSV (height and mass as written there)."""
-        return (_fmt(self.height), _fmt(self.mass), self.sex)
-
-
-def _fmt(v: Any) -> str:
-    return str(float(f"{float(v):.6g}"))
 
 
 def patient_grid(heights: Sequence[float] = DEFAULT_HEIGHTS,
@@ -216,7 +198,8 @@ class SweepCSV:
 
     def done(self) -> set[tuple[str, str, str]]:
         """The patients already in the file."""
-        return {(_fmt(r["height_m"]), _fmt(r["mass_kg"]), str(r["sex"])) for r in self.rows}
+        return {(csv_number(r["height_m"]), csv_number(r["mass_kg"]), str(r["sex"]))
+                for r in self.rows}
 
     def append(self, row: dict[str, Any]) -> None:
         clean = {k: _cell(v) for k, v in row.items()}
@@ -234,7 +217,7 @@ class SweepCSV:
         if order is not None:
             rank = {p.key: i for i, p in enumerate(order)}
             rows = sorted(self.rows, key=lambda r: rank.get(
-                (_fmt(r["height_m"]), _fmt(r["mass_kg"]), str(r["sex"])), len(rank)))
+                (csv_number(r["height_m"]), csv_number(r["mass_kg"]), str(r["sex"])), len(rank)))
             self.rows = rows
             buf = io.StringIO()
             w = csv.DictWriter(buf, fieldnames=COLUMNS, lineterminator="\n")
