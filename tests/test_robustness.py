@@ -1179,7 +1179,9 @@ def test_out_interrupted_sweep_keeps_rows_and_resumes(tmp_path: Path, jobs: str)
                 writes.wait(deadline - time.monotonic(), proc.stdout):
             try:
                 seen = _sweep_rows(csv_path)
-            except (OSError, ValueError, KeyError):   # a row being written
+            # a row being written; TypeError: the header arrived between csv's read of
+            # the (then empty) header and its first row
+            except (OSError, ValueError, KeyError, TypeError):
                 seen = []
         running = proc.poll() is None
         proc.send_signal(signal.SIGINT)
