@@ -558,6 +558,7 @@ class _Loop:
 
     def metadata(self) -> dict[str, Any]:
         from ..sim.fields import CONVERGENCE_TOL, SLACK_TENSION
+        from ..sim.loop import robot_record
 
         run = self.plan
         robot, ctrl, sup = run.robot, run.controller, run.supervisor
@@ -565,16 +566,7 @@ class _Loop:
         compute = self.compute_ns[:done]
         tick_us = float(np.median(compute)) / 1e3 if done else 0.0
         info: dict[str, Any] = {
-            "scenario": None,
-            "joint_names": list(robot.joint_names),
-            "cable_names": list(robot.cable_names),
-            "t_min": np.asarray(robot.t_min).tolist(),
-            "t_max": np.asarray(robot.t_max).tolist(),
-            "torque_max": np.asarray(robot.winch.torque_max).tolist(),
-            "anchors": np.asarray(robot.anchors).tolist(),
-            "end_effector": robot.end_effector,
-            "urdf": str(robot.urdf_path),
-            "cables": None if robot.config.file is None else str(robot.config.file),
+            **robot_record(robot),
             "controller": ctrl.describe(),
             "dt_control": self.dt,
             "dt_plant": None,

@@ -425,10 +425,10 @@ def _run(loop: _Loop, rec: Recorder) -> Result:
     return Result(arrays=sink.finish(run_meta), meta=run_meta)
 
 
-def _metadata(loop: _Loop, tick_us: float, done: int, wall: float) -> dict[str, Any]:
-    robot, controller, plant, encoder = loop.robot, loop.controller, loop.plant, loop.encoder
-    x0, duration, dt_control = loop.x0, loop.duration, loop.dt_control
-    sim_time = done * dt_control
+def robot_record(robot: CableRobot) -> dict[str, Any]:
+    """The robot's part of a run's record (:class:`~mbcdr_pin.sim.run_meta.RunMeta`):
+    names, bounds, anchors, end effector and the files; a simulation and a device
+    session write it alike."""
     return {
         "scenario": None,
         "joint_names": list(robot.joint_names),
@@ -440,6 +440,15 @@ def _metadata(loop: _Loop, tick_us: float, done: int, wall: float) -> dict[str, 
         "end_effector": robot.end_effector,
         "urdf": str(robot.urdf_path),
         "cables": None if robot.config.file is None else str(robot.config.file),
+    }
+
+
+def _metadata(loop: _Loop, tick_us: float, done: int, wall: float) -> dict[str, Any]:
+    robot, controller, plant, encoder = loop.robot, loop.controller, loop.plant, loop.encoder
+    x0, duration, dt_control = loop.x0, loop.duration, loop.dt_control
+    sim_time = done * dt_control
+    return {
+        **robot_record(robot),
         "controller": controller.describe(),
         "dt_control": dt_control,
         "dt_plant": plant.dt,
