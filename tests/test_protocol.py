@@ -45,7 +45,7 @@ DOC = Path(__file__).resolve().parents[1] / "docs" / "protocol.md"
 
 # the layouts of docs/protocol.md, typed from the tables
 HEAD = "<IBBBBIIQ"            # magic version kind m mode seq status|ack stamp_ns
-SENSOR_WINCH = "<ddddII"      # position velocity effort tension status reserved
+SENSOR_WINCH = "<ddddII"      # position velocity effort tension status applied
 COMMAND_WINCH = "<d"          # effort
 U32 = 1 << 32
 
@@ -150,8 +150,8 @@ def test_documented_sensor_example_decodes_to_its_values() -> None:
     assert len(raw) == 24 + 2 * 40 + 4
     assert raw[:4] == b"MCDR"
     assert struct.unpack_from(HEAD, raw, 0) == (0x5244434D, 1, 1, 2, 1, 7, 0, 10**9)
-    assert struct.unpack_from(SENSOR_WINCH, raw, 24) == (1.5, 2.0, 0.5, 40.0, 0, 0)
-    assert struct.unpack_from(SENSOR_WINCH, raw, 64) == (-0.25, 0.0, -1.0, 100.0, 4, 0)
+    assert struct.unpack_from(SENSOR_WINCH, raw, 24) == (1.5, 2.0, 0.5, 40.0, 0, 6)
+    assert struct.unpack_from(SENSOR_WINCH, raw, 64) == (-0.25, 0.0, -1.0, 100.0, 4, 6)
     assert struct.unpack_from("<I", raw, 104)[0] == bitwise_crc32(raw[:104])
     cmd = bytes.fromhex(" ".join(line[6:] for line in _doc_block("command").splitlines()))
     assert struct.unpack_from(HEAD, cmd, 0) == (0x5244434D, 1, 2, 2, 1, 8, 7, 1_000_250_000)
@@ -180,6 +180,7 @@ def sensor_fields(draw: st.DrawFn) -> dict:
         "position": column(lim.position), "velocity": column(lim.velocity),
         "effort": column(lim.effort), "tension": column(lim.tension),
         "winch_status": draw(st.lists(st.integers(0, 0x1F), min_size=m, max_size=m)),
+        "applied": draw(st.lists(st.integers(0, U32 - 1), min_size=m, max_size=m)),
     }
 
 
@@ -189,7 +190,7 @@ def sensor_fields(draw: st.DrawFn) -> dict:
 def test_sensor_round_trip(f: dict) -> None:
     s = SensorMessage(f["m"])
     s.seq, s.stamp_ns, s.mode, s.status = f["seq"], f["stamp_ns"], f["mode"], f["status"]
-    for name in ("position", "velocity", "effort", "tension", "winch_status"):
+    for name in ("position", "velocity", "effort", "tension", "winch_status", "applied"):
         getattr(s, name)[:] = f[name]
     raw = bytes(s.encode())
     # the bytes, read with the documented layout
@@ -198,7 +199,7 @@ def test_sensor_round_trip(f: dict) -> None:
     for j in range(f["m"]):
         assert struct.unpack_from(SENSOR_WINCH, raw, 24 + 40 * j) == (
             f["position"][j], f["velocity"][j], f["effort"][j], f["tension"][j],
-            f["winch_status"][j], 0)
+            f["winch_status"][j], f["applied"][j])
     assert struct.unpack_from("<I", raw, len(raw) - 4)[0] == bitwise_crc32(raw[:-4])
     # and through the validator into another message
     v = Validator(SensorMessage(f["m"]))
@@ -206,7 +207,7 @@ def test_sensor_round_trip(f: dict) -> None:
     r = v.message
     assert (r.seq, r.stamp_ns, r.mode, r.status) == (f["seq"], f["stamp_ns"], f["mode"],
                                                      f["status"])
-    for name in ("position", "velocity", "effort", "tension", "winch_status"):
+    for name in ("position", "velocity", "effort", "tension", "winch_status", "applied"):
         assert getattr(r, name).tolist() == list(f[name])
 
 
@@ -266,7 +267,8 @@ def _bad_sensor_datagrams() -> list[tuple[str, bytes]]:
         ("out_of_range", _patched(raw, 7, "<B", 5)),                    # mode
         ("out_of_range", _patched(raw, 12, "<I", 1 << 5)),              # device bit
         ("out_of_range", _patched(raw, 104 + 32, "<I", 1 << 31)),       # winch bit
-        ("out_of_range", _patched(raw, 64 + 36, "<I", 1)),              # reserved
+        # an undefined winch bit beside the largest applied seq (the word is masked)
+        ("out_of_range", _patched(raw, 64 + 32, "<Q", (U32 - 1) << 32 | 1 << 5)),
         ("repeated", raw),
         ("stale", bytes(sensor(3, seq=19).encode())),
         ("stale", bytes(sensor(3, seq=20 + 2**31).encode())),
@@ -349,9 +351,20 @@ def test_sequence_rule_with_wrap_around() -> None:
 
 
 def test_advance_wraps() -> None:
+    """A sensor datagram's seq wraps to 0; a command's to 1 (0 is a winch's "applied
+    none"), and a device's validator counts the skipped 0 as one lost."""
+    s = SensorMessage(1)
+    s.seq = U32 - 2
+    assert [s.advance() for _ in range(3)] == [U32 - 1, 0, 1]
     c = CommandMessage(1)
     c.seq = U32 - 2
-    assert [c.advance() for _ in range(3)] == [U32 - 1, 0, 1]
+    assert [c.advance() for _ in range(3)] == [U32 - 1, 1, 2]
+    v = Validator(CommandMessage(1))
+    c.seq = U32 - 2
+    for _ in range(3):
+        c.advance()
+        assert v.feed(bytes(c.encode()))
+    assert v.lost == 1 and v.accepted == 3
 
 
 def test_a_rejected_datagram_does_not_advance_the_sequence() -> None:
@@ -453,6 +466,7 @@ int main(int argc, char **argv) {
             s.winch[j].effort = 3.0 / (1 << (j % 20));
             s.winch[j].tension = 10.0 + j * 1e-3;
             s.winch[j].status = (uint32_t)(j % 32);
+            s.winch[j].applied = 0xFFFFFF00u + (uint32_t)j;
         }
         mbcdr_seal(&s, sizeof s);
         c.header.magic = MBCDR_MAGIC;
@@ -478,7 +492,7 @@ int main(int argc, char **argv) {
         for (int j = 0; j < M; ++j)
             printf("w %a %a %a %a %u %u\n", s.winch[j].position, s.winch[j].velocity,
                    s.winch[j].effort, s.winch[j].tension, (unsigned)s.winch[j].status,
-                   (unsigned)s.winch[j].reserved);
+                   (unsigned)s.winch[j].applied);
         printf("c %u %u %u %u %u %u %u %llu\n", (unsigned)c.header.magic,
                (unsigned)c.header.version, (unsigned)c.header.kind, (unsigned)c.header.m,
                (unsigned)c.header.mode, (unsigned)c.header.seq, (unsigned)c.header.ack,
@@ -533,6 +547,7 @@ def test_c_writes_what_python_reads(c_program: tuple[Path, int], tmp_path: Path)
     assert s.effort.tolist() == (3.0 / 2.0 ** (j % 20)).tolist()
     assert s.tension.tolist() == (10.0 + j * 1e-3).tolist()
     assert s.winch_status.tolist() == (j % 32).tolist()
+    assert s.applied.tolist() == (0xFFFFFF00 + j).tolist()
     vc = Validator(CommandMessage(m))
     assert vc.feed((tmp_path / "c.bin").read_bytes()), vc.counts()
     c = vc.message
@@ -548,6 +563,7 @@ def test_python_writes_what_c_reads(c_program: tuple[Path, int], tmp_path: Path)
     for name in ("position", "velocity", "effort", "tension"):
         getattr(s, name)[:] = rng.normal(size=m) * 100
     s.winch_status[:] = rng.integers(0, 32, m)
+    s.applied[:] = rng.integers(0, U32, m)
     c = CommandMessage(m)
     c.seq, c.ack, c.stamp_ns, c.mode = U32 - 1, 77, 31, Mode.RUN
     c.effort[:] = rng.normal(size=m)
@@ -563,7 +579,7 @@ def test_python_writes_what_c_reads(c_program: tuple[Path, int], tmp_path: Path)
         w = line.split()[1:]
         assert [float.fromhex(x) for x in w[:4]] == [
             s.position[j], s.velocity[j], s.effort[j], s.tension[j]]
-        assert w[4:] == [str(s.winch_status[j]), "0"]
+        assert w[4:] == [str(s.winch_status[j]), str(s.applied[j])]
     assert lines[3 + m].split()[1:] == [str(x) for x in (0x5244434D, 1, 2, m, 1, U32 - 1, 77,
                                                          31)]
     assert [float.fromhex(x.split()[1]) for x in lines[4 + m:]] == c.effort.tolist()
@@ -599,7 +615,7 @@ def test_header_constants_and_offsets() -> None:
         ("sensor_header", "status"): 12, ("sensor_header", "stamp_ns"): 16,
         ("sensor_winch", "velocity"): 8, ("sensor_winch", "effort"): 16,
         ("sensor_winch", "tension"): 24, ("sensor_winch", "status"): 32,
-        ("sensor_winch", "reserved"): 36,
+        ("sensor_winch", "applied"): 36,
         ("command_header", "ack"): 12, ("command_header", "stamp_ns"): 16}
     assert sizes == {"sensor_header": 24, "sensor_winch": 40, "command_header": 24,
                      "command_winch": 8}

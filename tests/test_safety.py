@@ -307,6 +307,48 @@ def test_each_monitor_trips_on_its_signal(model, monitor):
         assert b.k - k <= int(math.ceil(hold / 1e-3 - 1e-9)) + 2
 
 
+@pytest.mark.parametrize("model", ["leg", "arm2_6c"])
+def test_the_motor_monitor_judges_the_command_the_drive_applied(model):
+    """A device that lost a command goes on applying an earlier one: compared with the
+    supervisor's own last command the drive looks failed; compared with the command the
+    device says it applied (``Supervisor.commanded``) it is not, and a winch that then
+    applies nothing of that command still trips the monitor, naming its cable."""
+    robot = leg_robot() if model == "leg" else generic_robot(model)
+    m = robot.n_cables
+    tmax = np.asarray(robot.winch.torque_max, float) * np.ones(m)
+    step = 5.0 * 0.02 * tmax                     # five times the default band (2 %)
+
+    def run(told: bool, lose_motor: bool = False) -> Supervisor:
+        # the other monitors that read the torques are set aside: only the motor's judges
+        b = Bench(robot, winch_model=1e9, frozen_rate=1e9)
+        held = b.tau.copy()
+        for k in range(40):
+            q, dq, T = b.ctrl.desired(k)
+            b.ctrl.tick(k, k * 1e-3, q, dq, T)
+            # from tick 5 on the supervisor commands held + step, which never reaches the
+            # drive: it goes on applying the command of tick 4 (held)
+            cmd = held if k < 5 else held + step
+            applied = held.copy()
+            if lose_motor and k >= 20:
+                applied[1] = 0.0                 # winch 1's motor lost power
+            if told:
+                b.sup.commanded(held)
+            b.sup.check(k, k * 1e-3, q, dq, T, cmd, applied, 20_000)
+            if b.sup.state_name != "running":
+                break
+        return b.sup
+
+    untold = run(told=False)
+    assert untold.state_name != "running" and untold.events[0]["kind"] == "motor"
+    told = run(told=True)
+    assert told.state_name == "running", told.events
+    lost = run(told=True, lose_motor=True)
+    assert lost.state_name != "running"
+    assert lost.events[0]["kind"] == "motor"
+    assert lost.events[0]["source"] == robot.cable_names[1]
+    assert lost.trip_time is not None and lost.trip_time >= 0.020
+
+
 def test_e_stop_input_and_rom(leg):
     b = Bench(leg)
     b.tick()

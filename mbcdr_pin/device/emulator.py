@@ -272,6 +272,8 @@ class Emulator:
         T_meas = load_cell.reset(plant.observe()[0], self.dt)
         sensor.position[:], sensor.velocity[:], sensor.tension[:] = q_meas, dq_est, T_meas
         effort = np.zeros(m)
+        effort_seq = 0              # the seq of the command whose efforts ``effort`` holds
+        applied = 0                 # ... of the one applied over the last tick (0: none)
         torque_max = np.asarray(self.run.robot.winch.torque_max, float) * np.ones(m)
         q_held = plant.q.copy()
         pending = list(self.faults)
@@ -312,7 +314,7 @@ class Emulator:
 
         def receive(seq: int) -> bool:
             """Read every waiting command; True once the one that acks ``seq`` came."""
-            nonlocal mode, started, session0, last_valid, rejected_since, q_held
+            nonlocal mode, started, session0, last_valid, rejected_since, q_held, effort_seq
             answered = False
             while True:
                 got = link.recv_into(gate.buffer)
@@ -336,6 +338,7 @@ class Emulator:
                 new = Mode(command.mode)
                 if new == Mode.RUN:
                     np.copyto(effort, command.effort)
+                    effort_seq = command.seq
                     if not started:
                         started, session0 = True, now_ns()
                 elif mode == Mode.RUN or not started:
@@ -374,6 +377,7 @@ class Emulator:
                 np.copyto(sensor.velocity, dq_est)
                 np.copyto(sensor.tension, T_meas)
             np.copyto(sensor.effort, plant.tau)
+            sensor.applied[:] = applied
             bits = 0
             if tripped:
                 bits |= DeviceStatus.WATCHDOG
@@ -428,8 +432,10 @@ class Emulator:
                 run_now = mode == Mode.RUN and not tripped
                 if run_now:
                     plant.set_torque(effort)
+                    applied = effort_seq
                 else:
                     plant.set_torque(np.zeros(m))
+                    applied = 0
                 if self.record:
                     self._keep(width, plant, Mode.IDLE if tripped else mode)
                 rep.session_ticks += 1

@@ -91,7 +91,7 @@ typedef struct {
     double effort;     /* 16: motor torque applied [N m] */
     double tension;    /* 24: load-cell tension [N] */
     uint32_t status;   /* 32: MBCDR_WINCH_* bits */
-    uint32_t reserved; /* 36: zero */
+    uint32_t applied;  /* 36: seq of the command applied over the last tick, 0: none */
 } mbcdr_sensor_winch_t;
 
 /* The header of a command datagram (24 bytes). */
@@ -147,7 +147,7 @@ MBCDR_STATIC_ASSERT(offsetof(mbcdr_sensor_winch_t, velocity) == 8, "velocity off
 MBCDR_STATIC_ASSERT(offsetof(mbcdr_sensor_winch_t, effort) == 16, "effort offset");
 MBCDR_STATIC_ASSERT(offsetof(mbcdr_sensor_winch_t, tension) == 24, "tension offset");
 MBCDR_STATIC_ASSERT(offsetof(mbcdr_sensor_winch_t, status) == 32, "status offset");
-MBCDR_STATIC_ASSERT(offsetof(mbcdr_sensor_winch_t, reserved) == 36, "reserved offset");
+MBCDR_STATIC_ASSERT(offsetof(mbcdr_sensor_winch_t, applied) == 36, "applied offset");
 MBCDR_STATIC_ASSERT(sizeof(mbcdr_command_header_t) == 24, "command header size");
 MBCDR_STATIC_ASSERT(offsetof(mbcdr_command_header_t, ack) == 12, "ack offset");
 MBCDR_STATIC_ASSERT(offsetof(mbcdr_command_header_t, stamp_ns) == 16, "stamp offset");

@@ -115,9 +115,11 @@ class WinchStatus(enum.IntFlag):
     DRIVE_FAULT = 1 << 4       # this winch's drive is faulted (no torque)
 
 
-#: Per-winch record of a sensor datagram: 4 float64 and 2 uint32 (40 bytes).
+#: Per-winch record of a sensor datagram: 4 float64 and 2 uint32 (40 bytes). ``applied``
+#: is the ``seq`` of the command whose effort the winch's drive applied over the last
+#: tick, 0 when it applied none (braked, idle, before the first RUN command).
 SENSOR_WINCH: Final = np.dtype([("position", "<f8"), ("velocity", "<f8"), ("effort", "<f8"),
-                                ("tension", "<f8"), ("status", "<u4"), ("reserved", "<u4")])
+                                ("tension", "<f8"), ("status", "<u4"), ("applied", "<u4")])
 #: Per-winch record of a command datagram: 1 float64 (8 bytes).
 COMMAND_WINCH: Final = np.dtype([("effort", "<f8")])
 
@@ -212,9 +214,11 @@ class SensorMessage(_Message):
         status: the device's bits (:class:`DeviceStatus`).
         position: encoder angle of each winch [rad] (view of the buffer).
         velocity: winch angular velocity [rad/s].
-        effort: the motor torque the drive applies [N m].
+        effort: the motor torque the drive applied over the last tick [N m].
         tension: the load cell's cable tension [N].
         winch_status: each winch's bits (:class:`WinchStatus`).
+        applied: the ``seq`` of the command whose effort each winch's drive applied over
+            the last tick; 0 when it applied none (a command's seq is never 0).
     """
 
     kind = Kind.SENSOR
@@ -227,6 +231,7 @@ class SensorMessage(_Message):
         self.effort: np.ndarray = self.records["effort"]
         self.tension: np.ndarray = self.records["tension"]
         self.winch_status: np.ndarray = self.records["status"]
+        self.applied: np.ndarray = self.records["applied"]
 
     @property
     def status(self) -> int:
@@ -258,6 +263,12 @@ class CommandMessage(_Message):
         self.effort: np.ndarray = self.records["effort"]
         self.encode()
 
+    def advance(self) -> int:
+        """Count one more command: ``seq`` + 1, wrapping from 2^32 - 1 to 1 (a command's
+        seq is never 0, which a sensor datagram's ``applied`` reserves for "none")."""
+        self.seq = (self.seq + 1) & 0xFFFFFFFF or 1
+        return self.seq
+
     @property
     def ack(self) -> int:
         """Echo of the last accepted sensor sequence number."""
@@ -278,6 +289,7 @@ def example_messages() -> tuple[SensorMessage, CommandMessage]:
     s.effort[:] = (0.5, -1.0)
     s.tension[:] = (40.0, 100.0)
     s.winch_status[:] = (0, WinchStatus.SATURATED)
+    s.applied[:] = (6, 6)
     s.encode()
     c = CommandMessage(2)
     c.seq, c.ack, c.stamp_ns, c.mode = 8, 7, 1_000_250_000, Mode.RUN

@@ -77,6 +77,9 @@ HIST_US: Final = 20_000
 #: many sensor datagrams (its stop recorded), or when it sends nothing for LOST_WAIT_NS.
 STOPPED_TICKS: Final = 100
 LOST_WAIT_NS: Final = 2_000_000_000
+#: Commands the session keeps by seq, to know the one a winch says it applied (a power of
+#: two; a drive holds a lost command for at most its watchdog, 50 ticks by default).
+RING: Final = 64
 #: The fields of a device session's result file that are estimates (module docs).
 ESTIMATED: Final = ("theta", "dtheta", "theta_hat", "dtheta_hat", "attach", "ee")
 #: The fields that are the device's readings.
@@ -346,11 +349,24 @@ class _Loop:
         supervising = np.zeros(K, dtype=np.int64)
         self.compute_ns, self.supervisor_ns = compute, supervising
 
+        # the commands sent, by seq (the last RING of them): the effort each winch applied
+        # is compared with the command its datagram says it applied (``applied``), which is
+        # an earlier one after a lost command; one the session does not know is a zero
+        sent_seq = np.zeros(RING, dtype=np.int64)
+        sent_effort = np.zeros((RING, m))
+        applied_cmd = np.zeros(m)
+        applied = sensor.applied
+        slot_mask = RING - 1
+
         def take() -> None:
             np.copyto(q_meas, sensor.position)
             np.copyto(dq_est, sensor.velocity)
             np.copyto(T_meas, sensor.tension)
             np.copyto(effort, sensor.effort)
+            for j in range(m):
+                a = int(applied[j])
+                slot = a & slot_mask
+                applied_cmd[j] = sent_effort[slot, j] if a and sent_seq[slot] == a else 0.0
 
         def step(k: int, send: bool, arrival_rt: int) -> None:
             """Tick k on the readings held; its command sent when ``send``."""
@@ -372,6 +388,7 @@ class _Loop:
                 if sup.state == 0:
                     tau = tick(k, tk, q_meas, dq_est, T_meas)
                 c1 = clock()
+                sup.commanded(applied_cmd)
                 tau = sup.check(k, tk - t0, q_meas, dq_est, T_meas, tau, effort, cpu() - p0)
                 source = ctrl if sup.reaction is None else sup.reaction
             np.minimum(tau, torque_max, out=tau_sat)
@@ -382,7 +399,9 @@ class _Loop:
                 cmd.effort[:] = tau_sat
                 cmd.mode = mode
                 cmd.ack = sensor.seq
-                cmd.advance()
+                slot = cmd.advance() & slot_mask
+                sent_seq[slot] = cmd.seq
+                sent_effort[slot] = tau_sat
                 cmd.stamp_ns = clock()
                 datagram = cmd.encode()
                 # the command is out when the kernel has it (on loopback the send call
@@ -474,7 +493,9 @@ class _Loop:
             if not started:
                 if sensor.mode != RUN:         # tick 0's command not applied yet: again
                     cmd.ack = sensor.seq
-                    cmd.advance()
+                    slot = cmd.advance() & slot_mask
+                    sent_seq[slot] = cmd.seq
+                    sent_effort[slot] = cmd.effort
                     cmd.stamp_ns = clock()
                     link.send(cmd.encode())
                     continue

@@ -19,7 +19,7 @@ class               the datagram
 ``crc``             fails its CRC-32
 ``non_finite``      holds a NaN or an infinity in a float field
 ``out_of_range``    holds a value outside its range (:class:`Limits`), an unknown mode,
-                    an undefined status bit, or a non-zero reserved field
+                    or an undefined status bit
 ``repeated``        has the sequence number of the last accepted one
 ``stale``           has an older sequence number than the last accepted one
 ==================  ==================================================================
@@ -135,12 +135,13 @@ class Validator:
         else:
             names = ("effort",)
             self._modes = _COMMAND_MODES
-        # Each record as 64-bit words (sensor: the 4 floats, then status | reserved << 32;
+        # Each record as 64-bit words (sensor: the 4 floats, then status | applied << 32;
         # command: the effort). A non-negative double's bits, read as an unsigned integer,
         # grow with its value, and an infinity's and a NaN's lie above every finite one,
         # so |x| <= bound is (bits & ~sign) <= bits(bound) and the flags are in range when
         # the word is <= the defined (contiguous, low) bits: one comparison of the whole
-        # record block checks finiteness, ranges, status bits and the reserved word.
+        # record block checks finiteness, ranges and status bits (a sensor's applied,
+        # any u32, is masked out of its word).
         n_words = message.records.dtype.itemsize // 8
         self._words = np.frombuffer(self.buffer, dtype="<u8", count=n_words * self.m,
                                     offset=HEADER_SIZE).reshape(self.m, n_words)
@@ -149,6 +150,7 @@ class Validator:
         mask, ceiling = np.full(n_words, _ALL_BITS), np.zeros(n_words, dtype=np.uint64)
         mask[: len(names)], ceiling[: len(names)] = _NO_SIGN, bounds
         if n_words > len(names):
+            mask[len(names)] = 0xFFFFFFFF             # status; applied is any u32
             ceiling[len(names)] = _WINCH_BITS
         self._mask, self._ceiling = mask, ceiling
         self._masked = np.empty(self._words.shape, dtype=np.uint64)

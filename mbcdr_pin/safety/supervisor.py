@@ -209,6 +209,7 @@ class Supervisor:
         self._r = np.zeros(p)
         self._counters: dict[tuple[int, int], int] = {}
         self._row_owner = np.zeros(self._n_check, dtype=int)
+        self._tmax = np.asarray(robot.winch.torque_max, float) * np.ones(m)
         for i, mon in enumerate(monitors):
             self._row_owner[mon.rows] = i
 
@@ -311,6 +312,14 @@ class Supervisor:
             self.state = STOPPED
             self.stop_time = float(t)
             self._event(t, "state", "device", "the device reports its brakes on")
+
+    def commanded(self, tau: np.ndarray) -> None:
+        """The torque the drives were commanded over the last interval, when it is not
+        this supervisor's previous command: a device that lost a command goes on applying
+        an earlier one (its sensor datagram names it), and the motor monitor compares the
+        applied torque with that one. Call it before :meth:`check`; the value is clipped
+        to the winches' torque_max as the previous command would have been."""
+        np.clip(tau, -self._tmax, self._tmax, out=self._carry[4 * self.m:])
 
     @property
     def state_name(self) -> str:
