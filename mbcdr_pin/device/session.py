@@ -357,12 +357,18 @@ class _Loop:
         applied_cmd = np.zeros(m)
         applied = sensor.applied
         slot_mask = RING - 1
+        same = np.zeros(m, dtype=bool)
 
         def take() -> None:
             np.copyto(q_meas, sensor.position)
             np.copyto(dq_est, sensor.velocity)
             np.copyto(T_meas, sensor.tension)
             np.copyto(effort, sensor.effort)
+            last = cmd.seq
+            np.equal(applied, last, out=same)
+            if same.all() and sent_seq[last & slot_mask] == last:
+                np.copyto(applied_cmd, sent_effort[last & slot_mask])   # the usual tick
+                return
             for j in range(m):
                 a = int(applied[j])
                 slot = a & slot_mask
