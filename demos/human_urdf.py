@@ -8,7 +8,7 @@ gravity is along -y. Its ``task:``, ``floor:``, ``end_effector:`` and ``roles:``
 are the leg's, so the same check, closed loop and playback as for the default leg then
 run unchanged.
 
-    python demos/human_urdf.py [--out out/human] [--duration 2.5]
+    python demos/human_urdf.py [--out out-human] [--duration 2.5]
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ CABLES = ROOT / "urdf" / "human_left_leg.yaml"
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default="out/human", help="output directory")
+    ap.add_argument("--out", default="out-human", help="output directory")
     ap.add_argument("--duration", type=float, default=None,
                     help="simulated time [s] (default: one task period)")
     args = ap.parse_args()

@@ -185,11 +185,15 @@ def check_request(robot: CableRobot, options: RunOptions, task: Task, *,
     if notify is not None:
         for note in pre.notes:
             notify("note", note)
+        from .sim.scenarios import run_duration
+
         ran = pre.options or options
+        loop = "under 1 s" if pre.seconds < 1.0 else f"about {pre.seconds:.0f} s"
         notify("start", f"run: {ran.scenario}, {ran.controller}"
-               f"{f' and {BASELINE[ran.controller]}' if ran.compare else ''}, "
-               f"estimated {pre.memory_bytes / 2**20:.0f} MB and about {pre.seconds:.0f} s "
-               "of simulation")
+               f"{f' and {BASELINE[ran.controller]}' if ran.compare else ''}: "
+               f"{run_duration(ran, task):.2f} s simulated; its loop takes {loop} of "
+               f"compute (an estimate, set-up not counted), {pre.memory_bytes / 2**20:.0f} "
+               "MB")
     return pre
 
 

@@ -59,7 +59,8 @@ def test_the_judge_names_every_target_missed():
     assert not got["safe"]
     f = got["failed"]
     assert len(f) == 4 and f[0] == "detected after 6.0 ms" and f[1] == "not at rest"
-    assert f[2].endswith("beyond the range") and f[3] == "301.0 N above t_max"
+    assert f[2].endswith("beyond the range")
+    assert f[3] == "301.0 N, 1.0 N above its t_max of 300 N"   # the peak, and by how much
 
 
 def test_no_trip_is_not_detected():

@@ -110,8 +110,34 @@ def main(args: argparse.Namespace) -> int:
                                         "packets_rejected", "watchdog_trips")}))
     if not args.quiet:
         print(summary_table([(run.label, s)]))
+    timing = _timing_note(s)
+    if timing:
+        print(f"note: {timing}")
     if job.interrupted:
         raise KeyboardInterrupt
     if job.failures:
         raise CheckFailed("; ".join(job.failures))
     return 0
+
+
+#: The session's timing targets of ``docs/device.md`` (a share of the ticks, and µs).
+MISS_SHARE_TARGET = 0.001
+P99_TARGET_US = 200.0
+
+
+def _timing_note(s: dict) -> str:
+    """One line when the session missed the timing targets of ``docs/device.md`` (not a
+    check: a loaded machine misses them, and the scenario's checks judge the tracking)."""
+    out = []
+    ticks = int(s.get("ticks") or 0)
+    misses = int(s.get("deadline_misses") or 0)
+    if ticks and misses > MISS_SHARE_TARGET * ticks:
+        out.append(f"{100.0 * misses / ticks:.1f} % of the ticks missed their deadline "
+                   f"(target <= {100.0 * MISS_SHARE_TARGET:.1f} %)")
+    p99 = s.get("latency_us_p99")
+    if p99 is not None and p99 > P99_TARGET_US:
+        out.append(f"latency p99 {p99:.0f} us (target <= {P99_TARGET_US:.0f} us)")
+    if not out:
+        return ""
+    return "timing: " + "; ".join(out) + ": the loop did not keep its period on this " \
+        "machine (load, CPU frequency, priority: --cpu and --priority in docs/device.md)"

@@ -29,7 +29,7 @@ def register(command: Command) -> None:
                       "(default: 7000, or a free port the system assigns when 7000 is "
                       "taken)")
     view.add_argument("--once", action="store_true", help="play once, then hold the last "
-                      "frame, instead of looping")
+                      "frame, instead of looping (the server still runs until Ctrl-C)")
     view.set_defaults(func=main)
 
 

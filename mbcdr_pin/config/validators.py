@@ -163,10 +163,12 @@ class Reader:
             value = {}
         if not isinstance(value, Mapping):
             raise self.fail("expected a mapping", key, value)
+        # the unknown keys first: a misspelt required key is named as the typo it is
+        checked = check_mapping(value, (*required, *optional), file=self.file, key=key)
         for k in required:
             if k not in value:
                 raise self.fail(f"missing key '{k}'", f"{key}.{k}" if key else k)
-        return check_mapping(value, (*required, *optional), file=self.file, key=key)
+        return checked
 
     def number(self, value: Any, key: str, **kw: Any) -> float:
         return number(value, key, file=self.file, **kw)

@@ -849,7 +849,11 @@ def failed_checks(summary: Mapping[str, Any], checks: Checks | None = None) -> l
     if checks.fault:
         slack = s.get("slack_events_before_fault", 0)   # after it, the reaction's business
     if slack:
-        out.append(f"{slack} slack ticks{' after convergence' if checks.transient_slack else ''}"
+        where = ""
+        if checks.transient_slack:
+            where = " after convergence" if s.get("convergence_time_s") is not None \
+                else " (the run did not converge: every tick counts)"
+        out.append(f"{slack} slack ticks{where}"
                    f" (a tension below {SLACK_TENSION:g} N), the first at t = "
                    f"{s['first_slack_s']:.3f} s on cable {s['first_slack_cable']}")
     if s.get("over_t_max_ticks"):

@@ -80,8 +80,8 @@ class OutputDir:
                          and not any(part.startswith(".") for part in p.relative_to(out).parts))
         if foreign:
             self.release()
-            raise RefusedError(f"--out {out} holds files that mbcdr did not write (e.g. "
-                               f"{foreign[0]}); choose an empty or new folder")
+            raise RefusedError(f"--out {out} holds files that are not an earlier run's "
+                               f"outputs (e.g. {foreign[0]}); choose an empty or new folder")
         for p in sorted(mine, key=lambda q: len(q.parts), reverse=True):
             _remove(p, out)
         for p in out.rglob(f".{RESULT_FILE}.*"):   # an interrupted run's temporary file

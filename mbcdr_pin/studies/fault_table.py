@@ -185,8 +185,8 @@ class FaultTable:
             return none if v is None else format(v, spec)
 
         head = (f"{'fault':<12} {'cable':<14} {'t [s]':>6} {'detect [ms]':>11} "
-                f"{'rest [s]':>9} {'beyond ROM':>18} {'T peak [N]':>16} "
-                f"{'speed peak':>16}  verdict")
+                f"{'rest [s]':>9} {'beyond ROM [rad|m]':>18} {'T peak [N]':<16} "
+                f"{'speed peak [/s]':<16}  verdict")
         out = [head, "-" * len(head)]
         for r in self.rows:
             rom = "0" if r.excursion <= 0 else f"{r.excursion:.3f} {r.excursion_joint}"
@@ -194,13 +194,18 @@ class FaultTable:
                 f"{r.kind:<12} {r.cable:<14} {r.time:6.3f} "
                 f"{f(None if r.detection_s is None else r.detection_s * 1e3, '.1f'):>11} "
                 f"{f(r.rest_s, '.3f', 'moving'):>9} {rom:>18} "
-                f"{r.peak_tension:7.1f} {r.peak_tension_cable:<8} "
-                f"{r.peak_speed:6.2f} {r.peak_speed_joint:<9}  "
+                f"{f'{r.peak_tension:.1f} {r.peak_tension_cable}':<16} "
+                f"{f'{r.peak_speed:.2f} {r.peak_speed_joint}':<16}  "
                 f"{'safe' if r.safe else 'NOT SAFE: ' + ', '.join(r.failed)}")
         t = self.targets
+        tmax = np.atleast_1d(np.asarray(self.t_max, float))
+        tmax_text = (f"{tmax[0]:g} N" if np.all(tmax == tmax[0])
+                     else f"{tmax.min():g}-{tmax.max():g} N")
         out.append(f"safe: detected <= {t.detect_within * 1e3:g} ms, at rest (every joint "
-                   f"< {t.rest_speed:g}) <= {t.rest_within:g} s after the fault, <= "
-                   f"{t.rom_tolerance:g} beyond the URDF limits, no cable above t_max")
+                   f"< {t.rest_speed:g} rad/s or m/s) <= {t.rest_within:g} s after the "
+                   f"fault, <= {t.rom_tolerance:g} rad (or m) beyond the URDF limits, no "
+                   f"cable above its t_max ({tmax_text}); the speed peak is reported, "
+                   "not judged")
         out.append(f"{self.n_safe} of {len(self.rows)} faults safe")
         return out
 
@@ -294,7 +299,10 @@ def judge_arrays(t: np.ndarray, theta: np.ndarray, dtheta: np.ndarray, T: np.nda
     if excursion > targets.rom_tolerance:
         failed.append(f"{excursion:.3f} beyond the range")
     if float(over_t.max()) > 0.0:
-        failed.append(f"{float(Ta[kt, jt]):.1f} N above t_max")
+        ko, jo = np.unravel_index(int(np.argmax(over_t)), over_t.shape)
+        limit = float(Ta[ko, jo] - over_t[ko, jo])
+        failed.append(f"{float(Ta[ko, jo]):.1f} N, {float(over_t[ko, jo]):.1f} N above "
+                      f"its t_max of {limit:.0f} N")
     return {"detection_s": detection, "rest_s": rest, "excursion": excursion,
             "excursion_joint": int(j) if excursion > 0 else None,
             "excursion_at_s": float(ta[k]) if excursion > 0 else None,
