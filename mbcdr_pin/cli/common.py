@@ -268,9 +268,9 @@ def resolve_task(robot: Any, args: argparse.Namespace) -> Any:
 _SUMMARY_ROWS = (
     ("convergence_time_s", "convergence time (winch)", "s", "{:.4f}"),
     ("convergence_time_joint_s", "convergence time (joint)", "s", "{:.4f}"),
-    ("rms_error_q_rad", "RMS winch error (after conv.)", "rad", "{:.2e}"),
-    ("rms_error_theta_rad", "RMS joint error (after conv.)", "rad", "{:.2e}"),
-    ("max_error_theta_rad", "max joint error (after conv.)", "rad", "{:.2e}"),
+    ("rms_error_q_rad", "RMS winch error (after conv., or all)", "rad", "{:.2e}"),
+    ("rms_error_theta_rad", "RMS joint error (after conv., or all)", "rad", "{:.2e}"),
+    ("max_error_theta_rad", "max joint error (after conv., or all)", "rad", "{:.2e}"),
     ("ee_rms_error_m", "RMS end-effector error", "m", "{:.2e}"),
     ("steady_rms_error_theta_rad", "RMS joint error (steady)", "rad", "{:.2e}"),
     ("recovery_time_s", "recovery after pulse (joint)", "s", "{:.4f}"),

@@ -104,7 +104,7 @@ def main(args: argparse.Namespace) -> int:
     job = run_device_job(run, session, args.out, outputs=outputs,
                          notify=None if args.quiet else lambda text: print(text, flush=True))
     s = job.summary
-    print(f"wrote {job.out}/ ({len(job.files)} files, listed in manifest.json)")
+    print(f"wrote {job.out}/ ({len(job.files)} files and manifest.json, which lists them)")
     print(json.dumps({k: s[k] for k in ("ticks", "deadline_misses", "latency_us_p50",
                                         "latency_us_p99", "latency_us_p999", "packets_lost",
                                         "packets_rejected", "watchdog_trips")}))

@@ -137,7 +137,7 @@ def main(args: argparse.Namespace) -> int:
             print(text)
 
     job = run_job(robot, options, out=args.out, outputs=outputs, task=task, notify=notify)
-    print(f"wrote {job.out}/ ({len(job.files)} files, listed in manifest.json)")
+    print(f"wrote {job.out}/ ({len(job.files)} files and manifest.json, which lists them)")
     print(summary_table(list(job.summaries.items())))
     if job.failures:
         raise CheckFailed("; ".join(job.failures))
