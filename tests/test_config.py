@@ -132,6 +132,8 @@ def test_urdf_that_does_not_parse(tmp_path, raw, capfd):
 def test_missing_files(tmp_path):
     with pytest.raises(ConfigError, match="file not found"):
         load_config(tmp_path / "nope.yaml")
+    with pytest.raises(ConfigError, match="is a folder, not a file"):
+        load_config(tmp_path)
     with pytest.raises(ConfigError, match="URDF file not found"):
         CableRobot.from_files(tmp_path / "nope.urdf", default_cables())
 

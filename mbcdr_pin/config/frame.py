@@ -357,7 +357,8 @@ def load_frame(path: str | Path) -> DesignFrame:
     """Read and validate a ``frame.yaml`` file."""
     file = Path(path)
     if not file.is_file():
-        raise ConfigError("file not found", file=file)
+        raise ConfigError("is a folder, not a file" if file.is_dir() else "file not found",
+                          file=file)
     file = file.resolve()
     return parse_frame(load_yaml(file), file)
 

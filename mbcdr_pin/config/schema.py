@@ -349,6 +349,7 @@ def load_config(path: str | Path, *, robot: str | Path | None = None) -> RobotCo
     """
     file = Path(path)
     if not file.is_file():
-        raise ConfigError("file not found", file=file)
+        raise ConfigError("is a folder, not a file" if file.is_dir() else "file not found",
+                          file=file)
     file = file.resolve()
     return parse_config(load_yaml(file), file, robot=robot)

@@ -70,7 +70,7 @@ __all__ = ["DEFAULT_CONNECT_TIMEOUT", "HIST_US", "SessionOptions", "SessionResul
            "percentile_us", "run_session"]
 
 #: How long the session waits for the device's first sensor datagram [s].
-DEFAULT_CONNECT_TIMEOUT: Final = 10.0
+DEFAULT_CONNECT_TIMEOUT: Final = 30.0
 #: The latency histogram's bins: 1 us each up to this, the last one open [us].
 HIST_US: Final = 20_000
 #: After a link trip, the session ends once the device has reported its brakes on in this

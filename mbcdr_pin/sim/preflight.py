@@ -195,7 +195,7 @@ def preflight(robot: CableRobot, options: RunOptions, task: Task, *,
             # the check's own causes: tensions, cables that touch, interference, floor
             why = "the reference fails the check: " + "; ".join(report.causes())
             if options.force:
-                forced.append(why + " (run anyway: --force)")
+                forced.append(why + " (run all the same, as --force asks)")
             else:
                 refusals.append(why + "; see mbcdr check, or add --force")
     return Preflight(report, stab, memory, seconds, refusals, forced, options, notes)
