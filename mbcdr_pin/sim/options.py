@@ -164,7 +164,9 @@ def merge_options(robot: CableRobot, scenario: Scenario | str = "nominal",
     cli = {k: v for k, v in (cli or {}).items() if v is not None}
     unknown = sorted(set(cli) - set(_CLI_FIELDS) - {"gains", "encoder", "fault"})
     if unknown:
-        raise ConfigError(f"unknown run option '{unknown[0]}'", key=unknown[0])
+        allowed = ", ".join(sorted({*_CLI_FIELDS, "gains", "encoder", "fault"}))
+        raise ConfigError(f"unknown run option '{unknown[0]}' (allowed: {allowed})",
+                          key=unknown[0])
     rd = Reader(None)
     cfg = robot.config
     yc, ys = cfg.controller, cfg.simulation
