@@ -165,7 +165,7 @@ class ScenarioSpec(Variant):
 
     Attributes:
         cycles, duration, offset_start, mass_factors, pulse, encoder, load_cell, fault,
-        passive_known: as ``sim.scenario_presets.Scenario``.
+        passive_known, patient, cables: as ``sim.scenario_presets.Scenario``.
         checks: the keyword arguments of its ``Checks`` (what its runs must satisfy).
         order: its place in the lists.
     """
@@ -180,6 +180,8 @@ class ScenarioSpec(Variant):
     fault: str | None = None
     checks: Mapping[str, Any] = field(default_factory=dict)
     passive_known: bool = True
+    patient: bool = False
+    cables: bool = True
     order: float = 100.0
 
 

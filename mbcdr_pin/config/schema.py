@@ -32,6 +32,7 @@ import numpy as np
 
 from ..exceptions import ConfigError
 from .passive_section import PassiveJointsConfig, parse_joints_passive
+from .patient_section import PatientConfig, parse_patient
 from .safety_section import SafetyConfig, parse_safety
 from .sections import (
     ControllerConfig,
@@ -172,6 +173,7 @@ class RobotConfig:
     scenarios: ScenarioConfig = field(default_factory=ScenarioConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
     joints_passive: PassiveJointsConfig = field(default_factory=PassiveJointsConfig)
+    patient: PatientConfig = field(default_factory=PatientConfig)
 
     @property
     def n_cables(self) -> int:
@@ -187,7 +189,8 @@ WINCH_BRAKES = ("fail-safe", "none")
 BRAKE_ENGAGE_TIME = 0.02
 _TOP_REQUIRED = ("robot", "joints", "cables")
 _TOP_OPTIONAL = ("gravity", "home", "locked", "task", "floor", "end_effector", "roles",
-                 "controller", "simulation", "scenarios", "safety", "joints_passive")
+                 "controller", "simulation", "scenarios", "safety", "joints_passive",
+                 "patient")
 
 
 def _parse_anchor(rd: Reader, raw: Any, key: str) -> AnchorSpec:
@@ -337,7 +340,8 @@ def parse_config(raw: Any, file: Path | None = None, *, robot: str | Path | None
         scenarios=parse_scenarios(rd, m.get("scenarios"), joints,
                                   tuple(c.name for c in cables)),
         safety=parse_safety(rd, m.get("safety"), joints, len(cables)),
-        joints_passive=parse_joints_passive(rd, m.get("joints_passive"), joints, roles))
+        joints_passive=parse_joints_passive(rd, m.get("joints_passive"), joints, roles),
+        patient=parse_patient(rd, m.get("patient"), base))
 
 
 def load_config(path: str | Path, *, robot: str | Path | None = None) -> RobotConfig:

@@ -848,7 +848,7 @@ def failed_checks(summary: Mapping[str, Any], checks: Checks | None = None) -> l
                   else "slack_events")
     if checks.fault:
         slack = s.get("slack_events_before_fault", 0)   # after it, the reaction's business
-    if slack:
+    if slack and checks.cables:
         out.append(f"{slack} slack ticks{' after convergence' if checks.transient_slack else ''}"
                    f" (a tension below {SLACK_TENSION:g} N), the first at t = "
                    f"{s['first_slack_s']:.3f} s on cable {s['first_slack_cable']}")

@@ -20,6 +20,8 @@ class Checks:
             of the fault, the limb be at rest within ``rest_within`` [s] of it, no joint
             beyond its range of motion and no tension above t_max after it. Any other
             scenario fails on a protective stop.
+        cables: the robot's cables are on the limb (False: the limb alone, whose slack
+            cables are not a failure).
     """
 
     converge: bool = True
@@ -27,3 +29,4 @@ class Checks:
     fault: bool = False
     detect_within: float = 0.01
     rest_within: float = 1.0
+    cables: bool = True

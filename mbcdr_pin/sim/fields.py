@@ -42,6 +42,12 @@ FIELDS: dict[str, str] = {
     "attach": "K,m,3",    # cable attachment points B_j in the world [m]
     "status": "K",        # tension solver status per tick: 0 optimal, 1 infeasible
     "safety_state": "K",  # the supervisor's state (mbcdr_pin.safety.supervisor.STATES)
+    # with an active patient (sim.active_patient) or a controller with an observer
+    "tau_patient": "K,n",   # the patient's own joint torque, true [N m]
+    "theta_intent": "K,n",  # the patient's intended joint angles [rad]
+    "tau_cables": "K,n",    # the cables' joint torque J_c(theta)^T T, true [N m]
+    "tau_int": "K,n",       # the same from the estimate and the load cells [N m]
+    "tau_obs": "K,n",       # the momentum observer's residual (the patient's torque) [N m]
 }
 
 
@@ -51,5 +57,6 @@ UNITS: dict[str, str] = {
     "q_d": "rad", "dq_d": "rad/s", "q_task": "rad", "q_meas": "rad",
     "T_meas": "N", "theta_hat": "rad", "dtheta_hat": "rad/s", "tau": "N m", "T": "N", "T_d": "N",
     "s": "rad/s", "e": "rad", "ee": "m", "ee_d": "m", "attach": "m", "status": "",
-    "safety_state": "",
+    "safety_state": "", "tau_patient": "N m", "theta_intent": "rad", "tau_cables": "N m",
+    "tau_int": "N m", "tau_obs": "N m",
 }

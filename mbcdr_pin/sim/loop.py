@@ -174,6 +174,10 @@ class LoopParts:
             exception, Ctrl-C included, removes it), and the Result reads the file
             lazily.
         chunk_rows: the recorder's buffer [ticks], also the file's chunk length.
+        probe: writes further columns each tick after the row
+            (:class:`~mbcdr_pin.sim.active_patient.InteractionProbe`: ``columns``, a
+            tuple of (name, width), and ``write(rec, k, t, plant, observed,
+            controller)``), or None.
     """
 
     encoder: Encoder | None = None
@@ -184,6 +188,7 @@ class LoopParts:
     meta: Mapping[str, Any] | None = None
     record_to: str | Path | None = None
     chunk_rows: int = CHUNK_ROWS
+    probe: Any = None
 
 
 @dataclass(frozen=True)
@@ -206,6 +211,7 @@ class _Loop:
     x0: np.ndarray
     duration: float
     dt_control: float
+    probe: Any = None
 
 
 def simulate(robot: CableRobot, reference: Any, controller: Controller, plant: Plant, *,
@@ -260,9 +266,10 @@ def simulate(robot: CableRobot, reference: Any, controller: Controller, plant: P
         FileSink(parts.record_to, parts.chunk_rows, labels=labels)
     loop = _Loop(robot, reference, controller, plant, encoder, load_cell, parts.supervisor,
                  parts.faults, parts.progress, parts.meta, K, t0, nsub, x0, duration,
-                 dt_control)
+                 dt_control, parts.probe)
     layout = RecordLayout(K, n, m, end_effector=robot.end_effector is not None,
-                          estimate=estimator is not None)
+                          estimate=estimator is not None,
+                          extras=() if parts.probe is None else tuple(parts.probe.columns))
     try:
         return _run(loop, Recorder(layout, t0=t0, dt=dt_control, reference=reference,
                                    sink=sink, chunk_rows=parts.chunk_rows))
@@ -276,6 +283,7 @@ def _run(loop: _Loop, rec: Recorder) -> Result:
     robot, controller, plant = loop.robot, loop.controller, loop.plant
     encoder, load_cell, supervisor = loop.encoder, loop.load_cell, loop.supervisor
     faults, progress, meta = loop.faults, loop.progress, loop.meta
+    probe = loop.probe
     K, t0, nsub, x0 = loop.K, loop.t0, loop.nsub, loop.x0
     dt_control = loop.dt_control
     n, m = robot.n_dof, robot.n_cables
@@ -359,6 +367,8 @@ def _run(loop: _Loop, rec: Recorder) -> Result:
         tau_sat = set_torque(tau)
         r0 = clock()
         record(k, z, q_meas, tau_sat, obs, source, T_meas, task_q(k))
+        if probe is not None:
+            probe.write(rec, k, tk, plant, obs, controller)
         status[i] = controller.status
         full = k + 1 - rec.offset >= rec.capacity          # rec.full(k)
         if k + 1 - checked >= GUARD_EVERY or k + 1 == K or full:

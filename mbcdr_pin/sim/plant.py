@@ -225,7 +225,9 @@ class Plant:
         dt: the integration step [s] (default 0.5 ms).
         integrator: ``"verlet"`` (default), ``"rk4"`` or ``"euler"``.
         tau_ext: optional external joint torque, a callable ``t -> (n,)`` [N m] (for the
-            disturbance scenario). It may return the same array every time.
+            disturbance scenario). It may return the same array every time. One with a
+            ``record(t, theta, dtheta)`` method (the active patient,
+            :mod:`mbcdr_pin.sim.active_patient`) is told every state the plant reaches.
         stiffness, damping: override the cables' k [N/m] and c [N s/m] (scalar or (m,)).
         coulomb, viscous: override the winches' F_s [N m] and F_v [N m s/rad].
         coulomb_velocity: v_s of the smoothed sign [rad/s] (module docs).
@@ -267,6 +269,11 @@ class Plant:
         self.dt = float(dt)
         self.integrator = integrator
         self.tau_ext = tau_ext
+        #: a state-dependent external torque (an active patient) is told every state the
+        #: plant reaches: ``tau_ext.record(t, theta, dtheta)``, after each step (each
+        #: :meth:`advance` of the compiled chain) and at :meth:`reset`
+        self._note_state: Callable[[float, np.ndarray, np.ndarray], None] | None = \
+            getattr(tau_ext, "record", None)
         self.winch_law = winch_law
         n, m = robot.n_dof, robot.n_cables
         self.n, self.m = n, m
@@ -563,6 +570,8 @@ class Plant:
         if self._motor_off is not None:
             self._tau[self._motor_off] = 0.0
         self._tau_list = self._tau.tolist()
+        if self._note_state is not None:
+            self._note_state(self.t, self.theta, self.dtheta)
         self._accel(self.z[:self._np], self.z[self._np:], self.t, self._acc)
         self._fresh = True
 
@@ -728,6 +737,8 @@ class Plant:
         self._step_impl()
         if self._brakes_on:
             self._follow_anchors()
+        if self._note_state is not None and not self.batched:
+            self._note_state(self.t, self.theta, self.dtheta)
 
     # ----------------------------------------------------------------------------------
     # Brakes (module docs, "Winch brakes")
@@ -807,6 +818,8 @@ class Plant:
         self.t += steps * h
         self._fresh = True
         self._observed = observe
+        if self._note_state is not None:
+            self._note_state(self.t, self.theta, self.dtheta)
 
     def _step_verlet(self) -> None:
         h = self.dt

@@ -44,6 +44,9 @@ class RecordLayout:
     m: int
     end_effector: bool = False
     estimate: bool = False
+    #: further columns (name, width) of n-wide or other quantities a probe writes
+    #: (:meth:`Recorder.put`): the active patient's and the observer's torques
+    extras: tuple[tuple[str, int], ...] = ()
 
 
 class Recorder:
@@ -81,6 +84,9 @@ class Recorder:
             widths["ee"] = 3
         if layout.estimate:
             widths["theta_hat"] = 2 * n
+        self._base = sum(widths.values())        # the columns record() writes
+        self.extras = tuple(name for name, _ in layout.extras)
+        widths.update(dict(layout.extras))
         self._slices: dict[str, slice] = {}
         o = 0
         for name, w in widths.items():
@@ -138,7 +144,11 @@ class Recorder:
             parts = (*parts, ee if ee is not None else self._empty)
         if self.estimate:
             parts = (*parts, controller.estimator.x)
-        np.concatenate(parts, out=self.rows[k - self.offset])
+        np.concatenate(parts, out=self.rows[k - self.offset, :self._base])
+
+    def put(self, k: int, name: str, values: np.ndarray) -> None:
+        """Write tick k's columns of the extra field ``name`` (after :meth:`record`)."""
+        self.rows[k - self.offset, self._slices[name]] = values
 
     def prepare(self) -> None:
         """Hand the sink an empty block, so that it makes its datasets before the run
@@ -217,6 +227,8 @@ class Recorder:
             ee_d = getattr(ref, "ee", None)
             out["ee_d"] = (_take(ref, "ee", start, stop) if ee_d is not None
                            else np.full((K, 3), np.nan))
+        for name in self.extras:
+            out[name] = col(name)
         out["tick_ns"] = self.tick_ns[a:b].copy()
         out["supervisor_ns"] = self.supervisor_ns[a:b].copy()
         return out

@@ -49,6 +49,8 @@ class RunMeta:
         x0: the initial state ``[theta, dtheta, q, dq]``.
         pulse: the disturbance pulse (joint, torque, start_s, end_s), or None.
         offset: the convergence start's joint offsets, or None.
+        patient: the active patient (intent, strength, omega_rad_s, zeta, delay_s,
+            deviation, robot_attached), or None.
         faults: the faults, each with ``injected_s`` (None: never injected).
         safety: the supervisor's record (settings, events, states), or None.
         controller_events: what the controller did (re-entries planned).
@@ -96,6 +98,7 @@ class RunMeta:
     x0: tuple[float, ...] | None = None
     pulse: Block | None = None
     offset: Block | None = None
+    patient: Block | None = None
     faults: tuple[Block, ...] = ()
     safety: Block | None = None
     controller_events: tuple[Block, ...] = ()

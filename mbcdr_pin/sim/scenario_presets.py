@@ -35,6 +35,10 @@ class Scenario:
         fault: the fault it injects (:mod:`mbcdr_pin.sim.faults`), or None.
         passive_known: False: the planner and the controller do not know the passive
             joint moments (the plant applies them either way).
+        patient: the limb is an active patient (the cable file's ``patient:``,
+            :mod:`mbcdr_pin.sim.active_patient`).
+        cables: False: the robot is removed (every cable broken, every motor off from
+            the start): the limb alone.
     """
 
     name: str
@@ -49,6 +53,8 @@ class Scenario:
     checks: Checks = Checks()
     fault: str | None = None
     passive_known: bool = True
+    patient: bool = False
+    cables: bool = True
 
 
 def scenario_from(spec: ScenarioSpec) -> Scenario:
@@ -57,7 +63,8 @@ def scenario_from(spec: ScenarioSpec) -> Scenario:
                     offset_start=spec.offset_start, mass_factors=tuple(spec.mass_factors),
                     pulse=spec.pulse, encoder=dict(spec.encoder),
                     load_cell=dict(spec.load_cell), checks=Checks(**spec.checks),
-                    fault=spec.fault, passive_known=spec.passive_known)
+                    fault=spec.fault, passive_known=spec.passive_known,
+                    patient=spec.patient, cables=spec.cables)
 
 
 #: The presets declared when this module was imported (:mod:`mbcdr_pin.sim.scenario_kinds`

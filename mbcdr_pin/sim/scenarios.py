@@ -234,6 +234,7 @@ class PlannedRun:
     info: dict[str, Any]
     dt_control: float
     progress: bool = False
+    probe: Any = None
 
 
 #: The default overspeed takes the joint nearest its speed limit this far past it [-].
@@ -272,7 +273,7 @@ def plan_scenario(robot: CableRobot, options: RunOptions | str | None = None, *,
     fault = None
     settings = None
     peak = None
-    if options.safety and robot.config.safety.enabled:
+    if options.safety and robot.config.safety.enabled and sc.cables:
         nominal = sampled_reference(robot, prescribed.trajectory,
                                     int(round(prescribed.span / dtc)) + 1, dtc)
         ref_speed = np.abs(nominal.dtheta)  # the nominal task: the limits' floors
@@ -298,6 +299,9 @@ def plan_scenario(robot: CableRobot, options: RunOptions | str | None = None, *,
     duration = run_duration(options, task)
     K0 = int(round(duration / dtc)) + 1
     reference = sampled_reference(robot, task.trajectory, K0, dtc)
+    # the limb alone: the robot is removed, its controller (the PD, which needs no
+    # estimate of a limb it no longer holds) drives winches whose motors are off
+    controller = controller if sc.cables else "pd"
     ctrl = make_controller(robot, reference, options, controller)
     if sc.fault is not None and sc.fault != "overspeed":
         fault = default_fault(robot, sc.fault, ctrl, task.span, dtc, time=options.fault.time,
@@ -317,8 +321,25 @@ def plan_scenario(robot: CableRobot, options: RunOptions | str | None = None, *,
     runs: list[PlannedRun] = []
     for factor in sc.mass_factors:
         plant_robot = robot if factor == 1.0 else robot.scaled(factor)
+        patient = None
+        if sc.patient:
+            from .active_patient import ActivePatient, intent_trajectory
+
+            patient = ActivePatient(plant_robot, intent_trajectory(robot, task,
+                                                                   robot.config.patient),
+                                    robot.config.patient, options.dt_plant, duration)
         plant = Plant(plant_robot, dt=options.dt_plant, integrator=options.integrator,
-                      tau_ext=None if pulse is None else pulse.function(robot))
+                      tau_ext=patient if patient is not None else
+                      None if pulse is None else pulse.function(robot))
+        if not sc.cables:
+            for j in range(plant.m):
+                plant.set_cable_broken(j)
+                plant.set_motor_enabled(j, False)
+        probe = None
+        if patient is not None or hasattr(ctrl, "tau_obs"):
+            from .active_patient import InteractionProbe
+
+            probe = InteractionProbe(plant_robot, patient, ctrl)
         label = sc.name if len(sc.mass_factors) == 1 else \
             f"mass{(factor - 1.0) * 100:+.0f}%"
         info: dict[str, Any] = {"scenario": sc.name, "run": label, "mass_factor": factor,
@@ -330,6 +351,8 @@ def plan_scenario(robot: CableRobot, options: RunOptions | str | None = None, *,
                              "start_s": pulse.start, "end_s": pulse.end}
         if x0 is not None:
             info["offset"] = convergence_offset(robot)
+        if patient is not None:
+            info["patient"] = {**patient.describe(), "robot_attached": sc.cables}
         if fault is not None and fault.kind == "overspeed":
             info["faults"] = [{**fault.describe(), "injected_s": 0.0}]
         if meta:
@@ -346,7 +369,7 @@ def plan_scenario(robot: CableRobot, options: RunOptions | str | None = None, *,
             label, sc.checks, robot, reference, ctrl, plant, duration, x0,
             Encoder(robot.n_cables, **options.encoder.as_kwargs()),
             LoadCell(robot.n_cables, **options.load_cell.as_kwargs()), supervisor, faults,
-            info, dtc, options.progress))
+            info, dtc, options.progress, probe))
     return runs
 
 
@@ -356,7 +379,7 @@ def run_planned(run: PlannedRun, record_to: str | Path | None = None,
     (None: held in memory)."""
     parts = LoopParts(encoder=run.encoder, load_cell=run.load_cell,
                       supervisor=run.supervisor, faults=run.faults, progress=run.progress,
-                      meta=run.info, record_to=record_to,
+                      meta=run.info, record_to=record_to, probe=run.probe,
                       **({} if chunk_rows is None else {"chunk_rows": chunk_rows}))
     res = simulate(run.robot, run.reference, run.controller, run.plant,
                    duration=run.duration, dt_control=run.dt_control, x0=run.x0, parts=parts)
