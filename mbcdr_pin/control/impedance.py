@@ -62,6 +62,8 @@ class ImpedanceGains:
     Attributes:
         stiffness: K [N m/rad or N/m], >= 0. damping: D [N m s/rad or N s/m], >= 0.
         gravity_support: γ_g [-] in [0, 1]. feedforward: γ_u [-] in [0, 1].
+        guidance: σ [-] in [0, 1], the share of the way from the estimate to the
+            reference at which the winches hold the cables (module docs, step 4).
         observer_gain: the momentum observer's K_O [1/s].
     """
 
@@ -70,8 +72,9 @@ class ImpedanceGains:
     gravity_support: float = 0.0
     feedforward: float = 0.0
     observer_gain: float = DEFAULT_OBSERVER_GAIN
+    guidance: float = 0.0
 
-    KEYS = {"stiffness": "stiffness", "damping": "damping",
+    KEYS = {"stiffness": "stiffness", "damping": "damping", "guidance": "guidance",
             "gravity_support": "gravity_support", "feedforward": "feedforward",
             "observer_gain": "observer_gain"}
 
@@ -80,7 +83,7 @@ class ImpedanceGains:
             v = getattr(self, a)
             if not (isinstance(v, (int, float)) and np.isfinite(v) and v >= 0):
                 raise ConfigError("must be finite and >= 0", key=f"controller.{yk}", value=v)
-        for yk in ("gravity_support", "feedforward"):
+        for yk in ("gravity_support", "feedforward", "guidance"):
             if getattr(self, yk) > 1.0:
                 raise ConfigError("must be in [0, 1]", key=f"controller.{yk}",
                                   value=getattr(self, yk))
@@ -197,7 +200,12 @@ class ImpedanceController(Controller):
         np.copyto(self.T_d, res.T)
         self.status = 0 if res.status == "optimal" else 1
         q_d = self.q_d
-        q_d[:] = (st.rho - self._rho0 - self.T_d * self._inv_k) / self.r
+        sg = self.gains.guidance
+        if sg:                                    # the lengths at the virtual posture
+            rho_v = own.update_lengths(th + sg * (self._theta_d[j] - th))
+            q_d[:] = (rho_v - self._rho0 - self.T_d * self._inv_k) / self.r
+        else:
+            q_d[:] = (st.rho - self._rho0 - self.T_d * self._inv_k) / self.r
         dq_prev = self._dq_prev
         self.dq_d[:] = -(st.J_c @ dth) / self.r                  # the cable rate, -J_c dθ
         if self._started:                                        # its rate, differenced
@@ -208,10 +216,15 @@ class ImpedanceController(Controller):
             self._started = True
         np.copyto(dq_prev, self.dq_d)
         np.copyto(self.dq_d_est, self.dq_d)
+        if sg:                                    # the share σ of the planned winch rates
+            for buf, plan in ((self.dq_d, self._dq_d), (self.ddq_d, self._ddq_d),
+                              (self.dq_d_est, self._dq_d_est_plan)):
+                buf *= 1.0 - sg
+                buf += sg * plan[j]
         np.subtract(q_meas, q_d, out=self.e)
         tau = self.tau
         np.multiply(self.e, -self._kpw, out=tau)
-        tau -= self._kdw * (dq_est - self.dq_d)
+        tau -= self._kdw * (dq_est - self.dq_d_est)
         tau += self.inertia * self.ddq_d
         tau += self.friction(dq_est, self._f)
         tau -= self.r * T_meas                                  # -R T_meas (load cells)

@@ -26,7 +26,8 @@ from ..sim.result import Block, Result
 
 __all__ = ["AGREES", "CONDITIONAL_KEYS", "EPISODE_GAP", "JUDGED_STATES", "METRICS",
            "SUMMARY_KEYS", "Checks", "convergence_index", "episode_events", "failed_checks",
-           "judged_state", "steady_window", "summarize"]
+           "interaction_measures", "judged_state", "positive_work", "steady_window",
+           "summarize"]
 
 #: Every key of ``summary.json``, with its definition.
 METRICS: Final = {
@@ -48,6 +49,21 @@ METRICS: Final = {
     "max_error_theta_rad": "max |theta - theta_d| over the same ticks [rad or m]",
     "ee_rms_error_m": "RMS distance of the end effector from its desired path, over the "
                       "same ticks [m] (only with end_effector:)",
+    "interaction_torque_rms_nm": "RMS of the cables' true joint torque J_c(theta)^T T "
+                                 "over the run, one value per joint [N m or N] (with a "
+                                 "patient or an observer)",
+    "interaction_torque_rms_per_cycle_nm": "the same per whole task period, one list per "
+                                           "cycle [N m or N]",
+    "patient_work_j": "the patient's positive work, the sum over the joints of the "
+                      "integral of max(0, tau_patient,i dtheta_i) [J] (with a patient)",
+    "robot_work_j": "the robot's positive work, the same with the cables' joint torque "
+                    "[J] (with a patient or an observer)",
+    "patient_work_per_cycle_j": "the patient's positive work per whole task period [J]",
+    "robot_work_per_cycle_j": "the robot's positive work per whole task period [J]",
+    "rms_error_intent_rad": "RMS of theta - theta_intent over the run, one value per "
+                            "joint [rad or m] (with a patient)",
+    "rms_error_reference_rad": "RMS of theta - theta_d over the run, one value per joint "
+                               "[rad or m] (with a patient)",
     "steady_window_s": "the steady-state window [start, end] [s]: the run's last task "
                        "period when the run lasts two periods or more, else its second "
                        "half",
@@ -164,6 +180,9 @@ SUMMARY_KEYS: Final = tuple(METRICS)
 #: Keys present only where they apply: an end effector, a pulse, a re-planning controller,
 #: a record that has the loop's split.
 CONDITIONAL_KEYS: Final = frozenset({
+    "interaction_torque_rms_nm", "interaction_torque_rms_per_cycle_nm", "patient_work_j",
+    "robot_work_j", "patient_work_per_cycle_j", "robot_work_per_cycle_j",
+    "rms_error_intent_rad", "rms_error_reference_rad",
     "ee_rms_error_m", "recovery_time_s", "recovery_time_winch_s", "reentries",
     "reentry_durations_s", "reentry_planners", "reentry_plan_wall_s",
     "convergence_time_counted_s", "reentry_infeasible", "first_infeasible_reentry",
@@ -302,6 +321,7 @@ def summarize(result: Result, *, block_rows: int | None = None) -> dict[str, Any
     }
     if has_ee:
         out["ee_rms_error_m"] = after.rms("ee")
+    out.update(interaction_measures(result))
     out.update({
         "steady_window_s": [_time(result, w0), _time(result, w1 - 1)] if w1 > w0 else None,
         "steady_rms_error_theta_rad": steady.rms("theta"),
@@ -828,6 +848,47 @@ def _transient(result: Result, blocks: _Blocks, p: _Pass1, j0: int | None,
     out["peak_jerk_rad_s3"] = [_json(v) for v in peak["jerk"]]
     if with_ref:
         out["peak_accel_reference_rad_s2"] = [_json(v) for v in peak["acc_d"]]
+    return out
+
+
+def positive_work(tau: np.ndarray, dtheta: np.ndarray, dt: float) -> float:
+    r"""The positive work :math:`\sum_i\int \max(0, \tau_i\dot\theta_i)\,dt` of a joint
+    torque over ticks of ``dt`` seconds (rectangle rule) [J]."""
+    return float(np.sum(np.maximum(tau * dtheta, 0.0)) * dt)
+
+
+def interaction_measures(result: Result) -> dict[str, Any]:
+    """The patient-cooperative measures (:data:`METRICS`): the interaction torque, the
+    patient's and the robot's positive work (per run and per whole task period) and the
+    errors against the intent and the reference; empty without ``tau_cables``."""
+    arrays = result.arrays
+    if "tau_cables" not in arrays or result.n_samples < 2:
+        return {}
+    t = result.read("t")
+    dt = float(t[1] - t[0])
+    th, dth = result.read("theta"), result.read("dtheta")
+    tc = result.read("tau_cables")
+    period = result.meta.period
+    cycles: list[slice] = []
+    if period:
+        for c in range(int((t[-1] - t[0] + 1e-9) // period)):
+            a, b = np.searchsorted(t - t[0], [c * period - 1e-9, (c + 1) * period - 1e-9])
+            cycles.append(slice(int(a), int(b)))
+    out: dict[str, Any] = {
+        "interaction_torque_rms_nm": np.sqrt(np.mean(tc ** 2, axis=0)).tolist(),
+        "interaction_torque_rms_per_cycle_nm": [
+            np.sqrt(np.mean(tc[c] ** 2, axis=0)).tolist() for c in cycles],
+        "robot_work_j": positive_work(tc, dth, dt),
+        "robot_work_per_cycle_j": [positive_work(tc[c], dth[c], dt) for c in cycles],
+    }
+    if "tau_patient" in arrays:
+        tp = result.read("tau_patient")
+        out["patient_work_j"] = positive_work(tp, dth, dt)
+        out["patient_work_per_cycle_j"] = [positive_work(tp[c], dth[c], dt) for c in cycles]
+        out["rms_error_intent_rad"] = np.sqrt(np.mean(
+            (th - result.read("theta_intent")) ** 2, axis=0)).tolist()
+        out["rms_error_reference_rad"] = np.sqrt(np.mean(
+            (th - result.read("theta_d")) ** 2, axis=0)).tolist()
     return out
 
 

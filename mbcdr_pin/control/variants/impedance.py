@@ -17,9 +17,12 @@ IMPEDANCE_KEYS = (
     Key("damping", "float", default=0.0, unit="N m s/rad or N s/m", range=(0.0, 1e4),
         help="impedance damping D"),
     Key("gravity_support", "float", default=0.0, range=(0.0, 1.0),
-        help="impedance: the share of the limb's gravity torque the robot carries"),
+        help="the share of the limb's gravity torque the robot carries"),
     Key("feedforward", "float", default=0.0, range=(0.0, 1.0),
-        help="impedance: the share of the reference's planned joint torque fed forward"),
+        help="the share of the reference's planned joint torque fed forward"),
+    Key("guidance", "float", default=0.0, range=(0.0, 1.0),
+        help="the winches hold the cables this share of the way from the "
+        "estimate to the reference (1: the cables' own stiffness holds the reference)"),
     Key("observer_gain", "float", default=50.0, unit="1/s", range=(0.0, 1e3),
         lo_open=True, help="the momentum observer's bandwidth K_O"),
 )
