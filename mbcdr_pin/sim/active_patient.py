@@ -15,8 +15,9 @@ with :math:`e = \theta_i(t) - \theta(t)` and :math:`e_\delta = e(t - \delta)`, t
 seen through the feedback delay δ. The delayed PD's gains are :math:`M(\theta_i)` times
 :math:`\omega^2` and :math:`2\zeta\omega`: a bandwidth, the same on any model. The
 muscles' intrinsic stiffness :math:`K_i` and damping :math:`B_i` (the same on every
-joint) act without delay: they hold the light distal joints, whose inertia makes the
-delayed loop's gains small.
+joint) act without the neural delay (they read the last state the plant reported, at most
+one control tick old): they hold the light distal joints, whose inertia makes the delayed
+loop's gains small.
 
 The torque acts through the plant's external-torque hook (``Plant(tau_ext=...)``): the
 object is the callable ``t -> (n,)`` and the plant tells it each state it reaches

@@ -1,0 +1,233 @@
+"""Patient-cooperative control: the active patient in the plant, the momentum observer,
+the impedance controller and the summary's measures (docs/patient.md).
+
+The expected values are computed outside the code under test: the observer's step
+response from its first-order law, the energy from Pinocchio and the powers of the
+logged torques, the deviation from the task's own samples, transparency against the
+same patient's run with the robot removed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from conftest import ROOT
+
+from mbcdr_pin.config import load_yaml, parse_config
+from mbcdr_pin.config.patient_section import PatientConfig
+from mbcdr_pin.exceptions import ConfigError
+from mbcdr_pin.model.robot import CableRobot
+from mbcdr_pin.plan.task import task_trajectory
+from mbcdr_pin.report.metrics import failed_checks, summarize
+from mbcdr_pin.sim.active_patient import ActivePatient, intent_trajectory
+from mbcdr_pin.sim.options import merge_options
+from mbcdr_pin.sim.plant import Plant
+from mbcdr_pin.sim.scenarios import run_scenario
+
+MODELS = ROOT / "tests" / "models"
+LEG = ROOT / "cables.yaml"
+ARM = MODELS / "arm2_6c.yaml"
+#: The impedance at high stiffness: the spring-damper, the reference's torque fed
+#: forward, the winches holding the cables at the reference (docs/patient.md).
+HIGH = {"stiffness": 200.0, "damping": 4.0, "feedforward": 1.0, "guidance": 1.0}
+
+
+def robot_with(path, patient: dict | None = None) -> CableRobot:
+    raw = dict(load_yaml(path))
+    if patient is not None:
+        raw["patient"] = patient
+    return CableRobot.from_config(parse_config(raw, path))
+
+
+def run(robot: CableRobot, scenario: str, controller: str | None = None,
+        gains: dict | None = None, duration: float | None = None):
+    cli: dict = {"duration": duration}
+    if controller is not None:
+        cli["controller"] = controller
+    if gains:
+        cli["gains"] = gains
+    (sr,) = run_scenario(robot, merge_options(robot, scenario, cli))
+    return sr
+
+
+def rms(x: np.ndarray) -> np.ndarray:
+    return np.sqrt(np.mean(np.asarray(x) ** 2, axis=0))
+
+
+# --------------------------------------------------------------------------------------
+# The patient: section
+# --------------------------------------------------------------------------------------
+def test_patient_section_defaults_and_errors():
+    robot = robot_with(LEG, {"intent": "stiff-knee", "strength": 0.5, "delay": 0.08})
+    cfg = robot.config.patient
+    assert (cfg.intent, cfg.strength, cfg.delay, cfg.file) == ("stiff-knee", 0.5, 0.08, None)
+    assert robot_with(LEG).config.patient == PatientConfig()
+    for bad in ({"strength": 1.5}, {"delay": -0.01}, {"omega": 0.0}, {"speed": 1.0},
+                {"intent": "missing/file.csv"}):
+        with pytest.raises(ConfigError, match="patient"):
+            robot_with(LEG, bad)
+
+
+def test_stiff_knee_halves_the_knee_flexion_only(leg):
+    task = task_trajectory(leg)
+    cfg = PatientConfig(intent="stiff-knee")
+    intent = intent_trajectory(leg, task, cfg)
+    t = np.linspace(0.0, task.span, 500, endpoint=False)
+    a, b = task.trajectory.evaluate(t)[0], intent.evaluate(t)[0]
+    knee = leg.joint_names.index(leg.config.roles["knee"])
+    span_a = np.ptp(a[:, knee])
+    span_b = np.ptp(b[:, knee])
+    assert span_b == pytest.approx(0.5 * span_a, rel=1e-3)
+    assert b[:, knee].min() == pytest.approx(a[:, knee].min(), abs=1e-4)
+    others = [i for i in range(leg.n_dof) if i != knee]
+    np.testing.assert_allclose(b[:, others], a[:, others], atol=1e-4)
+
+
+def test_a_deviation_needs_its_role():
+    robot = robot_with(ARM, {"intent": "stiff-knee"})
+    with pytest.raises(ConfigError, match="knee"):
+        intent_trajectory(robot, task_trajectory(robot), robot.config.patient)
+
+
+def test_the_patient_sees_its_past_through_the_delay(leg):
+    """A recorded ramp read back at t - delay, linearly interpolated."""
+    task = task_trajectory(leg)
+    p = ActivePatient(leg, task.trajectory, PatientConfig(delay=0.05), 5e-4, 1.0)
+    for k in range(200):
+        t = 1e-3 * k
+        p.record(t, np.full(leg.n_dof, 2.0 * t), np.full(leg.n_dof, 2.0))
+    x = p.delayed_state(0.1234 - 0.05)
+    np.testing.assert_allclose(x[:leg.n_dof], 2.0 * 0.0734, atol=1e-12)
+    p.record(0.0, np.zeros(leg.n_dof), np.zeros(leg.n_dof))     # a new run
+    np.testing.assert_allclose(p.delayed_state(0.5)[:leg.n_dof], 0.0)
+
+
+# --------------------------------------------------------------------------------------
+# The momentum observer against a known external torque, and the energy balance
+# --------------------------------------------------------------------------------------
+@pytest.mark.parametrize("path", [ARM, LEG])
+def test_momentum_observer_step_response(path):
+    """The limb alone (cables broken), held near a posture by a known torque, under an
+    unknown torque step: the residual follows r = step (1 - exp(-K_O t)), the
+    observer's first-order law."""
+    from mbcdr_pin.estimation.momentum_observer import MomentumObserver
+
+    robot = CableRobot.from_files(None, path)
+    theta0 = 0.5 * (robot.lower + robot.upper)
+    # about 2 rad/s^2 on each joint, alternating in sign: the limb stays off its stops
+    step = 2.0 * np.diag(robot.mass_matrix(theta0)) * (-1.0) ** np.arange(robot.n_dof)
+    t_on = 0.05
+    hold = robot.gravity_torque(theta0)               # known: holds the limb near theta0
+    plant = Plant(robot, kernel="reference",
+                  tau_ext=lambda t: hold + step if t >= t_on else hold)
+    for j in range(robot.n_cables):
+        plant.set_cable_broken(j)
+    plant.reset(plant.pack(theta0))
+    dt, K_O = 1e-3, 40.0
+    obs = MomentumObserver(robot, dt, K_O)
+    obs.reset(plant.theta.copy(), plant.dtheta.copy())
+    out = []
+    for k in range(1, 200):
+        plant.advance(2)
+        th, dth = plant.theta.copy(), plant.dtheta.copy()
+        known = hold + robot.passive.torque(th, dth)
+        out.append((k * dt, obs.update(th, dth, known).copy()))
+    for t, r in out:
+        expect = step * (1.0 - np.exp(-K_O * (t - t_on))) if t >= t_on else 0 * step
+        assert np.all(np.abs(r - expect) <= 0.03 * np.abs(step)), (t, r, expect)
+
+
+@pytest.mark.parametrize("path", [ARM, LEG])
+def test_energy_balance_with_the_patient_alone(path):
+    """The limb alone with an active patient: the change of its kinetic plus potential
+    energy equals the patient's work plus the passive moments' work, both integrated
+    from the torques at each plant step (trapezoidal rule)."""
+    robot = CableRobot.from_files(None, path)
+    task = task_trajectory(robot)
+    cfg = PatientConfig()
+    patient = ActivePatient(robot, intent_trajectory(robot, task, cfg), cfg, 5e-4, 1.0)
+    plant = Plant(robot, kernel="reference", tau_ext=patient)
+    for j in range(robot.n_cables):
+        plant.set_cable_broken(j)
+    th0, dth0, _ = task.trajectory.evaluate(0.0)
+    plant.reset(plant.pack(th0, dth0))
+    model, data = robot.model.copy(), robot.model.createData()
+
+    def energy(th, dth):
+        return pin.computeKineticEnergy(model, data, th, dth) + \
+            pin.computePotentialEnergy(model, data, th)
+
+    def power(tau, th, dth):
+        return float((tau + robot.passive.torque(th, dth)) @ dth)
+
+    th, dth = plant.theta.copy(), plant.dtheta.copy()
+    e0, work, p_prev = energy(th, dth), 0.0, power(patient(plant.t).copy(), th, dth)
+    work_patient = 0.0
+    for _ in range(2000):
+        tau = patient(plant.t + plant.dt).copy()   # what the step applies at its end
+        plant.step()
+        th, dth = plant.theta.copy(), plant.dtheta.copy()
+        p = power(tau, th, dth)
+        work += 0.5 * plant.dt * (p + p_prev)
+        work_patient += plant.dt * abs(float(tau @ dth))
+        p_prev = p
+    assert work_patient > 1.0                      # the patient does real work
+    assert energy(th, dth) - e0 == pytest.approx(work, abs=2e-3 * work_patient)
+
+
+# --------------------------------------------------------------------------------------
+# Closed loop (slow): transparency, the observer, guidance, the passive patient
+# --------------------------------------------------------------------------------------
+@pytest.mark.slow
+@pytest.mark.parametrize("path", [LEG, ARM])
+def test_impedance_at_stiffness_zero_is_transparent(path):
+    robot = CableRobot.from_files(None, path)
+    alone = run(robot, "patient-alone", duration=2.5)
+    active = run(robot, "patient-active", "impedance", {"stiffness": 0.0}, duration=2.5)
+    assert not failed_checks(summarize(alone.result), alone.checks)
+    s = summarize(active.result)
+    assert not failed_checks(s, active.checks)
+    a, b = alone.result.arrays, active.result.arrays
+    assert np.max(np.degrees(rms(a["theta"] - b["theta"]))) <= 2.0
+    assert np.max(rms(b["tau_cables"])) <= 1.0
+    assert s["slack_events"] == 0
+    assert np.all(b["safety_state"] == 0)          # the supervisor never trips
+    # the logged interaction torque is the plant's true J_c(theta)^T T, recomputed here
+    Tc = np.array([robot.cable_jacobian(th).T @ T for th, T in
+                   zip(b["theta"][::50], b["T"][::50], strict=True)])
+    np.testing.assert_allclose(b["tau_cables"][::50], Tc, atol=1e-9)
+    np.testing.assert_allclose(s["interaction_torque_rms_nm"], rms(b["tau_cables"]))
+    # the estimate from the load cells against that truth
+    assert np.max(rms(b["tau_int"] - b["tau_cables"])) <= 0.01
+    # the observer's residual against the patient's true torque, filtered by its law
+    K_O, dt = 50.0, float(b["t"][1] - b["t"][0])
+    tp, f = b["tau_patient"], np.zeros_like(b["tau_patient"])
+    for k in range(1, len(tp)):
+        f[k] = f[k - 1] + K_O * dt * (tp[k] - f[k - 1])
+    assert np.all(rms(b["tau_obs"] - f) <= 0.1 * rms(tp))
+
+
+@pytest.mark.slow
+def test_high_stiffness_guides_a_stiff_knee_patient():
+    robot = robot_with(LEG, {"intent": "stiff-knee"})
+    knee = robot.joint_names.index(robot.config.roles["knee"])
+    alone = run(robot, "patient-alone", duration=2.5).result.arrays
+    guided = run(robot, "patient-active", "impedance", HIGH, duration=2.5)
+    g = guided.result.arrays
+    assert np.degrees(rms(alone["theta"] - alone["theta_d"]))[knee] > 6.0
+    assert np.degrees(rms(g["theta"] - g["theta_d"]))[knee] <= 3.0
+    s = summarize(guided.result)
+    assert not failed_checks(s, guided.checks)
+    assert np.all(g["safety_state"] == 0)
+    assert s["robot_work_j"] > 0.0 and s["patient_work_j"] > 0.0
+
+
+@pytest.mark.slow
+def test_high_stiffness_tracks_a_passive_limb_like_the_smc(leg):
+    smc = run(leg, "nominal", "smc", duration=2.5).result.arrays
+    imp = run(leg, "nominal", "impedance", HIGH, duration=2.5).result.arrays
+    e_smc = np.sqrt(np.mean((smc["theta"] - smc["theta_d"]) ** 2))
+    e_imp = np.sqrt(np.mean((imp["theta"] - imp["theta_d"]) ** 2))
+    assert e_imp <= 2.0 * e_smc
+    assert np.all(imp["safety_state"] == 0)
