@@ -225,6 +225,9 @@ TOP_KEYS = {
     "safety": "the supervisor's thresholds (the section below)",
     "joints_passive": "end stops, joint damping, the leg's passive moments, whether the "
                       "controller knows them; default: end stops on (docs/passive_joints.md)",
+    "patient": "the active patient of the patient-active and patient-alone scenarios: "
+               "intent, strength, omega, zeta, delay, stiffness, damping, deviation "
+               "(docs/patient.md)",
 }
 
 CABLE_KEYS = {

@@ -35,10 +35,20 @@ COMMANDS = ("run", "check", "faults", "patient", "view", "sweep", "design", "wor
             "emulator", "control")
 
 
+class _Formatter(argparse.RawDescriptionHelpFormatter):
+    """The raw description, and the options' help wrapped without breaking a hyphenated
+    name (``patient-alone``) across two lines."""
+
+    def _split_lines(self, text: str, width: int) -> list[str]:
+        import textwrap
+
+        return textwrap.wrap(" ".join(text.split()), width, break_on_hyphens=False)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="mbcdr", description="Multi-body cable-driven robots: model, plan, "
                 "control, simulate and show.", epilog=EXIT_STATUS,
-                formatter_class=argparse.RawDescriptionHelpFormatter)
+                formatter_class=_Formatter)
     p.add_argument("--version", action="version", version=f"mbcdr-pin {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
@@ -46,7 +56,7 @@ def build_parser() -> argparse.ArgumentParser:
             -> argparse.ArgumentParser:
         """A command's parser; ``epilog``: its own exit statuses (``exit_statuses``)."""
         return sub.add_parser(name, help=help_text, epilog=epilog,
-                              formatter_class=argparse.RawDescriptionHelpFormatter, **kw)
+                              formatter_class=_Formatter, **kw)
 
     for name in COMMANDS:  # each module is light: the heavy imports are inside main()
         import_module(f".{name}", __name__).register(command)

@@ -47,5 +47,5 @@ def build(ctx: ControllerContext) -> Any:
 
 CONTROLLER = CONTROLLERS.register(ControllerSpec(
     name="impedance", help="joint-space impedance through the tension QP on the load "
-    "cells (stiffness 0: transparent)", keys=(*PD_KEYS, *IMPEDANCE_KEYS), baseline="ctc", build=build,
-    order=5))
+    "cells (stiffness 0: transparent)", keys=(*PD_KEYS, *IMPEDANCE_KEYS), baseline="ctc",
+    build=build, order=5))
