@@ -231,3 +231,51 @@ def test_high_stiffness_tracks_a_passive_limb_like_the_smc(leg):
     e_imp = np.sqrt(np.mean((imp["theta"] - imp["theta_d"]) ** 2))
     assert e_imp <= 2.0 * e_smc
     assert np.all(imp["safety_state"] == 0)
+
+
+def test_patient_cycle_figure_averages_the_cycles():
+    """Synthetic arrays of two whole cycles: the power panel is the cycle's own power
+    (the mean of two equal cycles), the error panels the logged differences."""
+    from mbcdr_pin.sim.result import Result
+    from mbcdr_pin.viz.patient_figures import fig_patient_cycle
+
+    period, dt = 2.0, 1e-3
+    t = np.arange(0.0, 2 * period, dt)
+    w = 2 * np.pi / period
+    theta = np.stack([np.sin(w * t), 0.5 * np.cos(w * t)], axis=1)
+    dtheta = np.stack([w * np.cos(w * t), -0.5 * w * np.sin(w * t)], axis=1)
+    tau_p = np.stack([np.cos(w * t), np.ones_like(t)], axis=1)
+    arrays = {"t": t, "theta": theta, "dtheta": dtheta, "theta_d": theta - 0.01,
+              "theta_intent": theta + 0.02, "tau_patient": tau_p,
+              "tau_cables": 0.1 * tau_p}
+    fig = fig_patient_cycle(Result(arrays, {"period": period, "joint_names": ["a", "b"]}))
+    ax_power, ax_err = fig.axes[1], fig.axes[2]
+    x = ax_power.lines[0].get_xdata() / 100.0 * period
+    expect = w * np.cos(w * x) ** 2 - 0.5 * w * np.sin(w * x)     # tau_p . dtheta
+    np.testing.assert_allclose(ax_power.lines[0].get_ydata(), expect, atol=0.02 * w)
+    np.testing.assert_allclose(ax_power.lines[1].get_ydata(), 0.1 * expect, atol=0.002 * w)
+    np.testing.assert_allclose(ax_err.lines[0].get_ydata(), np.degrees(0.01))
+    np.testing.assert_allclose(ax_err.lines[1].get_ydata(), np.degrees(-0.02))
+
+
+def test_summary_positive_work_and_interaction_rms():
+    """tau = sin(w t) against dtheta = sin(w t) on one joint and -sin on the other: the
+    first does the work integral of sin^2 = period / 2 per cycle, the second none
+    (positive work only); the RMS of sin is 1 / sqrt(2)."""
+    from mbcdr_pin.report.metrics import interaction_measures
+    from mbcdr_pin.sim.result import Result
+
+    period, dt = 2.0, 1e-3
+    t = np.arange(0.0, 3 * period, dt)
+    s = np.sin(2 * np.pi * t / period)
+    tau = np.stack([s, s], axis=1)
+    dtheta = np.stack([s, -s], axis=1)
+    zeros = np.zeros_like(tau)
+    arrays = {"t": t, "theta": zeros, "dtheta": dtheta, "theta_d": zeros,
+              "theta_intent": zeros, "tau_patient": tau, "tau_cables": 2.0 * tau}
+    m = interaction_measures(Result(arrays, {"period": period}))
+    assert m["patient_work_j"] == pytest.approx(3 * period / 2, rel=1e-3)
+    assert m["robot_work_j"] == pytest.approx(3 * period, rel=1e-3)
+    np.testing.assert_allclose(m["patient_work_per_cycle_j"], period / 2, rtol=1e-3)
+    np.testing.assert_allclose(m["interaction_torque_rms_nm"], 2 / np.sqrt(2), rtol=1e-3)
+    assert len(m["interaction_torque_rms_per_cycle_nm"]) == 3

@@ -64,6 +64,10 @@ METRICS: Final = {
                             "joint [rad or m] (with a patient)",
     "rms_error_reference_rad": "RMS of theta - theta_d over the run, one value per joint "
                                "[rad or m] (with a patient)",
+    "rms_error_intent_per_cycle_rad": "the RMS error against the intent per whole task "
+                                      "period, one list per cycle [rad or m]",
+    "rms_error_reference_per_cycle_rad": "the RMS error against the reference per whole "
+                                         "task period [rad or m]",
     "steady_window_s": "the steady-state window [start, end] [s]: the run's last task "
                        "period when the run lasts two periods or more, else its second "
                        "half",
@@ -182,7 +186,8 @@ SUMMARY_KEYS: Final = tuple(METRICS)
 CONDITIONAL_KEYS: Final = frozenset({
     "interaction_torque_rms_nm", "interaction_torque_rms_per_cycle_nm", "patient_work_j",
     "robot_work_j", "patient_work_per_cycle_j", "robot_work_per_cycle_j",
-    "rms_error_intent_rad", "rms_error_reference_rad",
+    "rms_error_intent_rad", "rms_error_reference_rad", "rms_error_intent_per_cycle_rad",
+    "rms_error_reference_per_cycle_rad",
     "ee_rms_error_m", "recovery_time_s", "recovery_time_winch_s", "reentries",
     "reentry_durations_s", "reentry_planners", "reentry_plan_wall_s",
     "convergence_time_counted_s", "reentry_infeasible", "first_infeasible_reentry",
@@ -885,10 +890,11 @@ def interaction_measures(result: Result) -> dict[str, Any]:
         tp = result.read("tau_patient")
         out["patient_work_j"] = positive_work(tp, dth, dt)
         out["patient_work_per_cycle_j"] = [positive_work(tp[c], dth[c], dt) for c in cycles]
-        out["rms_error_intent_rad"] = np.sqrt(np.mean(
-            (th - result.read("theta_intent")) ** 2, axis=0)).tolist()
-        out["rms_error_reference_rad"] = np.sqrt(np.mean(
-            (th - result.read("theta_d")) ** 2, axis=0)).tolist()
+        for name, field in (("intent", "theta_intent"), ("reference", "theta_d")):
+            err = th - result.read(field)
+            out[f"rms_error_{name}_rad"] = np.sqrt(np.mean(err ** 2, axis=0)).tolist()
+            out[f"rms_error_{name}_per_cycle_rad"] = [
+                np.sqrt(np.mean(err[c] ** 2, axis=0)).tolist() for c in cycles]
     return out
 
 

@@ -416,6 +416,10 @@ def figure_jobs(sets: Sequence[tuple[Result | str | Path, str | Path,
             from .gait_figures import GAIT_CYCLE_NAME, fig_gait_cycle  # the clinical view
 
             jobs.append((GAIT_CYCLE_NAME, functools.partial(fig_gait_cycle, res)))
+        if "tau_patient" in res.arrays:
+            from .patient_figures import PATIENT_CYCLE_NAME, fig_patient_cycle
+
+            jobs.append((PATIENT_CYCLE_NAME, functools.partial(fig_patient_cycle, res)))
         tag = run_title(res.meta)
         drawn += [(_PANELS.get(name, 2), functools.partial(_draw, name, make, out, tag))
                   for name, make in jobs]
