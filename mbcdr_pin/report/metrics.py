@@ -876,7 +876,7 @@ def interaction_measures(result: Result) -> dict[str, Any]:
     period = result.meta.period
     cycles: list[slice] = []
     if period:
-        for c in range(int((t[-1] - t[0] + 1e-9) // period)):
+        for c in range(int((t[-1] - t[0] + dt) / period + 1e-9)):     # the whole cycles
             a, b = np.searchsorted(t - t[0], [c * period - 1e-9, (c + 1) * period - 1e-9])
             cycles.append(slice(int(a), int(b)))
     out: dict[str, Any] = {
