@@ -279,3 +279,21 @@ def test_summary_positive_work_and_interaction_rms():
     np.testing.assert_allclose(m["patient_work_per_cycle_j"], period / 2, rtol=1e-3)
     np.testing.assert_allclose(m["interaction_torque_rms_nm"], 2 / np.sqrt(2), rtol=1e-3)
     assert len(m["interaction_torque_rms_per_cycle_nm"]) == 3
+
+
+@pytest.mark.slow
+def test_assist_as_needed_lowers_the_guidance_of_a_patient_who_walks_the_reference():
+    """K = f K + g e cycle by cycle: with the intent the reference itself, the errors stay
+    small and the stiffness falls over 10 cycles (a faster gait keeps the test short)."""
+    raw = dict(load_yaml(LEG))
+    raw["task"] = {"type": "gait", "period": 1.25}
+    robot = CableRobot.from_config(parse_config(raw, LEG))
+    gains = {"stiffness": 100.0, "damping": 2.0, "aan_forgetting": 0.8, "aan_gain": 1000.0}
+    sr = run(robot, "patient-active", "impedance", gains, duration=12.5)
+    events = [e for e in sr.result.meta.controller_events if e["kind"] == "guidance"]
+    assert [e["cycle"] for e in events] == list(range(1, 11))
+    K = np.array([[100.0] * robot.n_dof] + [e["stiffness"] for e in events])
+    assert np.all(np.diff(K, axis=0) < 0.0)
+    assert np.all(K[-1] < 0.5 * K[0])
+    assert summarize(sr.result)["guidance_per_cycle"] == [e["stiffness"] for e in events]
+    assert np.all(sr.result.arrays["safety_state"] == 0)

@@ -29,6 +29,17 @@ Each tick, from the sensors only (``docs/patient.md``, "The impedance mode"):
    closes on the load cells, not on the reference (unlike the CTC's, which holds the
    limb on its reference through the cables' stiffness).
 
+**Assist as needed** (Emken, Benitez & Reinkensmeyer 2007): with a cyclic reference, at
+the end of each cycle c the stiffness of every joint adapts to the cycle's RMS error
+:math:`e_c = \mathrm{rms}(\theta_d - \hat\theta)` by the error-based rule with a
+forgetting factor,
+
+.. math:: K_{c+1} = f K_c + g\, e_c,
+
+clipped to [0, :data:`STIFFNESS_MAX`]; each cycle's stiffness is one of the controller's
+events (``kind: guidance``). With f < 1 a patient who walks the reference is given less
+and less guidance; one who does not keeps the stiffness at about g e / (1 - f).
+
 The estimate also feeds the momentum observer (:class:`~mbcdr_pin.estimation.
 momentum_observer.MomentumObserver`) with the known torque
 :math:`J_c(\hat\theta)^T T_{meas}` plus the known passive moments: its residual
@@ -52,7 +63,10 @@ from ..tension import TensionSolver
 from .base import Controller
 from .gains import PDGains
 
-__all__ = ["ImpedanceController", "ImpedanceGains"]
+__all__ = ["STIFFNESS_MAX", "ImpedanceController", "ImpedanceGains"]
+
+#: The largest stiffness the assist-as-needed rule reaches [N m/rad or N/m].
+STIFFNESS_MAX = 1e5
 
 
 @dataclass(frozen=True)
@@ -65,6 +79,9 @@ class ImpedanceGains:
         guidance: σ [-] in [0, 1], the share of the way from the estimate to the
             reference at which the winches hold the cables (module docs, step 4).
         observer_gain: the momentum observer's K_O [1/s].
+        aan_forgetting, aan_gain: the assist-as-needed rule's forgetting factor f [-] in
+            [0, 1] and error gain g [N m/rad per rad] (module docs; g = 0 with f = 1:
+            the stiffness stays as set).
     """
 
     stiffness: float = 0.0
@@ -73,8 +90,11 @@ class ImpedanceGains:
     feedforward: float = 0.0
     observer_gain: float = DEFAULT_OBSERVER_GAIN
     guidance: float = 0.0
+    aan_forgetting: float = 1.0
+    aan_gain: float = 0.0
 
     KEYS = {"stiffness": "stiffness", "damping": "damping", "guidance": "guidance",
+            "aan_forgetting": "aan_forgetting", "aan_gain": "aan_gain",
             "gravity_support": "gravity_support", "feedforward": "feedforward",
             "observer_gain": "observer_gain"}
 
@@ -83,7 +103,7 @@ class ImpedanceGains:
             v = getattr(self, a)
             if not (isinstance(v, (int, float)) and np.isfinite(v) and v >= 0):
                 raise ConfigError("must be finite and >= 0", key=f"controller.{yk}", value=v)
-        for yk in ("gravity_support", "feedforward", "guidance"):
+        for yk in ("gravity_support", "feedforward", "guidance", "aan_forgetting"):
             if getattr(self, yk) > 1.0:
                 raise ConfigError("must be in [0, 1]", key=f"controller.{yk}",
                                   value=getattr(self, yk))
@@ -139,6 +159,13 @@ class ImpedanceController(Controller):
         self._Ustar = np.zeros(n)
         self.tau_int = np.zeros(n)
         self.tau_obs = self.observer.r
+        #: the stiffness in force (n,) [N m/rad]: the set one, adapted cycle by cycle
+        #: by the assist-as-needed rule
+        self.stiffness_now = np.full(n, float(gains.stiffness))
+        self._adapt = self.cyclic and (gains.aan_gain > 0.0 or gains.aan_forgetting < 1.0)
+        self._sq = np.zeros(n)
+        self._count = 0
+        self._events: list[dict[str, Any]] = []
         self._dq_prev = np.zeros(self.m)
         self._started = False
         self._rho0 = np.asarray(robot.winch.rho0, float)
@@ -153,12 +180,34 @@ class ImpedanceController(Controller):
     def reset(self) -> None:
         super().reset()
         self._started = False
+        self.stiffness_now[:] = self.gains.stiffness
+        self._sq[:] = 0.0
+        self._count = 0
+        self._events = []
+
+    def events(self) -> list[dict[str, Any]]:
+        return list(self._events)
+
+    def _assist_as_needed(self, k: int, t: float) -> None:
+        """At a cycle's end, K = f K + g e (module docs)."""
+        if k == 0 or k % self.period or not self._count:
+            return
+        g = self.gains
+        e = np.sqrt(self._sq / self._count)
+        K = self.stiffness_now
+        K *= g.aan_forgetting
+        K += g.aan_gain * e
+        np.clip(K, 0.0, STIFFNESS_MAX, out=K)
+        self._events.append({"kind": "guidance", "t_s": float(t), "cycle": k // self.period,
+                             "rms_error": e.tolist(), "stiffness": K.tolist()})
+        self._sq[:] = 0.0
+        self._count = 0
 
     def _asked(self, j: int, theta: np.ndarray, dtheta: np.ndarray,
                own: CableRobot) -> np.ndarray:
         """U* at reference row j and the state (module docs, step 2)."""
         g, U = self.gains, self._Ustar
-        np.multiply(self._theta_d[j] - theta, g.stiffness, out=U)
+        np.multiply(self._theta_d[j] - theta, self.stiffness_now, out=U)
         U += g.damping * (self._dtheta_d[j] - dtheta)
         if g.gravity_support:
             U += g.gravity_support * own.gravity_torque(theta)
@@ -193,6 +242,10 @@ class ImpedanceController(Controller):
         j = self.row(k)
         x = self.estimator.update(q_meas, dq_est, T_meas, None)
         th, dth = x[:n], x[n:]
+        if self._adapt:
+            self._assist_as_needed(k, t)
+            self._sq += (self._theta_d[j] - th) ** 2
+            self._count += 1
         own = self._own
         st = own.update(th)
         U = self._asked(j, th, dth, own)

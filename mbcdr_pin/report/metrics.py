@@ -64,6 +64,9 @@ METRICS: Final = {
                             "joint [rad or m] (with a patient)",
     "rms_error_reference_rad": "RMS of theta - theta_d over the run, one value per joint "
                                "[rad or m] (with a patient)",
+    "guidance_per_cycle": "the impedance's stiffness per joint at the end of each cycle, "
+                          "as the assist-as-needed rule set it [N m/rad or N/m] (with the "
+                          "rule on)",
     "rms_error_intent_per_cycle_rad": "the RMS error against the intent per whole task "
                                       "period, one list per cycle [rad or m]",
     "rms_error_reference_per_cycle_rad": "the RMS error against the reference per whole "
@@ -187,7 +190,7 @@ CONDITIONAL_KEYS: Final = frozenset({
     "interaction_torque_rms_nm", "interaction_torque_rms_per_cycle_nm", "patient_work_j",
     "robot_work_j", "patient_work_per_cycle_j", "robot_work_per_cycle_j",
     "rms_error_intent_rad", "rms_error_reference_rad", "rms_error_intent_per_cycle_rad",
-    "rms_error_reference_per_cycle_rad",
+    "rms_error_reference_per_cycle_rad", "guidance_per_cycle",
     "ee_rms_error_m", "recovery_time_s", "recovery_time_winch_s", "reentries",
     "reentry_durations_s", "reentry_planners", "reentry_plan_wall_s",
     "convergence_time_counted_s", "reentry_infeasible", "first_infeasible_reentry",
@@ -327,6 +330,9 @@ def summarize(result: Result, *, block_rows: int | None = None) -> dict[str, Any
     if has_ee:
         out["ee_rms_error_m"] = after.rms("ee")
     out.update(interaction_measures(result))
+    guidance = [e["stiffness"] for e in meta.controller_events if e.get("kind") == "guidance"]
+    if guidance:
+        out["guidance_per_cycle"] = guidance
     out.update({
         "steady_window_s": [_time(result, w0), _time(result, w1 - 1)] if w1 > w0 else None,
         "steady_rms_error_theta_rad": steady.rms("theta"),

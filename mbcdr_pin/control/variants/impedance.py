@@ -23,6 +23,10 @@ IMPEDANCE_KEYS = (
     Key("guidance", "float", default=0.0, range=(0.0, 1.0),
         help="the winches hold the cables this share of the way from the "
         "estimate to the reference (1: the cables' own stiffness holds the reference)"),
+    Key("aan_forgetting", "float", default=1.0, range=(0.0, 1.0),
+        help="assist as needed: the forgetting factor f of K = f K + g e, cycle by cycle"),
+    Key("aan_gain", "float", default=0.0, unit="N m/rad per rad", range=(0.0, 1e6),
+        help="assist as needed: the error gain g of K = f K + g e (0: off)"),
     Key("observer_gain", "float", default=50.0, unit="1/s", range=(0.0, 1e3),
         lo_open=True, help="the momentum observer's bandwidth K_O"),
 )
