@@ -917,11 +917,11 @@ def failed_checks(summary: Mapping[str, Any], checks: Checks | None = None) -> l
         out.append(f"{s['infeasible_ticks']} ticks with an infeasible tension QP, the first "
                    f"at t = {s['first_infeasible_s']:.3f} s (the reference is not "
                    "tensionable there)")
-    slack = s.get("slack_events_after_convergence" if checks.transient_slack
-                  else "slack_events")
+    slack = 0 if not checks.cables else s.get(      # the limb alone: no cable to slacken
+        "slack_events_after_convergence" if checks.transient_slack else "slack_events")
     if checks.fault:
         slack = s.get("slack_events_before_fault", 0)   # after it, the reaction's business
-    if slack and checks.cables:
+    if slack:
         out.append(f"{slack} slack ticks{' after convergence' if checks.transient_slack else ''}"
                    f" (a tension below {SLACK_TENSION:g} N), the first at t = "
                    f"{s['first_slack_s']:.3f} s on cable {s['first_slack_cable']}")
