@@ -17,6 +17,9 @@ r"""Geometry of a layout: the limbs as capsules, cable-limb interference, the fl
   both segments at both samples and the lines' signed distance changes sign, the pair is
   counted as crossed. Cables that share an end point (a common cuff) meet by design and
   are exempt. ``docs/clearance.md`` describes the check and its default diameter.
+  A routed cable (``docs/routing.md``) is checked segment by segment
+  (:func:`routed_clearances`), and against the limbs with its guides excluded on their own
+  link.
 * **Floor**: only where the cable file sets ``floor:`` (a height along the up direction,
   or ``auto``: :data:`~mbcdr_pin.config.sections.FLOOR_CLEARANCE` below the lowest limb
   surface at home).
@@ -36,7 +39,8 @@ from ..model.robot import CableRobot
 
 __all__ = ["INTERFERENCE_TOL", "SHARED_POINT_TOL", "Capsule", "Clearances",
            "anchors_below_floor", "cable_clearances", "cable_segments", "floor_height",
-           "interference", "limb_capsules", "limb_geometry", "segment_distance",
+           "interference", "limb_capsules", "limb_geometry", "routed_clearances",
+           "segment_distance",
            "segment_distances", "shared_end_pairs", "up_direction"]
 
 #: Geometry closer than this to a capsule's surface does not count as inside [m].
@@ -233,6 +237,10 @@ def interference(robot: CableRobot, theta: np.ndarray,
     world = [(c, oMi[c.joint].act(c.p0), oMi[c.joint].act(c.p1)) for c in capsules]
     hits = []
     for j, name in enumerate(robot.cable_names):
+        if robot.cables[j].n_points > 2:
+            hits.extend((name, cap) for cap in _routed_hits(robot.cables[j], robot.data,
+                                                            world))
+            continue
         A = robot.anchors[j]
         u = (A - B[j]) / np.linalg.norm(A - B[j])
         own = int(robot.cable_joints[j])
@@ -242,6 +250,70 @@ def interference(robot: CableRobot, theta: np.ndarray,
             if segment_distance(start, A, w0, w1) < cap.radius - INTERFERENCE_TOL:
                 hits.append((name, cap.name))
     return hits
+
+
+def _routed_hits(cable, data: pin.Data, world: list) -> list[str]:
+    """The capsules a routed cable runs through, segment by segment (docs/routing.md): at
+    a guide or the attachment on the capsule's own body, the segment starts one capsule
+    radius away from that point; a segment between two points of one body runs along its
+    cuff by design and is not tested against that body."""
+    P = cable.world_points(data)
+    out: list[str] = []
+    for k in range(cable.n_points - 1):
+        pa, pb = cable.points[k], cable.points[k + 1]
+        a, b = P[k], P[k + 1]
+        u = (a - b) / np.linalg.norm(a - b)
+        for cap, w0, w1 in world:
+            if cap.name in out or (pa.joint == pb.joint == cap.joint):
+                continue
+            start = b + cap.radius * u if pb.frame is not None and cap.joint == pb.joint \
+                else b
+            end = a - cap.radius * u if pa.frame is not None and cap.joint == pa.joint \
+                else a
+            if segment_distance(start, end, w0, w1) < cap.radius - INTERFERENCE_TOL:
+                out.append(cap.name)
+    return out
+
+
+def routed_clearances(robot: CableRobot, theta: np.ndarray) -> Clearances:
+    """:func:`cable_clearances` for a robot with routed cables: every segment of a cable
+    against every segment of another (:func:`cable_clearances` on the segments), the
+    pair's clearance the smallest of its segments', crossed when any two of them
+    crossed; the pairs that share an anchor or attachment are exempt as for straight
+    cables. ``robot`` runs one kinematics pass per sample: give the analysis's own clone.
+    """
+    theta = np.atleast_2d(np.asarray(theta, float))
+    K, m = len(theta), robot.n_cables
+    owner = [j for j, c in enumerate(robot.cables) for _ in range(c.n_points - 1)]
+    S = len(owner)
+    A = np.zeros((K, S, 3))
+    B = np.zeros((K, S, 3))
+    ends = np.zeros((K, m, 2, 3))
+    for i, th in enumerate(theta):
+        pin.framesForwardKinematics(robot.model, robot.data, th)
+        s = 0
+        for j, c in enumerate(robot.cables):
+            P = c.world_points(robot.data)
+            ends[i, j, 0], ends[i, j, 1] = P[0], P[-1]
+            n_seg = c.n_points - 1
+            A[i, s:s + n_seg], B[i, s:s + n_seg] = P[:-1], P[1:]
+            s += n_seg
+    cable_exempt = shared_end_pairs(ends[:, :, 0], ends[:, :, 1])
+    seg_exempt = {(a, b) for a in range(S) for b in range(a + 1, S)
+                  if owner[a] == owner[b] or (owner[a], owner[b]) in cable_exempt}
+    diameter = np.array([robot.config.cables[j].diameter for j in owner])
+    seg = cable_clearances(A, B, diameter, seg_exempt)
+    pairs = tuple((i, j) for i in range(m) for j in range(i + 1, m))
+    clear = np.full((K, len(pairs)), np.inf)
+    crossed = np.zeros((K, len(pairs)), dtype=bool)
+    for c, (a, b) in enumerate(seg.pairs):
+        if seg.exempt[c]:
+            continue
+        p = pairs.index((owner[a], owner[b]))
+        np.minimum(clear[:, p], seg.clearance[:, c], out=clear[:, p])
+        crossed[:, p] |= seg.crossed[:, c]
+    skip = np.array([p in cable_exempt for p in pairs], dtype=bool)
+    return Clearances(pairs=pairs, clearance=clear, crossed=crossed, exempt=skip)
 
 
 # --------------------------------------------------------------------------------------

@@ -47,6 +47,7 @@ from .geometry import (
     anchors_below_floor,
     cable_clearances,
     cable_segments,
+    routed_clearances,
     interference,
     limb_geometry,
 )
@@ -301,8 +302,11 @@ def check_reference(robot: CableRobot, reference: Reference, *,
         closure[k] = force_closure(W)[0]
         cond[k] = np.linalg.cond(W)
         hits.append(tuple(interference(own, reference.theta[k], capsules)))
-    A, B = cable_segments(own, reference.theta)
-    clear = cable_clearances(A, B, np.array([c.diameter for c in robot.config.cables]))
+    if own.routed:
+        clear = routed_clearances(own, reference.theta)
+    else:
+        A, B = cable_segments(own, reference.theta)
+        clear = cable_clearances(A, B, np.array([c.diameter for c in robot.config.cables]))
     w = int(np.argmin(margin))
     worst_T = None
     if feasible[w]:

@@ -77,8 +77,8 @@ def layout_text(template: Mapping[str, Any], cables: Sequence[Mapping[str, Any]]
         entry = dict(base)
         entry["anchor"] = new["anchor"]
         entry["attachment"] = new["attachment"]
-        out.append({k: entry[k] for k in ("name", "anchor", "attachment", "winch", "bounds",
-                                          "cable") if k in entry})
+        out.append({k: entry[k] for k in ("name", "anchor", "route", "attachment", "winch",
+                                          "bounds", "cable") if k in entry})
     body["cables"] = out
     text = "".join(f"# {line}\n" if line else "#\n" for line in header)
     ordered = {key: body[key] for key in _ORDER if key in body}

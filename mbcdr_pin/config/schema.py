@@ -18,6 +18,9 @@ Example ``cables.yaml``::
         bounds: {t_min: 10.0, t_max: 300.0}                   # [N]
         cable: {stiffness: 5.0e4, damping: 50.0}               # [N/m], [N s/m]
                                        # optional: diameter [m] (default 0.002)
+        # optional: guides the cable runs through, in order from the winch, each in the
+        # same forms as attachment (docs/routing.md); at most MAX_GUIDES of them
+        # route: [{link: upper_arm, point: [0.05, 0.0, -0.1]}]
 """
 
 from __future__ import annotations
@@ -56,6 +59,8 @@ from .yamlio import load_yaml
 CABLE_DIAMETER = 0.002
 #: The largest cable diameter accepted [m].
 MAX_CABLE_DIAMETER = 0.05
+#: The most guides a cable's ``route:`` may list (docs/routing.md).
+MAX_GUIDES = 8
 
 
 # --------------------------------------------------------------------------------------
@@ -139,7 +144,11 @@ class AttachmentSpec:
 
 @dataclass(frozen=True)
 class CableConfig:
-    """One cable: winch, attachment, tension bounds and elasticity."""
+    """One cable: winch, attachment, tension bounds and elasticity.
+
+    ``route`` lists the guides between the anchor and the attachment, in order from the
+    winch (empty: a straight cable, docs/routing.md).
+    """
 
     name: str
     anchor: AnchorSpec
@@ -150,6 +159,7 @@ class CableConfig:
     stiffness: float  # k_j [N/m]
     damping: float  # c_j [N s/m]
     diameter: float = CABLE_DIAMETER  # [m], for the cable-cable clearance
+    route: tuple[AttachmentSpec, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -215,8 +225,21 @@ def _parse_attachment(rd: Reader, raw: Any, key: str) -> AttachmentSpec:
     return AttachmentSpec(link=link, along=along, offset=offset)
 
 
+def _parse_route(rd: Reader, raw: Any, key: str) -> tuple[AttachmentSpec, ...]:
+    """The guides of ``route:``: a list of at most :data:`MAX_GUIDES` points on links, each
+    in the forms of ``attachment:``. Where they are is checked against the URDF by the
+    model (unknown link, two points at one place, a zero-length segment at home)."""
+    if not isinstance(raw, Sequence) or isinstance(raw, str) or not raw:
+        raise rd.fail("expected a non-empty list of guides {link, point} or "
+                      "{link, along, offset}", key, raw)
+    if len(raw) > MAX_GUIDES:
+        raise rd.fail(f"{len(raw)} guides: a cable takes at most {MAX_GUIDES}", key, len(raw))
+    return tuple(_parse_attachment(rd, g, f"{key}[{k}]") for k, g in enumerate(raw))
+
+
 def _parse_cable(rd: Reader, raw: Any, key: str) -> CableConfig:
-    m = rd.mapping(raw, key, ("name", "anchor", "attachment", "winch", "bounds", "cable"))
+    m = rd.mapping(raw, key, ("name", "anchor", "attachment", "winch", "bounds", "cable"),
+                   ("route",))
     name = rd.name(m["name"], f"{key}.name")
     w = rd.mapping(m["winch"], f"{key}.winch", _WINCH_KEYS, _WINCH_BRAKE_KEYS)
     wk = f"{key}.winch"
@@ -265,6 +288,7 @@ def _parse_cable(rd: Reader, raw: Any, key: str) -> CableConfig:
         stiffness=rd.positive(c["stiffness"], f"{key}.cable.stiffness", unit="N/m"),
         damping=rd.nonnegative(c["damping"], f"{key}.cable.damping", unit="N s/m"),
         diameter=diameter,
+        route=_parse_route(rd, m["route"], f"{key}.route") if "route" in m else (),
     )
 
 

@@ -263,7 +263,9 @@ class ForwardKinematicsEstimator:
         # the compiled fast path (fk_kernel), when Numba and the chain allow it; with the
         # Kalman filter (its prediction through the dynamics) the numpy path below runs,
         # on the buffers packed when the estimator was built
-        fast = None if fuse else fk_kernel.compiled()
+        # (routed cables, docs/routing.md: the lengths through the robot's segment sums)
+        routed = robot.routed
+        fast = None if fuse or routed else fk_kernel.compiled()
         chain = chain_kernel.pack_chain(model) if fast is not None else "no Numba"
         qn = None
         if fast is not None and not isinstance(chain, str):
@@ -314,12 +316,15 @@ class ForwardKinematicsEstimator:
             if pinv is not None and self.ignored is None and \
                     min(T_meas.tolist()) >= taut_min:
                 self.taut = m
-                ffk(model, data, w_th)                   # rho at the prediction (eq. 2)
-                concat(views, out=xb_B)
-                matmul(Kd, xb, out=d)
-                mul(d, d, out=d)
-                matmul(S, d, out=rho2)
-                sqrt(rho2, out=rho)
+                if routed:
+                    robot.update_lengths(w_th)           # eq. (R1), into rho
+                else:
+                    ffk(model, data, w_th)               # rho at the prediction (eq. 2)
+                    concat(views, out=xb_B)
+                    matmul(Kd, xb, out=d)
+                    mul(d, d, out=d)
+                    matmul(S, d, out=rho2)
+                    sqrt(rho2, out=rho)
                 sub(rho, target, out=f)
                 matmul(pinv, f, out=step)                # J_c step = rho - rho*
                 self.iterations = 1

@@ -28,8 +28,9 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from ..config import RobotConfig, load_config
+from ..config import AttachmentSpec, RobotConfig, load_config
 from ..exceptions import ConfigError, ModelError
+from .cable_kinds import Cable, CablePoint, RoutedCable, kind_for
 from .passive import PassiveJoints, build_passive_joints
 from .urdf_check import load_urdf_model, validate_urdf
 from .winch import WinchModel
@@ -169,26 +170,20 @@ class CableRobot:
         self.cable_joints = np.zeros(self.n_cables, dtype=int)
         for j, cab in enumerate(config.cables):
             key = f"cables[{j}].attachment"
-            link = cab.attachment.link
-            if not model.existFrame(link):
-                raise ConfigError(f"unknown link or frame ({_frame_names(model)})",
-                                  file=file, key=f"{key}.link", value=link)
-            fr = model.frames[model.getFrameId(link)]
-            if cab.attachment.point is not None:
-                b_link = np.asarray(cab.attachment.point, float)
-            else:
-                b_link = cab.attachment.along * self.distal_point(link) \
-                    + cab.attachment.offset
-            placement = fr.placement * pin.SE3(np.eye(3), b_link)
-            fid = model.addFrame(pin.Frame(f"cable:{cab.name}", fr.parentJoint,
-                                           model.getFrameId(link), placement,
-                                           pin.FrameType.OP_FRAME))
+            fid = self._add_point_frame(model, cab.attachment, f"cable:{cab.name}", key)
             frame_ids.append(fid)
-            if fr.parentJoint == 0:
+            if model.frames[fid].parentJoint == 0:
                 raise ConfigError("no driven joint moves this link: the cable could do no "
-                                  "work", file=file, key=f"{key}.link", value=link)
-            self.cable_joints[j] = fr.parentJoint
+                                  "work", file=file, key=f"{key}.link",
+                                  value=cab.attachment.link)
+            self.cable_joints[j] = model.frames[fid].parentJoint
         self._cable_frames = tuple(frame_ids)
+        # the guides of routed cables (docs/routing.md): frames too, after the attachments
+        guide_frames = tuple(
+            tuple(self._add_point_frame(model, g, f"cable:{cab.name}:guide{k}",
+                                        f"cables[{j}].route[{k}]")
+                  for k, g in enumerate(cab.route))
+            for j, cab in enumerate(config.cables))
         if config.end_effector is not None and not model.existFrame(config.end_effector.frame):
             raise ConfigError(f"unknown frame (frames: {_frame_list(model)})", file=file,
                               key="end_effector.frame", value=config.end_effector.frame)
@@ -208,6 +203,28 @@ class CableRobot:
                 origin = data0.oMf[model.getFrameId(ref)].translation.copy()
             anchors[j] = origin + cab.anchor.point
         self.anchors = anchors
+
+        # The cables as point sequences (mbcdr_pin.model.cable_kinds): the winch exit, the
+        # guides, the attachment. The straight ones are also computed all at once below.
+        cables: list[Cable] = []
+        for j, cab in enumerate(config.cables):
+            keys = [f"cables[{j}].route[{k}]" for k in range(len(cab.route))]
+            fids = (*guide_frames[j], frame_ids[j])
+            specs = (*cab.route, cab.attachment)
+            pts = [CablePoint(0, None, anchors[j].copy(), None, f"cables[{j}].anchor")]
+            for fid, spec, k in zip(fids, specs, [*keys, f"cables[{j}].attachment"],
+                                    strict=True):
+                fr = model.frames[fid]
+                pts.append(CablePoint(int(fr.parentJoint), fid,
+                                      fr.placement.translation.copy(), spec.link, k))
+            cable = kind_for(cab)(cab.name, tuple(pts))
+            if isinstance(cable, RoutedCable):
+                cable.check(cable.world_points(data0), file)
+            cables.append(cable)
+        #: the cables (:class:`~mbcdr_pin.model.cable_kinds.Cable`), one per cable
+        self.cables: tuple[Cable, ...] = tuple(cables)
+        #: the cables through more than two points, computed by their segment sums
+        self._general = tuple(j for j, c in enumerate(cables) if c.n_points > 2)
 
         # Ancestor mask: cable j acts on joint k iff k supports the cable's link.
         self._mask = np.zeros((self.n_cables, self.n_dof))
@@ -266,6 +283,24 @@ class CableRobot:
     @classmethod
     def from_config(cls, config: RobotConfig) -> CableRobot:
         return cls(config)
+
+    def _add_point_frame(self, model: pin.Model, spec: AttachmentSpec, name: str,
+                         key: str) -> int:
+        """A point on a link (``{link, point}`` or ``{link, along, offset}``) as an
+        operational frame of ``model``; its id."""
+        link = spec.link
+        if not model.existFrame(link):
+            raise ConfigError(f"unknown link or frame ({_frame_names(model)})",
+                              file=self.config.file, key=f"{key}.link", value=link)
+        fr = model.frames[model.getFrameId(link)]
+        if spec.point is not None:
+            b_link = np.asarray(spec.point, float)
+        else:
+            assert spec.along is not None
+            b_link = spec.along * self.distal_point(link) + spec.offset
+        placement = fr.placement * pin.SE3(np.eye(3), b_link)
+        return model.addFrame(pin.Frame(name, fr.parentJoint, model.getFrameId(link),
+                                        placement, pin.FrameType.OP_FRAME))
 
     def _make_workspace(self) -> None:
         """This object's own Pinocchio Data and hot-path buffers (nothing shared)."""
@@ -408,6 +443,10 @@ class CableRobot:
         # support cable j's link, with u_j = (A_j - B_j) / rho_j
         np.matmul(L, self._J, out=st.J_c)
         np.multiply(st.J_c, self._scale, out=st.J_c)
+        for j in self._general:  # eqs. (R1), (R2): the routed cables' segment sums
+            cable = self.cables[j]
+            rho[j] = cable.length(data)
+            cable.jacobian_row(model, data, st.J_c[j])
         return st
 
     @property
@@ -436,7 +475,10 @@ class CableRobot:
         d = np.matmul(self._Kd, x, out=self._d)          # vec(A_j - B_j)
         np.multiply(d, d, out=d)
         np.matmul(self._S, d, out=self._rho2)
-        return np.sqrt(self._rho2, out=self.state.rho)
+        rho = np.sqrt(self._rho2, out=self.state.rho)
+        for j in self._general:  # eq. (R1)
+            rho[j] = self.cables[j].length(self.data)
+        return rho
 
     # ----------------------------------------------------------------------------------
     # Plain API (copies). Each query runs on a private clone (:meth:`_q`): it never
@@ -465,9 +507,33 @@ class CableRobot:
         return self._q().update(self._theta(theta)).B.copy()
 
     def cable_directions(self, theta: np.ndarray) -> np.ndarray:
-        """Unit vectors (m, 3) from each attachment B_j toward its anchor A_j."""
-        st = self._q().update(self._theta(theta))
-        return (self.anchors - st.B) / st.rho[:, None]
+        """Unit vectors (m, 3) from each attachment B_j toward the point before it on the
+        cable (its anchor A_j for a straight cable, its last guide for a routed one)."""
+        q = self._q()
+        st = q.update(self._theta(theta))
+        out = (self.anchors - st.B) / st.rho[:, None]
+        for j in self._general:
+            P = self.cables[j].world_points(q.data)
+            d = P[-2] - P[-1]
+            out[j] = d / np.linalg.norm(d)
+        return out
+
+    @property
+    def routed(self) -> bool:
+        """Whether any cable runs through more than two points (docs/routing.md)."""
+        return bool(self._general)
+
+    @property
+    def n_points(self) -> tuple[int, ...]:
+        """The number of points of each cable (2 for a straight one)."""
+        return tuple(c.n_points for c in self.cables)
+
+    def cable_points(self, theta: np.ndarray) -> list[np.ndarray]:
+        """Each cable's points in the world, from the winch exit through the guides to
+        the attachment: a list of (K_j + 1, 3) arrays [m]."""
+        q = self._q()
+        pin.framesForwardKinematics(self.model, q.data, self._theta(theta))
+        return [c.world_points(q.data) for c in self.cables]
 
     def mass_matrix(self, theta: np.ndarray) -> np.ndarray:
         """M(theta) (n, n) [kg m^2] by CRBA, symmetric, eq. (12)."""
@@ -525,6 +591,9 @@ class CableRobot:
         out = np.zeros(self.n_cables)
         frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         for j, fid in enumerate(self._cable_frames):
+            if j in self._general:
+                out[j] = self.cables[j].jdot_dtheta(model, data)
+                continue
             d = self.anchors[j] - data.oMf[fid].translation
             rho = np.linalg.norm(d)
             u = d / rho
@@ -572,8 +641,10 @@ class CableRobot:
         rho = self.winch.rho0
         lines.append(f"cables (m = {self.n_cables}):")
         for j, cab in enumerate(self.config.cables):
+            via = "".join(f" via {g.link}" for g in cab.route)
             lines.append(
-                f"  {cab.name:<14s} on {cab.attachment.link:<14s} rho(home) = {rho[j]:.4f} m"
+                f"  {cab.name:<14s}{via} on {cab.attachment.link:<14s} rho(home) = "
+                f"{rho[j]:.4f} m"
                 f"  r = {self.winch.r[j] * 1e3:.3f} mm/rad"
                 f"  T in [{cab.t_min:g}, {cab.t_max:g}] N  k = {cab.stiffness:g} N/m")
         return "\n".join(lines)

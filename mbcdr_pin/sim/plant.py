@@ -398,6 +398,8 @@ class Plant:
         if any(model.joints[i].nv != 1 or model.joints[i].idx_v != i - 1
                for i in range(1, nj)):
             return "the chain's joints are not 1-DOF joints in kinematic order"
+        if robot.routed:
+            return "routed cables run on the reference kernel"
         k = plant_kernel.compiled()
         if k is None:
             return plant_kernel.numba_status()
