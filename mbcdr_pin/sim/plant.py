@@ -398,8 +398,6 @@ class Plant:
         if any(model.joints[i].nv != 1 or model.joints[i].idx_v != i - 1
                for i in range(1, nj)):
             return "the chain's joints are not 1-DOF joints in kinematic order"
-        if robot.routed:
-            return "routed cables run on the reference kernel"
         k = plant_kernel.compiled()
         if k is None:
             return plant_kernel.numba_status()
@@ -415,11 +413,14 @@ class Plant:
         self._nk = k
         self._X = X
         self._J_cols = robot.joint_jacobians       # data.J (6, n), updated in place
-        pts = np.array([model.frames[f].placement.translation for f in robot.cable_frames],
-                       dtype=float).reshape(m, 3)
-        self._pts = pts
-        self._ci = np.concatenate([robot.cable_joints, robot.cable_joints - 1,
-                                   [model.parents[i] - 1 for i in range(1, nj)]]
+        # each cable's points after its winch exit (docs/routing.md): the first moving
+        # one in cf, the further ones in the routing tables
+        first, self._starts, self._rho_fixed, self._gp, self._gi = plant_kernel.route_tables(
+            robot.anchors, [[(p.joint, p.local) for p in c.points[1:]] for c in robot.cables])
+        self._pts = np.ascontiguousarray(first[:, 1:])
+        cj = first[:, 0].astype(np.int64)
+        self._sw = np.zeros((self._gp.shape[0], 6))
+        self._ci = np.concatenate([cj, cj - 1, [model.parents[i] - 1 for i in range(1, nj)]]
                                   ).astype(np.int64)
         self._cf = np.zeros((m, len(plant_kernel.CF_COLUMNS)))
         self._kout = np.zeros(4 * m + n)           # [B (m x 3), T (m), U (n)]
@@ -445,7 +446,7 @@ class Plant:
         if isinstance(packed, str):
             return
         jf, ji, grav = packed
-        lay = plant_kernel.chain_layout(n, m, self._pp.shape)
+        lay = plant_kernel.chain_layout(n, m, self._pp.shape, self._gp.shape[0])
         F = np.zeros(sum(int(np.prod(sh)) for _, sh in lay.values()))
 
         def part(name: str, value: np.ndarray | None = None) -> np.ndarray:
@@ -457,7 +458,7 @@ class Plant:
 
         self._F = F
         self._I = np.concatenate([[n, m, *self._pp.shape], [o for o, _ in lay.values()],
-                                  self._ci, ji.reshape(-1)]).astype(np.int64)
+                                  self._ci, ji.reshape(-1), self._gi]).astype(np.int64)
         self.z = part("z", self.z)
         self._acc = part("acc", self._acc)
         self._vp = part("vp", self._vp)
@@ -473,6 +474,8 @@ class Plant:
         self._work = part("work")
         self._wk = part("wk")
         self._pp = part("pp", self._pp)
+        self._gp = part("gp", self._gp)
+        self._sw = part("sw")
         self._kout_obs = part("ko_obs")
         self._B_obs = self._kout_obs[:3 * m].reshape(m, 3)
         self._T_obs = self._kout_obs[3 * m:4 * m]       # observe()'s tensions
@@ -497,9 +500,10 @@ class Plant:
         self._cab = list(zip(self.rho0.tolist(), self.r.tolist(), self._k_eff.tolist(),
                              self._c_eff.tolist(), strict=True))
         if self.kernel == "numba":
-            plant_kernel.pack_constants(self._pts, self.robot.anchors, self.rho0, self.r,
+            plant_kernel.pack_constants(self._pts, self._starts, self.rho0, self.r,
                                         self._k_eff, self._c_eff, self.inertia, self.coulomb,
-                                        self.viscous, self._sign, self._inv_vs, out=self._cf)
+                                        self.viscous, self._sign, self._inv_vs, out=self._cf,
+                                        rho_fixed=self._rho_fixed)
 
     # ----------------------------------------------------------------------------------
     # State
@@ -674,7 +678,7 @@ class Plant:
         pin.computeJointJacobians(model, data, th)
         ko = self._kout
         self._nk["cable_pass"](P, V, self._X, self._J_cols, self._tau, self._cf, self._ci,
-                               ko, out, self._work, self._pp)
+                               ko, out, self._work, self._pp, self._gp, self._gi, self._sw)
         self.T[:] = ko[3 * m:4 * m]
         U = ko[4 * m:]
         if self.tau_ext is not None:
@@ -691,7 +695,8 @@ class Plant:
             np.copyto(ext, self.tau_ext(t))
         self._observed = False
         self._nk["chain_accel"](P, V, self._tau, self._cf, self._ci, jf, ji, grav, self._Xc,
-                                self._Jc, self._kout, out, self._work, self._wk, self._pp, ext)
+                                self._Jc, self._kout, out, self._work, self._wk, self._pp, ext,
+                                self._gp, self._gi, self._sw)
         self.T = self._kout[3 * self.m:4 * self.m]
 
     def _chain_step(self) -> None:
@@ -838,6 +843,7 @@ class Plant:
         P, th, vth = z[:npos], z[:n], vp[:n]
         X, J, cf, ci, ko, work, pp = self._X, self._J_cols, self._cf, self._ci, \
             self._kout, self._work, self._pp
+        gp, gi, sw = self._gp, self._gi, self._sw
         T, U = ko[3 * m:4 * m], ko[4 * m:]
         self.T = T                                 # the tensions of the last evaluation
 
@@ -845,7 +851,7 @@ class Plant:
             drift(z, acc, h, vp)
             self.t += h
             cjj(model, data, th)
-            cable_pass(P, vp, X, J, tau, cf, ci, ko, acc, work, pp)
+            cable_pass(P, vp, X, J, tau, cf, ci, ko, acc, work, pp, gp, gi, sw)
             if self._brakes_on:
                 self._apply_brakes(P, vp, acc)
             if self.tau_ext is not None:
@@ -994,7 +1000,8 @@ class Plant:
             self._fresh = True
         ko = self._kout_obs
         self._nk["cable_pass"](P, V, self._X, self._J_cols, self._tau, self._cf, self._ci,
-                               ko, self._acc_obs, self._work, self._pp)
+                               ko, self._acc_obs, self._work, self._pp, self._gp, self._gi,
+                               self._sw)
         self._T_obs[:] = ko[3 * m:4 * m]
         if self._ee_frame is not None:
             pin.updateFramePlacement(model, data, self._ee_frame)
