@@ -2,7 +2,7 @@
 J_c against independent computations, the plant's physics with routed cables.
 
 The routed models are ``tests/models/arm2_routed.yaml`` (a biarticular cable over two
-guides on the upper arm) and ``tests/models/leg4_routed.yaml`` (the leg's back cable over
+guides on the upper arm) and ``tests/models/leg5_routed.yaml`` (the leg's back cable over
 a guide on the thigh to the shank).
 """
 
@@ -26,7 +26,7 @@ from mbcdr_pin.model.cable_kinds import RoutedCable, StraightCable, kinds
 from mbcdr_pin.sim.plant import Plant, static_pretension
 
 ARM = MODELS / "arm2_routed.yaml"
-LEG = MODELS / "leg4_routed.yaml"
+LEG = MODELS / "leg5_routed.yaml"
 #: the biarticular cable of the arm
 BI = 4
 

@@ -1,8 +1,8 @@
-# leg4_routed: the shipped leg (cables.yaml) with its back cable routed over a guide on
-# the thigh cuff to the shank cuff (docs/routing.md): thigh_back runs from the winch behind
-# the hip over the thigh guide to the back of the shank, so that it acts on the hip and the
-# knee at once, like a hamstring (C-ALEX routes two of its four cables so). The other three
-# cables are the shipped ones.
+# leg5_routed: the shipped leg (cables.yaml) and a fifth cable routed over the thigh to the
+# shank (docs/routing.md): hamstring runs from a winch behind the hip over a guide on the
+# back of the thigh cuff to the back of the shank cuff, so that it acts on the hip and the
+# knee at once, like the biarticular cables of C-ALEX. It runs 5 cm beside the plane of
+# the others, clear of thigh_back. The other four cables are the shipped ones.
 robot: ../../urdf/lower_limb.urdf
 gravity: [0.0, 0.0, -9.81]
 joints: [hip, knee, ankle]
@@ -20,12 +20,10 @@ cables:
   anchor:
     relative_to: hip
     point: [-0.868068, 0.0, -0.368611]
-  route:
-  - {link: thigh, along: 0.84999, offset: [-0.115, 0.0, 0.0]}
   attachment:
-    link: shank
-    along: 0.2
-    offset: [-0.07, 0.0, 0.0]
+    link: thigh
+    along: 0.84999
+    offset: [-0.097099, 0.0, 0.0]
   winch: {drum_radius: 0.025, pitch: 0.0025, ratio: 1.0, inertia: 0.0005, coulomb: 0.02, viscous: 0.001,
     torque_max: 10.0}
   bounds: {t_min: 10.0, t_max: 300.0}
@@ -60,6 +58,20 @@ cables:
   attachment:
     link: heel
     point: [0.0, 0.0, 0.0]
+  winch: {drum_radius: 0.025, pitch: 0.0025, ratio: 1.0, inertia: 0.0005, coulomb: 0.02, viscous: 0.001,
+    torque_max: 10.0}
+  bounds: {t_min: 10.0, t_max: 300.0}
+  cable: {stiffness: 50000.0, damping: 50.0}
+- name: hamstring
+  anchor:
+    relative_to: hip
+    point: [-0.75, 0.05, 0.05]
+  route:
+  - {link: thigh, along: 0.85, offset: [-0.12, 0.05, 0.0]}
+  attachment:
+    link: shank
+    along: 0.25
+    offset: [-0.07, 0.05, 0.0]
   winch: {drum_radius: 0.025, pitch: 0.0025, ratio: 1.0, inertia: 0.0005, coulomb: 0.02, viscous: 0.001,
     torque_max: 10.0}
   bounds: {t_min: 10.0, t_max: 300.0}

@@ -1,0 +1,77 @@
+"""The plant step with routed cables against the same robot with straight ones.
+
+Prints one JSON object: for each pair of models (the shipped leg ``cables.yaml`` and
+``tests/models/leg5_routed.yaml``, whose back cable runs over a guide on the thigh; the arm
+``tests/models/arm2_6c.yaml`` and ``tests/models/arm2_routed.yaml``, whose forearm cable
+runs over two guides on the upper arm), the median time of one plant step
+(velocity Verlet, the kernel ``Plant`` picks, with ``advance(2)``, a control tick's two
+steps, halved) for the straight and the routed model [us], and their ratio
+``routed_over_straight`` (target <= 1.5, docs/routing.md); the same with the reference
+kernel. The plant starts at rest at home, pretensioned (:func:`~mbcdr_pin.sim.plant.
+static_pretension`), the motors at the pretension's torques.
+
+Machines are shared and noisy: compare ratios from one run.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _timing import median_us, pop_markdown, write_markdown  # noqa: E402
+
+from mbcdr_pin import CableRobot  # noqa: E402
+from mbcdr_pin.config.resources import default_cables  # noqa: E402
+from mbcdr_pin.sim.plant import Plant, static_pretension  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+MODELS = ROOT / "tests" / "models"
+PAIRS = {"leg": (default_cables(), MODELS / "leg5_routed.yaml"),
+         "arm": (MODELS / "arm2_6c.yaml", MODELS / "arm2_routed.yaml")}
+TARGET = 1.5
+
+
+def _step_us(path: Path, kernel: str) -> tuple[float, str]:
+    robot = CableRobot.from_files(None, path)
+    q0, T0, _ = static_pretension(robot, robot.home)
+    p = Plant(robot, kernel=kernel)
+    tau = -p.r * T0
+    p.reset(p.pack(robot.home, None, q0), tau=tau)
+
+    def tick() -> None:
+        p.set_torque(tau)
+        p.advance(2, observe=True)
+        p.observe()
+
+    us = median_us(tick, number=2000, repeat=7) / 2.0
+    if not np.all(np.isfinite(p.x)):
+        raise RuntimeError(f"{path.name}: the plant diverged while timed")
+    return us, p.kernel
+
+
+def main(argv: list[str]) -> dict:
+    out: dict = {"target_ratio": TARGET, "pairs": {}}
+    for name, (straight, routed) in PAIRS.items():
+        row: dict = {"straight": str(Path(straight).name), "routed": routed.name}
+        for kernel in ("auto", "reference"):
+            s_us, s_kernel = _step_us(Path(straight), kernel)
+            r_us, r_kernel = _step_us(routed, kernel)
+            key = "step_us" if kernel == "auto" else "step_us_reference_kernel"
+            row[key] = {"straight": s_us, "routed": r_us, "routed_over_straight": r_us / s_us,
+                        "kernel": r_kernel if r_kernel == s_kernel else
+                        f"{s_kernel} / {r_kernel}"}
+        row["within_target"] = row["step_us"]["routed_over_straight"] <= TARGET
+        out["pairs"][name] = row
+    return out
+
+
+if __name__ == "__main__":
+    md, rest = pop_markdown(sys.argv[1:])
+    result = main(rest)
+    print(json.dumps(result, indent=2))
+    if md:
+        write_markdown(md, result, __file__)
