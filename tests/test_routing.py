@@ -300,3 +300,15 @@ def test_energy_is_conserved_with_a_routed_cable(arm):
                     + p.energy_terms(x, tau)["winch_kinetic"] for x in xs[::10]])
     assert kin.max() > 1e-3
     assert np.abs(e - e[0]).max() < 1e-4 * kin.max()
+
+
+def test_lengths_and_jacobian_agree_with_mujoco_spatial_tendons():
+    pytest.importorskip("mujoco")
+    import sys
+
+    sys.path.insert(0, str(MODELS.parents[1] / "benchmarks"))
+    from bench_routed_vs_mujoco import compare
+
+    for path in (ARM, LEG):
+        res = compare(CableRobot.from_files(None, path), postures=10)
+        assert res["lengths_rel"] < 1e-12 and res["J_c_rel"] < 1e-12, res
