@@ -312,3 +312,78 @@ def test_lengths_and_jacobian_agree_with_mujoco_spatial_tendons():
     for path in (ARM, LEG):
         res = compare(CableRobot.from_files(None, path), postures=10)
         assert res["lengths_rel"] < 1e-12 and res["J_c_rel"] < 1e-12, res
+
+
+# --------------------------------------------------------------------------------------
+# The playback and the result file
+# --------------------------------------------------------------------------------------
+def _routed_result(robot: CableRobot, K: int = 101):
+    from mbcdr_pin.sim.result import Result, RunMeta
+
+    t = np.linspace(0.0, 1.0, K)
+    theta = robot.home + 0.3 * np.sin(2 * np.pi * t)[:, None] * np.array([1.0, -0.8])
+    T = 50.0 + 40.0 * np.sin(3.0 * t)[:, None] * np.arange(1, robot.n_cables + 1)
+    arrays = {"t": t, "theta": theta, "T": T,
+              "attach": np.stack([robot.attachment_points(th) for th in theta]),
+              "guides": np.stack([robot.guide_points(th) for th in theta])}
+    meta = RunMeta.from_dict({"joint_names": list(robot.joint_names),
+                              "cable_names": list(robot.cable_names),
+                              "t_min": robot.t_min.tolist(), "t_max": robot.t_max.tolist(),
+                              "anchors": robot.anchors.tolist(),
+                              "guide_cables": list(robot.guide_cables)})
+    return Result(arrays=arrays, meta=meta)
+
+
+def test_playback_draws_polylines_through_the_guides_coloured_by_tension(arm):
+    from mbcdr_pin.viz.scene import PlaybackScene, frame_indices, meshcat, tension_colors
+    from mbcdr_pin.viz.static_html import SceneRecorder
+
+    res = _routed_result(arm)
+    scene = PlaybackScene(meshcat.Visualizer(window=SceneRecorder()), arm, res, fps=50)
+    clips = {a["path"]: a["clip"] for a in scene.animation().lower()}
+    idx = frame_indices(res.arrays["t"], 50)
+    R = scene.display.rotation
+    name = arm.cable_names[BI]
+    pts = [np.stack([arm.cable_points(th)[BI][k] for th in res.arrays["theta"][idx]])
+           for k in range(4)]
+    for k, path in enumerate([f"/meshcat/cables/{name}", f"/meshcat/cables/{name}~1",
+                              f"/meshcat/cables/{name}~2"]):
+        tracks = {tr["name"]: np.array([key["value"] for key in tr["keys"]])
+                  for tr in clips[path]["tracks"]}
+        a, b = pts[k] @ R.T, pts[k + 1] @ R.T
+        np.testing.assert_allclose(tracks[".position"], 0.5 * (a + b), atol=1e-5)
+        np.testing.assert_allclose(tracks[".scale"][:, 1], np.linalg.norm(a - b, axis=1),
+                                   atol=1e-5)
+        colour = clips[f"{path}/<object>"]["tracks"][0]
+        values = np.array([key["value"] for key in colour["keys"]])
+        np.testing.assert_allclose(values, tension_colors(res.arrays["T"][idx, BI],
+                                                          arm.t_min[BI], arm.t_max[BI]),
+                                   atol=1e-6)
+    assert f"/meshcat/cables/{name}~3" not in clips
+    assert not any("~" in p for p in clips if arm.cable_names[0] in p)
+    scene.build()                                       # the live scene builds too
+    scene.show(3)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", [ARM, LEG])
+def test_routed_models_run_track_and_record_every_point(path, tmp_path, capsys):
+    from mbcdr_pin.cli import main
+    from mbcdr_pin.sim.result import Result
+
+    out = tmp_path / "out"
+    code = main(["run", "--cables", str(path), "--duration", "2.5", "--no-playback",
+                 "--quiet", "--out", str(out)])
+    assert code == 0, capsys.readouterr().err
+    res = Result.load(out / "result.h5")
+    robot = CableRobot.from_files(None, path)
+    th = np.asarray(res.arrays["theta"])
+    G, B = np.asarray(res.arrays["guides"]), np.asarray(res.arrays["attach"])
+    assert tuple(res.meta.guide_cables) == robot.guide_cables
+    for k in range(0, th.shape[0], 97):
+        np.testing.assert_allclose(G[k], robot.guide_points(th[k]), atol=1e-12)
+        np.testing.assert_allclose(B[k], robot.attachment_points(th[k]), atol=1e-12)
+    T = np.asarray(res.arrays["T"])
+    assert T.min() > 1.0                                 # no slack
+    err = th - np.asarray(res.arrays["theta_d"])
+    assert float(np.sqrt(np.mean(err[th.shape[0] // 2:] ** 2))) < 1e-4

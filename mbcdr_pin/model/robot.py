@@ -519,6 +519,18 @@ class CableRobot:
         return out
 
     @property
+    def guide_cables(self) -> tuple[int, ...]:
+        """The cable of each guide of the routed cables, cable by cable, in the order of
+        :meth:`guide_points` (empty without routed cables)."""
+        return tuple(j for j, c in enumerate(self.cables) for _ in c.points[1:-1])
+
+    def guide_points(self, theta: np.ndarray) -> np.ndarray:
+        """The guides of the routed cables in the world (G, 3) [m], in the order of
+        :attr:`guide_cables`."""
+        pts = self.cable_points(theta)
+        return np.array([p for P in pts for p in P[1:-1]], dtype=float).reshape(-1, 3)
+
+    @property
     def routed(self) -> bool:
         """Whether any cable runs through more than two points (docs/routing.md)."""
         return bool(self._general)

@@ -40,6 +40,7 @@ FIELDS: dict[str, str] = {
     "ee": "K,3",          # end-effector frame origin, actual [m] (with end_effector:)
     "ee_d": "K,3",        # end-effector frame origin, desired [m] (with end_effector:)
     "attach": "K,m,3",    # cable attachment points B_j in the world [m]
+    "guides": "K,G,3",    # the routed cables' guides in the world [m] (docs/routing.md)
     "status": "K",        # tension solver status per tick: 0 optimal, 1 infeasible
     "safety_state": "K",  # the supervisor's state (mbcdr_pin.safety.supervisor.STATES)
 }
@@ -50,6 +51,7 @@ UNITS: dict[str, str] = {
     "t": "s", "theta": "rad", "dtheta": "rad/s", "theta_d": "rad", "q": "rad", "dq": "rad/s",
     "q_d": "rad", "dq_d": "rad/s", "q_task": "rad", "q_meas": "rad",
     "T_meas": "N", "theta_hat": "rad", "dtheta_hat": "rad/s", "tau": "N m", "T": "N", "T_d": "N",
-    "s": "rad/s", "e": "rad", "ee": "m", "ee_d": "m", "attach": "m", "status": "",
+    "s": "rad/s", "e": "rad", "ee": "m", "ee_d": "m", "attach": "m", "guides": "m",
+    "status": "",
     "safety_state": "",
 }

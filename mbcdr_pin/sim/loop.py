@@ -262,7 +262,7 @@ def simulate(robot: CableRobot, reference: Any, controller: Controller, plant: P
                  parts.faults, parts.progress, parts.meta, K, t0, nsub, x0, duration,
                  dt_control)
     layout = RecordLayout(K, n, m, end_effector=robot.end_effector is not None,
-                          estimate=estimator is not None)
+                          estimate=estimator is not None, guides=len(robot.guide_cables))
     try:
         return _run(loop, Recorder(layout, t0=t0, dt=dt_control, reference=reference,
                                    sink=sink, chunk_rows=parts.chunk_rows))
@@ -305,6 +305,7 @@ def _run(loop: _Loop, rec: Recorder) -> Result:
     observe = plant.observe
     advance = plant.advance
     record = rec.record
+    guide_points = plant.guide_points if rec.guides else None
     task_q = controller.task_q
     z = plant.z
     checked = 0
@@ -358,7 +359,8 @@ def _run(loop: _Loop, rec: Recorder) -> Result:
         tick_ns[i] = c2 - c0
         tau_sat = set_torque(tau)
         r0 = clock()
-        record(k, z, q_meas, tau_sat, obs, source, T_meas, task_q(k))
+        record(k, z, q_meas, tau_sat, obs, source, T_meas, task_q(k),
+               guide_points() if guide_points is not None else None)
         status[i] = controller.status
         full = k + 1 - rec.offset >= rec.capacity          # rec.full(k)
         if k + 1 - checked >= GUARD_EVERY or k + 1 == K or full:
@@ -437,6 +439,7 @@ def robot_record(robot: CableRobot) -> dict[str, Any]:
         "t_max": np.asarray(robot.t_max).tolist(),
         "torque_max": np.asarray(robot.winch.torque_max).tolist(),
         "anchors": np.asarray(robot.anchors).tolist(),
+        "guide_cables": list(robot.guide_cables) if robot.guide_cables else None,
         "end_effector": robot.end_effector,
         "urdf": str(robot.urdf_path),
         "cables": None if robot.config.file is None else str(robot.config.file),

@@ -355,6 +355,10 @@ class Plant:
             robot.model.getFrameId(robot.end_effector)
         self._ee = None if self._ee_frame is None else \
             robot.data.oMf[self._ee_frame].translation
+        # the guides of routed cables, for guide_points (docs/routing.md)
+        guides = [p for c in robot.cables for p in c.points[1:-1]]
+        self._guide_joints = np.array([p.joint for p in guides], dtype=np.int64)
+        self._guide_locals = np.array([p.local for p in guides], dtype=float).reshape(-1, 3)
         self.kernel = self._choose_kernel(kernel)
         self._set_cable_constants()
         self._step_impl: Callable[[], None] = {
@@ -1006,6 +1010,23 @@ class Plant:
         if self._ee_frame is not None:
             pin.updateFramePlacement(model, data, self._ee_frame)
         return self._T_obs, self._B_obs, self._ee
+
+    def guide_points(self) -> np.ndarray:
+        """The routed cables' guides in the world at the current state (G, 3) [m], in the
+        order of the robot's :attr:`~mbcdr_pin.model.robot.CableRobot.guide_cables`;
+        after :meth:`observe`, whose kinematics it reads (a new array)."""
+        gj, gl = self._guide_joints, self._guide_locals
+        if self.batched:
+            X = self._Xc[gj]
+        elif self.kernel == "numba":
+            X = self._X[gj]
+        else:
+            oMi = self.robot.data.oMi
+            return np.array([oMi[int(i)].act(p) for i, p in zip(gj, gl, strict=True)],
+                            dtype=float).reshape(-1, 3)
+        # X's rows: the rotation by columns, then the translation
+        return (X[:, 0:3] * gl[:, 0:1] + X[:, 3:6] * gl[:, 1:2] + X[:, 6:9] * gl[:, 2:3]
+                + X[:, 9:12])
 
     def tensions(self, x: np.ndarray) -> np.ndarray:
         """Cable tensions (m,) [N] at a public state x (a copy)."""

@@ -37,13 +37,15 @@ _SPLIT_BINS = 40_000                 # 2 ms: a part that takes longer counts in 
 @dataclass(frozen=True)
 class RecordLayout:
     """What a run's rows hold: K ticks of n joints and m cables, with the end effector
-    (3 columns) and the controller's estimate (2 n columns) when asked."""
+    (3 columns), the controller's estimate (2 n columns) and the G guides of routed
+    cables (3 G columns, docs/routing.md) when asked."""
 
     K: int
     n: int
     m: int
     end_effector: bool = False
     estimate: bool = False
+    guides: int = 0
 
 
 class Recorder:
@@ -81,6 +83,9 @@ class Recorder:
             widths["ee"] = 3
         if layout.estimate:
             widths["theta_hat"] = 2 * n
+        self.guides = int(layout.guides)
+        if self.guides:
+            widths["guides"] = 3 * self.guides
         self._slices: dict[str, slice] = {}
         o = 0
         for name, w in widths.items():
@@ -125,11 +130,13 @@ class Recorder:
 
     def record(self, k: int, z: np.ndarray, q_meas: np.ndarray, tau: np.ndarray,
                observed: tuple[np.ndarray, np.ndarray, np.ndarray | None], controller: Any,
-               T_meas: np.ndarray, q_task: np.ndarray) -> None:
+               T_meas: np.ndarray, q_task: np.ndarray,
+               guides: np.ndarray | None = None) -> None:
         """Write tick k's row (no allocation besides numpy's concatenate of views):
         ``observed`` is the plant's ``(T, B, ee)`` (:meth:`~mbcdr_pin.sim.plant.Plant.
-        observe`), ``q_task`` the task's winch reference at the tick. Tick k must be in
-        the buffer (:meth:`full` tells when to :meth:`flush`)."""
+        observe`), ``q_task`` the task's winch reference at the tick, ``guides`` the
+        guides (G, 3) with routed cables (:meth:`~mbcdr_pin.sim.plant.Plant.guide_points`).
+        Tick k must be in the buffer (:meth:`full` tells when to :meth:`flush`)."""
         T, B, ee = observed
         parts: tuple[np.ndarray, ...] = (z, q_meas, tau, T, T_meas, controller.T_d,
                                          controller.s, controller.e, controller.q_d,
@@ -138,6 +145,9 @@ class Recorder:
             parts = (*parts, ee if ee is not None else self._empty)
         if self.estimate:
             parts = (*parts, controller.estimator.x)
+        if self.guides:
+            parts = (*parts, guides.reshape(-1) if guides is not None else
+                     np.full(3 * self.guides, np.nan))
         np.concatenate(parts, out=self.rows[k - self.offset])
 
     def prepare(self) -> None:
@@ -212,6 +222,8 @@ class Recorder:
         if self.estimate:
             x_hat = col("theta_hat")
             out["theta_hat"], out["dtheta_hat"] = x_hat[:, :self.n], x_hat[:, self.n:]
+        if self.guides:
+            out["guides"] = col("guides").reshape(K, self.guides, 3)
         if self.end_effector:
             out["ee"] = col("ee")
             ee_d = getattr(ref, "ee", None)

@@ -39,6 +39,8 @@ class RunMeta:
         t_min, t_max: (m,) tension bounds [N].
         torque_max: (m,) winch torque limits [N m].
         anchors: (m, 3) cable anchors in the world [m].
+        guide_cables: the cable of each guide of the routed cables, in the order of the
+            ``guides`` field (docs/routing.md); None without routed cables.
         end_effector: the end-effector frame, or None.
         urdf, cables: the files the robot was loaded from.
         scenario: the scenario preset; run: the run's label (``mass+20%``).
@@ -77,6 +79,7 @@ class RunMeta:
     t_max: tuple[float, ...] | None = None
     torque_max: tuple[float, ...] | None = None
     anchors: tuple[tuple[float, ...], ...] | None = None
+    guide_cables: tuple[int, ...] | None = None
     end_effector: str | None = None
     urdf: str | None = None
     cables: str | None = None
@@ -179,7 +182,8 @@ class RunMeta:
 
 
 _TUPLES: Final = frozenset({"joint_names", "joint_kinds", "cable_names", "t_min", "t_max",
-                            "torque_max", "x0", "faults", "controller_events"})
+                            "torque_max", "x0", "faults", "controller_events",
+                            "guide_cables"})
 
 
 def _frozen(name: str, value: Any) -> Any:

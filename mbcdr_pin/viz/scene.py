@@ -4,7 +4,9 @@ The scene is built once (:meth:`PlaybackScene.build`): the links from the URDF's
 geometry (Pinocchio's :class:`~pinocchio.visualize.MeshcatVisualizer` loads it), the frame
 that carries the winches, a drum at each anchor :math:`A_j`, a thin cylinder per cable from
 :math:`A_j` to its attachment :math:`B_j`, and the desired (``ee_d``) and actual (``ee``)
-end-effector paths when the cable file sets ``end_effector``. Afterwards only transforms
+end-effector paths when the cable file sets ``end_effector``; a routed cable
+(``docs/routing.md``) is a polyline of such cylinders, from :math:`A_j` through its guides
+(the result's ``guides``) to :math:`B_j`, all in its tension's colour. Afterwards only transforms
 and properties change: the link poses, each cable's pose and length (a unit cylinder
 scaled along its axis), and its colour, which shows the *actual* tension :math:`T_j`
 (:func:`tension_colors`): blue at ``t_min``, red at ``t_max``, grey when slack. A cable
@@ -218,6 +220,8 @@ class PlaybackFrames:
         theta: joint angles (F, n) [rad].
         attach: attachment points B_j (F, m, 3) [m].
         T: actual tensions (F, m) [N] (NaN when the Result has none).
+        guides: the routed cables' guides (F, G, 3) [m] (G = 0 without them).
+        guide_cables: the cable of each guide (G,).
     """
 
     index: np.ndarray
@@ -225,6 +229,8 @@ class PlaybackFrames:
     theta: np.ndarray
     attach: np.ndarray
     T: np.ndarray
+    guides: np.ndarray | None = None
+    guide_cables: tuple[int, ...] = ()
 
     @property
     def n_frames(self) -> int:
@@ -278,6 +284,20 @@ class PlaybackScene:
         if attach.ndim != 3 or attach.shape[1:] != (m, 3):
             raise ResultError(f"'attach' has shape {attach.shape[1:]} per sample, "
                               f"expected ({m}, 3)")
+        # the routed cables' guides: as recorded, or from the robot for a Result without
+        # its cables' record
+        guide_cables: tuple[int, ...] = ()
+        guides = np.zeros((idx.size, 0, 3))
+        if recorded and meta.guide_cables and "guides" in arrays:
+            guide_cables = tuple(int(j) for j in meta.guide_cables)
+            guides = np.asarray(result.take("guides", idx), dtype=float)
+        elif not recorded and robot.routed and m == robot.n_cables:
+            guide_cables = robot.guide_cables
+            guides = np.stack([robot.guide_points(th) for th in theta])
+        if guides.shape[1:] != (len(guide_cables), 3) or \
+                any(not 0 <= j < m for j in guide_cables):
+            raise ResultError(f"'guides' has shape {guides.shape[1:]} per sample for "
+                              f"{len(guide_cables)} guides of {m} cables")
         T = (np.asarray(result.take("T", idx), dtype=float) if "T" in arrays
              else np.full((idx.size, m), np.nan))
         if T.shape != (idx.size, m):
@@ -287,7 +307,9 @@ class PlaybackScene:
         self.display = pin.SE3(Rd, np.zeros(3))
         anchors = anchors @ Rd.T
         attach = attach @ Rd.T
-        self.frames = PlaybackFrames(index=idx, t=t[idx] - t[0], theta=theta, attach=attach, T=T)
+        guides = guides @ Rd.T
+        self.frames = PlaybackFrames(index=idx, t=t[idx] - t[0], theta=theta, attach=attach, T=T,
+                                     guides=guides, guide_cables=guide_cables)
         self.anchors = anchors
         same = m == robot.n_cables
         self.t_min = _per_cable(meta.t_min if meta.t_min is not None else
@@ -359,12 +381,40 @@ class PlaybackScene:
                 w = corners @ M.rotation.T + M.translation
                 lo, hi = np.minimum(lo, w.min(axis=0)), np.maximum(hi, w.max(axis=0))
         self.leg_extent = (lo, hi)
-        d = self.anchors[None, :, :] - fr.attach  # B_j -> A_j
+        # each cable's first segment, from A_j (to B_j, or to its first guide), and the
+        # routed cables' further segments (docs/routing.md)
+        first = fr.attach.copy()
+        starts, ends, owner = [], [], []
+        G = fr.guides if fr.guides is not None else np.zeros((F, 0, 3))
+        for j in range(m):
+            mine = [g for g, c in enumerate(fr.guide_cables) if c == j]
+            if not mine:
+                continue
+            first[:, j] = G[:, mine[0]]
+            chain = [G[:, g] for g in mine] + [fr.attach[:, j]]
+            for a, b in zip(chain[:-1], chain[1:]):
+                starts.append(a)
+                ends.append(b)
+                owner.append(j)
+        d = self.anchors[None, :, :] - first  # B_j -> A_j
         length = np.linalg.norm(d, axis=-1)
         u = d / np.maximum(length, 1e-9)[..., None]
-        self._cable_mid = 0.5 * (self.anchors[None, :, :] + fr.attach)
+        self._cable_mid = 0.5 * (self.anchors[None, :, :] + first)
         self._cable_quat = _unit_y_quaternions(u)
         self._cable_len = length
+        #: the further segments' cable, and their mid points, quaternions and lengths
+        #: (F, S): the nodes ``cables/<name>~<k>``, k = 1, 2, ... along the cable
+        self._seg_owner = np.array(owner, dtype=int)
+        S0 = np.stack(starts, axis=1) if starts else np.zeros((F, 0, 3))
+        S1 = np.stack(ends, axis=1) if ends else np.zeros((F, 0, 3))
+        ds = S0 - S1
+        self._seg_len = np.linalg.norm(ds, axis=-1)
+        self._seg_mid = 0.5 * (S0 + S1)
+        self._seg_quat = _unit_y_quaternions(ds / np.maximum(self._seg_len, 1e-9)[..., None])
+        self._seg_names = []
+        for s, j in enumerate(owner):
+            k = 1 + sum(1 for o in owner[:s] if o == j)
+            self._seg_names.append(f"{self.cable_names[j]}~{k}")
         T = np.where(np.isnan(fr.T), 0.0, fr.T)
         self._cable_rgb = tension_colors(T, self.t_min, self.t_max)
         assert self._cable_rgb.shape == (F, m, 3)
@@ -440,6 +490,10 @@ class PlaybackScene:
             rgb = self._cable_rgb[0, j]
             self._node(f"cables/{name}").set_object(
                 mg.Cylinder(1.0, CABLE_RADIUS), mg.MeshLambertMaterial(color=_hex(rgb)))
+        for s, name in enumerate(self._seg_names):
+            rgb = self._cable_rgb[0, self._seg_owner[s]]
+            self._node(f"cables/{name}").set_object(
+                mg.Cylinder(1.0, CABLE_RADIUS), mg.MeshLambertMaterial(color=_hex(rgb)))
 
     def _build_paths(self) -> None:
         y = float(np.mean(self.anchors[:, 1])) - 0.07  # in front of the chain
@@ -479,6 +533,8 @@ class PlaybackScene:
         """Target point [m] and distance [m] of a side view that holds the whole scene."""
         pts = [self.anchors - DRUM_RADIUS, self.anchors + DRUM_RADIUS,
                self.frames.attach.reshape(-1, 3), *self.leg_extent]
+        if self.frames.guides is not None and self.frames.guides.size:
+            pts.append(self.frames.guides.reshape(-1, 3))
         pts += [p for p in self.paths.values()]
         P = np.vstack(pts)
         lo, hi = P.min(axis=0), P.max(axis=0)
@@ -505,6 +561,14 @@ class PlaybackScene:
         T[:3, 3] = self._cable_mid[k, j]
         return T
 
+    def segment_transform(self, s: int, k: int) -> np.ndarray:
+        """The transform of further segment s of a routed cable at frame k."""
+        T = np.eye(4)
+        w = self._cable_width[k, self._seg_owner[s]]
+        T[:3, :3] = _quat_matrix(self._seg_quat[k, s]) * [w, self._seg_len[k, s], w]
+        T[:3, 3] = self._seg_mid[k, s]
+        return T
+
     def cable_rgb(self, k: int) -> np.ndarray:
         """Colours (m, 3) of the cables at frame k."""
         return self._cable_rgb[k]
@@ -518,6 +582,12 @@ class PlaybackScene:
         for j, name in enumerate(self.cable_names):
             node = self._node(f"cables/{name}")
             node.set_transform(self.cable_transform(j, k))
+            if mask[j]:
+                node.set_property("color", [*map(float, self._cable_rgb[k, j]), 1.0])
+        for s, name in enumerate(self._seg_names):
+            j = int(self._seg_owner[s])
+            node = self._node(f"cables/{name}")
+            node.set_transform(self.segment_transform(s, k))
             if mask[j]:
                 node.set_property("color", [*map(float, self._cable_rgb[k, j]), 1.0])
 
@@ -554,6 +624,15 @@ class PlaybackScene:
                                     "quaternion": ("quaternion", self._cable_quat[:, j]),
                                     "scale": ("vector3", scale)})
             # the mesh itself carries the material
+            clip(f"cables/{name}/<object>",
+                 {"material.color": ("color", self._cable_rgb[:, j])})
+        for s, name in enumerate(self._seg_names):
+            j = int(self._seg_owner[s])
+            scale = np.repeat(self._cable_width[:, j, None], 3, axis=1)
+            scale[:, 1] = self._seg_len[:, s]
+            clip(f"cables/{name}", {"position": ("vector3", self._seg_mid[:, s]),
+                                    "quaternion": ("quaternion", self._seg_quat[:, s]),
+                                    "scale": ("vector3", scale)})
             clip(f"cables/{name}/<object>",
                  {"material.color": ("color", self._cable_rgb[:, j])})
         return anim
