@@ -1,9 +1,10 @@
 """The plant step with routed cables against the same robot with straight ones.
 
-Prints one JSON object: for each pair of models (the shipped leg ``cables.yaml`` and
-``tests/models/leg5_routed.yaml``, whose back cable runs over a guide on the thigh; the arm
-``tests/models/arm2_6c.yaml`` and ``tests/models/arm2_routed.yaml``, whose forearm cable
-runs over two guides on the upper arm), the median time of one plant step
+Prints one JSON object: for each routed model (``tests/models/leg5_routed.yaml``, whose
+hamstring cable runs over a guide on the thigh; ``tests/models/arm2_routed.yaml``, whose
+forearm cable runs over two guides on the upper arm) and the same cable file with its
+``route:`` keys dropped (each cable straight from its winch to its attachment), the
+median time of one plant step
 (velocity Verlet, the kernel ``Plant`` picks, with ``advance(2)``, a control tick's two
 steps, halved) for the straight and the routed model [us], and their ratio
 ``routed_over_straight`` (target <= 1.5, docs/routing.md); the same with the reference
@@ -25,18 +26,25 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _timing import median_us, pop_markdown, write_markdown  # noqa: E402
 
 from mbcdr_pin import CableRobot  # noqa: E402
-from mbcdr_pin.config.resources import default_cables  # noqa: E402
+from mbcdr_pin.config import load_yaml, parse_config  # noqa: E402
 from mbcdr_pin.sim.plant import Plant, static_pretension  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = ROOT / "tests" / "models"
-PAIRS = {"leg": (default_cables(), MODELS / "leg5_routed.yaml"),
-         "arm": (MODELS / "arm2_6c.yaml", MODELS / "arm2_routed.yaml")}
+ROUTED = {"leg": MODELS / "leg5_routed.yaml", "arm": MODELS / "arm2_routed.yaml"}
 TARGET = 1.5
 
 
-def _step_us(path: Path, kernel: str) -> tuple[float, str]:
-    robot = CableRobot.from_files(None, path)
+def _robot(path: Path, straight: bool) -> CableRobot:
+    """The model of ``path``; with ``straight``, its cables without their routes."""
+    raw = load_yaml(path)
+    if straight:
+        for cab in raw["cables"]:
+            cab.pop("route", None)
+    return CableRobot.from_config(parse_config(raw, path))
+
+
+def _step_us(robot: CableRobot, kernel: str) -> tuple[float, str]:
     q0, T0, _ = static_pretension(robot, robot.home)
     p = Plant(robot, kernel=kernel)
     tau = -p.r * T0
@@ -49,16 +57,17 @@ def _step_us(path: Path, kernel: str) -> tuple[float, str]:
 
     us = median_us(tick, number=2000, repeat=7) / 2.0
     if not np.all(np.isfinite(p.x)):
-        raise RuntimeError(f"{path.name}: the plant diverged while timed")
+        raise RuntimeError("the plant diverged while timed")
     return us, p.kernel
 
 
 def main(argv: list[str]) -> dict:
     out: dict = {"target_ratio": TARGET, "pairs": {}}
-    for name, (straight, routed) in PAIRS.items():
-        row: dict = {"straight": str(Path(straight).name), "routed": routed.name}
+    for name, path in ROUTED.items():
+        row: dict = {"model": path.name}
+        straight, routed = _robot(path, True), _robot(path, False)
         for kernel in ("auto", "reference"):
-            s_us, s_kernel = _step_us(Path(straight), kernel)
+            s_us, s_kernel = _step_us(straight, kernel)
             r_us, r_kernel = _step_us(routed, kernel)
             key = "step_us" if kernel == "auto" else "step_us_reference_kernel"
             row[key] = {"straight": s_us, "routed": r_us, "routed_over_straight": r_us / s_us,

@@ -387,3 +387,12 @@ def test_routed_models_run_track_and_record_every_point(path, tmp_path, capsys):
     assert T.min() > 1.0                                 # no slack
     err = th - np.asarray(res.arrays["theta_d"])
     assert float(np.sqrt(np.mean(err[th.shape[0] // 2:] ** 2))) < 1e-4
+
+
+def test_design_refuses_routed_cables_with_one_line(tmp_path, capsys):
+    from mbcdr_pin.cli import main
+
+    code = main(["design", "--cables", str(ARM), "-o", str(tmp_path / "x.yaml"), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2 and "cables[4].route" in err and err.count("\n") == 1
+    assert not (tmp_path / "x.yaml").exists()

@@ -38,6 +38,8 @@ def _queries(robot: CableRobot, theta: np.ndarray, dtheta: np.ndarray) -> dict:
         "cable_jacobian": lambda: robot.cable_jacobian(theta),
         "structure_matrix": lambda: robot.structure_matrix(theta),
         "attachment_points": lambda: robot.attachment_points(theta),
+        "cable_points": lambda: robot.cable_points(theta),
+        "guide_points": lambda: robot.guide_points(theta),
         "cable_directions": lambda: robot.cable_directions(theta),
         "mass_matrix": lambda: robot.mass_matrix(theta),
         "nonlinear_effects": lambda: robot.nonlinear_effects(theta, dtheta),
@@ -64,8 +66,9 @@ def test_every_public_query_is_exercised(leg):
     assert public == covered, f"add the new queries to this test: {sorted(public ^ covered)}"
 
 
-@pytest.mark.parametrize("cables", [default_cables(), ROOT / "tests" / "models" / "arm2_6c.yaml"],
-                         ids=["leg", "arm2_6c"])
+@pytest.mark.parametrize("cables", [default_cables(), ROOT / "tests" / "models" / "arm2_6c.yaml",
+                                    ROOT / "tests" / "models" / "arm2_routed.yaml"],
+                         ids=["leg", "arm2_6c", "arm2_routed"])
 def test_queries_between_step_and_observe_change_nothing(cables):
     robot = CableRobot.from_files(None, cables)
     task = task_trajectory(robot)

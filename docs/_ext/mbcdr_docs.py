@@ -238,6 +238,12 @@ CABLE_KEYS = {
     "bounds": "{t_min, t_max} [N], 0 < t_min < t_max, t_max × r ≤ torque_max",
     "cable": "{stiffness [N/m] > 0, damping [N s/m] ≥ 0}",
 }
+#: The optional keys of a cable (not in the minimal file the reference is checked on).
+CABLE_OPTIONAL_KEYS = {
+    "route": "the guides between the anchor and the attachment, in order from the winch, "
+             "each in the forms of attachment; at most 8 (docs/routing.md); default: "
+             "none, a straight cable",
+}
 
 
 def _check_same_keys(described: Iterable[str], actual: Iterable[str], where: str) -> None:
@@ -275,6 +281,10 @@ def cable_file_reference() -> str:
     out.append("\n### Each cable (`cables: [...]`)\n")
     rows = [[code(k), "required" if _refuses_without(raw, path, ["cables", 0, k]) else
              "optional", cell(v)] for k, v in CABLE_KEYS.items()]
+    _check_same_keys(CABLE_OPTIONAL_KEYS, schema._CABLE_OPTIONAL, "optional cable keys")
+    if f"at most {schema.MAX_GUIDES}" not in CABLE_OPTIONAL_KEYS["route"]:
+        raise RuntimeError("docs/_ext/mbcdr_docs.py: the route's most guides changed")
+    rows += [[code(k), "optional", cell(v)] for k, v in CABLE_OPTIONAL_KEYS.items()]
     out.append(table(["key", "", "what"], rows))
 
     out.append("\n### The winch (`cables[i].winch`)\n")
@@ -493,6 +503,10 @@ MEASURED = {
     "bench_loop": ("The closed loop", "benchmarks/bench_loop.py"),
     "bench_startup": ("Start-up of the command line", "benchmarks/bench_startup.py"),
     "bench_playback": ("Writing the playback", "benchmarks/bench_playback.py"),
+    "bench_routed_plant": ("The plant step with routed cables",
+                           "benchmarks/bench_routed_plant.py"),
+    "bench_routed_vs_mujoco": ("Routed cables against MuJoCo's spatial tendons",
+                               "benchmarks/bench_routed_vs_mujoco.py"),
 }
 
 

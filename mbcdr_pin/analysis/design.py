@@ -181,6 +181,12 @@ class DesignProblem:
         if not cases:
             raise ModelError("a design needs at least one (robot, reference) case")
         robot = cases[0][0]
+        for j, cab in enumerate(robot.config.cables):
+            if cab.route:   # the search's batched geometry is the straight cable's
+                raise ConfigError("the layout design does not handle routed cables yet "
+                                  "(docs/routing.md): check the layout with mbcdr check",
+                                  file=robot.config.file, key=f"cables[{j}].route",
+                                  value=cab.name)
         self.frame = frame
         self.names = robot.cable_names
         self.m, self.n = robot.n_cables, robot.n_dof

@@ -195,6 +195,8 @@ _WINCH_BRAKE_KEYS = ("brake", "brake_torque", "engage_time")
 WINCH_BRAKES = ("fail-safe", "none")
 #: The default engagement time of a fail-safe brake [s] (docs/safety.md).
 BRAKE_ENGAGE_TIME = 0.02
+#: The optional keys of a cable entry.
+_CABLE_OPTIONAL = ("route",)
 _TOP_REQUIRED = ("robot", "joints", "cables")
 _TOP_OPTIONAL = ("gravity", "home", "locked", "task", "floor", "end_effector", "roles",
                  "controller", "simulation", "scenarios", "safety", "joints_passive")
@@ -239,7 +241,7 @@ def _parse_route(rd: Reader, raw: Any, key: str) -> tuple[AttachmentSpec, ...]:
 
 def _parse_cable(rd: Reader, raw: Any, key: str) -> CableConfig:
     m = rd.mapping(raw, key, ("name", "anchor", "attachment", "winch", "bounds", "cable"),
-                   ("route",))
+                   _CABLE_OPTIONAL)
     name = rd.name(m["name"], f"{key}.name")
     w = rd.mapping(m["winch"], f"{key}.winch", _WINCH_KEYS, _WINCH_BRAKE_KEYS)
     wk = f"{key}.winch"
