@@ -35,6 +35,7 @@ import pinocchio as pin
 
 from ..config.resources import package_dirs
 from ..config.sections import FLOOR_CLEARANCE
+from ..model.cable_kinds import Cable
 from ..model.robot import CableRobot
 
 __all__ = ["INTERFERENCE_TOL", "SHARED_POINT_TOL", "Capsule", "Clearances",
@@ -235,7 +236,7 @@ def interference(robot: CableRobot, theta: np.ndarray,
     B = st.B.copy()
     oMi = robot.data.oMi
     world = [(c, oMi[c.joint].act(c.p0), oMi[c.joint].act(c.p1)) for c in capsules]
-    hits = []
+    hits: list[tuple[str, str]] = []
     for j, name in enumerate(robot.cable_names):
         if robot.cables[j].n_points > 2:
             hits.extend((name, cap) for cap in _routed_hits(robot.cables[j], robot.data,
@@ -252,7 +253,7 @@ def interference(robot: CableRobot, theta: np.ndarray,
     return hits
 
 
-def _routed_hits(cable, data: pin.Data, world: list) -> list[str]:
+def _routed_hits(cable: Cable, data: pin.Data, world: list) -> list[str]:
     """The capsules a routed cable runs through, segment by segment (docs/routing.md): at
     a guide or the attachment on the capsule's own body, the segment starts one capsule
     radius away from that point; a segment between two points of one body runs along its
@@ -292,10 +293,10 @@ def routed_clearances(robot: CableRobot, theta: np.ndarray) -> Clearances:
     for i, th in enumerate(theta):
         pin.framesForwardKinematics(robot.model, robot.data, th)
         s = 0
-        for j, c in enumerate(robot.cables):
-            P = c.world_points(robot.data)
+        for j, cab in enumerate(robot.cables):
+            P = cab.world_points(robot.data)
             ends[i, j, 0], ends[i, j, 1] = P[0], P[-1]
-            n_seg = c.n_points - 1
+            n_seg = cab.n_points - 1
             A[i, s:s + n_seg], B[i, s:s + n_seg] = P[:-1], P[1:]
             s += n_seg
     cable_exempt = shared_end_pairs(ends[:, :, 0], ends[:, :, 1])

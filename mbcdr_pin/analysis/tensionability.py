@@ -47,9 +47,9 @@ from .geometry import (
     anchors_below_floor,
     cable_clearances,
     cable_segments,
-    routed_clearances,
     interference,
     limb_geometry,
+    routed_clearances,
 )
 
 __all__ = ["FEASIBILITY_TOL", "CheckReport", "Contact", "Interference", "check_reference"]

@@ -9,6 +9,8 @@ one body, and a segment of zero length at the home posture.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from ...config import CableConfig
@@ -31,7 +33,7 @@ class RoutedCable(Cable):
     def accepts(cls, cfg: CableConfig) -> bool:
         return bool(cfg.route)
 
-    def check(self, home_points: np.ndarray, file: object = None) -> None:
+    def check(self, home_points: np.ndarray, file: str | Path | None = None) -> None:
         """Refuse two consecutive points at one place on one body, and a segment shorter
         than :data:`MIN_SEGMENT` at home (``home_points``: :meth:`world_points` at home).
 
