@@ -396,3 +396,21 @@ def test_design_refuses_routed_cables_with_one_line(tmp_path, capsys):
     err = capsys.readouterr().err
     assert code == 2 and "cables[4].route" in err and err.count("\n") == 1
     assert not (tmp_path / "x.yaml").exists()
+
+
+@pytest.mark.slow
+def test_live_viewer_plays_a_routed_result(arm):
+    import mbcdr_pin.viz.live as live_mod
+    from mbcdr_pin.viz.live import LiveViewer
+    from mbcdr_pin.viz.scene import PlaybackScene
+
+    res = _routed_result(arm, K=31)
+    with LiveViewer() as live:
+        scene = PlaybackScene(live.vis, arm, res, fps=50)
+        scene.build()
+        live_mod.play_live(scene, loop=False)
+        cables = live.bridge.tree["meshcat"]["cables"]
+        name = arm.cable_names[BI]
+        for node_name in (name, f"{name}~1", f"{name}~2"):
+            node = cables[node_name]
+            assert node.object is not None and node.transform is not None
