@@ -155,18 +155,17 @@ def test_lengths_against_a_hand_computation(arm, rng):
 
 
 def test_biarticular_row_against_the_moment_arms(arm, rng):
-    # the row is the moment of the cable's pull about each joint axis: at the elbow only
-    # the last segment acts (the guides ride on the upper arm), at the shoulder only the
-    # first (the others are internal to the upper arm and the forearm beyond it)
+    # the row is the moment of the cable's pulls about each joint's axis (both along y):
+    # about the elbow only the last segment pulls on the forearm; about the shoulder the
+    # two pulls of the last segment (on the forearm and on the second guide) cancel, as
+    # they lie on one line, and the segment between the guides is inside the upper arm,
+    # so the first segment's pull on the first guide is all that is left
     for th in random_configs(arm, rng, 10):
         P = _arm_points(th)
         u_first = (P[0] - P[1]) / np.linalg.norm(P[0] - P[1])
         u_last = (P[2] - P[3]) / np.linalg.norm(P[2] - P[3])
         elbow = _ry(th[0]) @ np.array([0.0, 0.0, 0.5])
         y = np.array([0.0, 1.0, 0.0])
-        # shoulder: the pull at the first guide plus the pull of the forearm's segment on
-        # the second guide and on the attachment: all that crosses the shoulder is the
-        # first segment
         shoulder = np.cross(P[1], u_first) @ y
         elbow_arm = np.cross(P[3] - elbow, u_last) @ y
         row = arm.cable_jacobian(th)[BI]
