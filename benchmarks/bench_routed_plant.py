@@ -16,14 +16,13 @@ Machines are shared and noisy: compare ratios from one run.
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _timing import median_us, pop_markdown, write_markdown  # noqa: E402
+from _timing import dumps, median_us, take_markdown_option  # noqa: E402
 
 from mbcdr_pin import CableRobot  # noqa: E402
 from mbcdr_pin.config import load_yaml, parse_config  # noqa: E402
@@ -61,7 +60,7 @@ def _step_us(robot: CableRobot, kernel: str) -> tuple[float, str]:
     return us, p.kernel
 
 
-def main(argv: list[str]) -> dict:
+def main() -> dict:
     out: dict = {"target_ratio": TARGET, "pairs": {}}
     for name, path in ROUTED.items():
         row: dict = {"model": path.name}
@@ -79,8 +78,5 @@ def main(argv: list[str]) -> dict:
 
 
 if __name__ == "__main__":
-    md, rest = pop_markdown(sys.argv[1:])
-    result = main(rest)
-    print(json.dumps(result, indent=2))
-    if md:
-        write_markdown(md, result, __file__)
+    take_markdown_option()
+    print(dumps(main(), indent=2))

@@ -34,7 +34,7 @@ from mbcdr_pin.sim.plant import Plant
 from mbcdr_pin.sim.scenarios import make_controller, run_scenario
 
 WITH_EXPECTATIONS = ("pendulum_3c", "arm2_6c", "prismatic_revolute", "leg4_abduction",
-                     "arm_yup", "arm5_locked3")
+                     "arm_yup", "arm5_locked3", "arm2_routed")
 ALL = (*WITH_EXPECTATIONS, "planar_2r")
 TABLE: dict[str, dict] = {}
 

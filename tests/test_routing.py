@@ -28,7 +28,7 @@ from mbcdr_pin.sim.plant import Plant, static_pretension
 ARM = MODELS / "arm2_routed.yaml"
 LEG = MODELS / "leg5_routed.yaml"
 #: the biarticular cable of the arm
-BI = 4
+BI = 6
 
 
 def _raw(path) -> dict:
@@ -73,14 +73,14 @@ def _bad(fn) -> ConfigError:
 
 def test_route_unknown_link_names_the_key_and_the_links():
     err = _bad(lambda c: c["route"][1].__setitem__("link", "humerus"))
-    assert err.key == "cables[4].route[1].link" and err.value == "humerus"
+    assert err.key == f"cables[{BI}].route[1].link" and err.value == "humerus"
     assert "upper" in str(err) and "fore" in str(err)   # the valid links are listed
     assert "\n" not in str(err)
 
 
 def test_route_two_points_at_one_place():
     err = _bad(lambda c: c["route"].insert(1, copy.deepcopy(c["route"][0])))
-    assert err.key == "cables[4].route[1]"
+    assert err.key == f"cables[{BI}].route[1]"
     assert "same place" in str(err)
 
 
@@ -92,7 +92,7 @@ def test_route_zero_length_segment_at_home():
         c["attachment"] = {"link": "fore", "point": [0.0, 0.0, 0.0]}
 
     err = _bad(fn)
-    assert err.key == "cables[4].attachment"
+    assert err.key == f"cables[{BI}].attachment"
     assert "length" in str(err)
 
 
@@ -100,16 +100,16 @@ def test_route_too_many_guides():
     err = _bad(lambda c: c.__setitem__("route", [
         {"link": "upper", "point": [-0.06, -0.04, 0.05 * (k + 1)]}
         for k in range(MAX_GUIDES + 1)]))
-    assert err.key == "cables[4].route"
+    assert err.key == f"cables[{BI}].route"
     assert str(MAX_GUIDES) in str(err)
 
 
 @pytest.mark.parametrize("route, key", [
-    ([], "cables[4].route"),
-    ("upper", "cables[4].route"),
-    ([{"link": "upper"}], "cables[4].route[0]"),
-    ([{"link": "upper", "point": [0.0, 0.1]}], "cables[4].route[0].point"),
-    ([{"link": "upper", "along": 1.5}], "cables[4].route[0].along"),
+    ([], f"cables[{BI}].route"),
+    ("upper", f"cables[{BI}].route"),
+    ([{"link": "upper"}], f"cables[{BI}].route[0]"),
+    ([{"link": "upper", "point": [0.0, 0.1]}], f"cables[{BI}].route[0].point"),
+    ([{"link": "upper", "along": 1.5}], f"cables[{BI}].route[0].along"),
 ])
 def test_route_bad_forms(route, key):
     err = _bad(lambda c: c.__setitem__("route", route))
@@ -127,7 +127,7 @@ def test_bad_route_exits_2_with_one_line(tmp_path, capsys):
     code = main(["check", "--cables", str(path)])
     err = capsys.readouterr().err
     assert code == 2
-    assert "cables[4].route[0].link" in err and err.count("\n") == 1
+    assert f"cables[{BI}].route[0].link" in err and err.count("\n") == 1
 
 
 # --------------------------------------------------------------------------------------
@@ -136,13 +136,13 @@ def test_bad_route_exits_2_with_one_line(tmp_path, capsys):
 def _arm_points(theta: np.ndarray) -> np.ndarray:
     """The biarticular cable's points by hand: the shoulder at the origin, both joints
     about y, the elbow 0.5 m up the upper arm (arm2_6c.urdf); the second guide is at
-    along 0.9 of the upper arm's 0.5 m."""
+    along 0.97 of the upper arm's 0.5 m."""
     R1, R12 = _ry(theta[0]), _ry(theta[0] + theta[1])
     elbow = R1 @ np.array([0.0, 0.0, 0.5])
-    return np.array([[-0.4, -0.04, -0.1],
-                     R1 @ np.array([-0.06, -0.04, 0.15]),
-                     R1 @ np.array([-0.06, -0.04, 0.45]),
-                     elbow + R12 @ np.array([-0.05, -0.04, 0.08])])
+    return np.array([[-0.66, -0.04, -0.02],
+                     R1 @ np.array([-0.08, -0.04, 0.1]),
+                     R1 @ np.array([-0.08, -0.04, 0.485]),
+                     elbow + R12 @ np.array([-0.06, -0.04, 0.07])])
 
 
 def test_lengths_against_a_hand_computation(arm, rng):
@@ -202,7 +202,7 @@ def test_jdot_against_differences_of_the_jacobian(path, rng):
 def test_a_guide_on_the_attachments_own_link_is_a_straight_cable_to_it(rng):
     # routed: anchor -> guide g on the forearm -> attachment b on the forearm; straight:
     # anchor -> g. Same row of J_c; the lengths differ by the constant |g - b|.
-    g, b = [0.04, -0.04, 0.3], [-0.05, -0.04, 0.08]
+    g, b = [0.04, -0.04, 0.3], [-0.06, -0.04, 0.07]
     routed, straight = _raw(ARM), _raw(ARM)
     routed["cables"][BI]["route"] = [{"link": "fore", "point": g}]
     routed["cables"][BI]["attachment"] = {"link": "fore", "point": b}
@@ -239,16 +239,17 @@ def test_the_straight_kind_gives_the_robots_numbers(rng):
 # --------------------------------------------------------------------------------------
 # The plant with routed cables
 # --------------------------------------------------------------------------------------
-def _held_run(robot: CableRobot, kernel: str, steps: int, **kw):
-    """The arm pretensioned off home, the motors at the pretension's torque, released
-    with joint rates; the logged states and tensions, every other step."""
-    theta = robot.home + np.array([0.15, -0.2])
+def _held_run(robot: CableRobot, kernel: str, steps: int, offset=(0.15, -0.2),
+              rates=(0.4, -0.6), **kw):
+    """The arm pretensioned at home + ``offset``, the motors at the pretension's torque,
+    released with joint ``rates``; the logged states and tensions, every step."""
+    theta = robot.home + np.array(offset)
     q0, T0, status = static_pretension(robot, theta)
     assert status == "optimal"
     p = Plant(robot, kernel=kernel, **kw)
     assert p.kernel == kernel
     tau = -p.r * T0
-    dth = np.array([0.4, -0.6])
+    dth = np.array(rates)
     p.reset(p.pack(theta, dth, q0, -(robot.cable_jacobian(theta) @ dth) / p.r), tau=tau)
     xs, Ts = [], []
     for _ in range(steps):
@@ -288,11 +289,15 @@ def test_logged_run_obeys_the_dynamics_with_the_routed_jacobian(arm, kernel):
     assert worst < 0.02 * scale, (worst, scale)
 
 
-def test_energy_is_conserved_with_a_routed_cable(arm):
+def test_energy_is_conserved_with_a_routed_cable():
     # no damping, no friction, constant motor torques: the total energy (with the motors'
-    # potential -tau^T q) stays put while the arm swings on its routed cable
-    p, tau, xs, Ts = _held_run(arm, "reference", 2000, damping=0.0, coulomb=0.0,
-                               viscous=0.0)
+    # potential -tau^T q) stays put while the arm swings on its routed cable; the end
+    # stops (dampers) are off, as in tests/test_plant.py's leg
+    raw = _raw(ARM)
+    raw["joints_passive"] = {"end_stops": False}
+    arm = _robot(raw)
+    p, tau, xs, Ts = _held_run(arm, "reference", 2000, offset=(0.0, 0.0), rates=(0.2, -0.3),
+                               damping=0.0, coulomb=0.0, viscous=0.0)
     assert Ts[:, BI].min() > 0.0
     e = np.array([p.energy(x, tau) for x in xs[::10]])
     kin = np.array([p.energy_terms(x, tau)["chain_kinetic"]
@@ -393,7 +398,7 @@ def test_design_refuses_routed_cables_with_one_line(tmp_path, capsys):
 
     code = main(["design", "--cables", str(ARM), "-o", str(tmp_path / "x.yaml"), "--quiet"])
     err = capsys.readouterr().err
-    assert code == 2 and "cables[4].route" in err and err.count("\n") == 1
+    assert code == 2 and f"cables[{BI}].route" in err and err.count("\n") == 1
     assert not (tmp_path / "x.yaml").exists()
 
 
