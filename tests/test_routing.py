@@ -418,3 +418,39 @@ def test_live_viewer_plays_a_routed_result(arm):
         for node_name in (name, f"{name}~1", f"{name}~2"):
             node = cables[node_name]
             assert node.object is not None and node.transform is not None
+
+
+@pytest.mark.parametrize("route", [
+    # a first guide on the fixed base (folded into the winch exit by the compiled pass)
+    [{"link": "base", "point": [-0.3, -0.04, 0.05]},
+     {"link": "upper", "point": [-0.08, -0.04, 0.1]}],
+    # a fixed guide between two moving ones
+    [{"link": "upper", "point": [-0.08, -0.04, 0.1]},
+     {"link": "base", "point": [-0.3, -0.04, 0.05]},
+     {"link": "upper", "along": 0.97, "offset": [-0.08, -0.04, 0.0]}],
+], ids=["fixed-first", "fixed-between"])
+def test_guides_on_a_fixed_link(route, rng):
+    from mbcdr_pin.sim import plant_kernel
+
+    raw = _raw(ARM)
+    raw["cables"][BI]["route"] = route
+    robot = _robot(raw)
+    h = 1e-6
+    for th in random_configs(robot, rng, 4):
+        fd = np.column_stack([-(robot.cable_lengths(th + h * e) - robot.cable_lengths(th - h * e))
+                              / (2 * h) for e in np.eye(robot.n_dof)])
+        np.testing.assert_allclose(robot.cable_jacobian(th), fd, atol=1e-8)
+        P = robot.cable_points(th)[BI]
+        assert abs(robot.cable_lengths(th)[BI]
+                   - np.linalg.norm(np.diff(P, axis=0), axis=1).sum()) < 1e-14
+    if plant_kernel.compiled() is None:
+        pytest.skip(plant_kernel.numba_status())
+    ref, fast = Plant(robot, kernel="reference"), Plant(robot, kernel="numba")
+    for th in random_configs(robot, rng, 10):
+        q = (robot.cable_lengths(th) - rng.uniform(-1e-3, 4e-3, robot.n_cables) - ref.rho0) \
+            / ref.r
+        x = ref.pack(th, rng.uniform(-2, 2, 2), q, rng.uniform(-5, 5, robot.n_cables))
+        tau = rng.uniform(-5, 5, robot.n_cables)
+        a, b = ref.derivative(x, tau=tau), fast.derivative(x, tau=tau)
+        np.testing.assert_allclose(b, a, rtol=1e-11, atol=1e-11 * np.abs(a).max())
+        np.testing.assert_allclose(fast.T, ref.T, rtol=1e-11, atol=1e-9)

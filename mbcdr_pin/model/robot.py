@@ -16,6 +16,11 @@ at the world origin), the virtual work (eqs. 13-17) gives
 
 for every joint k that supports the link of cable j (0 otherwise), so that the
 generalized force of the tensions is :math:`U = J_c^T T = W T` (eq. 16).
+
+A cable routed through guides on the links (``route:``, docs/routing.md) is a
+:class:`~mbcdr_pin.model.cable_kinds.Cable` of more than two points: the same pass adds
+its length and its row of J_c as the sums over its segments (eqs. R1, R2), from
+Pinocchio's frame Jacobians of its points.
 """
 
 from __future__ import annotations
