@@ -449,9 +449,7 @@ class CableRobot:
         np.matmul(L, self._J, out=st.J_c)
         np.multiply(st.J_c, self._scale, out=st.J_c)
         for j in self._general:  # eqs. (R1), (R2): the routed cables' segment sums
-            cable = self.cables[j]
-            rho[j] = cable.length(data)
-            cable.jacobian_row(model, data, st.J_c[j])
+            rho[j] = self.cables[j].length_and_row(model, data, st.J_c[j])
         return st
 
     @property

@@ -134,27 +134,42 @@ class Cable(ABC):
             out[k] = p.local if p.frame is None else data.oMf[p.frame].translation
         return out
 
+    def segments(self, data: pin.Data) -> tuple[np.ndarray, np.ndarray]:
+        """Each segment's vector :math:`p_k - p_{k+1}` (K, 3) [m] and length (K,) [m]."""
+        P = self.world_points(data)
+        D = P[:-1] - P[1:]
+        return D, np.sqrt(np.einsum("ij,ij->i", D, D))
+
     def segment_lengths(self, data: pin.Data) -> np.ndarray:
         """Each segment's length (K,) [m]."""
-        P = self.world_points(data)
-        return np.linalg.norm(P[:-1] - P[1:], axis=1)
+        return self.segments(data)[1]
 
     def length(self, data: pin.Data) -> float:
         """rho_j [m], eq. (R1)."""
-        return float(np.sum(self.segment_lengths(data)))
+        return float(np.sum(self.segments(data)[1]))
+
+    def length_and_row(self, model: pin.Model, data: pin.Data, out: np.ndarray) -> float:
+        """rho_j [m] (eq. R1), and the row (J_c)_j (n,) [m/rad] of eq. (R2) into ``out``;
+        ``data`` after ``computeJointJacobians`` and ``updateFramePlacements``. Each
+        point's frame Jacobian is taken once."""
+        D, s = self.segments(data)
+        out[:] = 0.0
+        jac: dict[int, np.ndarray] = {}
+        for k in self.moving_segments:
+            u = D[k] / s[k]
+            for i, sign in ((k + 1, 1.0), (k, -1.0)):
+                pt = self.points[i]
+                if pt.frame is None or pt.joint == 0:
+                    continue                      # a point fixed in the world
+                Jp = jac.get(i)
+                if Jp is None:
+                    Jp = jac[i] = pin.getFrameJacobian(model, data, pt.frame, _LWA)[:3]
+                out += sign * (u @ Jp)
+        return float(np.sum(s))
 
     def jacobian_row(self, model: pin.Model, data: pin.Data, out: np.ndarray) -> np.ndarray:
-        """The row (J_c)_j (n,) [m/rad] of eq. (R2), into ``out``; ``data`` after
-        ``computeJointJacobians`` and ``updateFramePlacements``."""
-        out[:] = 0.0
-        P = self.world_points(data)
-        for k in self.moving_segments:
-            d = P[k] - P[k + 1]
-            u = d / np.linalg.norm(d)
-            for pt, s in ((self.points[k + 1], 1.0), (self.points[k], -1.0)):
-                if pt.frame is not None and pt.joint != 0:
-                    Jp = pin.getFrameJacobian(model, data, pt.frame, _LWA)[:3]
-                    out += s * (u @ Jp)
+        """The row (J_c)_j (n,) [m/rad] of eq. (R2), into ``out`` (:meth:`length_and_row`)."""
+        self.length_and_row(model, data, out)
         return out
 
     def jdot_dtheta(self, model: pin.Model, data: pin.Data) -> float:
