@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import Final
 
-__all__ = ["CONVERGENCE_TOL", "FIELDS", "SLACK_TENSION", "UNITS"]
+__all__ = ["CONVERGENCE_TOL", "FIELDS", "ROUTED_FIELDS", "SLACK_TENSION", "UNITS"]
 
 #: Threshold of the convergence time: ``max_j |q_j - q_d,j|`` below it [rad].
 CONVERGENCE_TOL: Final = 1e-3
@@ -40,11 +40,16 @@ FIELDS: dict[str, str] = {
     "ee": "K,3",          # end-effector frame origin, actual [m] (with end_effector:)
     "ee_d": "K,3",        # end-effector frame origin, desired [m] (with end_effector:)
     "attach": "K,m,3",    # cable attachment points B_j in the world [m]
-    "guides": "K,G,3",    # the routed cables' guides in the world [m] (docs/routing.md)
     "status": "K",        # tension solver status per tick: 0 optimal, 1 infeasible
     "safety_state": "K",  # the supervisor's state (mbcdr_pin.safety.supervisor.STATES)
 }
 
+
+#: The fields a run has only when its robot has routed cables (docs/routing.md), with
+#: their shapes in terms of K samples and G guides.
+ROUTED_FIELDS: dict[str, str] = {
+    "guides": "K,G,3",    # the routed cables' guides in the world [m], as guide_cables says
+}
 
 #: Units of the fields (joint units are for revolute joints; m for prismatic ones).
 UNITS: dict[str, str] = {
