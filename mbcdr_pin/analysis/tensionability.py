@@ -49,6 +49,7 @@ from .geometry import (
     cable_segments,
     interference,
     limb_geometry,
+    routed_clearances,
 )
 
 __all__ = ["FEASIBILITY_TOL", "CheckReport", "Contact", "Interference", "check_reference"]
@@ -301,8 +302,11 @@ def check_reference(robot: CableRobot, reference: Reference, *,
         closure[k] = force_closure(W)[0]
         cond[k] = np.linalg.cond(W)
         hits.append(tuple(interference(own, reference.theta[k], capsules)))
-    A, B = cable_segments(own, reference.theta)
-    clear = cable_clearances(A, B, np.array([c.diameter for c in robot.config.cables]))
+    if own.routed:
+        clear = routed_clearances(own, reference.theta)
+    else:
+        A, B = cable_segments(own, reference.theta)
+        clear = cable_clearances(A, B, np.array([c.diameter for c in robot.config.cables]))
     w = int(np.argmin(margin))
     worst_T = None
     if feasible[w]:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import Final
 
-__all__ = ["CONVERGENCE_TOL", "FIELDS", "SLACK_TENSION", "UNITS"]
+__all__ = ["CONVERGENCE_TOL", "FIELDS", "ROUTED_FIELDS", "SLACK_TENSION", "UNITS"]
 
 #: Threshold of the convergence time: ``max_j |q_j - q_d,j|`` below it [rad].
 CONVERGENCE_TOL: Final = 1e-3
@@ -51,12 +51,18 @@ FIELDS: dict[str, str] = {
 }
 
 
+#: The fields a run has only when its robot has routed cables (docs/routing.md), with
+#: their shapes in terms of K samples and G guides.
+ROUTED_FIELDS: dict[str, str] = {
+    "guides": "K,G,3",    # the routed cables' guides in the world [m], as guide_cables says
+}
+
 #: Units of the fields (joint units are for revolute joints; m for prismatic ones).
 UNITS: dict[str, str] = {
     "t": "s", "theta": "rad", "dtheta": "rad/s", "theta_d": "rad", "q": "rad", "dq": "rad/s",
     "q_d": "rad", "dq_d": "rad/s", "q_task": "rad", "q_meas": "rad",
     "T_meas": "N", "theta_hat": "rad", "dtheta_hat": "rad/s", "tau": "N m", "T": "N", "T_d": "N",
-    "s": "rad/s", "e": "rad", "ee": "m", "ee_d": "m", "attach": "m", "status": "",
-    "safety_state": "", "tau_patient": "N m", "theta_intent": "rad", "tau_cables": "N m",
-    "tau_int": "N m", "tau_obs": "N m",
+    "s": "rad/s", "e": "rad", "ee": "m", "ee_d": "m", "attach": "m", "guides": "m",
+    "status": "", "safety_state": "", "tau_patient": "N m", "theta_intent": "rad",
+    "tau_cables": "N m", "tau_int": "N m", "tau_obs": "N m",
 }
