@@ -188,7 +188,7 @@ class ActivePatient:
 
 class InteractionProbe:
     """The columns a patient run records besides the loop's own (:data:`~mbcdr_pin.sim.
-    fields.FIELDS`): the patient's true torque and intent, the cables' true joint
+    fields.PATIENT_FIELDS`): the patient's true torque and intent, the cables' true joint
     torque :math:`J_c(\\theta)^T T`, and, from a controller that has them, its
     interaction torque from the load cells (``tau_int``) and its observer's residual
     (``tau_obs``).

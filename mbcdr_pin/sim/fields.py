@@ -8,7 +8,8 @@ from __future__ import annotations
 
 from typing import Final
 
-__all__ = ["CONVERGENCE_TOL", "FIELDS", "ROUTED_FIELDS", "SLACK_TENSION", "UNITS"]
+__all__ = ["CONVERGENCE_TOL", "FIELDS", "PATIENT_FIELDS", "ROUTED_FIELDS", "SLACK_TENSION",
+           "UNITS", "field_shape"]
 
 #: Threshold of the convergence time: ``max_j |q_j - q_d,j|`` below it [rad].
 CONVERGENCE_TOL: Final = 1e-3
@@ -42,7 +43,11 @@ FIELDS: dict[str, str] = {
     "attach": "K,m,3",    # cable attachment points B_j in the world [m]
     "status": "K",        # tension solver status per tick: 0 optimal, 1 infeasible
     "safety_state": "K",  # the supervisor's state (mbcdr_pin.safety.supervisor.STATES)
-    # with an active patient (sim.active_patient) or a controller with an observer
+}
+
+#: The fields a run has only with an active patient (sim.active_patient) or a controller
+#: with a momentum observer (docs/patient.md).
+PATIENT_FIELDS: dict[str, str] = {
     "tau_patient": "K,n",   # the patient's own joint torque, true [N m]
     "theta_intent": "K,n",  # the patient's intended joint angles [rad]
     "tau_cables": "K,n",    # the cables' joint torque J_c(theta)^T T, true [N m]
@@ -56,6 +61,12 @@ FIELDS: dict[str, str] = {
 ROUTED_FIELDS: dict[str, str] = {
     "guides": "K,G,3",    # the routed cables' guides in the world [m], as guide_cables says
 }
+
+def field_shape(name: str) -> str:
+    """The shape of a field of :data:`FIELDS`, :data:`ROUTED_FIELDS` or
+    :data:`PATIENT_FIELDS` ("" for a name none of them holds)."""
+    return FIELDS.get(name) or ROUTED_FIELDS.get(name) or PATIENT_FIELDS.get(name, "")
+
 
 #: Units of the fields (joint units are for revolute joints; m for prismatic ones).
 UNITS: dict[str, str] = {

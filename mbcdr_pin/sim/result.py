@@ -27,7 +27,7 @@ import numpy as np
 
 from ..exceptions import ResultError
 from ..files import atomic_path
-from .fields import FIELDS, ROUTED_FIELDS, SLACK_TENSION, UNITS
+from .fields import FIELDS, SLACK_TENSION, UNITS, field_shape
 from .result_file import meta_json
 from .run_meta import RunMeta
 
@@ -231,7 +231,7 @@ class Result:
         cols: list[str] = []
         names: list[str] = []
         for name in self.arrays:
-            shape = FIELDS.get(name, ROUTED_FIELDS.get(name, ""))
+            shape = field_shape(name)
             unit = UNITS.get(name, "")
             dims = self.shape(name)
             if len(dims) == 1:

@@ -41,7 +41,7 @@ import numpy as np
 
 from ..exceptions import ResultError
 from ..files import publish
-from .fields import FIELDS, ROUTED_FIELDS, UNITS
+from .fields import UNITS, field_shape
 from .run_meta import RunMeta
 
 __all__ = ["CHUNK_ROWS", "FORMAT", "VERSION", "FileArrays", "FileSink", "MemorySink",
@@ -130,7 +130,7 @@ class MemorySink:
 
 
 def _field_attrs(name: str, meta: Mapping[str, Any], width: tuple[int, ...]) -> dict[str, Any]:
-    shape = FIELDS.get(name, ROUTED_FIELDS.get(name, ""))
+    shape = field_shape(name)
     attrs: dict[str, Any] = {"unit": UNITS.get(name, ""), "shape": shape}
     labels: list[str] | None = None
     if len(width) == 1:
