@@ -36,6 +36,17 @@ each a violation ≥ 0 that is zero when met:
 ``condition``        cond(W) above ``cond_max`` (mean of log(cond / cond_max), × 0.1 m)
 ===================  ====================================================================
 
+**Fault-tolerant** (``fault_tolerant``, m − n ≥ 2): the *single-fault margin* of a
+candidate is, for every cable j removed in turn, the tension margin of the m − 1 others
+(within their own bounds) producing both the task's joint torques U and the limb's
+weight at rest G(θ) (the supervisor's test for a hold,
+:meth:`~mbcdr_pin.safety.reactions.StopController.can_hold`), at every sample: the
+worst over j, the samples and the two wrenches (:func:`single_fault_margins`). The
+objective becomes the smaller of the worst-case margin and the single-fault margin, and
+a feasible layout needs a single-fault margin of at least
+:data:`~mbcdr_pin.tension.margins.HOLD_MARGIN`. Like the margin, it ranks the candidates
+that meet the constraints above and never trades against them.
+
 The search is **feasibility first** (Deb's rule as a penalty): a candidate that meets
 every constraint scores its negated margin; any other scores a constant above every
 feasible score plus its total violation, so a feasible candidate always wins and, among
@@ -70,6 +81,7 @@ from ..exceptions import ConfigError, ModelError
 from ..model.robot import CableRobot
 from ..plan.reference import Reference
 from ..tension import tension_margins
+from ..tension.margins import HOLD_MARGIN
 from .default_frame import default_frame, generic_frame
 from .geometry import (
     INTERFERENCE_TOL,
@@ -79,8 +91,9 @@ from .geometry import (
     up_direction,
 )
 
-__all__ = ["CONSTRAINTS", "DesignProblem", "DesignResult", "Evaluation", "SearchSettings",
-           "default_frame", "design_layout", "generic_frame"]
+__all__ = ["CONSTRAINTS", "DesignProblem", "DesignResult", "Evaluation",
+           "SearchSettings", "default_frame", "design_layout", "generic_frame",
+           "single_fault_margins"]
 
 #: The constraints, in the order they are reported.
 CONSTRAINTS: Final = ("interference", "crossing", "anchor_clearance", "floor", "keep_out",
@@ -100,6 +113,15 @@ class Evaluation:
     margin: np.ndarray  # (P,) worst-case tension margin [N]
     violations: dict[str, np.ndarray]  # constraint -> (P,) violation (0: met)
     detail: dict[str, Any] | None = None  # per-sample arrays (``evaluate(detail=True)``)
+    fault_margin: np.ndarray | None = None  # (P,) single-fault margin [N] (fault-tolerant)
+
+    @property
+    def objective(self) -> np.ndarray:
+        """The margin the search maximises [N]: the worst-case margin, or with the
+        single-fault margin the smaller of the two."""
+        if self.fault_margin is None:
+            return self.margin
+        return np.minimum(self.margin, self.fault_margin)
 
     @property
     def total(self) -> np.ndarray:
@@ -108,7 +130,8 @@ class Evaluation:
     def score(self) -> np.ndarray:
         """To minimise: -margin when feasible, else a constant above that plus the
         violation."""
-        worst = np.clip(np.nan_to_num(self.margin, nan=_MARGIN_FLOOR, neginf=_MARGIN_FLOOR),
+        worst = np.clip(np.nan_to_num(self.objective, nan=_MARGIN_FLOOR,
+                                      neginf=_MARGIN_FLOOR),
                         _MARGIN_FLOOR, None)
         v = self.total
         return np.where(v > 0.0, -_MARGIN_FLOOR + 1.0 + 100.0 * v, -worst)
@@ -153,6 +176,7 @@ class DesignResult:
     parameters: int
     start_margin: float | None = None  # the base layout's margin, when it is in the frame
     details: dict[str, Any] = field(default_factory=dict)
+    fault_margin: float | None = None  # the single-fault margin (fault-tolerant) [N]
 
     def anchor_entry(self, j: int) -> Any:
         """Cable j's ``anchor`` entry of the cable file."""
@@ -174,10 +198,12 @@ class DesignProblem:
             clearance [m] (and, when > 0, cond_max lowered by 2 %): a safety margin for the
             samples between the design's samples (the optimum sits on its active
             constraints).
+        fault_tolerant: add the ``single_fault`` constraint and objective (module docs);
+            needs m − n ≥ 2.
     """
 
     def __init__(self, cases: Sequence[tuple[CableRobot, Reference]], frame: DesignFrame,
-                 *, inflate: float = 0.0) -> None:
+                 *, inflate: float = 0.0, fault_tolerant: bool = False) -> None:
         if not cases:
             raise ModelError("a design needs at least one (robot, reference) case")
         robot = cases[0][0]
@@ -189,6 +215,11 @@ class DesignProblem:
         #: the cables' radii [m]: a pair's clearance is its distance less both
         self.cable_radius = 0.5 * np.array([c.diameter for c in robot.config.cables])
         self.inflate = float(inflate)
+        self.fault_tolerant = bool(fault_tolerant)
+        if self.fault_tolerant and self.m - self.n < 2:
+            raise ModelError(f"a fault-tolerant design needs m - n >= 2 (m = {self.m} cables, "
+                             f"n = {self.n} joints): after a break m - 1 = {self.m - 1} "
+                             "cables cannot keep force closure")
         # with a safety margin, cond_max is lowered too (2 %): it is active at optima
         self._cond_factor = 1.0 - _COND_MARGIN if self.inflate > 0.0 else 1.0
         model = robot.model
@@ -238,7 +269,7 @@ class DesignProblem:
         J: dict[str, list[np.ndarray]] = {ln: [] for ln in links}
         distal: dict[str, list[np.ndarray]] = {ln: [] for ln in links}
         origin: dict[str, list[np.ndarray]] = {nm: [] for nm in rel_names}
-        w0s, w1s, floors, U, t, case_of = [], [], [], [], [], []
+        w0s, w1s, floors, U, G, t, case_of = [], [], [], [], [], [], []
         radii: np.ndarray | None = None
         cap_joints: np.ndarray | None = None
         self.capsule_names: tuple[str, ...] = ()
@@ -304,6 +335,9 @@ class DesignProblem:
             fl = floor_height(robot, caps)
             floors.append(np.full(K, np.nan if fl is None else fl))
             U.append(np.asarray(ref.U, float))
+            # the limb's weight at rest at each sample: what the supervisor's hold needs
+            G.append(np.array([robot.gravity_torque(th) for th in ref.theta]).reshape(K,
+                                                                                 self.n))
             t.append(np.asarray(ref.t, float))
             case_of.append(np.full(K, ic))
         self.R = {ln: np.concatenate(v) for ln, v in R.items()}
@@ -320,6 +354,7 @@ class DesignProblem:
         self.cap_joint = np.zeros(0, dtype=int) if cap_joints is None else cap_joints
         self.floor = np.concatenate(floors)
         self.U = np.concatenate(U)
+        self.G = np.concatenate(G)
         self.t = np.concatenate(t)
         self.case = np.concatenate(case_of)
         self.K = self.t.size
@@ -462,9 +497,15 @@ class DesignProblem:
         cond = np.sqrt(np.maximum(ev[..., -1], 0.0) / np.maximum(ev[..., 0], 1e-300))
         viol["condition"] = _COND_WEIGHT * np.maximum(
             0.0, np.log(cond / (self.frame.cond_max * self._cond_factor))).mean(axis=1)
+        fault = None
+        per_fault = None
+        if self.fault_tolerant:
+            per_fault = single_fault_margins(W, self.U, self.G, self.t_min, self.t_max)
+            fault = per_fault.min(axis=(1, 2, 3))
         return Evaluation(margin=margins.min(axis=1), violations=viol, detail={
             "margin": margins, "cond": cond, "interference": per_pair,
-            "crossing": per_cross, "anchors": A} if detail else None)
+            "crossing": per_cross, "anchors": A, "fault": per_fault} if detail else None,
+            fault_margin=fault)
 
     def score(self, X: np.ndarray) -> np.ndarray:
         """The objective to minimise, for candidates X (P, dim)."""
@@ -514,16 +555,34 @@ class DesignProblem:
         figures["worst_margin_n"] = float(margin[k])
         figures["worst_t_s"] = float(self.t[k])
         figures["max_condition"] = float(np.max(v["cond"][0]))
+        if v["fault"] is not None:
+            figures.update(self._fault_figures(v["fault"][0]))
         active = {c: figures[c] for c in CONSTRAINTS if figures[c] > 0.0}
         if not active:
             if margin[k] < 0.0:
                 return (f"tension margin (worst {margin[k]:.2f} N at t = {self.t[k]:.3f} s: "
                         "the motion is not tensionable within the bounds)"), figures
+            if v["fault"] is not None and figures["fault_margin_n"] < HOLD_MARGIN:
+                return self._words("single_fault", v, figures), figures
             return "", figures
         worst = max(active, key=lambda c: active[c])
         return self._words(worst, v, figures), figures
 
+    def _fault_figures(self, per: np.ndarray) -> dict[str, Any]:
+        """The single-fault margin's figures from its (m, K, 2) array: the worst, the cable
+        removed, the sample and which wrench (the task's or the weight at rest)."""
+        j, k, w = (int(a) for a in np.unravel_index(
+            int(np.argmin(np.nan_to_num(per, nan=-np.inf))), per.shape))
+        return {"fault_margin_n": float(per[j, k, w]), "fault_cable": self.names[j],
+                "fault_t_s": float(self.t[k]),
+                "fault_wrench": ("the task's joint torques", "the weight at rest")[w]}
+
     def _words(self, what: str, v: dict[str, Any], figures: dict[str, Any]) -> str:
+        if what == "single_fault":
+            return (f"single fault (without cable {figures['fault_cable']} the other "
+                    f"{self.m - 1} cables hold {figures['fault_wrench']} at t = "
+                    f"{figures['fault_t_s']:.3f} s with a margin of "
+                    f"{figures['fault_margin_n']:.2f} N, below {HOLD_MARGIN:g} N)")
         if what == "interference":
             per = v["interference"][0]  # (K, m, C)
             j, i = (int(a) for a in np.unravel_index(np.argmax(per.sum(axis=0)),
@@ -566,6 +625,37 @@ class DesignProblem:
             else:
                 entries.append({"link": c.link, "point": vec})
         return rel[0], entries
+
+
+def single_fault_margins(W: np.ndarray, U: np.ndarray, G: np.ndarray, t_min: np.ndarray,
+                         t_max: np.ndarray) -> np.ndarray:
+    r"""The tension margins after each single cable is lost (P, m, K, 2) [N].
+
+    Entry (p, j, k, 0) is the margin of candidate p's sample k without cable j (its
+    column of W left out, the others within their own bounds) producing the task's
+    joint torques :math:`U_k`; entry (p, j, k, 1) producing the limb's weight at rest,
+    :math:`G(\theta_k)`, which is the supervisor's test for a hold
+    (:meth:`~mbcdr_pin.safety.reactions.StopController.can_hold`).
+
+    Args:
+        W: structure matrices (P, K, n, m).
+        U: the task's joint torques (K, n) [N m].
+        G: the gravity torques at the samples (K, n) [N m].
+        t_min, t_max: the cables' bounds (m,) [N].
+    """
+    P, K, n, m = W.shape
+    t_min = np.broadcast_to(np.asarray(t_min, float), (m,))
+    t_max = np.broadcast_to(np.asarray(t_max, float), (m,))
+    UG = np.concatenate([np.broadcast_to(U, (P, K, n)), np.broadcast_to(G, (P, K, n))],
+                        axis=1).reshape(P * 2 * K, n)
+    out = np.empty((P, m, K, 2))
+    for j in range(m):
+        keep = np.delete(np.arange(m), j)
+        Wj = W[..., keep]
+        Wj = np.concatenate([Wj, Wj], axis=1).reshape(P * 2 * K, n, m - 1)
+        mj = tension_margins(Wj, UG, t_min[keep], t_max[keep]).reshape(P, 2, K)
+        out[:, j] = mj.transpose(0, 2, 1)
+    return out
 
 
 def _base_attachment(cab: Any) -> AttachmentRange:
@@ -679,7 +769,8 @@ def design_layout(robot: CableRobot, reference: Reference,
                   frame: DesignFrame | None = None, *,
                   cases: Sequence[tuple[CableRobot, Reference]] = (),
                   verify: Reference | None = None,
-                  search: SearchSettings | None = None) -> DesignResult:
+                  search: SearchSettings | None = None,
+                  fault_tolerant: bool = False) -> DesignResult:
     """Search the frame for the layout with the largest worst-case tension margin.
 
     Args:
@@ -692,6 +783,8 @@ def design_layout(robot: CableRobot, reference: Reference,
             check``): the result's figures are taken there, without ``inflate``; when the
             layout found fails there, the search goes on over both sample sets, from it.
         search: how the search runs (:class:`SearchSettings`; default its defaults).
+        fault_tolerant: add the single-fault margin to the objective and the
+            constraints (module docs; m − n ≥ 2).
 
     Returns:
         the :class:`DesignResult` of the best candidate.
@@ -704,7 +797,9 @@ def design_layout(robot: CableRobot, reference: Reference,
     if frame is None:
         frame = default_frame(robot, reference)
     others = list(cases)
-    problem = DesignProblem([(robot, reference), *others], frame, inflate=inflate)
+    ft = bool(fault_tolerant)
+    problem = DesignProblem([(robot, reference), *others], frame, inflate=inflate,
+                            fault_tolerant=ft)
     x_start = problem.start(robot) if start and problem.dim else None
     start_margin = None
     if start:
@@ -715,14 +810,15 @@ def design_layout(robot: CableRobot, reference: Reference,
                                      popsize, workers, tol, progress, state)
     final = problem
     if verify is not None:
-        final = DesignProblem([(robot, verify), *others], frame, inflate=0.0)
+        final = DesignProblem([(robot, verify), *others], frame, inflate=0.0,
+                              fault_tolerant=ft)
         if not _feasible(final.evaluate(x[None, :])) and _feasible(
                 problem.evaluate(x[None, :])) and problem.dim:
             # feasible on the design's samples only: go on over both sets, from the
             # last population (x in it, and the base layout)
             found.append(x)
             both = DesignProblem([(robot, reference), (robot, verify), *others], frame,
-                                 inflate=2.0 * inflate)
+                                 inflate=2.0 * inflate, fault_tolerant=ft)
             init = population
             if init is not None and x_start is not None:
                 init = np.vstack([init[:-1], x_start[None, :]])
@@ -746,11 +842,13 @@ def design_layout(robot: CableRobot, reference: Reference,
         feasible=_feasible(ev), binding=binding, evaluations=int(state["nfev"]),
         seconds=time.perf_counter() - t0, seed=seed, generations=int(state["gen"]),
         samples=final.K, stopped=stopped, parameters=final.dim,
-        start_margin=start_margin, details=figures)
+        start_margin=start_margin, details=figures,
+        fault_margin=None if ev.fault_margin is None else float(ev.fault_margin[0]))
 
 
 def _feasible(ev: Evaluation) -> bool:
-    return bool(ev.total[0] <= 0.0 and ev.margin[0] >= 0.0)
+    return bool(ev.total[0] <= 0.0 and ev.margin[0] >= 0.0 and (
+        ev.fault_margin is None or ev.fault_margin[0] >= HOLD_MARGIN))
 
 
 def _search(problem: DesignProblem, x0: np.ndarray | None, seed: int, deadline: float,

@@ -43,7 +43,7 @@ import pinocchio as pin
 
 from ..plan.reentry import quintic_decay
 from ..tension import TensionSolver
-from ..tension.margins import tension_margins
+from ..tension.margins import HOLD_MARGIN, tension_margins
 
 if TYPE_CHECKING:
     from ..control.gains import PDGains
@@ -53,9 +53,6 @@ if TYPE_CHECKING:
 
 __all__ = ["HOLD_MARGIN", "YIELD", "StopController"]
 
-#: Hold (not descend) when the remaining cables keep this tension margin holding the
-#: limb at rest where it stops [N].
-HOLD_MARGIN: Final = 1.0
 #: A braking winch pays out above this fraction of its cable's t_max (a slipping clutch).
 YIELD: Final = 0.9
 

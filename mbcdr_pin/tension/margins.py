@@ -17,8 +17,14 @@ from scipy.optimize import linprog
 
 from .closed_form import RANK_TOL, line_svd
 
-__all__ = ["MAX_VERTEX_SETS", "force_closure", "margin_tensions", "tension_margin_lp",
-           "tension_margins", "vertex_margins"]
+#: The tension margin [N] with which the cables still usable after a fault must hold the
+#: limb at rest for the supervisor to stop and hold rather than descend
+#: (:meth:`~mbcdr_pin.safety.reactions.StopController.can_hold`); a fault-tolerant design
+#: asks it of every single fault (:mod:`~mbcdr_pin.analysis.design`).
+HOLD_MARGIN = 1.0
+
+__all__ = ["HOLD_MARGIN", "MAX_VERTEX_SETS", "force_closure", "margin_tensions",
+           "tension_margin_lp", "tension_margins", "vertex_margins"]
 
 
 def force_closure(W, tol: float = 1e-9) -> tuple[bool, np.ndarray]:
@@ -188,20 +194,54 @@ def vertex_margins(W: np.ndarray, U: np.ndarray, t_min: np.ndarray,
     for k0 in range(0, K, step):
         sl = slice(k0, min(K, k0 + step))
         a_c, b_c = a[sl], b[sl]
-        # [b_i, -1] (lambda, delta) = -a_i for i in S
-        A = np.concatenate([b_c[:, sets, :], -np.ones((a_c.shape[0], C, r + 1, 1))],
-                           axis=3)
-        rhs = -a_c[:, sets]
-        det = np.linalg.det(A)
-        good = np.abs(det) > 1e-12
-        A = np.where(good[..., None, None], A, np.eye(r + 1))
-        z = np.linalg.solve(A, rhs[..., None])[..., 0]  # (k, C, r+1)
-        lam = z[..., :r]
-        g = np.min(a_c[:, None, :] + np.einsum("kir,kcr->kci", b_c, lam), axis=2)
+        # a_i + b_i . lambda = delta for i in S: less the first line of S, the r x r
+        # system (b_i - b_0) . lambda = a_0 - a_i (whose determinant is, up to its sign,
+        # that of the (r + 1) x (r + 1) system in (lambda, delta))
+        bs, as_ = b_c[:, sets, :], a_c[:, sets]
+        D = bs[:, :, 1:, :] - bs[:, :, :1, :]  # (k, C, r, r)
+        rhs = as_[:, :, :1] - as_[:, :, 1:]  # (k, C, r)
+        lam, good = _solve_small(D, rhs)
+        val = np.broadcast_to(a_c[:, None, :], (a_c.shape[0], C, 2 * m)).copy()
+        for i in range(r):  # a_i + b_i . lambda, one axis of lambda at a time
+            val += lam[:, :, i, None] * b_c[:, None, :, i]
+        g = val.min(axis=2)
         out[sl] = np.max(np.where(good, g, -np.inf), axis=1)
     for k in np.flatnonzero(~full):
         out[k] = tension_margin_lp(W[k], U[k], t_min, t_max)
     return out
+
+
+def _solve_small(D: np.ndarray, rhs: np.ndarray, tol: float = 1e-12
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Solve the batched r x r systems D x = rhs (..., r, r), (..., r): by Cramer's rule
+    for r <= 3 (elementwise, no LAPACK call per system), else by LU. Returns x and
+    whether |det D| > tol (x is 0 where not)."""
+    r = D.shape[-1]
+    if r == 1:
+        det = D[..., 0, 0]
+        good = np.abs(det) > tol
+        x = rhs / np.where(good, det, 1.0)[..., None]
+    elif r == 2:
+        a, b, c, d = D[..., 0, 0], D[..., 0, 1], D[..., 1, 0], D[..., 1, 1]
+        det = a * d - b * c
+        good = np.abs(det) > tol
+        inv = 1.0 / np.where(good, det, 1.0)
+        x = np.stack([(d * rhs[..., 0] - b * rhs[..., 1]) * inv,
+                      (a * rhs[..., 1] - c * rhs[..., 0]) * inv], axis=-1)
+    elif r == 3:
+        c0, c1, c2 = D[..., :, 0], D[..., :, 1], D[..., :, 2]
+        x12 = np.cross(c1, c2)
+        det = np.sum(c0 * x12, axis=-1)
+        good = np.abs(det) > tol
+        inv = 1.0 / np.where(good, det, 1.0)
+        x = np.stack([np.sum(rhs * x12, axis=-1), np.sum(c0 * np.cross(rhs, c2), axis=-1),
+                      np.sum(c0 * np.cross(c1, rhs), axis=-1)], axis=-1) * inv[..., None]
+    else:
+        det = np.linalg.det(D)
+        good = np.abs(det) > tol
+        x = np.linalg.solve(np.where(good[..., None, None], D, np.eye(r)),
+                            rhs[..., None])[..., 0]
+    return np.where(good[..., None], x, 0.0), good
 
 
 def margin_tensions(W: np.ndarray, U: np.ndarray, t_min: np.ndarray,
