@@ -139,6 +139,20 @@ def test_the_problem_s_single_fault_margin_is_the_robot_s(tmp_path):
     assert binding.startswith("single fault (without cable front_low")
 
 
+def test_the_score_ranks_geometry_then_tensionability_then_the_smaller_margin():
+    """Lower is better: a layout through the limb loses to any that is not; one whose
+    motion is not tensionable loses to any that is, whatever its single-fault margin;
+    among tensionable ones, the smaller of the two margins decides."""
+    from mbcdr_pin.analysis.design import CONSTRAINTS, Evaluation
+
+    margin = np.array([50.0, 50.0, 5.0, -1.0, -0.5, 80.0])
+    fault = np.array([-20.0, 30.0, 40.0, 60.0, 60.0, 90.0])
+    viol = {c: np.zeros(6) for c in CONSTRAINTS}
+    viol["interference"][5] = 1e-4  # the best margins, but a cable through the limb
+    order = np.argsort(Evaluation(margin, viol, fault_margin=fault).score()).tolist()
+    assert order == [1, 2, 0, 4, 3, 5]
+
+
 # --------------------------------------------------------------------------------------
 # The command
 # --------------------------------------------------------------------------------------

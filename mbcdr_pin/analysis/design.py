@@ -45,7 +45,9 @@ worst over j, the samples and the two wrenches (:func:`single_fault_margins`). T
 objective becomes the smaller of the worst-case margin and the single-fault margin, and
 a feasible layout needs a single-fault margin of at least
 :data:`~mbcdr_pin.tension.margins.HOLD_MARGIN`. Like the margin, it ranks the candidates
-that meet the constraints above and never trades against them.
+that meet the constraints above and never trades against them, and it counts only once
+the motion is tensionable (margin ≥ 0): a candidate with a negative margin ranks below
+every tensionable one, by its margin.
 
 The search is **feasibility first** (Deb's rule as a penalty): a candidate that meets
 every constraint scores its negated margin; any other scores a constant above every
@@ -129,12 +131,19 @@ class Evaluation:
 
     def score(self) -> np.ndarray:
         """To minimise: -margin when feasible, else a constant above that plus the
-        violation."""
-        worst = np.clip(np.nan_to_num(self.objective, nan=_MARGIN_FLOOR,
-                                      neginf=_MARGIN_FLOOR),
-                        _MARGIN_FLOOR, None)
+        violation. With the single-fault margin: -min(margin, single-fault margin) when
+        the motion is tensionable (margin >= 0), above that -margin, above both the
+        violation (the layout must work before it can survive a fault)."""
+        def clip(a: np.ndarray) -> np.ndarray:
+            return np.clip(np.nan_to_num(a, nan=_MARGIN_FLOOR, neginf=_MARGIN_FLOOR),
+                           _MARGIN_FLOOR, None)
+
         v = self.total
-        return np.where(v > 0.0, -_MARGIN_FLOOR + 1.0 + 100.0 * v, -worst)
+        if self.fault_margin is None:
+            return np.where(v > 0.0, -_MARGIN_FLOOR + 1.0 + 100.0 * v, -clip(self.margin))
+        margin = clip(self.margin)
+        tiered = np.where(margin >= 0.0, -clip(self.objective), -_MARGIN_FLOOR - margin)
+        return np.where(v > 0.0, -3.0 * _MARGIN_FLOOR + 1.0 + 100.0 * v, tiered)
 
 
 @dataclass
