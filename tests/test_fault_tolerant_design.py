@@ -196,6 +196,34 @@ def test_a_layout_that_cannot_survive_a_fault_is_status_1(tmp_path, capsys):
 
 
 @pytest.mark.slow
+def test_the_printed_single_fault_margins_are_the_lp_s(tmp_path, capsys):
+    """The margins printed per lost cable are the LP's on the written layout, at the
+    check's samples (every 0.01 s)."""
+    out = tmp_path / "ft.yaml"
+    assert main(["design", "--cables", str(MODELS / "pendulum_3c.yaml"), "-o", str(out),
+                 "--fault-tolerant", "--samples", "4", "--popsize", "4", "--generations",
+                 "3", "--quiet"]) == 1
+    cap = capsys.readouterr()
+    robot = CableRobot.from_files(None, out)
+    ref = _fine(robot)
+    printed = {}
+    for line in cap.out.splitlines():
+        words = line.split()
+        if len(words) == 5 and words[0] == "without" and words[3] == "/":
+            printed[words[1]] = (float(words[2]), float(words[4]))
+    assert set(printed) == set(robot.cable_names)
+    for j, name in enumerate(robot.cable_names):
+        keep = np.delete(np.arange(robot.n_cables), j)
+        for w, got in enumerate(printed[name]):
+            lp = min(lp_margin(robot.structure_matrix(th)[:, keep],
+                               ref.U[k] if w == 0 else robot.gravity_torque(th),
+                               robot.t_min[keep], robot.t_max[keep])
+                     for k, th in enumerate(ref.theta))
+            assert got == pytest.approx(lp, abs=0.006)  # printed to 0.01 N
+    assert printed["front_low"][0] < HOLD and printed["back_low"][0] > HOLD
+
+
+@pytest.mark.slow
 def test_fault_tolerant_design_end_to_end(tmp_path, capsys):
     """The four-cable pendulum with free-wheeling drums: a fault-tolerant layout, and
     every single fault of the table safe (exit 0); the written layout keeps feasible

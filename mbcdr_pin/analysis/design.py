@@ -582,9 +582,13 @@ class DesignProblem:
         removed, the sample and which wrench (the task's or the weight at rest)."""
         j, k, w = (int(a) for a in np.unravel_index(
             int(np.argmin(np.nan_to_num(per, nan=-np.inf))), per.shape))
+        worst = np.nan_to_num(per, nan=-np.inf).min(axis=1)  # (m, 2)
         return {"fault_margin_n": float(per[j, k, w]), "fault_cable": self.names[j],
                 "fault_t_s": float(self.t[k]),
-                "fault_wrench": ("the task's joint torques", "the weight at rest")[w]}
+                "fault_wrench": ("the task's joint torques", "the weight at rest")[w],
+                "fault_per_cable": {nm: {"task_n": float(worst[i, 0]),
+                                         "rest_n": float(worst[i, 1])}
+                                    for i, nm in enumerate(self.names)}}
 
     def _words(self, what: str, v: dict[str, Any], figures: dict[str, Any]) -> str:
         if what == "single_fault":

@@ -80,9 +80,10 @@ def register(command: Command) -> None:
     des.add_argument("--from-scratch", action="store_true",
                      help="do not seed the search with the base layout")
     des.add_argument("--fault-tolerant", action="store_true",
-                     help="design for every single fault (a cable lost: the others still "
-                     "hold the task) and verify by mbcdr faults' table; needs n + 2 cables "
-                     "or more in the base cable file")
+                     help="design for every single fault (any one cable lost, the others "
+                     "still produce the task's torques and hold the limb at rest) and verify "
+                     "by mbcdr faults' table; needs n + 2 cables or more in the base cable "
+                     "file")
     des.add_argument("--fault-moments", type=integer(1, 1000), default=None,
                      help="with --fault-tolerant: fault moments of the verifying table "
                      "(default 20, as mbcdr faults)")

@@ -237,5 +237,11 @@ def summary_lines(outcome: DesignOutcome) -> list[str]:
         where = (f"{a['point']} from {a['relative_to']}" if isinstance(a, dict)
                  else f"{a} (world)")
         lines.append(f"  {name:<14s} anchor {where}; attachment {res.attachments[j]}")
+    per = res.details.get("fault_per_cable")
+    if per:
+        lines.append("single-fault margins [N], the worst over the check's samples (the "
+                     "others holding the task's torques / the weight at rest):")
+        lines += [f"  without {name:<14s} {v['task_n']:8.2f} / {v['rest_n']:8.2f}"
+                  for name, v in per.items()]
     return lines
 
