@@ -55,9 +55,6 @@ __all__ = ["HOLD_MARGIN", "YIELD", "StopController"]
 
 #: A braking winch pays out above this fraction of its cable's t_max (a slipping clutch).
 YIELD: Final = 0.9
-#: A descending winch whose cable reads below t_min reels it in with this fraction of
-#: its t_max.
-TAKE_UP: Final = 0.1
 
 
 class StopController:
@@ -95,9 +92,6 @@ class StopController:
         self.free = np.zeros(self.m, dtype=bool)
         self.no_cell = np.zeros(self.m, dtype=bool)
         self._t_yield = YIELD * np.asarray(robot.t_max, float)
-        self._t_take = np.asarray(robot.t_min, float).copy()
-        self._t_pull = TAKE_UP * np.asarray(robot.t_max, float)
-        self._q_take = np.zeros(self.m)
         self._data = self.robot.model.createData()
         self._solver: TensionSolver | None = None
         self.tau = np.zeros(self.m)
@@ -176,20 +170,10 @@ class StopController:
             # brake every winch where it was: each remaining cable keeps its length and
             # opposes any motion that would stretch it; no pull can oppose one that
             # shortens it (module docs)
-            # a ratchet: a remaining cable that reads below t_min is reeled in (its hold
-            # point moved in by what makes the PD pull about t_min), and never let out
-            # again except by the clutch, so that a limb swinging free of its slack
-            # cables is caught by them on its way back
-            take = self.usable & ~self.free & ~self.no_cell & (T_meas < self._t_take)
-            if take.any():
-                np.minimum(self.q_hold, q_meas, out=self._q_take)
-                self.q_hold[take] = self._q_take[take]
             f = self.coulomb * np.tanh(dq_est / self.vs) + self.viscous * dq_est
             tau = self.tau
             tau[:] = -self.kp * (q_meas - self.q_hold) - self.kd * dq_est + f \
                 - self.r * T_meas
-            # a slack cable is reeled in by torque, with the take-up tension
-            tau[take] = (f - self.r * self._t_pull)[take]
             # a slipping clutch: no winch holds more than YIELD x t_max, it pays out
             np.maximum(tau, f - self.r * self._t_yield, out=tau)
             # no encoder: hold its cable's tension by torque, as its cell reads it
