@@ -207,8 +207,8 @@ class DesignProblem:
             clearance [m] (and, when > 0, cond_max lowered by 2 %): a safety margin for the
             samples between the design's samples (the optimum sits on its active
             constraints).
-        fault_tolerant: add the ``single_fault`` constraint and objective (module docs);
-            needs m − n ≥ 2.
+        fault_tolerant: add the single-fault margin to the objective and to what a
+            feasible layout needs (module docs); needs m − n ≥ 2.
     """
 
     def __init__(self, cases: Sequence[tuple[CableRobot, Reference]], frame: DesignFrame,
@@ -796,8 +796,8 @@ def design_layout(robot: CableRobot, reference: Reference,
             check``): the result's figures are taken there, without ``inflate``; when the
             layout found fails there, the search goes on over both sample sets, from it.
         search: how the search runs (:class:`SearchSettings`; default its defaults).
-        fault_tolerant: add the single-fault margin to the objective and the
-            constraints (module docs; m − n ≥ 2).
+        fault_tolerant: add the single-fault margin to the objective and to what a
+            feasible layout needs (module docs; m − n ≥ 2).
 
     Returns:
         the :class:`DesignResult` of the best candidate.
