@@ -170,7 +170,8 @@ def design_file(robot: CableRobot, task: Task, out: str | Path, *,
                     f"faults, {table.moments} moment{'' if table.moments == 1 else 's'} of "
                     f"the task); {table.verdict()}")
         else:
-            line = "single faults: not simulated (the layout fails its constraints)"
+            line = ("single faults: not simulated (the layout fails its constraints; "
+                    f"mbcdr faults --cables {out.name} simulates them)")
         header.append(line)
         write_layout(out, raw, entries, header, robot=robot.urdf_path,
                      trajectory=trajectory)
