@@ -825,10 +825,11 @@ def design_layout(robot: CableRobot, reference: Reference,
     if verify is not None:
         final = DesignProblem([(robot, verify), *others], frame, inflate=0.0,
                               fault_tolerant=ft)
-        if not _feasible(final.evaluate(x[None, :])) and _feasible(
-                problem.evaluate(x[None, :])) and problem.dim:
-            # feasible on the design's samples only: go on over both sets, from the
-            # last population (x in it, and the base layout)
+        on_fine, on_design = final.evaluate(x[None, :]), problem.evaluate(x[None, :])
+        if problem.dim and ((_feasible(on_design) and not _feasible(on_fine))
+                            or (_usable(on_design) and not _usable(on_fine))):
+            # feasible (or, fault-tolerant, usable) on the design's samples only: go on
+            # over both sets, from the last population (x in it, and the base layout)
             found.append(x)
             both = DesignProblem([(robot, reference), (robot, verify), *others], frame,
                                  inflate=2.0 * inflate, fault_tolerant=ft)
@@ -857,6 +858,11 @@ def design_layout(robot: CableRobot, reference: Reference,
         samples=final.K, stopped=stopped, parameters=final.dim,
         start_margin=start_margin, details=figures,
         fault_margin=None if ev.fault_margin is None else float(ev.fault_margin[0]))
+
+
+def _usable(ev: Evaluation) -> bool:
+    """Every constraint met and the motion tensionable (the single-fault margin aside)."""
+    return bool(ev.total[0] <= 0.0 and ev.margin[0] >= 0.0)
 
 
 def _feasible(ev: Evaluation) -> bool:
