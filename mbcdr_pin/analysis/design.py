@@ -840,7 +840,8 @@ def design_layout(robot: CableRobot, reference: Reference,
                                                   time.perf_counter() + 0.25 * time_limit),
                                   maxiter, popsize, workers, tol, progress, state,
                                   init=init)
-            stopped += f"; feasible on the design samples only, refined on both ({again})"
+            what = "feasible" if _feasible(on_design) else "usable"
+            stopped += f"; {what} on the design samples only, refined on both ({again})"
     # the best of what was found, and of the base layout, by the final samples' score
     pool = [x, *found, *([x_start] if x_start is not None else [])]
     x = pool[int(np.argmin(final.evaluate(np.array(pool)).score()))]
