@@ -252,6 +252,30 @@ def test_packet_loss_is_reported_and_still_tracks(planned, simulated, tmp_path):
     assert s["deadline_misses"] >= s["packets_lost"]
     e_true, _ = _errors(job, truth)
     assert _rms(e_true) <= 3.0 * _rms(simulated[:e_true.shape[0]])
+    # commands were lost too, and the drives' held commands were not taken for a
+    # failed motor (each winch says which command it held: the sensor's `applied`)
+    assert report["commands_lost"] > 0
+    assert not [e for e in _events(job) if e["kind"] == "motor"]
+
+
+def _events(job) -> list[dict]:
+    return [json.loads(line) for line in
+            (job.out / "events.jsonl").read_text().splitlines() if line.strip()]
+
+
+def test_a_motor_lost_on_the_device_trips_the_motor_monitor(planned, tmp_path):
+    """The emulator's winch loses its motor at 0.5 s: its drive still names the command
+    it holds, applies none of it, and the session's motor monitor trips on that cable."""
+    cable = "front_low"
+    with Emulator(tmp_path / "device", "--scenario", "motor-loss", "--fault-time", "0.5",
+                  "--fault-cable", cable) as emu:
+        job = _session(planned, emu, tmp_path / "out")
+        emu.finish()
+    assert job.exit_status == 1
+    trips = [e for e in _events(job) if e["kind"] not in
+             ("state", "overrun", "blame", "diagnosis") and not e["kind"].startswith("fault")]
+    assert trips and trips[0]["kind"] == "motor" and trips[0]["source"] == cable
+    assert 0.5 <= trips[0]["t"] <= 0.5 + 0.005
 
 
 def test_a_link_drop_trips_the_link_monitor_and_the_devices_watchdog(planned, tmp_path):

@@ -103,7 +103,8 @@ def test_single_fault_margins_match_an_independent_lp(rng, n, m):
                         assert got[p, j, k, w] == pytest.approx(ref, abs=1e-6)
                     else:
                         assert got[p, j, k, w] < 0.0
-    assert np.any(got > 0) or m - n < 3  # some removals stay tensionable
+    if m - n >= 3:                         # some removals stay tensionable
+        assert np.any(got > 0)
 
 
 @pytest.mark.parametrize(("n", "m"), [(2, 3), (1, 4), (2, 5)])

@@ -263,7 +263,10 @@ def _routed_hits(cable: Cable, data: pin.Data, world: list) -> list[str]:
     for k in range(cable.n_points - 1):
         pa, pb = cable.points[k], cable.points[k + 1]
         a, b = P[k], P[k + 1]
-        u = (a - b) / np.linalg.norm(a - b)
+        length = float(np.linalg.norm(a - b))
+        if length == 0.0:           # two points met (away from home): nothing to cross
+            continue
+        u = (a - b) / length
         for cap, w0, w1 in world:
             if cap.name in out or (pa.joint == pb.joint == cap.joint):
                 continue

@@ -273,7 +273,7 @@ class Emulator:
         sensor.position[:], sensor.velocity[:], sensor.tension[:] = q_meas, dq_est, T_meas
         effort = np.zeros(m)
         effort_seq = 0              # the seq of the command whose efforts ``effort`` holds
-        applied = 0                 # ... of the one applied over the last tick (0: none)
+        applied = 0                 # ... of the one the drives held over the last tick
         torque_max = np.asarray(self.run.robot.winch.torque_max, float) * np.ones(m)
         q_held = plant.q.copy()
         pending = list(self.faults)
@@ -432,10 +432,11 @@ class Emulator:
                 run_now = mode == Mode.RUN and not tripped
                 if run_now:
                     plant.set_torque(effort)
-                    applied = effort_seq
                 else:
                     plant.set_torque(np.zeros(m))
-                    applied = 0
+                # the command the drives hold, braked or not (0: none yet): a braked or
+                # powerless winch applies none of it, which the motor monitor sees
+                applied = effort_seq
                 if self.record:
                     self._keep(width, plant, Mode.IDLE if tripped else mode)
                 rep.session_ticks += 1

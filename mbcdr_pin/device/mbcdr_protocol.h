@@ -91,7 +91,7 @@ typedef struct {
     double effort;     /* 16: motor torque applied [N m] */
     double tension;    /* 24: load-cell tension [N] */
     uint32_t status;   /* 32: MBCDR_WINCH_* bits */
-    uint32_t applied;  /* 36: seq of the command applied over the last tick, 0: none */
+    uint32_t applied;  /* 36: seq of the command held over the last tick, 0: none yet */
 } mbcdr_sensor_winch_t;
 
 /* The header of a command datagram (24 bytes). */

@@ -116,8 +116,8 @@ class WinchStatus(enum.IntFlag):
 
 
 #: Per-winch record of a sensor datagram: 4 float64 and 2 uint32 (40 bytes). ``applied``
-#: is the ``seq`` of the command whose effort the winch's drive applied over the last
-#: tick, 0 when it applied none (braked, idle, before the first RUN command).
+#: is the ``seq`` of the command the winch's drive held over the last tick (the last
+#: RUN command it took, whether or not its motor or brake let it act), 0 before the first.
 SENSOR_WINCH: Final = np.dtype([("position", "<f8"), ("velocity", "<f8"), ("effort", "<f8"),
                                 ("tension", "<f8"), ("status", "<u4"), ("applied", "<u4")])
 #: Per-winch record of a command datagram: 1 float64 (8 bytes).
@@ -217,8 +217,9 @@ class SensorMessage(_Message):
         effort: the motor torque the drive applied over the last tick [N m].
         tension: the load cell's cable tension [N].
         winch_status: each winch's bits (:class:`WinchStatus`).
-        applied: the ``seq`` of the command whose effort each winch's drive applied over
-            the last tick; 0 when it applied none (a command's seq is never 0).
+        applied: the ``seq`` of the command each winch's drive held over the last tick
+            (the last RUN command it took, braked or not); 0 before the first (a
+            command's seq is never 0).
     """
 
     kind = Kind.SENSOR
@@ -265,7 +266,7 @@ class CommandMessage(_Message):
 
     def advance(self) -> int:
         """Count one more command: ``seq`` + 1, wrapping from 2^32 - 1 to 1 (a command's
-        seq is never 0, which a sensor datagram's ``applied`` reserves for "none")."""
+        seq is never 0, which a sensor datagram's ``applied`` reserves for "none yet")."""
         self.seq = (self.seq + 1) & 0xFFFFFFFF or 1
         return self.seq
 

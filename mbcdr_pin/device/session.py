@@ -78,8 +78,8 @@ HIST_US: Final = 20_000
 STOPPED_TICKS: Final = 100
 LOST_WAIT_NS: Final = 2_000_000_000
 #: Commands the session keeps by seq, to know the one a winch says it applied (a power of
-#: two; a drive holds a lost command for at most its watchdog, 50 ticks by default).
-RING: Final = 64
+#: two): a second at 1 kHz, longer than any drive's watchdog holds a lost command.
+RING: Final = 1024
 #: The fields of a device session's result file that are estimates (module docs).
 ESTIMATED: Final = ("theta", "dtheta", "theta_hat", "dtheta_hat", "attach", "ee")
 #: The fields that are the device's readings.

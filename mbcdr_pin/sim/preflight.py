@@ -36,6 +36,7 @@ from ..plan.reentry import D_MAX
 from ..plan.reference import build_reference, cyclic_rows
 from ..plan.task import Task
 from .options import RunOptions, with_options
+from .scenario_presets import resolve_scenario
 from .scenarios import run_duration
 
 __all__ = ["CHECK_STEP", "DISK_FRACTION", "MEMORY_FRACTION", "Preflight", "available_memory",
@@ -171,6 +172,11 @@ def preflight(robot: CableRobot, options: RunOptions, task: Task, *,
     stab = plant_stability(robot, np.vstack([robot.home, postures]), options.dt_plant,
                            options.integrator)
     notes: list[str] = []
+    if not resolve_scenario(options.scenario).cables and options.controller != "pd":
+        # the limb alone (sim.scenarios.plan_scenario): nothing for a controller to drive
+        notes.append(f"scenario {options.scenario}: the robot is removed, so the PD stands "
+                     f"in for {options.controller} (it drives idle winches; its gains and "
+                     "settings are not used)")
     if not stab.ok:
         step = stab.divisor_step(options.dt_control)
         if step is not None and step < DT_PLANT_RANGE[0]:
