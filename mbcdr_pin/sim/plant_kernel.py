@@ -564,9 +564,11 @@ def compiled() -> dict[str, Any] | None:
 
 def _compile(numba: Any, *, cache: bool) -> dict[str, Any]:
     out = {name: numba.njit(cache=cache, nogil=True)(f) for name, f in _KERNELS.items()}
-    # a fused kernel is a copy of its function whose globals name the compiled kernels
-    scope = {**globals(), **out}
+    # a fused kernel is a copy of its function whose globals name the compiled kernels;
+    # its own module's globals first (chain_fk and chain_aba read model.chain_kernel's
+    # offsets)
     for name, f in _KERNELS1.items():
+        scope = {**f.__globals__, **out}
         g = types.FunctionType(f.__code__, scope, f.__name__, f.__defaults__, f.__closure__)
         g.__module__, g.__qualname__, g.__doc__ = f.__module__, f.__qualname__, f.__doc__
         out[name] = numba.njit(cache=cache, nogil=True)(g)
