@@ -38,8 +38,7 @@ reference from the first tick (no re-entry): that is the baseline's behaviour.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -52,13 +51,13 @@ from ..model.robot import CableRobot
 from ..model.winch import COULOMB_VELOCITY
 from ..tension import TensionSolver
 from .base import Controller
-from .gains import PDGains, SMCGains
+from .gains import PDGains, ScalarSettings, SMCGains
 
 __all__ = ["CTCGains", "ComputedTorqueController", "default_ctc_gains"]
 
 
 @dataclass(frozen=True)
-class CTCGains:
+class CTCGains(ScalarSettings):
     r"""Joint-space gains of the computed-torque law.
 
     Attributes:
@@ -77,13 +76,6 @@ class CTCGains:
             if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
                 raise ConfigError("must be finite and > 0", key=f"controller.{yk}", value=v)
 
-    def with_values(self, values: Mapping[str, Any]) -> CTCGains:
-        """A copy with the gains named by their YAML keys replaced."""
-        return replace(self, **{a: float(values[k]) for k, a in self.KEYS.items()
-                                if k in values})
-
-    def as_dict(self) -> dict[str, float]:
-        return {yk: float(getattr(self, a)) for yk, a in self.KEYS.items()}
 
 
 def default_ctc_gains(smc: SMCGains) -> CTCGains:

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 
 import numpy as np
 
@@ -19,8 +19,27 @@ from ..exceptions import ConfigError
 if TYPE_CHECKING:
     from ..model.robot import CableRobot
 
-__all__ = ["PDGains", "SMCGains", "default_pd_gains", "default_smc_gains", "model_gains",
-           "reflected_quantities"]
+__all__ = ["PDGains", "SMCGains", "ScalarSettings", "default_pd_gains", "default_smc_gains",
+           "model_gains", "reflected_quantities"]
+
+
+_S = TypeVar("_S", bound="ScalarSettings")
+
+
+class ScalarSettings:
+    """What a frozen dataclass of scalar controller settings shares: ``KEYS`` maps each
+    YAML key to its attribute; :meth:`with_values` replaces the ones given,
+    :meth:`as_dict` lists them by key."""
+
+    KEYS: ClassVar[dict[str, str]] = {}
+
+    def with_values(self: _S, values: Mapping[str, Any]) -> _S:
+        """A copy with the settings named by their YAML keys replaced."""
+        return replace(self, **{a: float(values[k]) for k, a in self.KEYS.items()  # type: ignore[type-var]
+                                if k in values})
+
+    def as_dict(self) -> dict[str, float]:
+        return {yk: float(getattr(self, a)) for yk, a in self.KEYS.items()}
 
 
 def _frozen(a: Any) -> np.ndarray:

@@ -49,7 +49,7 @@ momentum_observer.MomentumObserver`) with the known torque
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -61,7 +61,7 @@ from ..model.robot import CableRobot
 from ..model.winch import COULOMB_VELOCITY
 from ..tension import TensionSolver
 from .base import Controller
-from .gains import PDGains
+from .gains import PDGains, ScalarSettings
 
 __all__ = ["STIFFNESS_MAX", "ImpedanceController", "ImpedanceGains"]
 
@@ -70,7 +70,7 @@ STIFFNESS_MAX = 1e5
 
 
 @dataclass(frozen=True)
-class ImpedanceGains:
+class ImpedanceGains(ScalarSettings):
     """The virtual spring-damper and the supports (module docs).
 
     Attributes:
@@ -108,13 +108,6 @@ class ImpedanceGains:
                 raise ConfigError("must be in [0, 1]", key=f"controller.{yk}",
                                   value=getattr(self, yk))
 
-    def with_values(self, values: Any) -> ImpedanceGains:
-        """A copy with the values named by their keys replaced."""
-        return replace(self, **{a: float(values[k]) for k, a in self.KEYS.items()
-                                if k in values})
-
-    def as_dict(self) -> dict[str, float]:
-        return {yk: float(getattr(self, a)) for yk, a in self.KEYS.items()}
 
 
 class ImpedanceController(Controller):

@@ -48,8 +48,8 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass, replace
+from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any, Final
 
 import numpy as np
@@ -66,7 +66,7 @@ from ..plan.reentry import D_MAX, Reentry, plan_reentry
 from ..plan.reference import reference_from_samples
 from ..tension import TensionSolver
 from . import tick_kernel
-from .gains import SMCGains
+from .gains import ScalarSettings, SMCGains
 from .smc import SlidingModeController
 
 __all__ = ["ACCEL_SHARE", "PLANNERS", "START_TRIGGER", "TRACKING_SHARE", "JointGains",
@@ -100,7 +100,7 @@ def tension_accel_limit(robot: CableRobot, t_max: np.ndarray) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class JointGains:
+class JointGains(ScalarSettings):
     r"""Joint-space feedback and re-entry settings (defaults: :func:`default_joint_gains`).
 
     Attributes:
@@ -138,13 +138,6 @@ class JointGains:
                 raise ConfigError("must be > 0", key=f"controller.{yk}",
                                   value=getattr(self, name))
 
-    def with_values(self, values: Mapping[str, Any]) -> JointGains:
-        """A copy with the settings named by their YAML keys replaced."""
-        return replace(self, **{a: float(values[k]) for k, a in self.KEYS.items()
-                                if k in values})
-
-    def as_dict(self) -> dict[str, float]:
-        return {yk: float(getattr(self, a)) for yk, a in self.KEYS.items()}
 
 
 def default_joint_gains(robot: CableRobot, gains: SMCGains) -> JointGains:
