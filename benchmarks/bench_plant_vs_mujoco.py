@@ -82,21 +82,9 @@ LOOP_ROUNDS = 3              # whole default loops, each between series of mj_st
 LOOP_MJ_BLOCKS = 11          # mj_step blocks before and after each loop
 
 
+from _mjcf import joint_axis as _joint_axis  # noqa: E402
+from _mjcf import vec as _vec  # noqa: E402
 from _timing import dumps, take_markdown_option  # noqa: E402  (benchmarks/ is on sys.path)
-
-
-def _vec(v) -> str:
-    return " ".join(f"{float(x):.17g}" for x in np.ravel(v))
-
-
-def _joint_axis(model: pin.Model, i: int) -> tuple[str, np.ndarray]:
-    """('hinge' | 'slide', axis in the joint frame) of 1-DOF joint i: its motion subspace."""
-    data = model.createData()
-    J = pin.computeJointJacobian(model, data, pin.neutral(model), i)[:, model.joints[i].idx_v]
-    lin, ang = J[:3], J[3:]
-    if np.linalg.norm(ang) > 0.5:
-        return "hinge", ang / np.linalg.norm(ang)
-    return "slide", lin / np.linalg.norm(lin)
 
 
 def mjcf(robot, theta0: np.ndarray, T0: np.ndarray, plant: Plant) -> tuple[str, np.ndarray]:

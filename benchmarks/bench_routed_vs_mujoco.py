@@ -24,6 +24,8 @@ import pinocchio as pin
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
+from _mjcf import joint_axis as _joint_axis  # noqa: E402
+from _mjcf import vec as _vec  # noqa: E402
 from _timing import dumps, take_markdown_option  # noqa: E402
 
 from mbcdr_pin import CableRobot  # noqa: E402
@@ -36,20 +38,6 @@ except ImportError:  # pragma: no cover - the bench extra is missing
 MODELS = HERE.parent / "tests" / "models"
 TARGET = 1e-12
 POSTURES = 50
-
-
-def _vec(v) -> str:
-    return " ".join(f"{float(x):.17g}" for x in np.ravel(v))
-
-
-def _joint_axis(model: pin.Model, i: int) -> tuple[str, np.ndarray]:
-    """('hinge' | 'slide', the axis in the joint frame) of 1-DOF joint i."""
-    data = model.createData()
-    J = pin.computeJointJacobian(model, data, pin.neutral(model), i)[:, model.joints[i].idx_v]
-    lin, ang = J[:3], J[3:]
-    if np.linalg.norm(ang) > 0.5:
-        return "hinge", ang / np.linalg.norm(ang)
-    return "slide", lin / np.linalg.norm(lin)
 
 
 def mjcf(robot: CableRobot) -> str:
