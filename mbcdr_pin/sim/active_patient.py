@@ -143,14 +143,23 @@ class ActivePatient:
             return self._hx[last]
         if t <= self._ht[first]:
             return self._hx[first]
-        order = np.roll(np.arange(HISTORY), -first)[:min(c, HISTORY)]
-        ts = self._ht[order]
-        j = int(np.searchsorted(ts, t))
-        a, b = order[j - 1], order[j]
-        w = (t - self._ht[a]) / (self._ht[b] - self._ht[a])
+        # the ring holds its times in order from `first` on, wrapping: a binary search
+        # in the older part (first ... end) or the newer one (0 ... first - 1)
+        ht = self._ht
+        if first == 0:
+            j = int(np.searchsorted(ht[:min(c, HISTORY)], t))
+            a, b = j - 1, j
+        elif t <= ht[HISTORY - 1]:
+            j = first + int(np.searchsorted(ht[first:], t))
+            a, b = j - 1, j
+        else:
+            j = int(np.searchsorted(ht[:first], t))
+            a, b = (HISTORY - 1, 0) if j == 0 else (j - 1, j)
+        w = (t - ht[a]) / (ht[b] - ht[a])
         out = self._e
-        np.multiply(self._hx[a], 1.0 - w, out=out)
-        out += w * self._hx[b]
+        np.subtract(self._hx[b], self._hx[a], out=out)
+        out *= w
+        out += self._hx[a]
         return out
 
     def __call__(self, t: float) -> np.ndarray:
