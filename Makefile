@@ -25,8 +25,10 @@ $(STAMP_TEST): pyproject.toml | $(BIN)/python
 demo: $(STAMP_RUN)
 	$(BIN)/mbcdr run
 
+# on every core (pytest-xdist), then the timing-sensitive tests alone (marked serial)
 test: $(STAMP_TEST)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto -m "not serial"
+	$(BIN)/python -m pytest -q -m serial
 
 # the inner loop: every module's unit-level mathematics, without the closed-loop and
 # end-to-end tests (marked slow); at most a minute

@@ -39,7 +39,8 @@ WINDOW_MS = 5.0
 #: Every wait on a process [s].
 BOUND = 120.0
 
-pytestmark = pytest.mark.slow
+# slow, and serial: the sessions keep a 1 kHz deadline, so they run alone (make test)
+pytestmark = [pytest.mark.slow, pytest.mark.serial]
 
 
 def _env() -> dict[str, str]:
@@ -310,7 +311,7 @@ def test_ctrl_c_stops_the_device_and_writes_whole_files(tmp_path):
     """SIGINT in a session: a stop command goes out, the status is 130, and the files are
     whole (the result file reads, the manifest lists them)."""
     out = tmp_path / "out"
-    with Emulator(tmp_path / "device", duration=30.0) as emu:
+    with Emulator(tmp_path / "device", duration=10 * BOUND) as emu:   # ended by SIGINT
         ctl = subprocess.Popen(
             _mbcdr("control", "--cables", CABLES, "--device", emu.address, "--duration",
                    "20", "--out", str(out), "--no-figures", "--no-playback"),
