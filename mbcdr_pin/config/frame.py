@@ -35,6 +35,11 @@ key                    what
 ``attachment``         ``{along: a | [lo, hi], offset: P | {min: P, max: P}}`` or
                        ``{point: P | {min: P, max: P}}``, with an optional ``link``
                        (default: the base cable's link); absent: fixed
+``route``              a routed cable's guides (docs/routing.md): a list with one entry
+                       per guide of the base cable's ``route:``, in its order, each
+                       ``null`` (fixed where the base file has it) or a range in the
+                       forms of ``attachment`` on the guide's own link (no ``link``: a
+                       guide stays on its link's cuff); absent: every guide fixed
 ``keep_out``           boxes ``{min, max, relative_to}`` that anchors stay out of
 ``cable_clearance``    cable-cable clearance below which two cables cross: the centre
                        lines' distance less the cables' radii (``cable.diameter``) [m]
@@ -157,6 +162,9 @@ class CableFrame:
     name: str
     anchor: AnchorRail | None = None
     attachment: AttachmentRange | None = None
+    #: one entry per guide of the base cable's route (``None``: that guide fixed); ``None``
+    #: when the frame gives no ``route`` (every guide fixed)
+    route: tuple[AttachmentRange | None, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -218,6 +226,30 @@ class DesignFrame:
                 raise rd.fail(f"unknown frame or joint of the robot (it has: "
                               f"{', '.join(frames)})", f"keep_out[{i}].relative_to",
                               k.relative_to)
+
+    def check_routes(self, guides: Mapping[str, Sequence[str]]) -> None:
+        """Every ``route`` of the frame has one entry per guide of its base cable.
+
+        Args:
+            guides: the links of each base cable's guides, by cable name (empty for a
+                straight cable).
+
+        Raises:
+            ConfigError: naming the frame file, the key ``cables[i].route`` and the value.
+        """
+        rd = Reader(self.file)
+        for i, c in enumerate(self.cables):
+            if c.route is None:
+                continue
+            links = tuple(guides.get(c.name, ()))
+            if not links:
+                raise rd.fail(f"cable '{c.name}' has no route in the base cable file: only "
+                              "a routed cable's guides can move (docs/routing.md)",
+                              f"cables[{i}].route", len(c.route))
+            if len(c.route) != len(links):
+                raise rd.fail(f"{len(c.route)} entries for the {len(links)} guides of "
+                              f"'{c.name}' (on {', '.join(links)}): give one per guide, "
+                              "null for a fixed one", f"cables[{i}].route", len(c.route))
 
 
 _TOP_KEYS = ("cables", "keep_out", "cable_clearance", "anchor_clearance", "floor_clearance",
@@ -281,7 +313,12 @@ def _range_or_value(rd: Reader, raw: Any, key: str) -> tuple[np.ndarray, np.ndar
     return v, v.copy()
 
 
-def _attachment(rd: Reader, raw: Any, key: str) -> AttachmentRange:
+def _attachment(rd: Reader, raw: Any, key: str, *, guide: bool = False) -> AttachmentRange:
+    """An attachment's range, or (``guide``) a guide's: on its own link, no ``link``."""
+    if guide and isinstance(raw, Mapping) and "link" in raw:
+        raise rd.fail("a guide stays on the link of the base cable's route (its cuff): "
+                      "give 'along' with 'offset', or 'point', without 'link'",
+                      f"{key}.link", raw["link"])
     m = rd.mapping(raw, key, (), ("link", "along", "offset", "point"))
     link = rd.string(m["link"], f"{key}.link") if "link" in m else None
     if ("point" in m) == ("along" in m):
@@ -306,6 +343,15 @@ def _attachment(rd: Reader, raw: Any, key: str) -> AttachmentRange:
     return AttachmentRange("along", lo, hi, a_lo, a_hi, link=link)
 
 
+def _route(rd: Reader, raw: Any, key: str) -> tuple[AttachmentRange | None, ...]:
+    """A routed cable's guides: a list, one entry per guide, ``null`` for a fixed one."""
+    if not isinstance(raw, Sequence) or isinstance(raw, str) or not raw:
+        raise rd.fail("expected a list with one entry per guide of the base cable's route "
+                      "(null for a fixed guide)", key, raw)
+    return tuple(None if g is None else _attachment(rd, g, f"{key}[{k}]", guide=True)
+                 for k, g in enumerate(raw))
+
+
 def parse_frame(raw: Any, file: Path | None = None) -> DesignFrame:
     """Validate a frame mapping (as loaded from YAML); see the module docstring."""
     rd = Reader(file)
@@ -321,7 +367,7 @@ def parse_frame(raw: Any, file: Path | None = None) -> DesignFrame:
         raise rd.fail("expected a list of cables", "cables", raw_cables)
     for i, c in enumerate(raw_cables):
         key = f"cables[{i}]"
-        cm = rd.mapping(c, key, ("name",), ("anchor", "attachment"))
+        cm = rd.mapping(c, key, ("name",), ("anchor", "attachment", "route"))
         name = rd.name(cm["name"], f"{key}.name")
         if name in [x.name for x in cables]:
             raise rd.fail("duplicate cable name", f"{key}.name", name)
@@ -329,7 +375,8 @@ def parse_frame(raw: Any, file: Path | None = None) -> DesignFrame:
                                                                f"{key}.anchor", default_rel)
         att = None if cm.get("attachment") is None else _attachment(rd, cm["attachment"],
                                                                     f"{key}.attachment")
-        cables.append(CableFrame(name, anchor, att))
+        route = None if cm.get("route") is None else _route(rd, cm["route"], f"{key}.route")
+        cables.append(CableFrame(name, anchor, att, route))
     keep: list[KeepOut] = []
     raw_keep = m.get("keep_out", []) or []
     if not isinstance(raw_keep, Sequence) or isinstance(raw_keep, str):
