@@ -79,6 +79,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..config.frame import AnchorRail, AttachmentRange, DesignFrame, KeepOut
+from ..config.schema import AttachmentSpec
 from ..exceptions import ConfigError, ModelError
 from ..model.robot import CableRobot
 from ..plan.reference import Reference
@@ -147,8 +148,20 @@ class Evaluation:
 
 
 @dataclass
+class _Guide:
+    """One guide of a routed cable in the search: its link, its range, its parameters."""
+
+    link: str
+    joint: int  # the Pinocchio joint that carries the link (0: fixed in the world)
+    range: AttachmentRange
+    slice: slice
+    free: bool  # the frame gives its range (else fixed where the base file has it)
+
+
+@dataclass
 class _Cable:
-    """One cable's place in the search: its rail, its attachment range, its parameters."""
+    """One cable's place in the search: its rail, its attachment range, its guides (a
+    routed cable's, from the winch), its parameters."""
 
     name: str
     link: str
@@ -157,6 +170,12 @@ class _Cable:
     attach: AttachmentRange
     anchor_slice: slice
     attach_slice: slice
+    guides: tuple[_Guide, ...] = ()
+
+    @property
+    def joints(self) -> tuple[int, ...]:
+        """The joints that carry the cable's points, from the winch exit (0) to B."""
+        return (0, *(g.joint for g in self.guides), self.joint)
 
 
 @dataclass
@@ -164,7 +183,9 @@ class DesignResult:
     """The layout found, how it was found, and how good it is.
 
     ``anchors`` are relative to each rail's ``relative_to`` frame (world when none);
-    ``attachments`` are the cable file's ``attachment`` entries.
+    ``attachments`` are the cable file's ``attachment`` entries; ``routes`` holds, per
+    cable, ``None`` for a straight cable, else its ``route`` entries (``None`` for a guide
+    the frame keeps where the base file has it).
     """
 
     x: np.ndarray
@@ -186,6 +207,7 @@ class DesignResult:
     start_margin: float | None = None  # the base layout's margin, when it is in the frame
     details: dict[str, Any] = field(default_factory=dict)
     fault_margin: float | None = None  # the single-fault margin (fault-tolerant) [N]
+    routes: tuple[list[dict[str, Any] | None] | None, ...] = ()
 
     def anchor_entry(self, j: int) -> Any:
         """Cable j's ``anchor`` entry of the cable file."""
@@ -216,12 +238,6 @@ class DesignProblem:
         if not cases:
             raise ModelError("a design needs at least one (robot, reference) case")
         robot = cases[0][0]
-        for j, cab in enumerate(robot.config.cables):
-            if cab.route:   # the search's batched geometry is the straight cable's
-                raise ConfigError("the layout design does not handle routed cables yet "
-                                  "(docs/routing.md): check the layout with mbcdr check",
-                                  file=robot.config.file, key=f"cables[{j}].route",
-                                  value=cab.name)
         self.frame = frame
         self.names = robot.cable_names
         self.m, self.n = robot.n_cables, robot.n_dof
@@ -240,6 +256,8 @@ class DesignProblem:
         model = robot.model
         frame.check_names(self.names, [f.name for f in model.frames],
                           [f.name for f in model.frames])
+        frame.check_routes({cab.name: [g.link for g in cab.route]
+                            for cab in robot.config.cables})
         cables: list[_Cable] = []
         offset = 0
         var_names: list[str] = []
@@ -267,7 +285,20 @@ class DesignProblem:
                 var_names.append(f"{cab.name}.along")
             var_names += [f"{cab.name}.{'offset' if att.kind == 'along' else 'point'}."
                           f"{axes[a]}" for a in att.free_axes]
-            cables.append(_Cable(cab.name, link, jid, rail, att, a_sl, b_sl))
+            guides = []
+            for k, spec in enumerate(cab.route):  # a routed cable's guides, from the winch
+                g_range = cf.route[k] if cf.route is not None else None
+                rng = g_range if g_range is not None else _fixed_range(spec)
+                g_jid = int(model.frames[model.getFrameId(spec.link)].parentJoint)
+                g_sl = slice(offset, offset + rng.n_params)
+                offset += rng.n_params
+                g_name = f"{cab.name}.route[{k}]"
+                if rng.moves_along:
+                    var_names.append(f"{g_name}.along")
+                var_names += [f"{g_name}.{'offset' if rng.kind == 'along' else 'point'}."
+                              f"{axes[a]}" for a in rng.free_axes]
+                guides.append(_Guide(spec.link, g_jid, rng, g_sl, g_range is not None))
+            cables.append(_Cable(cab.name, link, jid, rail, att, a_sl, b_sl, tuple(guides)))
         self.cables = cables
         self.dim = offset
         self.var_names = tuple(var_names)
@@ -276,7 +307,8 @@ class DesignProblem:
 
     # ----------------------------------------------------------------------------------
     def _precompute(self, cases: Sequence[tuple[CableRobot, Reference]]) -> None:
-        links = sorted({c.link for c in self.cables})
+        links = sorted({c.link for c in self.cables}
+                       | {g.link for c in self.cables for g in c.guides})
         rel_names = sorted({c.rail.relative_to for c in self.cables if c.rail.relative_to}
                            | {k.relative_to for k in self.frame.keep_out if k.relative_to})
         R: dict[str, list[np.ndarray]] = {ln: [] for ln in links}
@@ -378,6 +410,13 @@ class DesignProblem:
                 raise ConfigError("'along' needs a link with a distal joint or frame",
                                   file=self.frame.file,
                                   key=f"cables[{cab.name}].attachment.link", value=cab.link)
+            for k, g in enumerate(cab.guides):
+                if g.range.kind == "along" and np.isnan(self.distal[g.link]).any():
+                    raise ConfigError(f"'along' needs a link with a distal joint or frame "
+                                      f"(the guide is on {g.link}): give 'point'",
+                                      file=self.frame.file,
+                                      key=f"cables[{cab.name}].route[{k}].along",
+                                      value=g.link)
 
     # ----------------------------------------------------------------------------------
     def decode(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
@@ -393,29 +432,40 @@ class DesignProblem:
         world = np.zeros((P, self.K if self.origin else 1, self.m, 3))
         for j, c in enumerate(self.cables):
             rel[:, j] = c.rail.point(X[:, c.anchor_slice])
-            a = c.attach
-            xs = X[:, c.attach_slice]
-            i0 = 0
-            if a.moves_along:
-                along[:, j] = a.along_lo + xs[:, 0] * (a.along_hi - a.along_lo)
-                i0 = 1
-            elif a.kind == "along":
-                along[:, j] = a.along_lo
-            vec = np.broadcast_to(a.lo, (P, 3)).copy()
-            for i, ax in enumerate(a.free_axes):
-                vec[:, ax] = a.lo[ax] + xs[:, i0 + i] * (a.hi[ax] - a.lo[ax])
-            local[:, j] = vec
+            along[:, j], local[:, j] = _range_values(c.attach, X[:, c.attach_slice])
             o = self.origin[c.rail.relative_to] if c.rail.relative_to else np.zeros((1, 3))
             world[:, :, j] = rel[:, None, j] + o[None, :]
         return rel, along, local, world
 
-    def _points(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """World anchors A and attachments B (P, K, m, 3), and W (P, K, n, m)."""
+    def decode_guides(self, X: np.ndarray) -> list[list[tuple[np.ndarray, np.ndarray]]]:
+        """Each cable's guides (from the winch) of the candidates X (P, dim): per guide,
+        along (P,) (NaN for a point) and its offset or point (P, 3) in its link's frame
+        [m] (an empty list for a straight cable)."""
+        X = np.atleast_2d(np.asarray(X, float))
+        return [[_range_values(g.range, X[:, g.slice]) for g in c.guides]
+                for c in self.cables]
+
+    def _on_link(self, link: str, along: np.ndarray, local: np.ndarray) -> np.ndarray:
+        """Points of a link in the world at every sample (P, K, 3) [m]: ``along`` (P,)
+        (NaN for a point) times the link's segment plus ``local`` (P, 3) [m], link frame."""
+        if not np.isnan(along[0]):
+            b = along[:, None, None] * self.distal[link][None] + local[:, None]
+            return np.einsum("kab,pkb->pka", self.R[link], b) + self.p[link]
+        return np.einsum("kab,pb->pka", self.R[link], local) + self.p[link]
+
+    def _points(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                              np.ndarray, dict[int, np.ndarray]]:
+        """World anchors A and attachments B (P, K, m, 3), W (P, K, n, m), the cable
+        lengths (P, K, m) [m], and each routed cable's points from its anchor through its
+        guides to B (P, K, G + 2, 3), by cable."""
         _, along, local, world = self.decode(X)
         P = local.shape[0]
         A = np.broadcast_to(world, (P, self.K, self.m, 3))
         B = np.empty((P, self.K, self.m, 3))
         W = np.empty((P, self.K, self.n, self.m))
+        rho = np.empty((P, self.K, self.m))
+        routes: dict[int, np.ndarray] = {}
+        guides = self.decode_guides(X) if self.routed else None
         for j, c in enumerate(self.cables):
             if c.attach.kind == "along":
                 b = along[:, None, j, None] * self.distal[c.link][None] + local[:, None, j]
@@ -423,11 +473,56 @@ class DesignProblem:
             else:
                 B[:, :, j] = np.einsum("kab,pb->pka", self.R[c.link], local[:, j]) \
                     + self.p[c.link]
+            if c.guides:
+                assert guides is not None
+                pts = np.empty((P, self.K, len(c.guides) + 2, 3))
+                pts[:, :, 0], pts[:, :, -1] = A[:, :, j], B[:, :, j]
+                for k, (g, (g_al, g_loc)) in enumerate(zip(c.guides, guides[j], strict=True)):
+                    pts[:, :, k + 1] = self._on_link(g.link, g_al, g_loc)
+                routes[j] = pts
+                rho[:, :, j], W[:, :, :, j] = self._routed_column(c, pts)
+                continue
             D = A[:, :, j] - B[:, :, j]
-            u = D / np.linalg.norm(D, axis=-1, keepdims=True)
+            s = np.linalg.norm(D, axis=-1, keepdims=True)
+            rho[:, :, j] = s[..., 0]  # eq. (2)
+            u = D / s
             L = np.concatenate([u, np.cross(B[:, :, j], u)], axis=-1)  # (P, K, 6)
-            W[:, :, :, j] = np.einsum("pka,kan->pkn", L, self.J[c.link])
-        return A, B, W
+            W[:, :, :, j] = np.einsum("pka,kan->pkn", L, self.J[c.link])  # eqs. (13)-(17)
+        return A, B, W, rho, routes
+
+    def _routed_column(self, c: _Cable, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        r"""A routed cable's length (P, K) [m] (eq. R1 of docs/routing.md) and its column
+        of W (P, K, n) (eq. R2): per segment k from :math:`p_k` (toward the winch) to
+        :math:`p_{k+1}`, :math:`\hat u_k^T (J_{p_{k+1}} - J_{p_k})`, a point's
+        :math:`J_p^T \hat u` being :math:`J^T (\hat u, p \times \hat u)` with its link's
+        world Jacobian J; a segment whose two points ride on one body adds nothing."""
+        D = pts[:, :, :-1] - pts[:, :, 1:]  # (P, K, S, 3)
+        s = np.linalg.norm(D, axis=-1)
+        col = np.zeros((*pts.shape[:2], self.n))
+        joints = c.joints
+        links = (None, *(g.link for g in c.guides), c.link)
+        for k in range(len(joints) - 1):
+            if joints[k] == joints[k + 1]:
+                continue  # both points on one body: the segment keeps its length
+            u = D[:, :, k] / s[:, :, k, None]
+            for i, sign in ((k + 1, 1.0), (k, -1.0)):
+                link = links[i]
+                if link is None or joints[i] == 0:
+                    continue  # the winch exit, or a point fixed in the world
+                L = np.concatenate([u, np.cross(pts[:, :, i], u)], axis=-1)
+                col += sign * np.einsum("pka,kan->pkn", L, self.J[link])
+        return s.sum(axis=-1), col
+
+    @property
+    def routed(self) -> bool:
+        """Whether any cable runs over guides (docs/routing.md)."""
+        return any(c.guides for c in self.cables)
+
+    def cable_geometry(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The cable lengths rho (P, K, m) [m] (eqs. 2, R1) and W = J_c^T (P, K, n, m)
+        [m/rad] (eqs. 16, 17, R2) of candidates X (P, dim) at the design's samples."""
+        _, _, W, rho, _ = self._points(X)
+        return rho, W
 
     def evaluate(self, X: np.ndarray, *, detail: bool = False) -> Evaluation:
         """Worst-case margins and violations of the candidates X (P, dim) in [0, 1].
@@ -435,7 +530,7 @@ class DesignProblem:
         With ``detail``, :attr:`Evaluation.detail` holds the per-sample arrays (margins
         (P, K), cond(W), the depths per cable and capsule, per pair of cables, the world
         anchors), for :meth:`explain`."""
-        A, B, W = self._points(X)
+        A, B, W, _, routes = self._points(X)
         P, K, m = B.shape[0], self.K, self.m
         Wf = W.reshape(P * K, self.n, m)
         margins = tension_margins(Wf, np.broadcast_to(self.U, (P, K, self.n)).reshape(
@@ -446,6 +541,10 @@ class DesignProblem:
         hit = np.zeros((P, K))
         per_pair = np.zeros((P, K, m, len(self.radius))) if detail else None
         for j, c in enumerate(self.cables):
+            if c.guides:
+                self._routed_interference(c, routes[j], hit,
+                                          None if per_pair is None else per_pair[:, :, j])
+                continue
             Bj, Aj = B[:, :, j], A[:, :, j]
             D = Aj - Bj
             u = D / np.linalg.norm(D, axis=-1, keepdims=True)
@@ -476,8 +575,11 @@ class DesignProblem:
             for j in range(i + 1, m):
                 if (i, j) in self._exempt or clear <= 0.0:
                     continue
-                d = segment_distances(B[:, :, i], A[:, :, i], B[:, :, j], A[:, :, j]) \
-                    - self.cable_radius[i] - self.cable_radius[j]
+                if i in routes or j in routes:
+                    d = self._routed_distance(routes.get(i), routes.get(j), A, B, i, j)
+                else:
+                    d = segment_distances(B[:, :, i], A[:, :, i], B[:, :, j], A[:, :, j])
+                d = d - self.cable_radius[i] - self.cable_radius[j]
                 depth = np.maximum(0.0, clear - d)
                 cross += depth
                 if detail:
@@ -522,6 +624,56 @@ class DesignProblem:
             "crossing": per_cross, "anchors": A, "fault": per_fault} if detail else None,
             fault_margin=fault)
 
+    def _routed_interference(self, c: _Cable, pts: np.ndarray, hit: np.ndarray,
+                             per_pair: np.ndarray | None) -> None:
+        """A routed cable's depths in the limbs, segment by segment, added to ``hit`` (P, K)
+        and ``per_pair`` (P, K, C), as ``mbcdr check`` tests it (docs/routing.md): at a
+        guide or the attachment on a capsule's own body the segment starts one capsule
+        radius from that point; a segment between two points of one body is not tested
+        against that body; a segment of zero length crosses nothing."""
+        tol = INTERFERENCE_TOL
+        joints = c.joints
+        for k in range(len(joints) - 1):
+            a, b = pts[:, :, k], pts[:, :, k + 1]  # a toward the winch
+            D = a - b
+            s = np.linalg.norm(D, axis=-1, keepdims=True)
+            met = s[..., 0] == 0.0
+            u = np.divide(D, s, out=np.zeros_like(D), where=s > 0.0)
+            c_lo = np.minimum(a, b).min(axis=1)  # broad phase: the segment's swept box
+            c_hi = np.maximum(a, b).max(axis=1)
+            for i, r in enumerate(self.radius):
+                cj = int(self.cap_joint[i])
+                if joints[k] == joints[k + 1] == cj:
+                    continue  # along its own cuff by design
+                reach = r + self.inflate
+                near = np.all((c_lo <= self.cap_hi[i] + reach)
+                              & (c_hi >= self.cap_lo[i] - reach), axis=1)
+                if not near.any():
+                    continue
+                rows = np.flatnonzero(near)
+                start = b[rows] + r * u[rows] if cj == joints[k + 1] else b[rows]
+                end = a[rows] - r * u[rows] if k > 0 and cj == joints[k] else a[rows]
+                d = segment_distances(start, end, self.w0[:, i], self.w1[:, i])
+                depth = np.where(met[rows], 0.0, np.maximum(0.0, r + self.inflate - tol - d))
+                hit[rows] += depth
+                if per_pair is not None:
+                    per_pair[rows, :, i] += depth
+
+    @staticmethod
+    def _routed_distance(pi: np.ndarray | None, pj: np.ndarray | None, A: np.ndarray,
+                         B: np.ndarray, i: int, j: int) -> np.ndarray:
+        """The distance (P, K) [m] between cables i and j, one of them routed: the
+        smallest over every segment of one and every segment of the other (as
+        :func:`~mbcdr_pin.analysis.geometry.routed_clearances`)."""
+        Pi = pi if pi is not None else np.stack([A[:, :, i], B[:, :, i]], axis=2)
+        Pj = pj if pj is not None else np.stack([A[:, :, j], B[:, :, j]], axis=2)
+        d = np.full(Pi.shape[:2], np.inf)
+        for a in range(Pi.shape[2] - 1):
+            for b in range(Pj.shape[2] - 1):
+                np.minimum(d, segment_distances(Pi[:, :, a], Pi[:, :, a + 1], Pj[:, :, b],
+                                                Pj[:, :, b + 1]), out=d)
+        return d
+
     def score(self, X: np.ndarray) -> np.ndarray:
         """The objective to minimise, for candidates X (P, dim)."""
         return self.evaluate(X).score()
@@ -537,26 +689,10 @@ class DesignProblem:
                 base = robot.anchors[list(robot.cable_names).index(c.name)] - (
                     self.origin[c.rail.relative_to][0] if c.rail.relative_to else 0.0)
             x[c.anchor_slice] = c.rail.parameters_of(base)
-            a = c.attach
-            xs = []
-            if a.kind == "along":
-                b_al = cab.attachment.along
-                off = cab.attachment.offset
-                if b_al is None:  # a point attachment on an 'along' range: project
-                    d = self.distal[c.link][0]
-                    pt = np.asarray(cab.attachment.point, float)
-                    b_al = float(np.clip(pt @ d / (d @ d), 0.0, 1.0))
-                    off = pt - b_al * d
-                if a.moves_along:
-                    xs.append(np.clip((b_al - a.along_lo) / (a.along_hi - a.along_lo), 0, 1))
-                vec = np.asarray(off, float)
-            else:
-                pnt = cab.attachment.point
-                vec = np.asarray(pnt, float) if pnt is not None else (
-                    cab.attachment.along * self.distal[c.link][0] + cab.attachment.offset)
-            for ax in a.free_axes:
-                xs.append(np.clip((vec[ax] - a.lo[ax]) / (a.hi[ax] - a.lo[ax]), 0, 1))
-            x[c.attach_slice] = np.asarray(xs, float)
+            x[c.attach_slice] = _range_start(c.attach, cab.attachment,
+                                             self.distal[c.link][0])
+            for g, spec in zip(c.guides, cab.route, strict=True):
+                x[g.slice] = _range_start(g.range, spec, self.distal[g.link][0])
         return x
 
     def explain(self, x: np.ndarray) -> tuple[str, dict[str, Any]]:
@@ -635,15 +771,20 @@ class DesignProblem:
     def layout(self, x: np.ndarray) -> tuple[np.ndarray, list[dict[str, Any]]]:
         """Anchors (relative to their rails' frames) and attachment entries of x."""
         rel, along, local, _ = self.decode(x[None, :])
-        entries = []
-        for j, c in enumerate(self.cables):
-            vec = [round(float(v), 6) + 0.0 for v in local[0, j]]
-            if c.attach.kind == "along":
-                entries.append({"link": c.link, "along": round(float(along[0, j]), 6),
-                                "offset": vec})
-            else:
-                entries.append({"link": c.link, "point": vec})
+        entries = [_range_entry(c.link, float(along[0, j]) if c.attach.kind == "along"
+                                else np.nan, local[0, j])
+                   for j, c in enumerate(self.cables)]
         return rel[0], entries
+
+    def routes(self, x: np.ndarray) -> tuple[list[dict[str, Any] | None] | None, ...]:
+        """Each cable's ``route`` entries of x: ``None`` for a straight cable; for a
+        routed one a list, ``None`` where the frame keeps the guide as the base file has
+        it."""
+        guides = self.decode_guides(x[None, :])
+        return tuple(None if not c.guides else [
+            _range_entry(g.link, float(al[0]), vec[0]) if g.free else None
+            for g, (al, vec) in zip(c.guides, guides[j], strict=True)]
+            for j, c in enumerate(self.cables))
 
 
 def single_fault_margins(W: np.ndarray, U: np.ndarray, G: np.ndarray, t_min: np.ndarray,
@@ -678,12 +819,67 @@ def single_fault_margins(W: np.ndarray, U: np.ndarray, G: np.ndarray, t_min: np.
 
 
 def _base_attachment(cab: Any) -> AttachmentRange:
-    a = cab.attachment
+    return _fixed_range(cab.attachment)
+
+
+def _fixed_range(a: AttachmentSpec) -> AttachmentRange:
+    """A cable file's point on a link (an attachment or a guide) as a range that does not
+    move."""
     if a.point is not None:
         p = np.asarray(a.point, float)
         return AttachmentRange("point", p, p.copy(), link=a.link)
+    assert a.along is not None  # the cable file has 'point' or 'along'
     off = np.asarray(a.offset, float)
     return AttachmentRange("along", off, off.copy(), a.along, a.along, link=a.link)
+
+
+def _range_values(a: AttachmentRange, xs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The place in the range ``a`` of parameters xs (P, n_params) in [0, 1]: along (P,)
+    (NaN for a point range) and the offset or point (P, 3) [m], link frame."""
+    P = xs.shape[0]
+    along = np.full(P, np.nan)
+    i0 = 0
+    if a.moves_along:
+        along[:] = a.along_lo + xs[:, 0] * (a.along_hi - a.along_lo)
+        i0 = 1
+    elif a.kind == "along":
+        along[:] = a.along_lo
+    vec = np.broadcast_to(a.lo, (P, 3)).copy()
+    for i, ax in enumerate(a.free_axes):
+        vec[:, ax] = a.lo[ax] + xs[:, i0 + i] * (a.hi[ax] - a.lo[ax])
+    return along, vec
+
+
+def _range_start(a: AttachmentRange, spec: AttachmentSpec, distal: np.ndarray) -> list[float]:
+    """The parameters in [0, 1] of the range ``a``'s place nearest to the cable file's
+    point ``spec`` (a point on an 'along' range is projected onto the link's segment,
+    ``distal`` its far end in the link frame)."""
+    xs = []
+    if a.kind == "along":
+        b_al = spec.along
+        off = spec.offset
+        if b_al is None:  # a point on an 'along' range: project
+            pt = np.asarray(spec.point, float)
+            b_al = float(np.clip(pt @ distal / (distal @ distal), 0.0, 1.0))
+            off = pt - b_al * distal
+        if a.moves_along:
+            xs.append(np.clip((b_al - a.along_lo) / (a.along_hi - a.along_lo), 0, 1))
+        vec = np.asarray(off, float)
+    else:
+        pnt = spec.point
+        vec = np.asarray(pnt, float) if pnt is not None else (
+            spec.along * distal + spec.offset)
+    for ax in a.free_axes:
+        xs.append(np.clip((vec[ax] - a.lo[ax]) / (a.hi[ax] - a.lo[ax]), 0, 1))
+    return [float(v) for v in xs]
+
+
+def _range_entry(link: str, along: float, vec: np.ndarray) -> dict[str, Any]:
+    """A cable file's ``{link, along, offset}`` or ``{link, point}`` entry (6 decimals)."""
+    v = [round(float(x), 6) + 0.0 for x in vec]
+    if np.isnan(along):
+        return {"link": link, "point": v}
+    return {"link": link, "along": round(float(along), 6), "offset": v}
 
 
 def _exempt_pairs(cables: Sequence[_Cable]) -> set[tuple[int, int]]:
@@ -859,7 +1055,7 @@ def design_layout(robot: CableRobot, reference: Reference,
     return DesignResult(
         x=x, names=final.names, anchors=anchors,
         anchor_frames=tuple(c.rail.relative_to for c in final.cables),
-        attachments=entries, margin=margin, violations=violations,
+        attachments=entries, routes=final.routes(x), margin=margin, violations=violations,
         feasible=_feasible(ev), binding=binding, evaluations=int(state["nfev"]),
         seconds=time.perf_counter() - t0, seed=seed, generations=int(state["gen"]),
         samples=final.K, stopped=stopped, parameters=final.dim,
