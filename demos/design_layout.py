@@ -94,7 +94,8 @@ def main() -> None:
     for j, name in enumerate(res.names):
         print(f"  {name:<12s} anchor {res.anchor_entry(j)}  attachment {res.attachments[j]}")
     if args.output:
-        entries = [{"anchor": res.anchor_entry(j), "attachment": res.attachments[j]}
+        entries = [{"anchor": res.anchor_entry(j), "attachment": res.attachments[j],
+                    "route": res.routes[j] if res.routes else None}
                    for j in range(len(res.names))]
         header = [f"One layout for the default patient and {args.patients or 'no other'} "
                   "(demos/design_layout.py).",

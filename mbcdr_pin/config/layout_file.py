@@ -3,7 +3,8 @@
 Used by ``mbcdr design`` (and ``mbcdr sweep --design``): the written file keeps every
 section of the base file (robot, gravity, joints, home, locked, the leg sections task,
 floor, end_effector and roles, joints_passive, controller, simulation, scenarios) and each cable's
-winch, bounds and elasticity; only ``anchor`` and ``attachment`` change. A comment header
+winch, bounds and elasticity; only ``anchor``, ``attachment`` and a routed cable's guides
+(``route``, docs/routing.md) change. A comment header
 says how the layout was found. Paths (``robot:``, a trajectory task's ``file:``) are
 written relative to the new file's folder when they can be, so the file can be moved
 with its URDF. The text is validated by :func:`~mbcdr_pin.config.schema.parse_config`
@@ -58,7 +59,8 @@ def layout_text(template: Mapping[str, Any], cables: Sequence[Mapping[str, Any]]
     Args:
         template: the base cable file as loaded (a mapping).
         cables: per cable of the template, in its order: ``{"anchor": ..., "attachment":
-            ...}`` (the new entries).
+            ...}`` (the new entries), and for a routed cable optionally ``"route"``: one
+            entry per guide of the template's ``route``, ``None`` to keep the template's.
         header: comment lines (without ``#``).
         folder: the folder the file will be written to.
         robot: the URDF.
@@ -77,6 +79,13 @@ def layout_text(template: Mapping[str, Any], cables: Sequence[Mapping[str, Any]]
         entry = dict(base)
         entry["anchor"] = new["anchor"]
         entry["attachment"] = new["attachment"]
+        if new.get("route") is not None:
+            old_route = list(base.get("route") or ())
+            if len(new["route"]) != len(old_route):
+                raise ValueError(f"cable '{base.get('name')}': {len(new['route'])} guides "
+                                 f"for a route of {len(old_route)}")
+            entry["route"] = [g if r is None else r
+                              for g, r in zip(old_route, new["route"], strict=True)]
         out.append({k: entry[k] for k in ("name", "anchor", "route", "attachment", "winch",
                                           "bounds", "cable") if k in entry})
     body["cables"] = out

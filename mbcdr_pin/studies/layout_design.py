@@ -142,7 +142,8 @@ def design_file(robot: CableRobot, task: Task, out: str | Path, *,
     raw = load_yaml(template_path)
     if trajectory is None and robot.config.task.type == "trajectory":
         trajectory = robot.config.task.file
-    entries = [{"anchor": res.anchor_entry(j), "attachment": res.attachments[j]}
+    entries = [{"anchor": res.anchor_entry(j), "attachment": res.attachments[j],
+                **({"route": res.routes[j]} if res.routes and res.routes[j] else {})}
                for j in range(len(res.names))]
     out = Path(out).resolve()
     text = layout_text(raw, entries, (), folder=out.parent, robot=robot.urdf_path,
@@ -237,7 +238,10 @@ def summary_lines(outcome: DesignOutcome) -> list[str]:
         a = res.anchor_entry(j)
         where = (f"{a['point']} from {a['relative_to']}" if isinstance(a, dict)
                  else f"{a} (world)")
-        lines.append(f"  {name:<14s} anchor {where}; attachment {res.attachments[j]}")
+        route = res.routes[j] if res.routes else None
+        via = "" if not route else "; route " + ", ".join(
+            "fixed" if g is None else str(g) for g in route)
+        lines.append(f"  {name:<14s} anchor {where}{via}; attachment {res.attachments[j]}")
     per = res.details.get("fault_per_cable")
     if per:
         lines.append("single-fault margins [N], the worst over the check's samples (the "
