@@ -393,13 +393,23 @@ def test_routed_models_run_track_and_record_every_point(path, tmp_path, capsys):
     assert float(np.sqrt(np.mean(err[th.shape[0] // 2:] ** 2))) < 1e-4
 
 
-def test_design_refuses_routed_cables_with_one_line(tmp_path, capsys):
+def test_design_of_a_routed_file_keeps_its_guides_by_default(tmp_path, capsys):
+    """``mbcdr design`` on the routed leg in its default frame (guides fixed): the file
+    written has the base file's routes, loads, and ``mbcdr check`` agrees with the
+    design's verdict (tests/test_design_routed.py checks the figures)."""
     from mbcdr_pin.cli import main
 
-    code = main(["design", "--cables", str(ARM), "-o", str(tmp_path / "x.yaml"), "--quiet"])
-    err = capsys.readouterr().err
-    assert code == 2 and f"cables[{BI}].route" in err and err.count("\n") == 1
-    assert not (tmp_path / "x.yaml").exists()
+    out = tmp_path / "x.yaml"
+    code = main(["design", "--cables", str(LEG), "-o", str(out), "--samples", "4",
+                 "--popsize", "4", "--generations", "1", "--quiet"])
+    assert code in (0, 1), capsys.readouterr().err
+    base, written = yaml.safe_load(LEG.read_text()), yaml.safe_load(out.read_text())
+    assert [c.get("route") for c in written["cables"]] == \
+        [c.get("route") for c in base["cables"]]
+    assert CableRobot.from_files(None, out).routed
+    if code == 0:  # feasible in the frame: the check passes too
+        capsys.readouterr()
+        assert main(["check", "--cables", str(out)]) == 0
 
 
 @pytest.mark.slow
