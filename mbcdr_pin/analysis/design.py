@@ -2,16 +2,21 @@ r"""Layout design: where the winches and the cuffs go, within a frame, for one m
 
 **The search space** is a :class:`~mbcdr_pin.config.frame.DesignFrame`: each cable's
 anchor on its rail (a point, a segment or a box, world axes, from a frame's origin at
-home) and its attachment in its range (``along`` a segment plus an offset box, or a point
-box, in the link frame). Every free coordinate is one parameter in [0, 1]; fixed items
-have none. Anchors are on their rails by construction.
+home), its attachment in its range (``along`` a segment plus an offset box, or a point
+box, in the link frame) and a routed cable's guides (fixed as the cable file has them,
+or in a range of the same forms on their own link). Every free coordinate is one
+parameter in [0, 1]; fixed items have none. Anchors are on their rails by construction.
 
 **One evaluation** takes P candidates at once and the motion's K samples at once
 (:meth:`DesignProblem.evaluate`): the link placements and masked joint Jacobians along the
 motion are computed once (:class:`DesignProblem` holds only arrays), and for every
 candidate and sample the attachment points :math:`B = R_k b + p_k`, the unit vectors
 :math:`u = (A - B)/\rho`, and :math:`W_{:,j} = J_k^T (u, B \times u)` (eqs. 13-17) are
-array operations; the margins come from
+array operations; a routed cable (docs/routing.md) runs through the points
+:math:`p_0 = A, p_1 \dots p_G, p_{G+1} = B`, its length the sum of its segments (eq. R1)
+and its column :math:`\sum_k J_{p_{k+1}}^T \hat u_k - J_{p_k}^T \hat u_k` (eq. R2), each
+point's term :math:`J^T (\hat u, p \times \hat u)` on its link's Jacobian J, and it is
+tested against the limbs and the other cables segment by segment; the margins come from
 :func:`~mbcdr_pin.tension.margins.tension_margins` over all P × K samples, and the
 distances from :func:`~mbcdr_pin.analysis.geometry.segment_distances` (batched).
 
