@@ -19,6 +19,7 @@ from typing import Any, Final
 
 import numpy as np
 
+from ..exceptions import ResultError
 from ..safety.states import REST_HOLD, STATES
 from ..sim.checks import Checks
 from ..sim.fields import CONVERGENCE_TOL, SLACK_TENSION
@@ -67,6 +68,10 @@ METRICS: Final = {
     "guidance_per_cycle": "the impedance's stiffness per joint at the end of each cycle, "
                           "as the assist-as-needed rule set it [N m/rad or N/m] (with the "
                           "rule on)",
+    "outside_tunnel_share": "the share of the run's ticks on which the end effector is "
+                            "outside the path mode's tunnel, its true distance to the path "
+                            "above the tunnel's width [-] (with the path mode)",
+    "outside_tunnel_share_per_cycle": "the same per whole task period [-]",
     "rms_error_intent_per_cycle_rad": "the RMS error against the intent per whole task "
                                       "period, one list per cycle [rad or m]",
     "rms_error_reference_per_cycle_rad": "the RMS error against the reference per whole "
@@ -190,7 +195,8 @@ CONDITIONAL_KEYS: Final = frozenset({
     "interaction_torque_rms_nm", "interaction_torque_rms_per_cycle_nm", "patient_work_j",
     "robot_work_j", "patient_work_per_cycle_j", "robot_work_per_cycle_j",
     "rms_error_intent_rad", "rms_error_reference_rad", "rms_error_intent_per_cycle_rad",
-    "rms_error_reference_per_cycle_rad", "guidance_per_cycle",
+    "rms_error_reference_per_cycle_rad", "guidance_per_cycle", "outside_tunnel_share",
+    "outside_tunnel_share_per_cycle",
     "ee_rms_error_m", "recovery_time_s", "recovery_time_winch_s", "reentries",
     "reentry_durations_s", "reentry_planners", "reentry_plan_wall_s",
     "convergence_time_counted_s", "reentry_infeasible", "first_infeasible_reentry",
@@ -901,6 +907,15 @@ def interaction_measures(result: Result) -> dict[str, Any]:
             out[f"rms_error_{name}_rad"] = np.sqrt(np.mean(err ** 2, axis=0)).tolist()
             out[f"rms_error_{name}_per_cycle_rad"] = [
                 np.sqrt(np.mean(err[c] ** 2, axis=0)).tolist() for c in cycles]
+    if "path_distance" in arrays:
+        ctrl = result.meta.controller
+        tunnel = ctrl.get("tunnel") if isinstance(ctrl, Mapping) else None
+        if not isinstance(tunnel, Mapping) or "width_m" not in tunnel:
+            raise ResultError("the run has path_distance but its controller states no "
+                              "tunnel width (meta.controller.tunnel.width_m)")
+        outside = result.read("path_distance")[:, 0] > float(tunnel["width_m"])
+        out["outside_tunnel_share"] = float(np.mean(outside))
+        out["outside_tunnel_share_per_cycle"] = [float(np.mean(outside[c])) for c in cycles]
     return out
 
 

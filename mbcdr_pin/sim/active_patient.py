@@ -199,8 +199,9 @@ class InteractionProbe:
     """The columns a patient run records besides the loop's own (:data:`~mbcdr_pin.sim.
     fields.PATIENT_FIELDS`): the patient's true torque and intent, the cables' true joint
     torque :math:`J_c(\\theta)^T T`, and, from a controller that has them, its
-    interaction torque from the load cells (``tau_int``) and its observer's residual
-    (``tau_obs``).
+    interaction torque from the load cells (``tau_int``), its observer's residual
+    (``tau_obs``) and, from the path mode, the true end effector's distance to the path
+    (``path_distance``).
 
     Args:
         robot: the plant's model (the probe works on its own clone).
@@ -219,6 +220,17 @@ class InteractionProbe:
             cols += [("tau_patient", n), ("theta_intent", n)]
         self._ctrl = [name for name in ("tau_int", "tau_obs") if hasattr(controller, name)]
         cols += [(name, n) for name in self._ctrl]
+        # the path mode's tunnel: the true end effector's distance to its path, on a
+        # tunnel of the probe's own (the controller's sees the estimate)
+        self._tunnel = None
+        tunnel = getattr(controller, "tunnel", None)
+        if tunnel is not None:
+            from ..control.path import Tunnel
+
+            self._tunnel = Tunnel(tunnel.points, tunnel.closed)
+            self._fid = self._own.model.getFrameId(controller.frame)
+            self._dist = np.zeros(1)
+            cols.append(("path_distance", 1))
         self.columns = tuple(cols)
         self._tc = np.zeros(n)
 
@@ -234,3 +246,6 @@ class InteractionProbe:
             rec.put(k, "theta_intent", p.intent_at(np.array([t]))[0])
         for name in self._ctrl:
             rec.put(k, name, getattr(controller, name))
+        if self._tunnel is not None:
+            self._dist[0] = self._tunnel.distance(self._own.data.oMf[self._fid].translation)
+            rec.put(k, "path_distance", self._dist)

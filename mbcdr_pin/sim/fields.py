@@ -46,13 +46,14 @@ FIELDS: dict[str, str] = {
 }
 
 #: The fields a run has only with an active patient (sim.active_patient) or a controller
-#: with a momentum observer (docs/patient.md).
+#: with a momentum observer (docs/patient.md); ``path_distance`` only with the path mode.
 PATIENT_FIELDS: dict[str, str] = {
     "tau_patient": "K,n",   # the patient's own joint torque, true [N m]
     "theta_intent": "K,n",  # the patient's intended joint angles [rad]
     "tau_cables": "K,n",    # the cables' joint torque J_c(theta)^T T, true [N m]
     "tau_int": "K,n",       # the same from the estimate and the load cells [N m]
     "tau_obs": "K,n",       # the momentum observer's residual (the patient's torque) [N m]
+    "path_distance": "K,1",  # the path mode: the end effector's distance to the path, true [m]
 }
 
 
@@ -75,5 +76,5 @@ UNITS: dict[str, str] = {
     "T_meas": "N", "theta_hat": "rad", "dtheta_hat": "rad/s", "tau": "N m", "T": "N", "T_d": "N",
     "s": "rad/s", "e": "rad", "ee": "m", "ee_d": "m", "attach": "m", "guides": "m",
     "status": "", "safety_state": "", "tau_patient": "N m", "theta_intent": "rad",
-    "tau_cables": "N m", "tau_int": "N m", "tau_obs": "N m",
+    "tau_cables": "N m", "tau_int": "N m", "tau_obs": "N m", "path_distance": "m",
 }
