@@ -21,21 +21,37 @@ key               value
 ``damping``       the intrinsic joint damping [N m s/rad or N s/m] (default 0.5)
 ``deviation``     the size of a named deviation [-] (its own default; for
                   ``stiff-knee`` the share of the knee flexion kept, 0.5)
+``spasticity``    optional: a velocity-dependent stretch reflex (Lance 1980), a
+                  mapping of ``joints`` (required: driven joints, or roles of the
+                  cable file's ``roles``), ``threshold`` [rad/s or m/s] (default 1),
+                  ``gain`` [N m s/rad or N s/m] (default 0.5), ``delay`` [s]
+                  (default 0.04) and ``direction`` (``both``, default; ``positive``,
+                  ``negative``: the joint motion that stretches the spastic muscle)
 ================  ==================================================================
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Final
 
 from .validators import Reader
 
-__all__ = ["PATIENT_KEYS", "PatientConfig", "parse_patient"]
+__all__ = ["PATIENT_KEYS", "SPASTICITY_KEYS", "PatientConfig", "SpasticityConfig",
+           "parse_patient"]
 
 PATIENT_KEYS: Final = ("intent", "strength", "omega", "zeta", "delay", "stiffness",
-                       "damping", "deviation")
+                       "damping", "deviation", "spasticity")
+SPASTICITY_KEYS: Final = ("joints", "threshold", "gain", "delay", "direction")
+#: The joint motions that stretch the spastic muscle (docs/patient.md, "Spasticity").
+SPASTICITY_DIRECTIONS: Final = ("both", "positive", "negative")
+#: The reflex's default threshold velocity [rad/s], gain [N m s/rad] and delay [s]
+#: (this project's choices, docs/patient.md).
+DEFAULT_SPASTIC_THRESHOLD: Final = 1.0
+DEFAULT_SPASTIC_GAIN: Final = 0.5
+DEFAULT_SPASTIC_DELAY: Final = 0.04
 #: The default feedback bandwidth [rad/s], damping ratio [-] and delay [s]
 #: (docs/patient.md, "The patient model").
 DEFAULT_OMEGA: Final = 6.0
@@ -46,6 +62,26 @@ DEFAULT_STIFFNESS: Final = 10.0
 DEFAULT_DAMPING: Final = 0.5
 #: The longest delay accepted [s].
 DELAY_MAX: Final = 0.5
+
+
+@dataclass(frozen=True)
+class SpasticityConfig:
+    """The ``patient.spasticity`` section: a velocity-dependent stretch reflex.
+
+    Attributes:
+        joints: the driven joints it acts on (roles resolved to their joints).
+        threshold: the threshold velocity v_th [rad/s or m/s], >= 0.
+        gain: the reflex gain G [N m s/rad or N s/m], >= 0.
+        delay: the reflex delay δ_s [s].
+        direction: ``both``, ``positive`` or ``negative``: the joint motion that
+            stretches the spastic muscle (the reflex resists that motion only).
+    """
+
+    joints: tuple[str, ...]
+    threshold: float = DEFAULT_SPASTIC_THRESHOLD
+    gain: float = DEFAULT_SPASTIC_GAIN
+    delay: float = DEFAULT_SPASTIC_DELAY
+    direction: str = "both"
 
 
 @dataclass(frozen=True)
@@ -61,6 +97,7 @@ class PatientConfig:
         stiffness, damping: the intrinsic joint stiffness [N m/rad] and damping
             [N m s/rad], without delay.
         deviation: the size of a named deviation [-] (None: its default).
+        spasticity: the stretch reflex (None: none).
     """
 
     intent: str = "task"
@@ -72,11 +109,45 @@ class PatientConfig:
     stiffness: float = DEFAULT_STIFFNESS
     damping: float = DEFAULT_DAMPING
     deviation: float | None = None
+    spasticity: SpasticityConfig | None = None
 
 
-def parse_patient(rd: Reader, raw: Any, base: Path | None) -> PatientConfig:
+def parse_spasticity(rd: Reader, raw: Any, joints: Sequence[str],
+                     roles: Mapping[str, str]) -> SpasticityConfig:
+    """The ``patient.spasticity`` section; a joint is a driven joint's name or a role
+    of the cable file's ``roles`` (resolved to its joint)."""
+    key = "patient.spasticity"
+    s = rd.mapping(raw, key, ("joints",), SPASTICITY_KEYS)
+    names = rd.names(s["joints"], f"{key}.joints")
+    resolved: list[str] = []
+    for i, nm in enumerate(names):
+        j = nm if nm in joints else roles.get(nm)
+        if j is None:
+            raise rd.fail(f"not a driven joint nor a role (joints: {', '.join(joints)})",
+                          f"{key}.joints[{i}]", nm)
+        if j in resolved:
+            raise rd.fail("the joint is named twice", f"{key}.joints[{i}]", nm)
+        resolved.append(j)
+    vals: dict[str, Any] = {}
+    if "threshold" in s:
+        vals["threshold"] = rd.number(s["threshold"], f"{key}.threshold", lo=0.0, hi=1e2,
+                                      unit="rad/s or m/s")
+    if "gain" in s:
+        vals["gain"] = rd.number(s["gain"], f"{key}.gain", lo=0.0, hi=1e3,
+                                 unit="N m s/rad or N s/m")
+    if "delay" in s:
+        vals["delay"] = rd.number(s["delay"], f"{key}.delay", lo=0.0, hi=DELAY_MAX, unit="s")
+    if "direction" in s:
+        vals["direction"] = rd.choice(s["direction"], f"{key}.direction",
+                                      SPASTICITY_DIRECTIONS)
+    return SpasticityConfig(joints=tuple(resolved), **vals)
+
+
+def parse_patient(rd: Reader, raw: Any, base: Path | None, joints: Sequence[str] = (),
+                  roles: Mapping[str, str] | None = None) -> PatientConfig:
     """Read and validate the section; errors name the key and the value. A path-like
-    intent (with a ``/`` or a suffix) is a trajectory file, which must exist."""
+    intent (with a ``/`` or a suffix) is a trajectory file, which must exist; the
+    spasticity's joints are checked against ``joints`` and ``roles``."""
     s = rd.mapping(raw, "patient", (), PATIENT_KEYS)
     intent, file = "task", None
     if "intent" in s:
@@ -106,4 +177,6 @@ def parse_patient(rd: Reader, raw: Any, base: Path | None) -> PatientConfig:
                                     unit="N m s/rad or N s/m")
     if "deviation" in s:
         vals["deviation"] = rd.number(s["deviation"], "patient.deviation", lo=0.0, hi=2.0)
+    if "spasticity" in s:
+        vals["spasticity"] = parse_spasticity(rd, s["spasticity"], joints, roles or {})
     return PatientConfig(intent=intent, file=file, **vals)

@@ -367,7 +367,7 @@ def parse_config(raw: Any, file: Path | None = None, *, robot: str | Path | None
                                   tuple(c.name for c in cables)),
         safety=parse_safety(rd, m.get("safety"), joints, len(cables)),
         joints_passive=parse_joints_passive(rd, m.get("joints_passive"), joints, roles),
-        patient=parse_patient(rd, m.get("patient"), base))
+        patient=parse_patient(rd, m.get("patient"), base, joints, roles))
 
 
 def load_config(path: str | Path, *, robot: str | Path | None = None) -> RobotConfig:

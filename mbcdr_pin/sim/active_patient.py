@@ -19,6 +19,19 @@ joint) act without the neural delay (they read the last state the plant reported
 one control tick old): they hold the light distal joints, whose inertia makes the delayed
 loop's gains small.
 
+**Spasticity** (optional, ``patient.spasticity``): a velocity-dependent stretch reflex
+after Lance's definition (Lance 1980), on each listed joint j, from the joint velocity
+:math:`v = \dot\theta_j(t - \delta_s)` seen through the reflex delay,
+
+.. math::
+    \tau_{s,j} = -G\,(v - v_{th})\ \text{if}\ v > v_{th}, \qquad
+    \tau_{s,j} = -G\,(v + v_{th})\ \text{if}\ v < -v_{th}, \qquad 0\ \text{otherwise},
+
+each side only when ``direction`` allows it (``positive``: only the muscle stretched by a
+positive joint velocity is spastic). It is not scaled by the strength (a weak patient
+can be spastic) and is part of the patient's torque: the plant applies it, the
+controller and the estimator never see it.
+
 The torque acts through the plant's external-torque hook (``Plant(tau_ext=...)``): the
 object is the callable ``t -> (n,)`` and the plant tells it each state it reaches
 (:meth:`ActivePatient.record`). The delayed state is interpolated linearly in what was
@@ -108,6 +121,15 @@ class ActivePatient:
         self.tau = np.zeros(n)
         self._e = np.zeros(2 * n)
         self._none: np.ndarray | None = None
+        sp = cfg.spasticity
+        self.spasticity = sp
+        #: the stretch reflex's share of the last torque (n,) [N m] (module docs)
+        self.tau_reflex = np.zeros(n)
+        if sp is not None:
+            names = list(robot.joint_names)
+            self._sidx = np.array([names.index(j) for j in sp.joints], dtype=int)
+            self._spos = sp.direction in ("both", "positive")
+            self._sneg = sp.direction in ("both", "negative")
 
     def _row(self, t: float) -> int:
         k = int(round((t - self.t0) / self.h))
@@ -181,7 +203,26 @@ class ActivePatient:
             tau += self._ki * (self._theta[k] - x[:n]) + self._bi * (self._dtheta[k] - x[n:])
         tau += self._ff[k]
         tau *= self.strength
+        if self.spasticity is not None:
+            tau += self._reflex(t)
         return tau
+
+    def _reflex(self, t: float) -> np.ndarray:
+        """The stretch reflex at time t (module docs), into :attr:`tau_reflex`."""
+        sp = self.spasticity
+        assert sp is not None
+        out = self.tau_reflex
+        out[:] = 0.0
+        x = self.delayed_state(t - sp.delay)
+        if x is None:
+            return out
+        for i in self._sidx:
+            v = float(x[self.n + i])
+            if self._spos and v > sp.threshold:
+                out[i] = -sp.gain * (v - sp.threshold)
+            elif self._sneg and v < -sp.threshold:
+                out[i] = -sp.gain * (v + sp.threshold)
+        return out
 
     def intent_at(self, t: np.ndarray) -> np.ndarray:
         """The intended angles at times t (K, n) [rad] (the table's nearest rows)."""
@@ -192,7 +233,11 @@ class ActivePatient:
         return {"intent": c.intent if c.file is None else str(c.file),
                 "strength": c.strength, "omega_rad_s": c.omega, "zeta": c.zeta,
                 "delay_s": c.delay, "stiffness": c.stiffness, "damping": c.damping,
-                "deviation": c.deviation}
+                "deviation": c.deviation,
+                "spasticity": None if c.spasticity is None else {
+                    "joints": list(c.spasticity.joints),
+                    "threshold": c.spasticity.threshold, "gain": c.spasticity.gain,
+                    "delay_s": c.spasticity.delay, "direction": c.spasticity.direction}}
 
 
 class InteractionProbe:
