@@ -117,7 +117,7 @@ def parse_spasticity(rd: Reader, raw: Any, joints: Sequence[str],
     """The ``patient.spasticity`` section; a joint is a driven joint's name or a role
     of the cable file's ``roles`` (resolved to its joint)."""
     key = "patient.spasticity"
-    s = rd.mapping(raw, key, ("joints",), SPASTICITY_KEYS)
+    s = rd.mapping(raw, key, ("joints",), SPASTICITY_KEYS[1:])
     names = rd.names(s["joints"], f"{key}.joints")
     resolved: list[str] = []
     for i, nm in enumerate(names):
