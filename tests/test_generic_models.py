@@ -107,7 +107,10 @@ def test_check_and_run_with_the_default_task(name, tmp_path, capsys):
     assert code == 0, err
     s = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert s["slack_events"] == 0 and s["infeasible_ticks"] == 0 and not s["diverged"]
-    assert s["rms_error_theta_rad"] < 1e-3
+    # 1e-4: a default controller that rings over part of the task (leg4_abduction's
+    # joint loop did, at 60 Hz, with 9.6e-4 rad RMS) fails; every model tracks well inside it
+    assert s["rms_error_theta_rad"] < 1e-4
+    assert s["reentries"] == 0      # no disturbance: the tracking never re-plans
     r = robot(name)
     TABLE[name] = {"n": r.n_dof, "m": r.n_cables, "check": "FEASIBLE",
                    "rms_theta": s["rms_error_theta_rad"], "slack": s["slack_events"]}

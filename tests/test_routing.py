@@ -391,6 +391,8 @@ def test_routed_models_run_track_and_record_every_point(path, tmp_path, capsys):
     assert T.min() > 1.0                                 # no slack
     err = th - np.asarray(res.arrays["theta_d"])
     assert float(np.sqrt(np.mean(err[th.shape[0] // 2:] ** 2))) < 1e-4
+    if path == LEG:     # issue 22's target for the routed leg: the whole run, every joint
+        assert float(np.sqrt(np.mean(err ** 2))) <= 1e-5
 
 
 def test_design_refuses_routed_cables_with_one_line(tmp_path, capsys):

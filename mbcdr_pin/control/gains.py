@@ -13,6 +13,7 @@ from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 
 import numpy as np
+import scipy.linalg
 
 from ..exceptions import ConfigError
 
@@ -20,7 +21,7 @@ if TYPE_CHECKING:
     from ..model.robot import CableRobot
 
 __all__ = ["PDGains", "SMCGains", "ScalarSettings", "default_pd_gains", "default_smc_gains",
-           "model_gains", "reflected_quantities"]
+           "limb_modes", "model_gains", "reflected_quantities"]
 
 
 _S = TypeVar("_S", bound="ScalarSettings")
@@ -172,6 +173,25 @@ def reflected_quantities(robot: CableRobot) -> dict[str, np.ndarray]:
             "w_z": np.sqrt(k / m_ref)}
 
 
+def limb_modes(robot: CableRobot, theta: np.ndarray) -> np.ndarray:
+    r"""The limb's natural frequencies on its cables, the winches held, at a posture [rad/s]
+    (n, ascending).
+
+    With every winch held, a small joint displacement :math:`\delta\theta` stretches the
+    cables by :math:`J_c\,\delta\theta` and they pull back with :math:`J_c^T K J_c\,
+    \delta\theta` (:math:`K = \mathrm{diag}(k)`): the modes solve the generalized
+    eigenproblem :math:`J_c^T K J_c\, v = \omega^2 M v`. Unlike one cable's reflected
+    mass (:func:`reflected_quantities`), they count every cable at once, as a winch error
+    that stays kinematically compatible (:math:`e \propto J_c\,\delta\theta`) moves
+    the limb.
+    """
+    k = np.asarray(robot.stiffness, float)
+    J = robot.cable_jacobian(theta)
+    w2 = scipy.linalg.eigh(J.T @ (k[:, None] * J), robot.mass_matrix(theta),
+                           eigvals_only=True)
+    return np.sqrt(np.maximum(w2, 0.0))
+
+
 def model_gains(robot: CableRobot, dt_control: float = 1e-3) -> tuple[SMCGains, PDGains]:
     r"""The default SMC and PD gains of ``robot`` at the control period :math:`\Delta t`.
 
@@ -179,18 +199,25 @@ def model_gains(robot: CableRobot, dt_control: float = 1e-3) -> tuple[SMCGains, 
     boundary layer every winch error then obeys the same linear dynamics, so an error
     that starts kinematically compatible (:math:`e(0) \propto J_c\,\delta\theta`) stays
     compatible and does not turn into internal force (slack or overload). With the
-    quantities of :func:`reflected_quantities`:
+    quantities of :func:`reflected_quantities` and :func:`limb_modes`:
 
     * **Boundary layer**, :math:`\varphi = 1.5\,K\,\Delta t`: inside it the rate pole is
       :math:`K/\varphi = 1/(1.5\Delta t)`, 0.67 per tick, well inside the sampled loop's
       limit (2 per tick) with room for the hold and the rate filter; a layer thinner than
       :math:`K\Delta t` chatters between its edges.
-    * **Surface**, :math:`\lambda = \min(\omega_{z,\min}/\sqrt 6,\ 1/(12\Delta t))`: on the
-      surface the winch error decays as :math:`e^{-\lambda t}`; the tension that
-      accelerates the reflected mass along that exponential is :math:`m_{ref}\, r \ddot e
-      = k r e\,(\lambda/\omega_z)^2`, a fraction :math:`(\lambda/\omega_z)^2` of the cable
-      force of the error itself, kept at 1/6 for the heaviest reflected mass. The cap
-      keeps the surface eight times slower than the rate pole (a light limb).
+    * **Surface**, :math:`\lambda = \min(\omega_{L,\min}/\sqrt 6,\ 1/(12\Delta t))`, with
+      :math:`\omega_{L,\min}` the limb's lowest mode on its held cables at home
+      (:func:`limb_modes`): on the surface the winch error decays as
+      :math:`e^{-\lambda t}`, and a compatible error moves the limb along with it; the
+      joint torque that accelerates the limb along that exponential is :math:`\lambda^2
+      M\,\delta\theta`, against the cables' restoring torque :math:`J_c^T K J_c\,
+      \delta\theta`: along the lowest mode a fraction :math:`(\lambda/\omega_L)^2` of it,
+      kept at 1/6. The cap keeps the surface eight times slower than the rate pole (a
+      light limb). (The rule used to take the heaviest mass reflected along one cable,
+      :math:`\omega_z = \sqrt{k/m_{ref}}` of :func:`reflected_quantities`: the same on
+      the shipped leg to 0.3 %, but it counts one cable alone, and a biarticular cable,
+      whose pull moves the limb in a heavy direction, slowed every winch: on
+      ``tests/models/leg5_routed`` λ fell from 39 to 22 1/s.)
     * **Switching gain**, :math:`K = \max(\min(K_\tau, K_T),\ 10 F_s/I_m)`: outside the
       layer each winch accelerates at about K whatever its error, so winches that reach
       their surface at different times move incompatibly, and the stretch turns the
@@ -211,12 +238,13 @@ def model_gains(robot: CableRobot, dt_control: float = 1e-3) -> tuple[SMCGains, 
 
     On the shipped leg the rule gives the first release's hand-tuned gains (λ = 40 1/s,
     K = 4000 rad/s², PD at 150 rad/s) to within a fraction of a per cent; the figures
-    of both are in the CHANGELOG. The reflected inertia enters through λ only.
+    of both are in the CHANGELOG. The limb's inertia enters through λ only.
     """
     q = reflected_quantities(robot)
     w = robot.winch
     I_m, r = np.asarray(w.inertia, float), np.asarray(w.r, float)
-    lam = min(float(np.min(q["w_z"])) / math.sqrt(6.0), 1.0 / (12.0 * dt_control))
+    w_limb = float(limb_modes(robot, robot.home)[0])
+    lam = min(w_limb / math.sqrt(6.0), 1.0 / (12.0 * dt_control))
     K_torque = 0.8 * (np.asarray(w.torque_max, float) - r * np.asarray(robot.t_max)) / I_m
     K_tension = r * (np.asarray(robot.t_max) - np.asarray(robot.t_min)) / (3.0 * I_m)
     K_friction = 10.0 * np.asarray(w.coulomb, float) / I_m

@@ -66,11 +66,11 @@ from ..plan.reentry import D_MAX, Reentry, plan_reentry
 from ..plan.reference import reference_from_samples
 from ..tension import TensionSolver
 from . import tick_kernel
-from .gains import ScalarSettings, SMCGains
+from .gains import ScalarSettings, SMCGains, limb_modes
 from .smc import SlidingModeController
 
 __all__ = ["ACCEL_SHARE", "PLANNERS", "START_TRIGGER", "TRACKING_SHARE", "JointGains",
-           "ReentrySMC", "default_joint_gains", "tension_accel_limit"]
+           "MODE_SAMPLES", "ReentrySMC", "default_joint_gains", "tension_accel_limit"]
 
 #: At the start a re-entry is planned when the estimate is this far off [rad or m].
 START_TRIGGER: Final = 1e-3
@@ -80,6 +80,9 @@ PLANNERS: Final = ("min-time", "quintic")
 #: The share of ``accel_max`` the min-time plan may use (the rest is the tracking
 #: transient's: the light distal links follow a fast plan with some overshoot).
 ACCEL_SHARE: Final = 0.75
+#: The postures of the reference at which :func:`default_joint_gains` finds the limb's
+#: lowest mode on its cables (evenly spaced, the first and last included).
+MODE_SAMPLES: Final = 100
 #: The share of the re-entry margin the tick's tension solve keeps from the box (what is
 #: left of the margin is the joint feedback's; this share is the winch tracking error's).
 TRACKING_SHARE: Final = 0.25
@@ -140,12 +143,22 @@ class JointGains(ScalarSettings):
 
 
 
-def default_joint_gains(robot: CableRobot, gains: SMCGains) -> JointGains:
+def default_joint_gains(robot: CableRobot, gains: SMCGains,
+                        reference: Any | None = None) -> JointGains:
     r"""The joint feedback and re-entry settings of ``robot`` under the SMC ``gains``.
 
-    * :math:`\omega_\theta = \min_j \lambda_j`: the joint loop as fast as the winch
-      surface it acts through (faster, the tension it commands outruns the winches and
-      rings; slower, it corrects less), critically damped (:math:`\zeta = 1`).
+    * :math:`\omega_\theta = \min(\min_j \lambda_j,\ \omega_{L,\min}/\sqrt 6)`: the
+      joint loop as fast as the winch surface it acts through (faster, the tension it
+      commands outruns the winches and rings; slower, it corrects less), but no faster
+      than the surface rule allows against the limb's lowest mode on its held cables
+      anywhere along the motion (:func:`~mbcdr_pin.control.gains.limb_modes` at up to
+      :data:`MODE_SAMPLES` postures of ``reference``, at home without one): the tension
+      that accelerates the limb along the loop's response is then at most 1/6 of the
+      stiffness force of the error (:func:`~mbcdr_pin.control.gains.model_gains`).
+      Critically damped (:math:`\zeta = 1`). Where the cables hold the limb softly at
+      some posture of the task (a weak direction of J_c), a loop at the surface's rate
+      rings there: on ``tests/models/leg4_abduction`` at the excursion's stiffest
+      condition number, its lowest mode falls to 42 rad/s (68 at the start).
     * The re-entry lasts at least :math:`4/\min\lambda` (the surface settles to 2 % in
       four time constants: a transition shorter than that is not tracked, whatever the
       tensions allow), adds at most 100 rad/s² (m/s²) to the task's accelerations (a
@@ -155,8 +168,15 @@ def default_joint_gains(robot: CableRobot, gains: SMCGains) -> JointGains:
       every 50 ms.
     """
     lam = float(np.min(gains.lam))
+    if reference is None:
+        postures = np.asarray(robot.home, float)[None, :]
+    else:
+        theta = np.asarray(reference.theta, float)
+        postures = theta[np.unique(np.linspace(0, len(theta) - 1, MODE_SAMPLES).astype(int))]
+    w_limb = min(float(limb_modes(robot, th)[0]) for th in postures)
+    omega = min(lam, w_limb / math.sqrt(6.0)) if w_limb > 0.0 else lam
     span = float(np.min(np.asarray(robot.t_max, float) - np.asarray(robot.t_min, float)))
-    return JointGains(omega=lam, zeta=1.0, margin=0.05 * span, d_min=4.0 / lam)
+    return JointGains(omega=omega, zeta=1.0, margin=0.05 * span, d_min=4.0 / lam)
 
 
 class ReentrySMC(SlidingModeController):
@@ -186,7 +206,8 @@ class ReentrySMC(SlidingModeController):
         super().__init__(robot, reference, gains, switching=switching, law="corrected",
                          stretch_compensation=stretch_compensation,
                          tension_solver=tension_solver, coulomb_velocity=coulomb_velocity)
-        self.joint = joint if joint is not None else default_joint_gains(robot, self.gains)
+        self.joint = joint if joint is not None else default_joint_gains(robot, self.gains,
+                                                                          reference)
         self.joint.check()
         if planner not in PLANNERS:
             raise ConfigError(f"must be one of {PLANNERS}", key="controller.reentry_planner",

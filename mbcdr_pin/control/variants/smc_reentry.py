@@ -40,7 +40,8 @@ def build(ctx: ControllerContext) -> Any:
     gains = ctx.smc_gains.with_values(ctx.given)
     planner = ctx.given.get("reentry_planner")
     return ReentrySMC(ctx.robot, ctx.reference, gains,
-                      joint=default_joint_gains(ctx.robot, gains).with_values(ctx.given),
+                      joint=default_joint_gains(ctx.robot, gains, ctx.reference).with_values(
+                          ctx.given),
                       switching=o.switching, stretch_compensation=o.stretch_compensation,
                       tension_solver=ctx.tension_solver,
                       planner="min-time" if planner is None else str(planner))
