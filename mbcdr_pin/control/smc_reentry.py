@@ -157,8 +157,8 @@ def default_joint_gains(robot: CableRobot, gains: SMCGains,
       stiffness force of the error (:func:`~mbcdr_pin.control.gains.model_gains`).
       Critically damped (:math:`\zeta = 1`). Where the cables hold the limb softly at
       some posture of the task (a weak direction of J_c), a loop at the surface's rate
-      rings there: on ``tests/models/leg4_abduction`` at the excursion's stiffest
-      condition number, its lowest mode falls to 42 rad/s (68 at the start).
+      rings there: on ``tests/models/leg4_abduction.yaml``, where W is worst conditioned
+      along the excursion, its lowest mode falls to 42 rad/s (68 at the start).
     * The re-entry lasts at least :math:`4/\min\lambda` (the surface settles to 2 % in
       four time constants: a transition shorter than that is not tracked, whatever the
       tensions allow), adds at most 100 rad/s² (m/s²) to the task's accelerations (a
