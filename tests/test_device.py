@@ -340,6 +340,36 @@ def test_ctrl_c_stops_the_device_and_writes_whole_files(tmp_path):
     assert report["final_mode"] in ("PROTECTIVE_STOP", "IDLE")
 
 
+def test_another_robot_on_the_device_is_refused_before_it_is_driven(tmp_path):
+    """The device runs the pendulum (3 winches); the session's cable file is another robot
+    with 3 winches (arm5_locked3): its first readings do not fit, the session is refused
+    with status 2 and one line naming the cause, nothing is written, the device is told to
+    stop and never gets a RUN; ``--force`` drives it anyway."""
+    other = str(MODELS / "arm5_locked3.yaml")
+    out = tmp_path / "out"
+    with Emulator(tmp_path / "device", duration=10 * BOUND) as emu:   # ended by SIGINT
+        ctl = subprocess.run(
+            _mbcdr("control", "--cables", other, "--device", emu.address, "--duration",
+                   "0.2", "--out", str(out), "--no-figures", "--no-playback"),
+            capture_output=True, text=True, env=_env(), timeout=BOUND)
+        emu.proc.send_signal(signal.SIGINT)
+        emu.proc.wait(BOUND)
+        report = json.loads((tmp_path / "device" / "device.json").read_text())
+    assert ctl.returncode == 2, ctl.stderr
+    lines = ctl.stderr.strip().splitlines()
+    assert len(lines) == 1 and "do not fit the model" in lines[0] and "--force" in lines[0]
+    assert not (out / "result.h5").exists()
+    assert report["final_mode"] in ("PROTECTIVE_STOP", "IDLE")
+    assert not report["started"]                          # no RUN command came
+    with Emulator(tmp_path / "device2") as emu:
+        forced = subprocess.run(
+            _mbcdr("control", "--cables", other, "--device", emu.address, "--duration",
+                   "0.2", "--out", str(out), "--no-figures", "--no-playback", "--force"),
+            capture_output=True, text=True, env=_env(), timeout=BOUND)
+    assert forced.returncode != 2, forced.stderr          # driven: not refused
+    assert (out / "result.h5").is_file()
+
+
 def test_command_datagram_of_a_stop_is_valid():
     """The stop the session sends is a valid command datagram (the emulator's validator)."""
     from mbcdr_pin.device import Validator

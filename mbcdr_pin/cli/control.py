@@ -31,8 +31,9 @@ def register(command: Command) -> None:
                      ok="the session ran to --duration and every check passed",
                      fails="done and outputs written, but a check failed: the link monitor "
                      "tripped (the device was told to stop), or a check of the scenario",
-                     refused="bad input, an address that cannot be bound, or no valid sensor "
-                     "datagram from the device within --connect-timeout"))
+                     refused="bad input, an address that cannot be bound, no valid sensor "
+                     "datagram from the device within --connect-timeout, or first readings "
+                     "the model cannot explain (another robot; --force drives it anyway)"))
     add_robot_args(sp)
     add_scenario_args(sp)
     sp.add_argument("--device", required=True, metavar="HOST:PORT",
@@ -61,6 +62,10 @@ def register(command: Command) -> None:
                     help="pin the process to CPU N (default: the system's choice)")
     sp.add_argument("--priority", type=integer(1, 99), metavar="P",
                     help="run the loop at SCHED_FIFO priority P (needs CAP_SYS_NICE)")
+    sp.add_argument("--force", action="store_true",
+                    help="drive the device even when its first readings do not fit the "
+                    "model: no posture explains the cable lengths, or the tensions do not "
+                    "hold the limb at rest (docs/device.md, 'Is it the right robot?')")
     sp.add_argument("--out", default="out", help="output directory (default: out)")
     sp.add_argument("--no-playback", action="store_true", help="skip out/playback.html")
     sp.add_argument("--no-figures", action="store_true", help="skip out/figures/*.png")
@@ -98,7 +103,7 @@ def main(args: argparse.Namespace) -> int:
         duration=args.duration if args.duration is not None else run.duration,
         link_timeout=None if args.link_timeout is None else args.link_timeout * 1e-3,
         deadline=None if args.deadline is None else args.deadline * 1e-3,
-        connect_timeout=args.connect_timeout, realtime=realtime)
+        connect_timeout=args.connect_timeout, realtime=realtime, fit_check=not args.force)
     outputs = Outputs(figures=not args.no_figures, playback=not args.no_playback,
                       argv=getattr(args, "argv", sys.argv[1:]))
     job = run_device_job(run, session, args.out, outputs=outputs,

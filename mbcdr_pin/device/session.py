@@ -7,6 +7,11 @@ rate over the wire protocol (``docs/protocol.md``):
 
 1. **Connect**: it sends ``HOLD`` commands until the device's first valid sensor datagram
    (the device learns the controller's address from them); that datagram is tick 0.
+   **Do the readings fit the model?** Before any ``RUN``, the posture that best explains
+   them must leave the cable lengths and the statics of the limb at rest within their
+   tolerances (:mod:`mbcdr_pin.estimation.plausibility`): another robot with as many
+   winches is refused there (the device is told to hold, nothing is written), not
+   driven.
 2. **Each tick**: wait for the next sensor datagram (sleep, then spin from
    :data:`~mbcdr_pin.device.realtime.DEFAULT_SPIN_NS` before it is due), validate it,
    run the controller's tick and the supervisor's check on its readings, send the
@@ -100,6 +105,8 @@ class SessionOptions:
         connect_timeout: the wait for the device's first datagram [s].
         realtime: the process's real-time settings.
         spin_ns: the spinning stretch before a datagram is due [ns].
+        fit_check: refuse a device whose first readings the model cannot explain
+            (:mod:`mbcdr_pin.estimation.plausibility`; ``--force`` turns it off).
     """
 
     device: Address
@@ -110,6 +117,7 @@ class SessionOptions:
     connect_timeout: float = DEFAULT_CONNECT_TIMEOUT
     realtime: Realtime = field(default_factory=Realtime)
     spin_ns: int = DEFAULT_SPIN_NS
+    fit_check: bool = True
 
 
 @dataclass
@@ -156,8 +164,9 @@ def run_session(run: PlannedRun, opts: SessionOptions, record_to: str | Path,
     answered.
 
     Raises:
-        RefusedError: no valid sensor datagram within ``connect_timeout`` (nothing is
-            written), or the device has another number of winches.
+        RefusedError: no valid sensor datagram within ``connect_timeout``, or first
+            readings the model cannot explain (``fit_check``): nothing is written; or
+            the device has another number of winches.
     """
     from ..sim.recorder import Recorder, RecordLayout
     from ..sim.result import Result
@@ -194,6 +203,12 @@ def run_session(run: PlannedRun, opts: SessionOptions, record_to: str | Path,
                  link_timeout, deadline_ns)
     try:
         _connect(link, gate, cmd, opts.connect_timeout)    # Ctrl-C here: nothing written
+        if opts.fit_check:
+            try:
+                _check_fit(run, sensor, opts)
+            except RefusedError:
+                loop.stop_device(Mode.PROTECTIVE_STOP)     # brakes on; nothing written
+                raise
         loop.prime()
         try:
             if on_connect is not None:
@@ -262,6 +277,21 @@ def _connect(link: UdpLink, gate: Validator, cmd: CommandMessage, timeout: float
                        + (f" (rejected: {counts})" if gate.rejected else "")
                        + ": is the device (mbcdr emulator) running at that address, "
                        "with the same robot?")
+
+
+def _check_fit(run: PlannedRun, sensor: SensorMessage, opts: SessionOptions) -> None:
+    """Refuse a device whose first readings the model cannot explain (module docs)."""
+    from ..estimation.plausibility import fit_readings
+
+    robot = run.robot
+    fit = fit_readings(robot, sensor.position, sensor.tension,
+                       np.asarray(run.reference.theta[0], float))
+    problems = fit.problems(list(robot.cable_names), list(robot.joint_names))
+    if problems:
+        raise RefusedError(f"the first readings of {opts.device[0]}:{opts.device[1]} do not "
+                           f"fit the model of {robot.config.file or 'the cable file'}: "
+                           + "; ".join(problems) + ". Is the device running this robot, "
+                           "at rest? (--force drives it anyway)")
 
 
 class _Loop:
