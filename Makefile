@@ -27,7 +27,7 @@ demo: $(STAMP_RUN)
 
 # on every core (pytest-xdist), then the timing-sensitive tests alone (marked serial)
 test: $(STAMP_TEST)
-	$(BIN)/python -m pytest -q -n auto -m "not serial"
+	$(BIN)/python -m pytest -q -n auto --dist loadgroup -m "not serial"
 	$(BIN)/python -m pytest -q -m serial
 
 # the inner loop: every module's unit-level mathematics, without the closed-loop and

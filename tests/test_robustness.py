@@ -1043,6 +1043,9 @@ def _param(case: Case) -> Any:
 
 
 @pytest.mark.slow
+# one xdist worker runs the whole table (make test: --dist loadgroup): the fixture that
+# launches every case would otherwise run the table once on each worker
+@pytest.mark.xdist_group("robustness-table")
 @pytest.mark.parametrize("case", [_param(c) for c in CASES])
 def test_case(case: Case, launched: dict[str, Future[Outcome]]) -> None:
     outcome = launched[case.id].result()
@@ -1079,6 +1082,7 @@ def _manifest_files(out: Path) -> set[str]:
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("robustness-rerun")   # one worker makes the rerun fixture
 def test_out_rerun_leaves_exactly_the_manifest_files(rerun: tuple[Path, list, list]) -> None:
     folder, _, second = rerun
     out = folder / "out"
@@ -1092,6 +1096,7 @@ def test_out_rerun_leaves_exactly_the_manifest_files(rerun: tuple[Path, list, li
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("robustness-rerun")   # one worker makes the rerun fixture
 def test_out_rerun_leaves_no_stale_folder(rerun: tuple[Path, list, list]) -> None:
     folder, _, second = rerun
     out = folder / "out"

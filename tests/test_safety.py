@@ -24,6 +24,10 @@ from mbcdr_pin.sim.options import merge_options
 from mbcdr_pin.sim.scenarios import SCENARIOS, make_controller, run_scenario
 from mbcdr_pin.variants import FAULTS
 
+# one xdist worker runs this module (make test: --dist loadgroup): its leg_faults fixture
+# simulates every fault once, which each worker that ran one of its tests would repeat
+pytestmark = pytest.mark.xdist_group("safety")
+
 LEG_6C = MODELS / "leg_6c.yaml"
 
 
