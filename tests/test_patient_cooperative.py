@@ -258,6 +258,33 @@ def test_patient_cycle_figure_averages_the_cycles():
     np.testing.assert_allclose(ax_err.lines[1].get_ydata(), np.degrees(-0.02))
 
 
+def test_patient_cycle_figure_draws_the_tunnel_of_a_path_run():
+    """A path run's distance to the path: d = 0.03 m for the first quarter of each cycle
+    and 0.01 m after, against a 0.02 m tunnel: the panel's mean distance is those values,
+    and the title states 25 % of the run outside."""
+    from mbcdr_pin.sim.result import Result
+    from mbcdr_pin.viz.patient_figures import fig_patient_cycle
+
+    period, dt = 2.0, 1e-3
+    t = np.arange(0.0, 2 * period, dt)
+    z = np.zeros((t.size, 1))
+    d = np.where(np.mod(t, period) < 0.25 * period, 0.03, 0.01)[:, None]
+    arrays = {"t": t, "theta": z, "dtheta": z, "theta_d": z, "theta_intent": z,
+              "tau_patient": z, "tau_cables": z, "path_distance": d}
+    meta = {"period": period, "joint_names": ["a"],
+            "controller": {"name": "path", "tunnel": {"width_m": 0.02}}}
+    fig = fig_patient_cycle(Result(arrays, meta))
+    ax = fig.axes[3]
+    x = ax.lines[0].get_xdata()
+    y = ax.lines[0].get_ydata()
+    np.testing.assert_allclose(y[x < 24.0], 30.0)
+    np.testing.assert_allclose(y[x > 26.0], 10.0)
+    assert "25.0 % of the run" in ax.get_title()
+    no_path = fig_patient_cycle(Result({k: v for k, v in arrays.items()
+                                        if k != "path_distance"}, meta))
+    assert len(no_path.axes) == 3
+
+
 def test_summary_positive_work_and_interaction_rms():
     """tau = sin(w t) against dtheta = sin(w t) on one joint and -sin on the other: the
     first does the work integral of sin^2 = period / 2 per cycle, the second none

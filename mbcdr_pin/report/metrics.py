@@ -28,7 +28,7 @@ from ..sim.result import Block, Result
 __all__ = ["AGREES", "CONDITIONAL_KEYS", "EPISODE_GAP", "JUDGED_STATES", "METRICS",
            "SUMMARY_KEYS", "Checks", "convergence_index", "episode_events", "failed_checks",
            "interaction_measures", "judged_state", "positive_work", "steady_window",
-           "summarize"]
+           "summarize", "tunnel_width"]
 
 #: Every key of ``summary.json``, with its definition.
 METRICS: Final = {
@@ -907,16 +907,24 @@ def interaction_measures(result: Result) -> dict[str, Any]:
             out[f"rms_error_{name}_rad"] = np.sqrt(np.mean(err ** 2, axis=0)).tolist()
             out[f"rms_error_{name}_per_cycle_rad"] = [
                 np.sqrt(np.mean(err[c] ** 2, axis=0)).tolist() for c in cycles]
-    if "path_distance" in arrays:
-        ctrl = result.meta.controller
-        tunnel = ctrl.get("tunnel") if isinstance(ctrl, Mapping) else None
-        if not isinstance(tunnel, Mapping) or "width_m" not in tunnel:
-            raise ResultError("the run has path_distance but its controller states no "
-                              "tunnel width (meta.controller.tunnel.width_m)")
-        outside = result.read("path_distance")[:, 0] > float(tunnel["width_m"])
+    width = tunnel_width(result)
+    if width is not None:
+        outside = result.read("path_distance")[:, 0] > width
         out["outside_tunnel_share"] = float(np.mean(outside))
         out["outside_tunnel_share_per_cycle"] = [float(np.mean(outside[c])) for c in cycles]
     return out
+
+
+def tunnel_width(result: Result) -> float | None:
+    """The path mode's tunnel width [m] when the run logged ``path_distance``, else None."""
+    if "path_distance" not in result.arrays:
+        return None
+    ctrl = result.meta.controller
+    tunnel = ctrl.get("tunnel") if isinstance(ctrl, Mapping) else None
+    if not isinstance(tunnel, Mapping) or "width_m" not in tunnel:
+        raise ResultError("the run has path_distance but its controller states no tunnel "
+                          "width (meta.controller.tunnel.width_m)")
+    return float(tunnel["width_m"])
 
 
 def failed_checks(summary: Mapping[str, Any], checks: Checks | None = None) -> list[str]:

@@ -8,7 +8,10 @@ Three panels, one line per joint (the mean over the run's whole cycles):
 * the interaction torque, the cables' joint torque :math:`J_c^T T` [N m];
 * the patient's and the robot's power, :math:`\tau_p^T\dot\theta` and
   :math:`(J_c^T T)^T\dot\theta` [W];
-* the joint error against the reference and against the patient's intent [deg].
+* the joint error against the reference and against the patient's intent [deg];
+* with the path mode (``path_distance`` logged), a fourth: the end effector's distance
+  to the path [mm] beside the tunnel's width, and the share of each cycle spent outside
+  the tunnel.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from ..exceptions import ResultError
+from ..report.metrics import tunnel_width
 from ..sim.result import Result
 from .fixed_layout import FixedMargins
 
@@ -55,8 +59,11 @@ def fig_patient_cycle(result: Result) -> Figure:
     tc, tp = a["tau_cables"], a["tau_patient"]
     names = list(meta.joint_names) or [f"joint {i}" for i in range(th.shape[1])]
     pct = 100.0 * (np.arange(_BINS) + 0.5) / _BINS
-    fig = Figure(figsize=(8.0, 9.0), layout=FixedMargins())
-    ax1, ax2, ax3 = fig.subplots(3, 1, sharex=True)
+    tunnel = tunnel_width(result)
+    rows = 3 if tunnel is None else 4
+    fig = Figure(figsize=(8.0, 3.0 * rows), layout=FixedMargins())
+    axes = fig.subplots(rows, 1, sharex=True)
+    ax1, ax2, ax3 = axes[:3]
     torque = _cycle_mean(t, tc, period)
     for i, name in enumerate(names):
         ax1.plot(pct, torque[:, i], color=f"C{i}", label=name)
@@ -76,8 +83,20 @@ def fig_patient_cycle(result: Result) -> Figure:
                  label=f"{name} - intent")
     ax3.set_ylabel("error [deg]")
     ax3.set_title("joint error against the reference (solid) and the intent (dashed)")
-    ax3.set_xlabel(f"cycle [%] (one cycle = {period:.3f} s)")
-    for ax in (ax1, ax2, ax3):
+    if tunnel is not None:
+        ax4 = axes[3]
+        d = np.asarray(a["path_distance"], float)[:, 0]
+        outside = (d > tunnel).astype(float)
+        ax4.plot(pct, 1e3 * _cycle_mean(t, d, period), color="C0", label="distance (mean)")
+        ax4.axhline(1e3 * tunnel, color="C3", linestyle="--", label="tunnel width")
+        share = 100.0 * _cycle_mean(t, outside, period)
+        ax4.fill_between(pct, 0.0, share * (1e3 * tunnel) / 100.0, color="C1", alpha=0.3,
+                         step="mid", label="outside (share of cycles, to the width)")
+        ax4.set_ylabel("distance to the path [mm]")
+        ax4.set_title(f"the end effector's distance to the path: outside the tunnel "
+                      f"{100.0 * float(np.mean(outside)):.1f} % of the run")
+    axes[-1].set_xlabel(f"cycle [%] (one cycle = {period:.3f} s)")
+    for ax in axes:
         ax.grid(True, alpha=0.3)
         ax.set_xlim(0.0, 100.0)
         ax.legend(fontsize="small", loc="best", ncol=2)
