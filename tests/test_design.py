@@ -313,3 +313,23 @@ def test_cli_design_bad_frame_is_status_2(tmp_path):
     assert res.returncode == 2 and "nosuch" in res.stderr and "cables[0].name" in res.stderr
     res = _mbcdr("design", "-o", str(tmp_path))
     assert res.returncode == 2 and "-o" in res.stderr and res.stderr.count("\n") == 1
+
+
+def test_the_search_does_not_stop_on_a_population_that_violates_everywhere(rng):
+    """Scores of 60 layouts that all violate a constraint by 1-2 mm sit 1e4 above the
+    feasible ones, spread by 0.1: SciPy's own test (std <= tol |mean|) calls them
+    converged after one generation. The search's test reads the spread within the tier."""
+    from mbcdr_pin.analysis.design import Evaluation, _converged
+
+    ones = np.ones(60)
+    crossing = Evaluation(margin=30.0 * ones,
+                          violations={"crossing": rng.uniform(1e-3, 2e-3, 60)}).score()
+    assert np.std(crossing) <= 1e-4 * abs(np.mean(crossing))     # SciPy's test: "converged"
+    assert not _converged(crossing, 1e-4)
+    spread = Evaluation(margin=30.0 + rng.uniform(0.0, 1.0, 60),
+                        violations={"crossing": 0.0 * ones}).score()
+    assert not _converged(spread, 1e-4)
+    assert _converged(Evaluation(margin=30.0 + 1e-6 * rng.uniform(size=60),
+                                 violations={"crossing": 0.0 * ones}).score(), 1e-4)
+    mixed = np.concatenate([spread[:30], crossing[30:]])
+    assert not _converged(mixed, 1e-4)

@@ -233,6 +233,25 @@ def test_high_stiffness_tracks_a_passive_limb_like_the_smc(leg):
     assert np.all(imp["safety_state"] == 0)
 
 
+@pytest.mark.slow
+def test_a_stiffness_alone_is_damped_by_default():
+    """--stiffness without --damping: critical damping on the lightest joint, whose
+    inertia with the others free is 1/(M^-1)_ii (the ankle); the undamped spring rang
+    there, 5 rad/s, and the supervisor stopped the run. An explicit 0 stays 0."""
+    robot = CableRobot.from_files(None, LEG)
+    sr = run(robot, "patient-active", "impedance", {"stiffness": 50.0}, duration=1.0)
+    s = summarize(sr.result)
+    assert not failed_checks(s, sr.checks)
+    assert np.all(sr.result.arrays["safety_state"] == 0)
+    M = robot.mass_matrix(robot.home)
+    lightest = min(1.0 / np.linalg.inv(M)[i, i] for i in range(robot.n_dof))
+    damping = sr.result.meta.controller["gains"]["damping"]
+    assert damping == pytest.approx(2.0 * np.sqrt(50.0 * lightest))
+    undamped = run(robot, "patient-active", "impedance", {"stiffness": 50.0, "damping": 0.0},
+                   duration=0.05)
+    assert undamped.result.meta.controller["gains"]["damping"] == 0.0
+
+
 def test_patient_cycle_figure_averages_the_cycles():
     """Synthetic arrays of two whole cycles: the power panel is the cycle's own power
     (the mean of two equal cycles), the error panels the logged differences."""

@@ -1078,6 +1078,30 @@ def _feasible(ev: Evaluation) -> bool:
         ev.fault_margin is None or ev.fault_margin[0] >= HOLD_MARGIN))
 
 
+#: The offsets of the scores' tiers (:meth:`Evaluation.score`): a tensionable layout's
+#: score is below the first; a layout that is not tensionable (with the single-fault
+#: margin) or that violates a constraint scores from the next ones up.
+_TIERS: Final = (-_MARGIN_FLOOR, -3.0 * _MARGIN_FLOOR + 1.0)
+
+
+def _converged(energies: np.ndarray, tol: float) -> bool:
+    """The population's scores have converged: all in one tier of :meth:`Evaluation.score`
+    (all feasible, or all violating a constraint, ...), with a spread of at most ``tol``
+    relative to their mean within that tier. SciPy's own test (std <= tol |mean|) reads
+    the penalty's offset as part of the score: a population that violates a constraint
+    everywhere, by violations of a millimetre, has scores of 1e4 spread by 0.1 and
+    "converged" after one generation."""
+    E = energies[np.isfinite(energies)]
+    if E.size < 2:
+        return False
+    tier = np.searchsorted(np.asarray(_TIERS), E, side="right")
+    if np.any(tier != tier[0]):
+        return False
+    base = 0.0 if tier[0] == 0 else float(_TIERS[tier[0] - 1])
+    shifted = E - base
+    return bool(np.std(shifted) <= tol * abs(float(np.mean(shifted))) + 1e-12)
+
+
 def _search(problem: DesignProblem, x0: np.ndarray | None, seed: int, deadline: float,
             maxiter: int, popsize: int, workers: int, tol: float,
             progress: Callable[[int, float, bool], None] | None,
@@ -1106,6 +1130,9 @@ def _search(problem: DesignProblem, x0: np.ndarray | None, seed: int, deadline: 
         if time.perf_counter() > deadline:
             why["stopped"] = "time limit"
             return True
+        if _converged(np.asarray(intermediate_result.population_energies, float), tol):
+            why["stopped"] = "converged"
+            return True
         return False
 
     gen0 = state["gen"]
@@ -1114,7 +1141,7 @@ def _search(problem: DesignProblem, x0: np.ndarray | None, seed: int, deadline: 
     try:
         res = differential_evolution(
             objective, [(0.0, 1.0)] * problem.dim, strategy="best1bin", maxiter=maxiter,
-            popsize=popsize, tol=tol, mutation=(0.5, 1.0), recombination=0.7,
+            popsize=popsize, tol=0.0, atol=0.0, mutation=(0.5, 1.0), recombination=0.7,
             rng=np.random.default_rng(seed), callback=callback, polish=False,
             init="latinhypercube" if init is None else init, x0=x0, updating="deferred",
             vectorized=chunk is None, workers=chunk if chunk is not None else 1)

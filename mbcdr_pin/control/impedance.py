@@ -36,7 +36,7 @@ from ..tension import TensionSolver
 from .gains import PDGains, ScalarSettings
 from .torque_mode import STIFFNESS_MAX, TorqueModeController
 
-__all__ = ["STIFFNESS_MAX", "ImpedanceController", "ImpedanceGains"]
+__all__ = ["STIFFNESS_MAX", "ImpedanceController", "ImpedanceGains", "default_damping"]
 
 
 @dataclass(frozen=True)
@@ -77,6 +77,20 @@ class ImpedanceGains(ScalarSettings):
             if getattr(self, yk) > 1.0:
                 raise ConfigError("must be in [0, 1]", key=f"controller.{yk}",
                                   value=getattr(self, yk))
+
+
+def default_damping(robot: CableRobot, stiffness: float) -> float:
+    r"""The damping that makes the impedance critically damped on the lightest joint:
+    :math:`D = 2\sqrt{K I_{\min}}`, with :math:`I_{\min} = \min_i 1/(M^{-1})_{ii}` at
+    home, the smallest inertia a joint shows with the others free [N m s/rad or N s/m].
+    The heavier joints are then underdamped (ζ = √(I_min/I_i)) but damped: a stiffness
+    alone, undamped, rings on the light distal joints within the sampled loop (on the
+    shipped leg at 50 N m/rad its ankle reached 5 rad/s and the supervisor stopped it)."""
+    if not stiffness > 0.0:
+        return 0.0
+    M = robot.mass_matrix(robot.home)
+    inertia = 1.0 / np.diag(np.linalg.inv(M))
+    return float(2.0 * np.sqrt(stiffness * float(np.min(inertia))))
 
 
 class ImpedanceController(TorqueModeController):

@@ -216,12 +216,20 @@ def merge_options(robot: CableRobot, scenario: Scenario | str = "nominal",
     used = set(sections.GAINS[chosen])
     if values.get("compare", False):
         used |= set(sections.GAINS[sections.BASELINE[chosen]])
+    baseline = sections.BASELINE[chosen]
+
+    def hint(k: str, setting: str) -> str:
+        """What would make the key count: --compare only when the baseline takes it."""
+        if k in sections.GAINS[baseline] and not values.get("compare", False):
+            return f"{setting}, or add --compare to run its baseline {baseline} too"
+        return setting
+
     gains: dict[str, np.ndarray] = dict(yc.gains)
     for k in gains:
         if k not in used:
             users = [c for c, table in sections.GAINS.items() if k in table]
             raise ConfigError(f"is a setting of {' and '.join(users)}; this run uses "
-                              f"{chosen} (set controller.type, or run with --compare)",
+                              f"{chosen} ({hint(k, 'set controller.type')})",
                               file=cfg.file, key=f"controller.{k}",
                               value=np.asarray(gains[k]).tolist())
     cli_gains = cli.get("gains") or {}
@@ -235,7 +243,7 @@ def merge_options(robot: CableRobot, scenario: Scenario | str = "nominal",
             raise ConfigError(f"unknown gain (gains: {known})", key=f"--{k}", value=v)
         if k not in used:
             raise ConfigError(f"is a gain of {' and '.join(users)}, not of the chosen "
-                              f"{chosen} (add --compare to run its baseline too)",
+                              f"{chosen} ({hint(k, 'choose one with --controller')})",
                               key=f"--{k}", value=v)
         gains[k] = sections.controller_value(rd, v, m, f"--{k}", k)
         sources[f"gains.{k}"] = "cli"

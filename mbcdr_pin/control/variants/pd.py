@@ -7,7 +7,8 @@ from typing import Any
 from ...registry import Key
 from ...variants import CONTROLLERS, ControllerContext, ControllerSpec
 
-_RULE = "the model's rule (control.gains.model_gains)"
+_RULE = ("the model's rule (control.gains.model_gains); impedance and path: at twice its "
+         "bandwidth (kp x 4, kd x 2)")
 
 #: The PD gains, one value or one per winch (``PDGains``).
 PD_KEYS = (
