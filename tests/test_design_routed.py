@@ -227,6 +227,38 @@ def test_a_free_guide_moves_within_its_range_and_is_written_there(tmp_path):
 
 
 @pytest.mark.slow
+def test_a_free_guide_alone_is_searched_to_the_best_corner_of_its_range(tmp_path, capsys):
+    """Only the hamstring's guide moves. The fixed shank_front and toe run exactly the
+    frame's 20 mm clearance plus the search's 2 mm safety margin apart: every candidate
+    then violated that by 6e-9 m alike, the search stopped after one generation, and the
+    layout reported was a random one. The best guide of this range sits at its corner
+    (along 0.6, offset x -0.13 m; found by hand with mbcdr check): the search must reach
+    that corner's margin, which check computes here on the written corner."""
+    base = ROUTED["leg5_routed"]
+    frame = tmp_path / "frame.yaml"
+    frame.write_text(yaml.safe_dump({"relative_to": "hip", "cables": [{
+        "name": "hamstring", "route": [{"along": [0.6, 0.95], "offset": {
+            "min": [-0.13, 0.04, 0.0], "max": [-0.11, 0.06, 0.0]}}]}]}))
+    out = tmp_path / "designed.yaml"
+    code = main(["design", "--cables", str(base), "--frame", str(frame), "--time-limit",
+                 "30", "-o", str(out), "--quiet"])
+    text = capsys.readouterr().out
+    assert code == 0, text
+    raw = load_yaml(base)
+    j = [c["name"] for c in raw["cables"]].index("hamstring")
+    raw["robot"] = str((Path(base).parent / raw["robot"]).resolve())
+    raw["cables"][j]["route"] = [{"link": "thigh", "along": 0.6,
+                                  "offset": [-0.13, 0.05, 0.0]}]
+    corner = tmp_path / "corner.yaml"
+    corner.write_text(yaml.safe_dump(raw))
+    robot = CableRobot.from_files(None, corner)
+    corner_margin = float(check_reference(robot, _fine(robot)).margin.min())
+    designed = CableRobot.from_files(None, out)
+    margin = float(check_reference(designed, _fine(designed)).margin.min())
+    assert margin >= corner_margin - 0.05, (margin, corner_margin)
+
+
+@pytest.mark.slow
 def test_a_short_design_of_the_routed_arm_is_no_worse_than_its_start(tmp_path, capsys):
     """arm2_routed (seven cables on two joints: every margin is a linear program): the
     biarticular cable's winch and second guide move; the layout found is at least as good

@@ -308,6 +308,15 @@ class DesignProblem:
         self.dim = offset
         self.var_names = tuple(var_names)
         self._exempt = _exempt_pairs(cables)
+        #: cables no parameter of the frame moves (anchor, cuff and guides fixed): with a
+        #: safety margin (inflate > 0) their interference and their distance to another
+        #: fixed cable are the same for every candidate, and a violation there, by the
+        #: margin alone, would rank every candidate alike and stop the search; the
+        #: final evaluation (no margin) judges them (:func:`design_layout`)
+        self._fixed = {j for j, c in enumerate(cables)
+                       if c.rail.n_params == 0 and c.attach.n_params == 0
+                       and all(g.range.n_params == 0 for g in c.guides)} \
+            if self.inflate > 0.0 else set()
         self._precompute(cases)
 
     # ----------------------------------------------------------------------------------
@@ -546,6 +555,8 @@ class DesignProblem:
         hit = np.zeros((P, K))
         per_pair = np.zeros((P, K, m, len(self.radius))) if detail else None
         for j, c in enumerate(self.cables):
+            if j in self._fixed:
+                continue
             if c.guides:
                 self._routed_interference(c, routes[j], hit,
                                           None if per_pair is None else per_pair[:, :, j])
@@ -578,7 +589,7 @@ class DesignProblem:
         per_cross = {}
         for i in range(m):
             for j in range(i + 1, m):
-                if (i, j) in self._exempt or clear <= 0.0:
+                if (i, j) in self._exempt or clear <= 0.0 or {i, j} <= self._fixed:
                     continue
                 if i in routes or j in routes:
                     d = self._routed_distance(routes.get(i), routes.get(j), A, B, i, j)
