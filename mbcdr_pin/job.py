@@ -460,12 +460,15 @@ def run_device_job(run: PlannedRun, session: Any, out: str | Path = "out", *,
     outputs = Outputs() if outputs is None else outputs
     if outputs.playback:
         check_meshes(run.robot)
+    created = not Path(out).exists()
     dest = OutputDir(Path(out)).prepare()
     try:
         done = run_session(run, session, dest.path / RESULT_FILE, notify=notify,
                            on_connect=on_connect)
     except BaseException:
         dest.release()
+        if created and dest.path.is_dir() and not any(dest.path.iterdir()):
+            dest.path.rmdir()          # a refused session leaves no folder of its own
         raise
     jr = JobRun(run.label, done.result, run.checks)
     summary = summarise_run(jr)

@@ -358,7 +358,7 @@ def test_another_robot_on_the_device_is_refused_before_it_is_driven(tmp_path):
     assert ctl.returncode == 2, ctl.stderr
     lines = ctl.stderr.strip().splitlines()
     assert len(lines) == 1 and "do not fit the model" in lines[0] and "--force" in lines[0]
-    assert not (out / "result.h5").exists()
+    assert not out.exists()                               # no folder of its own either
     assert report["final_mode"] in ("PROTECTIVE_STOP", "IDLE")
     assert not report["started"]                          # no RUN command came
     with Emulator(tmp_path / "device2") as emu:

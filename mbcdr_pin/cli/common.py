@@ -132,8 +132,7 @@ def add_robot_args(sp: argparse.ArgumentParser) -> None:
                     "(needs mbcdr-pin[c3d]), a joint CSV (t [s], then one column per driven "
                     "joint, in rad or m, or with a unit: JOINT[deg]) or a task CSV (t,x,z,pitch "
                     "of the end effector); its times are rebased to start at 0 (default: the "
-                    "cable file's task:, else the excursion). See the README, 'Your own gait "
-                    "data'")
+                    "cable file's task:, else the excursion). See docs/gait_data.md")
     g = sp.add_argument_group("preparing a trajectory file (these override the cable "
                               "file's task: keys)")
     g.add_argument("--map", metavar="MAP", help="columns to joints: joint=column or "

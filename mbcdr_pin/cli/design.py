@@ -56,8 +56,8 @@ def register(command: Command) -> None:
             "supervisor off"))
     add_robot_args(des)
     des.add_argument("--frame", help="frame.yaml: anchor rails, attachment ranges, fixed "
-                     "items, clearances (default: the base layout's search space; see the "
-                     "README)")
+                     "items, clearances (default: the base layout's search space; "
+                     "docs/layout_design.md)")
     des.add_argument("-o", "--output", required=True, help="the cable file to write")
     des.add_argument("--seed", type=integer(0, 2**32 - 1), default=0,
                      help="the optimiser's seed (default 0)")

@@ -56,7 +56,7 @@ def register(command: Command) -> None:
                      f"fault: {' | '.join(faults)} (default: {SCENARIOS.default})")
     run.add_argument("--fault-time", type=number(0.0, 86400.0, unit="s"), metavar="S",
                      help="a fault scenario's time [s] (default: the cable file's "
-                     "scenarios.<fault>.time, else its preset, see the README)")
+                     "scenarios.<fault>.time, else its preset: docs/safety.md)")
     run.add_argument("--fault-cable", metavar="NAME",
                      help="a fault scenario's cable (winch, encoder, load cell)")
     sizes = "; ".join(f"{f.name}: {f.size.help} ({f.size.shown_default})"

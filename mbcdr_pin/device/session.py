@@ -286,7 +286,9 @@ def _check_fit(run: PlannedRun, sensor: SensorMessage, opts: SessionOptions) -> 
     robot = run.robot
     fit = fit_readings(robot, sensor.position, sensor.tension,
                        np.asarray(run.reference.theta[0], float))
-    problems = fit.problems(list(robot.cable_names), list(robot.joint_names))
+    problems = fit.problems(list(robot.cable_names), list(robot.joint_names),
+                            joint_units=["m" if kind == "prismatic" else "rad"
+                                         for kind in robot.joint_kinds])
     if problems:
         raise RefusedError(f"the first readings of {opts.device[0]}:{opts.device[1]} do not "
                            f"fit the model of {robot.config.file or 'the cable file'}: "

@@ -64,9 +64,12 @@ class ReadingsFit:
     taut: int
 
     def problems(self, cable_names: list[str], joint_names: list[str], *,
-                 length_tol: float = LENGTH_TOL, statics_share: float = STATICS_SHARE,
+                 joint_units: list[str] | None = None, length_tol: float = LENGTH_TOL,
+                 statics_share: float = STATICS_SHARE,
                  statics_floor: float = STATICS_FLOOR) -> list[str]:
-        """What the model cannot explain, one phrase each (empty: the readings fit)."""
+        """What the model cannot explain, one phrase each (empty: the readings fit).
+        ``joint_units``: each joint's ``rad`` or ``m`` (a prismatic joint's balance is a
+        force [N]); without them every joint reads as revolute [N m]."""
         out = []
         n = len(joint_names)
         if self.taut < n:
@@ -81,8 +84,9 @@ class ReadingsFit:
         tol = statics_share * float(np.max(np.abs(self.gravity))) + statics_floor
         i = int(np.argmax(np.abs(self.statics_error)))
         if abs(self.statics_error[i]) > tol:
+            unit = "N" if joint_units is not None and joint_units[i] == "m" else "N m"
             out.append(f"the tensions do not hold the limb at rest: {joint_names[i]} is "
-                       f"out of balance by {self.statics_error[i]:+.2f} N m or N "
+                       f"out of balance by {self.statics_error[i]:+.2f} {unit} "
                        f"(limit {tol:.2f})")
         return out
 

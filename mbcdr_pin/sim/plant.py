@@ -78,7 +78,7 @@ evaluation) are kept for comparison.
 
 The default step, 0.5 ms, and the integrator were chosen by measuring the energy drift
 (motor at a constant torque, no damping, no friction, 5 s) against the cost per step;
-the figures are in the README ("Modelling choices"). Verlet meets the 1e-4 budget at a
+the figures are in docs/physics.md ("Modelling choices"). Verlet meets the 1e-4 budget at a
 quarter of the cost of RK4. With the paper's eq. (10) sign the same runs blow up.
 
 Hot path: two kernels, one physics

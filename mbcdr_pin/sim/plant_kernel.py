@@ -546,7 +546,7 @@ def compiled() -> dict[str, Any] | None:
     try:
         import numba
     except ImportError:
-        _STATUS = 'Numba is not installed (pip install "mbcdr-pin[fast]")'
+        _STATUS = 'Numba cannot be imported (it is a dependency: pip install numba)'
         return None
     try:
         out = _compile(numba, cache=True)
