@@ -25,10 +25,13 @@ import numpy as np
 
 from mbcdr_pin import CableRobot
 from mbcdr_pin.config.resources import default_cables
-from mbcdr_pin.config.sections import CONTROLLERS
 from mbcdr_pin.report.metrics import summarize
 from mbcdr_pin.sim.options import merge_options
 from mbcdr_pin.sim.scenarios import run_scenario
+
+#: The controllers that track the reference on a passive limb (the torque modes,
+#: ``impedance`` and ``path``, leave the limb to the patient: docs/patient.md).
+CONTROLLERS = ("smc-reentry", "smc", "ctc", "pd")
 
 
 def _row(robot: CableRobot, controller: str) -> dict[str, Any]:
@@ -100,7 +103,10 @@ def _markdown(rows: list[dict[str, Any]]) -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--cables", default=None, help="cable file (default: the shipped leg)")
-    ap.add_argument("--controllers", default=",".join(CONTROLLERS))
+    ap.add_argument("--controllers", default=",".join(CONTROLLERS),
+                    help="comma-separated (default: the four that track the reference on "
+                    "a passive limb; the torque modes impedance and path leave the limb "
+                    "to the patient, docs/patient.md)")
     ap.add_argument("--markdown", metavar="PATH", help="also write the table as Markdown "
                     "(docs/tables/compare_controllers.md is the one the docs show)")
     ap.add_argument("--bound", default="auto", help="auto (run min_reentry_time.py), a "
