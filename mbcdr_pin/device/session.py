@@ -276,7 +276,9 @@ def _connect(link: UdpLink, gate: Validator, cmd: CommandMessage, timeout: float
                        f"within {timeout:g} s"
                        + (f" (rejected: {counts})" if gate.rejected else "")
                        + ": is the device (mbcdr emulator) running at that address, "
-                       "with the same robot?")
+                       f"with the same robot? (this cable file has {len(cmd.effort)} "
+                       "winches: a device with another number discards the commands, "
+                       "never learns this address and never answers)")
 
 
 def _check_fit(run: PlannedRun, sensor: SensorMessage, opts: SessionOptions) -> None:
