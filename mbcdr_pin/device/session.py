@@ -20,6 +20,10 @@ rate over the wire protocol (``docs/protocol.md``):
    datagram's tick is still run, before the next one, on the last readings carried on
    at their rates (its command is not sent: the device held the previous one), so that
    the controller's filters and the supervisor's one-tick checks keep their period.
+   **A held command is made up for**: each datagram says which command each drive
+   applied over the last tick (``applied``); when it is not the one the controller meant
+   (that tick's command was lost, or never sent), the next command adds the difference,
+   the impulse the drum missed (``compensate_held``).
 3. **The link monitor**: no fresh sensor datagram for the link timeout → the supervisor
    trips (:meth:`~mbcdr_pin.safety.supervisor.Supervisor.link_lost`) and every command
    from then on is ``PROTECTIVE_STOP``; the device brakes (or its own watchdog does, if
@@ -107,6 +111,10 @@ class SessionOptions:
         spin_ns: the spinning stretch before a datagram is due [ns].
         fit_check: refuse a device whose first readings the model cannot explain
             (:mod:`mbcdr_pin.estimation.plausibility`; ``--force`` turns it off).
+        compensate_held: a tick after one whose command the drive did not apply (a lost
+            command, or a lost sensor datagram whose tick sent none) adds the missed
+            impulse, the intended effort less the applied one, to its command (module
+            docs, "Each tick").
     """
 
     device: Address
@@ -118,6 +126,7 @@ class SessionOptions:
     realtime: Realtime = field(default_factory=Realtime)
     spin_ns: int = DEFAULT_SPIN_NS
     fit_check: bool = True
+    compensate_held: bool = True
 
 
 @dataclass
@@ -392,6 +401,10 @@ class _Loop:
         applied = sensor.applied
         slot_mask = RING - 1
         same = np.zeros(m, dtype=bool)
+        compensate = self.opts.compensate_held
+        intended = np.zeros(m)        # the effort meant for the last tick (sent or not)
+        comp = np.zeros(m)
+        held_ok = [False]             # the last tick was the controller's, in RUN
 
         def take() -> None:
             np.copyto(q_meas, sensor.position)
@@ -431,10 +444,20 @@ class _Loop:
                 sup.commanded(applied_cmd)
                 tau = sup.check(k, tk - t0, q_meas, dq_est, T_meas, tau, effort, cpu() - p0)
                 source = ctrl if sup.reaction is None else sup.reaction
-            np.minimum(tau, torque_max, out=tau_sat)
+            if compensate and mode == RUN and source is ctrl and held_ok[0]:
+                # the impulse the drive missed over the last tick: it applied the held
+                # command (``applied``), not the one intended (a lost command, or a lost
+                # sensor datagram whose tick sent none); added to this tick's command
+                np.subtract(intended, applied_cmd, out=comp)
+                np.add(tau, comp, out=tau_sat)
+                np.minimum(tau_sat, torque_max, out=tau_sat)
+            else:
+                np.minimum(tau, torque_max, out=tau_sat)
             np.maximum(tau_sat, neg_torque_max, out=tau_sat)
             if mode == STOP:
                 tau_sat[:] = 0.0
+            np.copyto(intended, tau_sat)
+            held_ok[0] = mode == RUN and source is ctrl
             if send:
                 cmd.effort[:] = tau_sat
                 cmd.mode = mode
