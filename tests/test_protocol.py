@@ -703,3 +703,46 @@ def test_documented_c_example_compiles(tmp_path: Path) -> None:
     subprocess.run([cc, "-std=c11", "-Wall", "-Wextra", "-Werror", "-pedantic", "-c",
                     f"-I{HEADER_FILE.parent}", str(tmp_path / "device.c"), "-o",
                     str(tmp_path / "device.o")], check=True, capture_output=True, timeout=60)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_held_command_is_made_up_for_by_the_impulse_it_missed(seed):
+    """A drive that holds the last command it received, under random losses of sensor
+    datagrams (the session's tick runs but sends nothing) and of commands (sent, never
+    received). With the session's compensation (HeldCommand), the impulse the drive
+    applied over the run equals the impulse the controller's law asked for, tick by
+    tick summed, once a last few ticks came through (no saturation here); without it,
+    it does not. An applied command the session does not know is not made up for."""
+    from mbcdr_pin.device.session import HeldCommand
+
+    rng = np.random.default_rng(seed)
+    m, K = 3, 400
+    law = rng.normal(0.0, 1.0, (K, m))
+    sensor_lost = rng.random(K) < 0.1
+    command_lost = rng.random(K) < 0.1
+    sensor_lost[:2] = sensor_lost[-5:] = command_lost[-5:] = False
+
+    def run(compensate: bool) -> np.ndarray:
+        held, drive = HeldCommand(m), np.zeros(m)     # the drive starts on a zero command
+        applied = np.zeros((K, m))
+        known = np.ones(m, dtype=bool)
+        ok = False
+        for k in range(K):
+            send = not sensor_lost[k]
+            tau = law[k].copy()
+            if send and compensate and ok:
+                tau = tau + held.compensation(drive, known)  # drive: applied over k-1..k
+            held.meant(tau, send)
+            ok = True
+            if send and not command_lost[k]:
+                drive = tau
+            applied[k] = drive                               # over tick k..k+1
+        return applied
+
+    np.testing.assert_allclose(run(True).sum(axis=0), law.sum(axis=0), atol=1e-9)
+    assert np.abs(run(False).sum(axis=0) - law.sum(axis=0)).max() > 0.1
+    held = HeldCommand(m)
+    held.meant(np.ones(m), True)
+    held.meant(np.ones(m), False)
+    c = held.compensation(np.zeros(m), np.array([True, False, True]))
+    np.testing.assert_allclose(c, [2.0, 0.0, 2.0])

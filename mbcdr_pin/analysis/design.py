@@ -317,6 +317,11 @@ class DesignProblem:
                        if c.rail.n_params == 0 and c.attach.n_params == 0
                        and all(g.range.n_params == 0 for g in c.guides)} \
             if self.inflate > 0.0 else set()
+        #: the cables whose anchors the anchor clearance judges (with the margin, not
+        #: those on a fixed point: their clearance is the same for every candidate)
+        self._anchor_cols = np.array([j for j, c in enumerate(cables)
+                                      if self.inflate == 0.0 or c.rail.n_params > 0],
+                                     dtype=int)
         self._precompute(cases)
 
     # ----------------------------------------------------------------------------------
@@ -604,14 +609,15 @@ class DesignProblem:
         # anchors: away from the limbs' swept volume, above the floor, out of keep-outs
         ac = self.frame.anchor_clearance + self.inflate
         near = np.zeros(P)
+        Ac = A[:, :, self._anchor_cols]
         for i, r in enumerate(self.radius):
             reach = r + ac
-            close = np.all((A <= self.cap_hi[i] + reach) & (A >= self.cap_lo[i] - reach),
+            close = np.all((Ac <= self.cap_hi[i] + reach) & (Ac >= self.cap_lo[i] - reach),
                            axis=-1).any(axis=(1, 2))  # broad phase, per candidate
             if not close.any():
                 continue
             rows = np.flatnonzero(close)
-            d = _point_segment(A[rows], self.w0[None, :, None, i], self.w1[None, :, None, i])
+            d = _point_segment(Ac[rows], self.w0[None, :, None, i], self.w1[None, :, None, i])
             near[rows] += np.maximum(0.0, reach - d).max(axis=1).sum(axis=-1)
         viol["anchor_clearance"] = near
         if np.all(np.isnan(self.floor)):
@@ -1039,7 +1045,10 @@ def design_layout(robot: CableRobot, reference: Reference,
     state: dict[str, Any] = {"gen": 0, "nfev": 0}
     x, stopped, population = _search(problem, x_start, seed, t0 + time_limit, maxiter,
                                      popsize, workers, tol, progress, state)
-    final = problem
+    # the final figures without the search's safety margin: on the verification samples,
+    # or on the design's own (the cables no parameter moves are judged only there)
+    final = DesignProblem([(robot, reference), *others], frame, inflate=0.0,
+                          fault_tolerant=ft) if verify is None and inflate > 0.0 else problem
     if verify is not None:
         final = DesignProblem([(robot, verify), *others], frame, inflate=0.0,
                               fault_tolerant=ft)

@@ -80,8 +80,8 @@ class CTCGains(ScalarSettings):
 
 def default_ctc_gains(smc: SMCGains) -> CTCGains:
     r"""The default CTC gains: the joint loop at the SMC surface's rate
-    (:math:`\omega = \min\lambda`, the rate of :func:`~mbcdr_pin.control.smc_reentry.
-    default_joint_gains`), critically damped."""
+    (:math:`\omega = \min\lambda`; :func:`~mbcdr_pin.control.smc_reentry.
+    default_joint_gains` may bound its own loop below that), critically damped."""
     return CTCGains(omega=float(np.min(smc.lam)), zeta=1.0)
 
 

@@ -244,7 +244,10 @@ def model_gains(robot: CableRobot, dt_control: float = 1e-3) -> tuple[SMCGains, 
     w = robot.winch
     I_m, r = np.asarray(w.inertia, float), np.asarray(w.r, float)
     w_limb = float(limb_modes(robot, robot.home)[0])
-    lam = min(w_limb / math.sqrt(6.0), 1.0 / (12.0 * dt_control))
+    cap = 1.0 / (12.0 * dt_control)
+    # a direction no cable holds at home (w_limb 0: J_c^T K J_c singular) bounds nothing:
+    # the layout's own checks refuse it (force closure); the cap stands for it here
+    lam = min(w_limb / math.sqrt(6.0), cap) if w_limb > 0.0 else cap
     K_torque = 0.8 * (np.asarray(w.torque_max, float) - r * np.asarray(robot.t_max)) / I_m
     K_tension = r * (np.asarray(robot.t_max) - np.asarray(robot.t_min)) / (3.0 * I_m)
     K_friction = 10.0 * np.asarray(w.coulomb, float) / I_m

@@ -10,7 +10,7 @@ rate over the wire protocol (``docs/protocol.md``):
    **Do the readings fit the model?** Before any ``RUN``, the posture that best explains
    them must leave the cable lengths and the statics of the limb at rest within their
    tolerances (:mod:`mbcdr_pin.estimation.plausibility`): another robot with as many
-   winches is refused there (the device is told to hold, nothing is written), not
+   winches is refused there (the device is told to stop, nothing is written), not
    driven.
 2. **Each tick**: wait for the next sensor datagram (sleep, then spin from
    :data:`~mbcdr_pin.device.realtime.DEFAULT_SPIN_NS` before it is due), validate it,
@@ -75,7 +75,7 @@ if TYPE_CHECKING:
     from ..sim.result import Result
     from ..sim.scenarios import PlannedRun
 
-__all__ = ["DEFAULT_CONNECT_TIMEOUT", "HIST_US", "SessionOptions", "SessionResult",
+__all__ = ["DEFAULT_CONNECT_TIMEOUT", "HIST_US", "HeldCommand", "SessionOptions", "SessionResult",
            "percentile_us", "run_session"]
 
 #: How long the session waits for the device's first sensor datagram [s].
@@ -290,6 +290,40 @@ def _connect(link: UdpLink, gate: Validator, cmd: CommandMessage, timeout: float
                        "never learns this address and never answers)")
 
 
+class HeldCommand:
+    """What the drives missed while they held a command (module docs, "Each tick").
+
+    The efforts meant since the last sent command, that one included, and how many ticks
+    they cover (a lost sensor datagram's tick adds its own effort, unsent): over all of
+    them the drive held one command, the one the next datagram's ``applied`` names. No
+    allocation per tick."""
+
+    def __init__(self, m: int) -> None:
+        self.owed = np.zeros(m)
+        self.ticks = 0
+        self._comp = np.zeros(m)
+
+    def compensation(self, applied: np.ndarray, known: np.ndarray) -> np.ndarray:
+        """The impulse per tick to add to the next command: the efforts meant less the
+        held one over those ticks, 0 on a winch whose applied command is not known (a
+        buffer, overwritten by the next call)."""
+        c = self._comp
+        np.multiply(applied, self.ticks, out=c)
+        np.subtract(self.owed, c, out=c)
+        np.multiply(c, known, out=c)
+        return c
+
+    def meant(self, effort: np.ndarray, sent: bool) -> None:
+        """The tick's effort: sent (the drive should apply it from now on), or not (its
+        datagram was lost: the drive keeps what it held)."""
+        if sent:
+            np.copyto(self.owed, effort)
+            self.ticks = 1
+        else:
+            np.add(self.owed, effort, out=self.owed)
+            self.ticks += 1
+
+
 def _check_fit(run: PlannedRun, sensor: SensorMessage, opts: SessionOptions) -> None:
     """Refuse a device whose first readings the model cannot explain (module docs)."""
     from ..estimation.plausibility import fit_readings
@@ -402,8 +436,8 @@ class _Loop:
         slot_mask = RING - 1
         same = np.zeros(m, dtype=bool)
         compensate = self.opts.compensate_held
-        intended = np.zeros(m)        # the effort meant for the last tick (sent or not)
-        comp = np.zeros(m)
+        held = HeldCommand(m)
+        known = np.zeros(m, dtype=bool)   # the applied command is one the session sent
         held_ok = [False]             # the last tick was the controller's, in RUN
 
         def take() -> None:
@@ -415,11 +449,13 @@ class _Loop:
             np.equal(applied, last, out=same)
             if same.all() and sent_seq[last & slot_mask] == last:
                 np.copyto(applied_cmd, sent_effort[last & slot_mask])   # the usual tick
+                known[:] = True
                 return
             for j in range(m):
                 a = int(applied[j])
                 slot = a & slot_mask
-                applied_cmd[j] = sent_effort[slot, j] if a and sent_seq[slot] == a else 0.0
+                known[j] = bool(a) and sent_seq[slot] == a
+                applied_cmd[j] = sent_effort[slot, j] if known[j] else 0.0
 
         def step(k: int, send: bool, arrival_rt: int) -> None:
             """Tick k on the readings held; its command sent when ``send``."""
@@ -444,19 +480,19 @@ class _Loop:
                 sup.commanded(applied_cmd)
                 tau = sup.check(k, tk - t0, q_meas, dq_est, T_meas, tau, effort, cpu() - p0)
                 source = ctrl if sup.reaction is None else sup.reaction
-            if compensate and mode == RUN and source is ctrl and held_ok[0]:
-                # the impulse the drive missed over the last tick: it applied the held
-                # command (``applied``), not the one intended (a lost command, or a lost
-                # sensor datagram whose tick sent none); added to this tick's command
-                np.subtract(intended, applied_cmd, out=comp)
-                np.add(tau, comp, out=tau_sat)
+            if send and compensate and mode == RUN and source is ctrl and held_ok[0]:
+                # the impulse the drive missed since the last sent command: it applied the
+                # command ``applied`` names over those ticks, not the ones meant (a lost
+                # command, or lost sensor datagrams whose ticks sent none); added to this
+                # command, on the winches whose applied command the session knows
+                np.add(tau, held.compensation(applied_cmd, known), out=tau_sat)
                 np.minimum(tau_sat, torque_max, out=tau_sat)
             else:
                 np.minimum(tau, torque_max, out=tau_sat)
             np.maximum(tau_sat, neg_torque_max, out=tau_sat)
             if mode == STOP:
                 tau_sat[:] = 0.0
-            np.copyto(intended, tau_sat)
+            held.meant(tau_sat, send)
             held_ok[0] = mode == RUN and source is ctrl
             if send:
                 cmd.effort[:] = tau_sat

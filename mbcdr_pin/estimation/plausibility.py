@@ -15,7 +15,8 @@ readings can come from this model:
 * **The statics.** At rest the cables, the passive joints and gravity balance:
   :math:`J_c(\hat\theta)^T T + \tau_{passive}(\hat\theta, 0) = g(\hat\theta)` (eq. 9 at
   :math:`\dot\theta = \ddot\theta = 0`). Its residual, joint by joint, must stay within
-  ``statics_share`` of the largest gravity torque (plus ``statics_floor``). With m = n
+  ``statics_share`` of the largest gravity torque of the joints of its kind (revolute
+  or prismatic; plus ``statics_floor``). With m = n
   the lengths always fit; the statics still test the load cells against the model.
 
 Neither is the supervisor's monitor (it trips on a running session); this check refuses
@@ -81,13 +82,19 @@ class ReadingsFit:
             out.append(f"no posture explains the cable lengths: {cable_names[j]} is "
                        f"{self.length_error[j] * 1e3:+.1f} mm off at the best fit "
                        f"(limit {length_tol * 1e3:g} mm)")
-        tol = statics_share * float(np.max(np.abs(self.gravity))) + statics_floor
-        i = int(np.argmax(np.abs(self.statics_error)))
-        if abs(self.statics_error[i]) > tol:
-            unit = "N" if joint_units is not None and joint_units[i] == "m" else "N m"
+        # the tolerance per kind of joint: a force [N] and a torque [N m] do not compare
+        units = list(joint_units) if joint_units is not None else ["rad"] * n
+        kinds = np.array([u == "m" for u in units])
+        g = np.abs(self.gravity)
+        tol = np.array([statics_share * float(np.max(g[kinds == kinds[i]])) + statics_floor
+                        for i in range(n)])
+        excess = np.abs(self.statics_error) / tol
+        i = int(np.argmax(excess))
+        if excess[i] > 1.0:
+            unit = "N" if kinds[i] else "N m"
             out.append(f"the tensions do not hold the limb at rest: {joint_names[i]} is "
                        f"out of balance by {self.statics_error[i]:+.2f} {unit} "
-                       f"(limit {tol:.2f})")
+                       f"(limit {tol[i]:.2f})")
         return out
 
 
