@@ -25,9 +25,8 @@ from mbcdr_pin.plan.joint_trajectory import JointTrajectory
 from mbcdr_pin.plan.reference import sampled_reference
 from mbcdr_pin.plan.task import task_trajectory
 from mbcdr_pin.report.metrics import failed_checks, summarize
-from mbcdr_pin.sim.active_patient import ActivePatient, intent_trajectory
+from mbcdr_pin.sim.active_patient import ActivePatient
 from mbcdr_pin.sim.options import merge_options
-from mbcdr_pin.sim.plant import Plant
 from mbcdr_pin.sim.scenarios import run_scenario
 
 MODELS = ROOT / "tests" / "models"
@@ -326,37 +325,10 @@ def test_energy_balance_with_a_spastic_patient_alone():
     """The leg alone with a spastic active patient: the change of kinetic plus potential
     energy equals the patient's work (the reflex counted in it) plus the passive
     moments' work; the reflex itself does real (negative) work."""
+    from test_patient_cooperative import patient_alone_energy
+
     robot = robot_with(LEG, patient={"spasticity": {"joints": ["knee", "hip"],
                                                     "threshold": 0.5, "gain": 2.0}})
-    task = task_trajectory(robot)
-    cfg = robot.config.patient
-    patient = ActivePatient(robot, intent_trajectory(robot, task, cfg), cfg, 5e-4, 1.0)
-    plant = Plant(robot, kernel="reference", tau_ext=patient)
-    for j in range(robot.n_cables):
-        plant.set_cable_broken(j)
-    th0, dth0, _ = task.trajectory.evaluate(0.0)
-    plant.reset(plant.pack(th0, dth0))
-    model, data = robot.model.copy(), robot.model.createData()
-
-    def energy(th, dth):
-        return pin.computeKineticEnergy(model, data, th, dth) + \
-            pin.computePotentialEnergy(model, data, th)
-
-    def power(tau, th, dth):
-        return float((tau + robot.passive.torque(th, dth)) @ dth)
-
-    th, dth = plant.theta.copy(), plant.dtheta.copy()
-    e0, work, p_prev = energy(th, dth), 0.0, power(patient(plant.t).copy(), th, dth)
-    reflex_work, work_patient = 0.0, 0.0
-    for _ in range(3000):
-        tau = patient(plant.t + plant.dt).copy()   # what the step applies at its end
-        reflex = patient.tau_reflex.copy()
-        plant.step()
-        th, dth = plant.theta.copy(), plant.dtheta.copy()
-        p = power(tau, th, dth)
-        work += 0.5 * plant.dt * (p + p_prev)
-        work_patient += plant.dt * abs(float(tau @ dth))
-        reflex_work += plant.dt * float(reflex @ dth)
-        p_prev = p
-    assert reflex_work < -0.05                     # the reflex resists the motion
-    assert energy(th, dth) - e0 == pytest.approx(work, abs=2e-3 * work_patient)
+    e = patient_alone_energy(robot, robot.config.patient, 3000)
+    assert e["reflex_work"] < -0.05                # the reflex resists the motion
+    assert e["energy_change"] == pytest.approx(e["work"], abs=2e-3 * e["patient_work"])

@@ -138,14 +138,13 @@ def test_momentum_observer_step_response(path):
         assert np.all(np.abs(r - expect) <= 0.03 * np.abs(step)), (t, r, expect)
 
 
-@pytest.mark.parametrize("path", [ARM, LEG])
-def test_energy_balance_with_the_patient_alone(path):
-    """The limb alone with an active patient: the change of its kinetic plus potential
-    energy equals the patient's work plus the passive moments' work, both integrated
-    from the torques at each plant step (trapezoidal rule)."""
-    robot = CableRobot.from_files(None, path)
+def patient_alone_energy(robot: CableRobot, cfg: PatientConfig, steps: int) -> dict:
+    """The limb alone (every cable broken) with an active patient, ``steps`` plant steps
+    of the reference kernel: the change of its kinetic plus potential energy
+    (Pinocchio's), the work of the patient's and the passive moments' torques (the
+    trapezoidal rule on the torques at each step), the patient's absolute work, and the
+    spastic reflex's work (``ActivePatient.tau_reflex``)."""
     task = task_trajectory(robot)
-    cfg = PatientConfig()
     patient = ActivePatient(robot, intent_trajectory(robot, task, cfg), cfg, 5e-4, 1.0)
     plant = Plant(robot, kernel="reference", tau_ext=patient)
     for j in range(robot.n_cables):
@@ -163,17 +162,29 @@ def test_energy_balance_with_the_patient_alone(path):
 
     th, dth = plant.theta.copy(), plant.dtheta.copy()
     e0, work, p_prev = energy(th, dth), 0.0, power(patient(plant.t).copy(), th, dth)
-    work_patient = 0.0
-    for _ in range(2000):
+    work_patient, reflex_work = 0.0, 0.0
+    for _ in range(steps):
         tau = patient(plant.t + plant.dt).copy()   # what the step applies at its end
+        reflex = patient.tau_reflex.copy()
         plant.step()
         th, dth = plant.theta.copy(), plant.dtheta.copy()
         p = power(tau, th, dth)
         work += 0.5 * plant.dt * (p + p_prev)
         work_patient += plant.dt * abs(float(tau @ dth))
+        reflex_work += plant.dt * float(reflex @ dth)
         p_prev = p
-    assert work_patient > 1.0                      # the patient does real work
-    assert energy(th, dth) - e0 == pytest.approx(work, abs=2e-3 * work_patient)
+    return {"energy_change": energy(th, dth) - e0, "work": work,
+            "patient_work": work_patient, "reflex_work": reflex_work}
+
+
+@pytest.mark.parametrize("path", [ARM, LEG])
+def test_energy_balance_with_the_patient_alone(path):
+    """The limb alone with an active patient: the change of its kinetic plus potential
+    energy equals the patient's work plus the passive moments' work, both integrated
+    from the torques at each plant step (trapezoidal rule)."""
+    e = patient_alone_energy(CableRobot.from_files(None, path), PatientConfig(), 2000)
+    assert e["patient_work"] > 1.0                 # the patient does real work
+    assert e["energy_change"] == pytest.approx(e["work"], abs=2e-3 * e["patient_work"])
 
 
 # --------------------------------------------------------------------------------------
